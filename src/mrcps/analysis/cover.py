@@ -1,0 +1,74 @@
+"""Covers of {0,1}^n (paper §II): does a set of conditions match every n-bit string?
+
+A cover keeps the list from ever emptying. Deciding it is co-NP-complete in
+general, so it is handed to a SAT solver (python-sat): a string ``x`` escapes
+condition ``c`` when it differs from ``c`` at some fixed position, one clause
+per condition; the conditions cover the space iff the clauses are unsatisfiable,
+and a model is an uncovered string.
+
+Example:
+    >>> covers(["0*", "1*"], 2).covered
+    True
+    >>> r = covers(["00", "01", "1*"], 2); r.covered
+    True
+    >>> covers(["0*", "11"], 2).witness
+    '10'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from pysat.solvers import Solver
+
+from mrcps.errors import ConfigError, WidthError
+from mrcps.production import Condition
+
+__all__ = ["CoverResult", "covers"]
+
+
+@dataclass(frozen=True)
+class CoverResult:
+    """The answer of :func:`covers`.
+
+    Attributes:
+        covered: every n-bit string matches some condition.
+        witness: when not covered, an n-bit string that no condition matches.
+    """
+
+    covered: bool
+    witness: str | None = None
+
+    def __bool__(self) -> bool:
+        return self.covered
+
+
+def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadical153") -> CoverResult:
+    """Decide whether the patterns cover {0,1}^n, with an uncovered witness when not.
+
+    Args:
+        conditions: patterns over {0,1,*} of width ``n`` (strings or non-negated conditions).
+        n: the width.
+        solver: a python-sat solver name.
+
+    Raises:
+        WidthError: a pattern of another width.
+        ConfigError: a negated condition (a cover is made of patterns).
+    """
+    clauses: set[tuple[int, ...]] = set()
+    for c in conditions:
+        cond = Condition.parse(c) if isinstance(c, str) else c
+        if cond.negated:
+            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {cond}")
+        if cond.width != n:
+            raise WidthError(f"pattern {cond.pattern!r} has {cond.width} bits, expected {n}")
+        clause = tuple(-(i + 1) if ch == "1" else i + 1 for i, ch in enumerate(cond.pattern) if ch != "*")
+        if not clause:
+            return CoverResult(True)
+        clauses.add(clause)
+    with Solver(name=solver, bootstrap_with=[list(c) for c in clauses]) as s:
+        if not s.solve():
+            return CoverResult(True)
+        model = {abs(lit): lit > 0 for lit in s.get_model() or ()}
+    return CoverResult(False, "".join("1" if model.get(i + 1, False) else "0" for i in range(n)))

@@ -1,0 +1,83 @@
+"""Emulating action pass-through (paper §II).
+
+A ``*`` in an action would pass the matched message's bit through; the paper
+forbids it (two matching messages would post two actions) and notes that it can
+be emulated by more than one production: each ``*`` in the condition under an
+action ``*`` is replaced by 0 and by 1, in both places. A production with ``k``
+such positions becomes ``2^k`` productions. Where the condition holds a 0 or 1
+under an action ``*``, that digit is simply copied.
+
+Example:
+    >>> [str(p) for p in expand_passthrough("01*11", "11*10")]
+    ['01011 / 11010', '01111 / 11110']
+"""
+
+from __future__ import annotations
+
+from itertools import product
+from pathlib import Path
+
+from mrcps.errors import RuleSyntaxError
+from mrcps.production import Production, ProductionSet
+from mrcps.rulefile import parse_raw
+
+__all__ = ["expand_passthrough", "expand_rules"]
+
+
+def expand_passthrough(
+    condition: str, action: str, *, label: str = "", priority: int = 0, strength: float = 1.0
+) -> list[Production]:
+    """Expand one single-condition production whose action may hold ``*``.
+
+    Args:
+        condition: a pattern over {0,1,*} (not negated: nothing would be passed through).
+        action: a pattern over {0,1,*} of the same width.
+        label: base label; expansions are labelled ``label.BITS`` with the substituted bits.
+
+    Raises:
+        RuleSyntaxError: a negated condition or differing widths.
+    """
+    condition, action = condition.replace("_", ""), action.replace("_", "")
+    if condition.startswith("~"):
+        raise RuleSyntaxError(f"pass-through needs a plain condition; {condition!r} is negated")
+    if len(condition) != len(action):
+        raise RuleSyntaxError(f"condition {condition!r} and action {action!r} differ in width")
+    action = "".join(c if a == "*" and c != "*" else a for c, a in zip(condition, action))
+    free = [i for i, (c, a) in enumerate(zip(condition, action)) if a == "*"]
+    if not free:
+        return [Production.of([condition], action, label=label, priority=priority, strength=strength)]
+    out = []
+    for bits in product("01", repeat=len(free)):
+        cond, act = list(condition), list(action)
+        for i, b in zip(free, bits):
+            cond[i] = act[i] = b
+        name = f"{label}.{''.join(bits)}" if label else ""
+        out.append(Production.of(["".join(cond)], "".join(act), label=name, priority=priority, strength=strength))
+    return out
+
+
+def expand_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
+    """Parse rule text that may use pass-through and return the expanded set.
+
+    Raises:
+        RuleSyntaxError: malformed text, or pass-through in a production with several conditions.
+    """
+    raws, parsed = parse_raw(text, path=path, allow_passthrough=True)
+    prods: list[Production] = []
+    for index, raw in enumerate(raws, 1):
+        label = raw.label or f"p{index}"
+        if "*" not in raw.action:
+            prods.append(Production.of(raw.conditions, raw.action, label=label, priority=raw.priority,
+                                       strength=raw.strength))
+            continue
+        if len(raw.conditions) != 1:
+            raise RuleSyntaxError(
+                "pass-through can only be used with a single condition (paper, section II)", path=path, line=raw.line
+            )
+        try:
+            prods += expand_passthrough(raw.conditions[0], raw.action, label=label, priority=raw.priority,
+                                        strength=raw.strength)
+        except RuleSyntaxError as exc:
+            raise RuleSyntaxError(exc.reason, path=path, line=raw.line) from None
+    width = parsed.width if parsed.width is not None else 1
+    return ProductionSet(tuple(prods), width, parsed.capacity, parsed.policy, parsed.externals)

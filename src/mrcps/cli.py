@@ -1,0 +1,188 @@
+"""The ``mrcps`` command-line tool.
+
+Subcommands: ``run`` (run a production system), ``check`` (static checks),
+``fmt`` (print a rule file in canonical form), ``expand`` (expand action
+pass-through), ``bench`` (benchmarks). Results go to stdout; errors go to
+stderr as one line, with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+from mrcps import __version__
+from mrcps.analysis.check import check_productions
+from mrcps.analysis.passthrough import expand_rules
+from mrcps.errors import ConfigError, MrcpsError, RuleSyntaxError
+from mrcps.rulefile import format_rules, load_rules
+from mrcps.selection import POLICIES
+from mrcps.system import MATCHERS, ProductionSystem
+from mrcps.trace import EndRecord, StepRecord
+from mrcps.world import Feed, OutsideWorld, Silence
+
+__all__ = ["build_parser", "main"]
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mrcps``."""
+    parser = argparse.ArgumentParser(prog="mrcps", description="Production systems for multi-robot control.")
+    parser.add_argument("--version", action="version", version=f"mrcps {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run a production system and print its trace")
+    run.add_argument("program", help="a .prs rule file")
+    run.add_argument("--init", action="append", default=[], metavar="MSG", help="an initial message (repeatable)")
+    run.add_argument("--feed", metavar="FEED.jsonl", help='external messages: lines {"step": t, "messages": [...]}')
+    run.add_argument("--repeat-feed", action="store_true", help="replay the feed from its start when it runs out")
+    run.add_argument("--steps", type=_positive, default=1000, metavar="N", help="maximum steps (default 1000)")
+    run.add_argument("--capacity", type=_positive, metavar="M", help="list capacity m (default: file header, else none)")
+    run.add_argument("--policy", choices=POLICIES, help="selection policy when the list overflows")
+    run.add_argument("--seed", type=int, metavar="S", help="seed for the strength and random policies")
+    run.add_argument("--matcher", choices=MATCHERS, default="auto", help="matching engine (default auto)")
+    run.add_argument("--internal-first", action="store_true", help="let external messages compete with internal ones")
+    out = run.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="one JSON object per step, then an end line")
+    run.add_argument("--quiet", action="store_true", help="print only the final line")
+    del out
+
+    check = sub.add_parser("check", help="static checks: duplicates, dead productions, cover")
+    check.add_argument("program")
+    check.add_argument("--external", action="append", metavar="PATTERN", help="a possible external message pattern")
+    check.add_argument("--json", action="store_true")
+
+    fmt = sub.add_parser("fmt", help="print a rule file in canonical form")
+    fmt.add_argument("program")
+
+    expand = sub.add_parser("expand", help="expand action pass-through ('*') into 2^k productions")
+    expand.add_argument("program")
+
+    bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
+    bench.add_argument("workload", nargs="?", choices=("paper", "fleet", "all"), default="all")
+    bench.add_argument("--seconds", type=float, default=2.0, help="time budget per measurement (default 2)")
+    bench.add_argument("--no-clips", action="store_true", help="skip the CLIPS comparison")
+    bench.add_argument("--json", action="store_true")
+    return parser
+
+
+def _format_step(r: StepRecord) -> str:
+    text = f"step {r.step:>5}  list: {' '.join(r.messages) or '(empty)'}"
+    if r.fired:
+        text += f"  fired: {' '.join(r.fired)}"
+    if r.external:
+        text += f"  external: {' '.join(r.external)}"
+    if r.dropped:
+        text += f"  dropped: {' '.join(r.dropped)}"
+    return text
+
+
+def _format_end(e: EndRecord) -> str:
+    text = f"end: {e.end} at step {e.step}"
+    if e.period is not None:
+        text += f" (period {e.period}, cycle starts at step {e.cycle_start})"
+    return text
+
+
+def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
+    ps = load_rules(args.program)
+    world: OutsideWorld = Feed.load(args.feed, ps.width, repeat=args.repeat_feed) if args.feed else Silence()
+    if args.repeat_feed and not args.feed:
+        raise ConfigError("--repeat-feed needs --feed")
+    if args.capacity == 0:
+        raise ConfigError("--capacity must be >= 1")
+    system = ProductionSystem(
+        ps,
+        capacity=args.capacity,
+        policy=args.policy,
+        seed=args.seed,
+        external_first=not args.internal_first,
+        matcher=args.matcher,
+    )
+    run = system.run(args.init, world, max_steps=args.steps)
+    for record in run:
+        if args.quiet:
+            continue
+        out.write((json.dumps(record.to_json()) if args.json else _format_step(record)) + "\n")
+    end = run.end
+    assert end is not None  # the run has finished
+    out.write((json.dumps(end.to_json()) if args.json else _format_end(end)) + "\n")
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
+    ps = load_rules(args.program)
+    report = check_productions(ps, args.external)
+    if args.json:
+        out.write(json.dumps(report.to_json()) + "\n")
+        return 0 if report.ok else 1
+    for group in report.duplicates:
+        out.write(f"duplicate productions: {', '.join(group)}\n")
+    for label, cond in report.never_fire:
+        out.write(f"never fires: {label} (condition {cond} matches no action and no external message)\n")
+    if not report.externals:
+        out.write("note: no external messages declared (add 'external PATTERN' lines or --external)\n")
+    if report.cover.covered:
+        out.write("cover: every non-empty list satisfies some production\n")
+    else:
+        out.write(f"cover: not covered; no production fires on the list [{report.cover.witness}]\n")
+    if report.uncovered_excluded:
+        out.write(f"cover excludes (negated or contradictory conditions): {', '.join(report.uncovered_excluded)}\n")
+    out.write(f"{len(ps)} productions, width {ps.width}: {'ok' if report.ok else 'problems found'}\n")
+    return 0 if report.ok else 1
+
+
+def _cmd_expand(args: argparse.Namespace, out: TextIO) -> int:
+    try:
+        text = Path(args.program).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror}", path=args.program) from None
+    out.write(format_rules(expand_rules(text, path=args.program)))
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace, out: TextIO) -> int:
+    from mrcps.bench import run_benchmarks
+
+    run_benchmarks(args.workload, seconds=args.seconds, clips=not args.no_clips, as_json=args.json, out=out)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``mrcps`` with ``argv`` (default: the process arguments); return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    out = sys.stdout
+    try:
+        if args.command == "run":
+            return _cmd_run(args, out)
+        if args.command == "check":
+            return _cmd_check(args, out)
+        if args.command == "fmt":
+            out.write(format_rules(load_rules(args.program)))
+            return 0
+        if args.command == "expand":
+            return _cmd_expand(args, out)
+        return _cmd_bench(args, out)
+    except MrcpsError as exc:
+        print(f"mrcps: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

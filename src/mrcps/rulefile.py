@@ -1,0 +1,288 @@
+"""Rule files (``.prs``): parsing and canonical printing.
+
+Grammar, one item per line (``#`` starts a comment, blank lines are ignored)::
+
+    width N                 optional header: message width n
+    capacity M              optional header: list capacity m
+    policy NAME             optional header: priority | strength | random
+    external PATTERN        optional, repeatable: messages the outside world may post
+    [label:] cond[, cond ...] / action [priority=P] [strength=S]
+
+A condition is a string over ``{0,1,*}``, negated with a leading ``~``; an
+action is a string over ``{0,1}``; ``_`` may separate bits visually. Headers
+come before the first production. Unlabelled productions are labelled ``p1``,
+``p2``, … by their position. Every error is a :class:`RuleSyntaxError` naming
+path, line and column.
+
+Example:
+    >>> ps = parse_rules("avoid: 00011 / 10000\\n10000 / 10001\\n")
+    >>> [p.label for p in ps]
+    ['avoid', 'p2']
+    >>> print(format_rules(ps), end="")
+    width 5
+    avoid: 00011 / 10000
+    p2: 10000 / 10001
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from mrcps.errors import RuleSyntaxError
+from mrcps.production import Condition, Production, ProductionSet
+
+__all__ = ["PASSTHROUGH_REASON", "RawProduction", "format_rules", "load_rules", "parse_raw", "parse_rules"]
+
+POLICIES = ("priority", "strength", "random")
+
+PASSTHROUGH_REASON = (
+    "'*' (pass-through) is not allowed in an action: when two messages match the condition the "
+    "pass-through would post two actions, breaking the single-action rule (paper, section II); "
+    "expand it into 2^k productions with mrcps.expand_passthrough() or `mrcps expand FILE`"
+)
+
+_HEADER = re.compile(r"(width|capacity|policy|external)(?=\s|$)(?!\s*:)\s*(\S+)?\s*(\S.*)?$")
+_LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
+_TERNARY = re.compile(r"[01*_]+")
+_ATTR = re.compile(r"([A-Za-z_]+)=(\S*)")
+_SPACE = re.compile(r"\s*")
+
+
+@dataclass(frozen=True)
+class RawProduction:
+    """A parsed production before validation; its action may hold ``*`` (pass-through).
+
+    Attributes:
+        conditions: condition texts, ``~`` kept.
+        action: action text, ``_`` removed.
+        label: explicit label or ``""``.
+        priority: parsed ``priority=``.
+        strength: parsed ``strength=``.
+        line: the line it came from.
+    """
+
+    conditions: tuple[str, ...]
+    action: str
+    label: str
+    priority: int
+    strength: float
+    line: int
+
+
+@dataclass
+class _Parsed:
+    width: int | None = None
+    capacity: int | None = None
+    policy: str | None = None
+    externals: tuple[str, ...] = ()
+
+
+class _Line:
+    """A cursor over one line that raises errors with the right column."""
+
+    def __init__(self, text: str, line: int, path: str) -> None:
+        self.text, self.line, self.path, self.pos = text, line, path, 0
+
+    def error(self, reason: str, pos: int | None = None) -> RuleSyntaxError:
+        return RuleSyntaxError(reason, path=self.path, line=self.line, column=(self.pos if pos is None else pos) + 1)
+
+    def skip_space(self) -> None:
+        self.pos = _SPACE.match(self.text, self.pos).end()  # type: ignore[union-attr]
+
+    def match(self, pattern: re.Pattern[str]) -> re.Match[str] | None:
+        self.skip_space()
+        m = pattern.match(self.text, self.pos)
+        if m:
+            self.pos = m.end()
+        return m
+
+    def peek(self) -> str:
+        self.skip_space()
+        return self.text[self.pos : self.pos + 1]
+
+    def ternary(self, what: str) -> tuple[str, int]:
+        self.skip_space()
+        start = self.pos
+        m = _TERNARY.match(self.text, self.pos)
+        if not m:
+            found = self.text[self.pos : self.pos + 1] or "end of line"
+            raise self.error(f"expected {what} over {{0,1,*}}, found {found!r}")
+        self.pos = m.end()
+        bits = m.group().replace("_", "")
+        if not bits:
+            raise self.error(f"expected {what}, found only '_' separators", start)
+        return bits, start
+
+
+def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool) -> RawProduction:
+    label = ""
+    m = cur.match(_LABEL)
+    if m:
+        label = m.group(1)
+    conditions: list[str] = []
+    while True:
+        negated = cur.peek() == "~"
+        if negated:
+            cur.pos += 1
+        bits, start = cur.ternary("a condition")
+        _check_width(cur, parsed, bits, start, "condition")
+        conditions.append(("~" if negated else "") + bits)
+        sep = cur.peek()
+        if sep == ",":
+            cur.pos += 1
+            continue
+        if sep == "/":
+            cur.pos += 1
+            break
+        raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
+    action, start = cur.ternary("an action")
+    if "*" in action and not allow_passthrough:
+        raise cur.error(PASSTHROUGH_REASON, start + action.index("*"))
+    _check_width(cur, parsed, action, start, "action")
+    priority, strength = 0, 1.0
+    seen: set[str] = set()
+    while cur.peek():
+        attr_start = cur.pos
+        m = cur.match(_ATTR)
+        if not m:
+            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cur.text[cur.pos:]!r}")
+        key, value = m.groups()
+        if key in seen:
+            raise cur.error(f"{key} given twice", attr_start)
+        seen.add(key)
+        value_col = m.start(2)
+        if key == "priority":
+            try:
+                priority = int(value)
+            except ValueError:
+                raise cur.error(f"priority must be an integer, found {value!r}", value_col) from None
+        elif key == "strength":
+            try:
+                strength = float(value)
+            except ValueError:
+                raise cur.error(f"strength must be a number, found {value!r}", value_col) from None
+            if not (math.isfinite(strength) and strength >= 0):
+                raise cur.error(f"strength must be a finite number >= 0, found {value!r}", value_col)
+        else:
+            raise cur.error(f"unknown attribute {key!r}: expected priority= or strength=", attr_start)
+    return RawProduction(tuple(conditions), action, label, priority, strength, cur.line)
+
+
+def _check_width(cur: _Line, parsed: _Parsed, bits: str, start: int, what: str) -> None:
+    if parsed.width is None:
+        parsed.width = len(bits)
+    elif len(bits) != parsed.width:
+        raise cur.error(f"{what} {bits!r} has {len(bits)} bits, expected {parsed.width}", start)
+
+
+def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_productions: bool) -> None:
+    key, value = m.group(1), m.group(2)
+    if m.group(3):
+        raise cur.error(f"header '{key}' takes one value, found extra text {m.group(3)!r}", m.start(3))
+    if have_productions:
+        raise cur.error(f"header '{key}' must come before the first production", 0)
+    if value is None:
+        raise cur.error(f"header '{key}' needs a value", m.end(1))
+    col = m.start(2)
+    if key in ("width", "capacity"):
+        if not value.isdigit() or int(value) < 1:
+            raise cur.error(f"{key} must be a positive integer, found {value!r}", col)
+        if getattr(parsed, key) is not None and key == "capacity":
+            raise cur.error("capacity given twice", 0)
+        if key == "width":
+            if parsed.width is not None:
+                raise cur.error("width given twice (or after an external pattern)", 0)
+            parsed.width = int(value)
+        else:
+            parsed.capacity = int(value)
+    elif key == "policy":
+        if value not in POLICIES:
+            raise cur.error(f"policy must be one of {', '.join(POLICIES)}, found {value!r}", col)
+        parsed.policy = value
+    else:
+        cur.pos = col
+        bits, start = cur.ternary("an external pattern")
+        _check_width(cur, parsed, bits, start, "external pattern")
+        parsed.externals += (bits,)
+
+
+def parse_raw(text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False) -> tuple[list[RawProduction], _Parsed]:
+    """Parse rule text into raw productions and header values, without building a set.
+
+    Raises:
+        RuleSyntaxError: on the first malformed line.
+    """
+    parsed = _Parsed()
+    raws: list[RawProduction] = []
+    for lineno, full in enumerate(text.splitlines(), 1):
+        line = full.split("#", 1)[0]
+        if not line.strip():
+            continue
+        cur = _Line(line, lineno, str(path))
+        m = cur.match(_HEADER)
+        if m:
+            _parse_header(cur, parsed, m, bool(raws))
+            continue
+        cur.pos = 0
+        raws.append(_parse_production(cur, parsed, allow_passthrough))
+    return raws, parsed
+
+
+def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
+    """Parse rule text into a :class:`ProductionSet`.
+
+    Raises:
+        RuleSyntaxError: when the text is malformed, including duplicate labels and an empty set
+            without a ``width`` header.
+    """
+    raws, parsed = parse_raw(text, path=path)
+    if parsed.width is None:
+        raise RuleSyntaxError("no productions and no 'width' header: cannot tell the message width", path=path)
+    seen: dict[str, int] = {}
+    productions = []
+    for index, raw in enumerate(raws, 1):
+        label = raw.label or f"p{index}"
+        if label in seen:
+            raise RuleSyntaxError(f"label {label!r} already used on line {seen[label]}", path=path, line=raw.line)
+        seen[label] = raw.line
+        conds = tuple(Condition.parse(c) for c in raw.conditions)
+        productions.append(Production(conds, raw.action, label, raw.priority, raw.strength))
+    return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
+
+
+def load_rules(path: str | Path) -> ProductionSet:
+    """Read and parse a ``.prs`` file.
+
+    Raises:
+        RuleSyntaxError: when the file is malformed or cannot be read.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror if isinstance(exc, OSError) else exc}", path=path) from None
+    return parse_rules(text, path=path)
+
+
+def format_production(p: Production) -> str:
+    """One production in canonical form: ``label: c1, ~c2 / action [priority=P] [strength=S]``."""
+    text = f"{p.label}: {p}"
+    if p.priority != 0:
+        text += f" priority={p.priority}"
+    if p.strength != 1.0:
+        text += f" strength={p.strength!r}"
+    return text
+
+
+def format_rules(ps: ProductionSet) -> str:
+    """Print a production set in canonical form; ``parse_rules(format_rules(ps)) == ps``."""
+    lines = [f"width {ps.width}"]
+    if ps.capacity is not None:
+        lines.append(f"capacity {ps.capacity}")
+    if ps.policy is not None:
+        lines.append(f"policy {ps.policy}")
+    lines += [f"external {e}" for e in ps.externals]
+    lines += [format_production(p) for p in ps]
+    return "\n".join(lines) + "\n"

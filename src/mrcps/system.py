@@ -1,0 +1,347 @@
+"""The production system engine: ``{production_set, message_list_m}`` (paper §II).
+
+One step, exactly as the paper says: every production is checked against the
+current list; the list is erased; the new list is the set of distinct actions
+of the satisfied productions plus what the outside world posts for that step,
+cut to the capacity ``m`` by a selection policy (:mod:`mrcps.selection`).
+
+A run repeats steps until a terminal condition (:meth:`ProductionSystem.run`):
+
+* ``halt``: the list is empty and the outside world has nothing more to post
+  (productions with only negated conditions do not restart an empty list);
+* ``cycle`` / ``fixed_point``: a list repeats, checked only once the outside
+  world has finished and only over steps whose selection drew no random
+  numbers, so that the repetition really is forever;
+* ``max_steps``.
+
+Example:
+    >>> from mrcps.rulefile import parse_rules
+    >>> ps = parse_rules("00011 / 10000\\n10000 / 10001\\n")
+    >>> run = ProductionSystem(ps).run(["00011"])
+    >>> [r.messages for r in run]
+    [['00011'], ['10000'], ['10001'], []]
+    >>> run.end.end
+    'halt'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from mrcps.errors import ConfigError
+from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
+from mrcps.message_list import MessageList, Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
+from mrcps.production import ProductionSet
+from mrcps.selection import Candidate, check_policy, select
+from mrcps.trace import EndRecord, StepRecord
+from mrcps.world import OutsideWorld, Posting, Silence
+
+__all__ = ["MATCHERS", "ProductionSystem", "Run"]
+
+MATCHERS = ("auto", "reference", "hash", "numpy", "numba")
+
+#: Above this many productions ``auto`` picks the vectorised matcher.
+AUTO_ARRAY_THRESHOLD = 256
+
+
+class _IntBackend:
+    """Lists as sorted tuples of ints; matching by :class:`HashMatcher` or the reference."""
+
+    def __init__(self, compiled: CompiledSet, matcher: HashMatcher | ReferenceMatcher) -> None:
+        self.matcher = matcher
+        self.actions = [compiled.actions[a] for a in compiled.prod_action]
+
+    def encode(self, posting: Posting, width: int) -> list[int]:
+        return encode_messages(posting, width)
+
+    def from_ints(self, values: Iterable[int]) -> tuple[int, ...]:
+        return tuple(sorted(set(values)))
+
+    def to_ints(self, state: tuple[int, ...]) -> Sequence[int]:
+        return state
+
+    def satisfied(self, state: tuple[int, ...]) -> list[int]:
+        return self.matcher.satisfied_ints(state)
+
+    def sat_indices(self, sat: list[int]) -> list[int]:
+        return sat
+
+    def fast_union(self, sat: list[int], ext: list[int], capacity: int | None) -> tuple[int, ...] | None:
+        new = set(ext)
+        actions = self.actions
+        new.update([actions[i] for i in sat])
+        if capacity is not None and len(new) > capacity:
+            return None
+        return tuple(sorted(new))
+
+
+class _ArrayBackend:
+    """Lists as sorted unique ``uint64`` rows; matching by :class:`ArrayMatcher`."""
+
+    def __init__(self, compiled: CompiledSet, matcher: ArrayMatcher) -> None:
+        self.matcher = matcher
+        self.width = compiled.width
+        self.words = words_for(compiled.width)
+        self.prod_action = np.array(compiled.prod_action, dtype=np.int64)
+        self.action_rows = ints_to_rows(list(compiled.actions), compiled.width)
+        self.actions = [compiled.actions[a] for a in compiled.prod_action]
+
+    def encode(self, posting: Posting, width: int) -> Rows | list[int]:
+        if isinstance(posting, np.ndarray):
+            encode_messages(posting[:1], width)  # shape and dtype
+            if posting.size and self.words == 1 and width < 64 and int(posting.max()) >> width:
+                encode_messages(posting, width)  # raises with the reason
+            return posting
+        return encode_messages(posting, width)
+
+    def _rows(self, values: Rows | Sequence[int]) -> Rows:
+        return values if isinstance(values, np.ndarray) else ints_to_rows(list(values), self.width)
+
+    def from_ints(self, values: Rows | Iterable[int]) -> Rows:
+        return _unique_rows(self._rows(values if isinstance(values, np.ndarray) else list(values)))
+
+    def to_ints(self, state: Rows) -> Sequence[int]:
+        return rows_to_ints(state)
+
+    def satisfied(self, state: Rows) -> np.ndarray:
+        return self.matcher.satisfied_mask(state)
+
+    def sat_indices(self, sat: np.ndarray) -> list[int]:
+        return [int(i) for i in np.flatnonzero(sat)]
+
+    def fast_union(self, sat: np.ndarray, ext: Rows | list[int], capacity: int | None) -> Rows | None:
+        ids = np.unique(self.prod_action[sat])
+        rows = np.concatenate([self._rows(ext), self.action_rows[ids]]) if len(ext) else self.action_rows[ids]
+        new = _unique_rows(rows)
+        if capacity is not None and len(new) > capacity:
+            return None
+        return new
+
+
+def _unique_rows(rows: Rows) -> Rows:
+    if rows.shape[1] == 1:
+        return np.unique(rows[:, 0]).reshape(-1, 1)
+    if not len(rows):
+        return rows
+    order = np.lexsort(rows.T[::-1])
+    rows = rows[order]
+    keep = np.ones(len(rows), dtype=np.bool_)
+    keep[1:] = (rows[1:] != rows[:-1]).any(axis=1)
+    return rows[keep]
+
+
+class ProductionSystem:
+    """A production set and its message list.
+
+    Args:
+        productions: the production set.
+        capacity: the list capacity ``m``; defaults to the set's ``capacity`` header, else no limit.
+        policy: ``priority``, ``strength`` or ``random``; defaults to the set's header, else ``priority``.
+        seed: seeds the generator that the ``strength`` and ``random`` policies draw from.
+        external_first: keep messages from the outside world before internal ones.
+        matcher: ``auto`` (hash for small sets, vectorised for large), ``reference``, ``hash``,
+            ``numpy`` or ``numba``.
+
+    Raises:
+        ConfigError: an unknown policy or matcher, or a capacity below 1.
+    """
+
+    def __init__(
+        self,
+        productions: ProductionSet,
+        *,
+        capacity: int | None = None,
+        policy: str | None = None,
+        seed: int | None = None,
+        external_first: bool = True,
+        matcher: str = "auto",
+    ) -> None:
+        self.productions = productions
+        self.width = productions.width
+        self.capacity = capacity if capacity is not None else productions.capacity
+        if self.capacity is not None and self.capacity < 1:
+            raise ConfigError(f"capacity must be >= 1, got {self.capacity}")
+        self.policy = check_policy(policy or productions.policy or "priority")
+        self.external_first = external_first
+        self.rng = np.random.default_rng(seed)
+        self._labels = [p.label for p in productions]
+        self._compiled = CompiledSet.build(productions)
+        self._backend = self._make_backend(matcher)
+        self.step_index = 0
+        self._state: Any = self._backend.from_ints(())
+
+    def _make_backend(self, matcher: str) -> _IntBackend | _ArrayBackend:
+        if matcher not in MATCHERS:
+            raise ConfigError(f"unknown matcher {matcher!r}: expected one of {', '.join(MATCHERS)}")
+        if matcher == "auto":
+            matcher = "hash" if len(self.productions) <= AUTO_ARRAY_THRESHOLD else "numba"
+            if matcher == "numba":
+                return _ArrayBackend(self._compiled, ArrayMatcher(self._compiled))
+        if matcher == "reference":
+            return _IntBackend(self._compiled, ReferenceMatcher(self.productions))
+        if matcher == "hash":
+            return _IntBackend(self._compiled, HashMatcher(self._compiled))
+        return _ArrayBackend(self._compiled, ArrayMatcher(self._compiled, use_numba=matcher == "numba"))
+
+    @property
+    def matcher_name(self) -> str:
+        """Which matcher runs: ``reference``, ``hash``, ``numpy`` or ``numba``."""
+        m = self._backend.matcher
+        if isinstance(m, ArrayMatcher):
+            return "numba" if m.compiled_loop else "numpy"
+        return "reference" if isinstance(m, ReferenceMatcher) else "hash"
+
+    @property
+    def messages(self) -> MessageList:
+        """The current message list."""
+        return MessageList(self._backend.to_ints(self._state), self.width)
+
+    def reset(self, messages: Posting = ()) -> StepRecord:
+        """Erase the list and place the initial messages on it (step 0).
+
+        Initial messages count as external; beyond the capacity they are dropped like any other.
+
+        Raises:
+            WidthError, MessageError: for a malformed message.
+        """
+        self.step_index = 0
+        return self._build(self._backend.encode(messages, self.width), None)
+
+    def step(self, external: Posting = ()) -> StepRecord:
+        """Run one step: match, erase, post the satisfied actions and ``external``.
+
+        Raises:
+            WidthError, MessageError: for a malformed external message (the list is left as it was).
+        """
+        ext = self._backend.encode(external, self.width)
+        sat = self._backend.satisfied(self._state)
+        self.step_index += 1
+        return self._build(ext, sat)
+
+    def _build(self, ext: Any, sat: Any) -> StepRecord:
+        backend = self._backend
+        state = backend.fast_union(sat, ext, self.capacity) if sat is not None else None
+        dropped: list[int] = []
+        drew = False
+        if sat is None and (self.capacity is None or len(set(_as_ints(ext))) <= self.capacity):
+            state = backend.from_ints(ext)
+        if state is None:
+            state, dropped, drew = self._select(ext, backend.sat_indices(sat) if sat is not None else [])
+        self._state = state
+        labels = self._labels
+        return StepRecord(
+            self.step_index,
+            self.width,
+            lambda: backend.to_ints(state),
+            (lambda: backend.sat_indices(sat)) if sat is not None else (lambda: ()),
+            labels,
+            dropped,
+            lambda: _as_ints(ext),
+            drew,
+        )
+
+    def _select(self, ext: Any, sat: list[int]) -> tuple[Any, list[int], bool]:
+        external = list(dict.fromkeys(_as_ints(ext)))
+        ext_set = set(external)
+        best: dict[int, Candidate] = {}
+        prods = self.productions.productions
+        actions = self._backend.actions
+        for i in sat:
+            a = actions[i]
+            if a in ext_set:
+                continue
+            p = prods[i]
+            cur = best.get(a)
+            if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
+                best[a] = Candidate(a, p.priority, p.strength, i)
+        chosen = select(
+            external, list(best.values()), self.capacity, self.policy, self.rng, external_first=self.external_first
+        )
+        return self._backend.from_ints(chosen.kept), chosen.dropped, chosen.drew_random
+
+    def state_key(self) -> bytes | tuple[int, ...]:
+        """A hashable, exact key of the current list (for cycle detection)."""
+        s = self._state
+        return s.tobytes() if isinstance(s, np.ndarray) else s
+
+    def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
+        """Start a run; iterate the returned :class:`Run` for its records.
+
+        Args:
+            init: messages of the initial list (joined by what ``world`` posts for step 0).
+            world: the outside world; by default one that never posts.
+            max_steps: the last step to run.
+        """
+        if max_steps < 0:
+            raise ConfigError(f"max_steps must be >= 0, got {max_steps}")
+        return Run(self, init, world or Silence(), max_steps)
+
+
+def _as_ints(ext: Any) -> list[int]:
+    return rows_to_ints(ext) if isinstance(ext, np.ndarray) else list(ext)
+
+
+class Run:
+    """An iterator over a run's step records; ``end`` is set when it finishes."""
+
+    def __init__(self, system: ProductionSystem, init: Posting, world: OutsideWorld, max_steps: int) -> None:
+        self.system = system
+        self.world = world
+        self.max_steps = max_steps
+        self.end: EndRecord | None = None
+        self._init = init
+        self._iter = self._steps()
+
+    def __iter__(self) -> Iterator[StepRecord]:
+        return self._iter
+
+    def __next__(self) -> StepRecord:
+        return next(self._iter)
+
+    def finish(self) -> EndRecord:
+        """Run to the end, discarding records, and return how it ended."""
+        for _ in self._iter:
+            pass
+        assert self.end is not None  # set by _steps before it returns
+        return self.end
+
+    def _steps(self) -> Iterator[StepRecord]:
+        system, world = self.system, self.world
+        first = world.post(0)
+        init = self._init
+        if len(first):
+            init = _join(init, first, system.width)
+        record = system.reset(init)
+        seen: dict[Any, int] = {}
+        t = 0
+        while True:
+            world.read(record)
+            yield record
+            more = world.has_more(t)
+            if record.empty and not more:
+                self.end = EndRecord("halt", t)
+                return
+            if more:
+                seen.clear()
+            elif record.drew_random:
+                seen = {system.state_key(): t}
+            else:
+                key = system.state_key()
+                start = seen.get(key)
+                if start is not None:
+                    period = t - start
+                    self.end = EndRecord("fixed_point" if period == 1 else "cycle", t, period, start)
+                    return
+                seen[key] = t
+            if t >= self.max_steps:
+                self.end = EndRecord("max_steps", t)
+                return
+            t += 1
+            record = system.step(world.post(t))
+
+
+def _join(a: Posting, b: Posting, width: int) -> list[int]:
+    return [*encode_messages(a, width), *encode_messages(b, width)]

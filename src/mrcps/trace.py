@@ -1,0 +1,127 @@
+"""Trace records: what each step did (paper §II, steps 2–4), built lazily.
+
+A :class:`StepRecord` keeps references to the engine's own data and turns them
+into bit strings and labels only when asked, so a run that prints nothing pays
+nothing for its trace. ``to_json()`` gives the stable ``--json`` line::
+
+    {"step": t, "messages": [...], "fired": [...], "dropped": [...], "external": [...]}
+
+and :class:`EndRecord` the closing line::
+
+    {"end": "halt"|"cycle"|"fixed_point"|"max_steps", "step": t, "period": p, "cycle_start": s}
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, TextIO
+
+from mrcps.bits import to_bits
+
+__all__ = ["END_REASONS", "EndRecord", "StepRecord", "write_jsonl"]
+
+END_REASONS = ("halt", "cycle", "fixed_point", "max_steps")
+
+
+class StepRecord:
+    """One step of a run: the list it produced and how.
+
+    Attributes:
+        step: the step number (0 is the initial list).
+        drew_random: whether capacity selection drew random numbers for this list.
+    """
+
+    __slots__ = ("__dict__", "_dropped", "_external", "_fired", "_labels", "_values", "_width", "drew_random", "step")
+
+    def __init__(
+        self,
+        step: int,
+        width: int,
+        values: Callable[[], Sequence[int]],
+        fired: Callable[[], Iterable[int]],
+        labels: Sequence[str],
+        dropped: Sequence[int],
+        external: Callable[[], Iterable[int]],
+        drew_random: bool,
+    ) -> None:
+        self.step = step
+        self._width = width
+        self._values = values
+        self._fired = fired
+        self._labels = labels
+        self._dropped = dropped
+        self._external = external
+        self.drew_random = drew_random
+
+    @cached_property
+    def values(self) -> list[int]:
+        """The new list's messages as ascending ints."""
+        return sorted(self._values())
+
+    @cached_property
+    def messages(self) -> list[str]:
+        """The new list's messages as ascending bit strings."""
+        return [to_bits(v, self._width) for v in self.values]
+
+    @cached_property
+    def fired(self) -> list[str]:
+        """Labels of the productions the previous list satisfied, in file order."""
+        return [self._labels[i] for i in self._fired()]
+
+    @cached_property
+    def dropped(self) -> list[str]:
+        """Messages that competed for this list but did not fit, ascending."""
+        return [to_bits(v, self._width) for v in sorted(self._dropped)]
+
+    @cached_property
+    def external(self) -> list[str]:
+        """Distinct messages the outside world posted into this list, ascending."""
+        return [to_bits(v, self._width) for v in sorted(set(self._external()))]
+
+    @property
+    def empty(self) -> bool:
+        """Whether the new list is empty."""
+        return not self.values
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as the stable ``--json`` object."""
+        return {
+            "step": self.step,
+            "messages": self.messages,
+            "fired": self.fired,
+            "dropped": self.dropped,
+            "external": self.external,
+        }
+
+    def __repr__(self) -> str:
+        return f"StepRecord(step={self.step}, messages={self.messages})"
+
+
+@dataclass(frozen=True)
+class EndRecord:
+    """How a run ended.
+
+    Attributes:
+        end: ``halt`` (empty list), ``cycle``, ``fixed_point`` (cycle of period 1) or ``max_steps``.
+        step: the last step run.
+        period: cycle length, for ``cycle`` and ``fixed_point``.
+        cycle_start: first step of the cycle, for ``cycle`` and ``fixed_point``.
+    """
+
+    end: str
+    step: int
+    period: int | None = None
+    cycle_start: int | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as the stable ``--json`` object."""
+        return {"end": self.end, "step": self.step, "period": self.period, "cycle_start": self.cycle_start}
+
+
+def write_jsonl(records: Iterable[StepRecord | EndRecord], out: TextIO) -> None:
+    """Write records as JSON lines."""
+    for r in records:
+        out.write(json.dumps(r.to_json()) + "\n")

@@ -1,0 +1,126 @@
+"""The outside world (paper §II, last paragraph): it posts messages and reads the list.
+
+An :class:`OutsideWorld` is asked, before each list is built, for the messages
+it posts into list ``t`` (``post``), is shown every finished step (``read``),
+and says whether it may still post into some list after ``t`` (``has_more``).
+While it may, an empty list is only a quiet step and no cycle is claimed.
+
+:class:`Feed` replays a JSON-lines file of ``{"step": t, "messages": [...]}``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+from mrcps.bits import check_message
+from mrcps.errors import FeedError, MessageError, WidthError
+from mrcps.message_list import Rows
+from mrcps.trace import StepRecord
+
+__all__ = ["Feed", "OutsideWorld", "Silence"]
+
+Posting = Sequence[str] | Sequence[int] | Rows
+
+
+@runtime_checkable
+class OutsideWorld(Protocol):
+    """What a production system talks to."""
+
+    def post(self, step: int) -> Posting:
+        """Messages to post into list ``step`` (bit strings, ints, or encoded ``uint64`` rows)."""
+        ...
+
+    def read(self, record: StepRecord) -> None:
+        """See the finished list of ``record.step``."""
+        ...
+
+    def has_more(self, step: int) -> bool:
+        """Whether the world may post into any list after ``step``."""
+        ...
+
+
+class Silence:
+    """A world that never posts."""
+
+    def post(self, step: int) -> Posting:
+        """Nothing."""
+        return ()
+
+    def read(self, record: StepRecord) -> None:
+        """Ignore the list."""
+
+    def has_more(self, step: int) -> bool:
+        """Never."""
+        return False
+
+
+class Feed:
+    """External messages per step, optionally replayed from the start when they run out.
+
+    Args:
+        steps: messages by step number.
+        repeat: replay with period ``last step + 1`` forever.
+    """
+
+    def __init__(self, steps: Mapping[int, Sequence[str]], *, repeat: bool = False) -> None:
+        self._steps = {t: list(ms) for t, ms in steps.items() if ms}
+        self._last = max(self._steps, default=-1)
+        self.repeat = repeat and self._last >= 0
+        self.period = max(steps, default=-1) + 1 if steps else 0
+
+    @classmethod
+    def load(cls, path: str | Path, width: int, *, repeat: bool = False) -> Feed:
+        """Read a feed file and validate every message against ``width``.
+
+        Raises:
+            FeedError: naming the file and line of the first bad entry.
+        """
+        try:
+            lines = Path(path).read_text(encoding="utf-8").splitlines()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise FeedError(f"cannot read feed: {exc}", path=path, line=0) from None
+        steps: dict[int, list[str]] = {}
+        for lineno, line in enumerate(lines, 1):
+            if not line.strip():
+                continue
+            try:
+                obj = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise FeedError(f"not JSON: {exc.msg}", path=path, line=lineno) from None
+            step, messages = cls._check_entry(obj, width, path, lineno)
+            if step in steps:
+                raise FeedError(f"step {step} given twice", path=path, line=lineno)
+            steps[step] = messages
+        return cls(steps, repeat=repeat)
+
+    @staticmethod
+    def _check_entry(obj: object, width: int, path: str | Path, lineno: int) -> tuple[int, list[str]]:
+        if not isinstance(obj, dict) or set(obj) != {"step", "messages"}:
+            raise FeedError('expected an object {"step": t, "messages": [...]}', path=path, line=lineno)
+        step, messages = obj["step"], obj["messages"]
+        if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+            raise FeedError(f"step must be an integer >= 0, got {step!r}", path=path, line=lineno)
+        if not isinstance(messages, list) or not all(isinstance(m, str) for m in messages):
+            raise FeedError("messages must be a list of bit strings", path=path, line=lineno)
+        for m in messages:
+            try:
+                check_message(m, width)
+            except (MessageError, WidthError) as exc:
+                raise FeedError(str(exc), path=path, line=lineno) from None
+        return step, messages
+
+    def post(self, step: int) -> Posting:
+        """The messages of ``step`` (modulo the period when repeating)."""
+        if self.repeat:
+            step %= self.period
+        return self._steps.get(step, ())
+
+    def read(self, record: StepRecord) -> None:
+        """A feed does not look at the list."""
+
+    def has_more(self, step: int) -> bool:
+        """Whether a later step still has messages."""
+        return self.repeat or step < self._last
