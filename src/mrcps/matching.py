@@ -22,19 +22,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from mrcps.errors import ConfigError
 from mrcps.message_list import Rows, ints_to_rows, words_for
 from mrcps.production import ProductionSet
 
 __all__ = ["ArrayMatcher", "CompiledSet", "HashMatcher", "Matcher", "ReferenceMatcher", "make_matcher"]
 
 _M64 = (1 << 64) - 1
-_K1 = 0x9E3779B97F4A7C15
-_K2 = 0xFF51AFD7ED558CCD
+_M32 = (1 << 32) - 1
+# multiplicative hashing: one 64-bit multiply per word, the top 32 bits kept (shared with numpy and numba)
+_HK = 0x9E3779B97F4A7C15
 
 
 class Matcher(Protocol):
@@ -145,43 +147,67 @@ def _split(value: int, words: int) -> list[int]:
     return [(value >> (64 * (words - 1 - j))) & _M64 for j in range(words)]
 
 
-def _hash_py(group: int, words: Sequence[int]) -> int:
-    h = ((group + 1) * _K1) & _M64
+def _hash_py(words: Sequence[int]) -> int:
+    """A 32-bit hash of a row of 64-bit words (mirrored exactly by the numpy and numba code)."""
+    h = 0
     for w in words:
-        h = ((h ^ w) * _K2) & _M64
-        h ^= h >> 29
-    return h
+        h = (h ^ w) * _HK & _M64
+    return h >> 32
 
 
 class ArrayMatcher:
-    """Vectorised matching over ``uint64`` rows with one open-addressing hash table.
+    """Vectorised matching over ``uint64`` rows with one open-addressing table per mask group.
+
+    Each group's table is small and is probed for every message before the next group's,
+    so it stays in cache; with numba the loop is compiled, otherwise numpy probes all
+    messages of a group at once.
 
     Args:
         compiled: the flattened production set.
         use_numba: run the compiled loop (requires numba); ``None`` uses it when installed.
+
+    Raises:
+        ConfigError: ``use_numba=True`` without numba installed.
     """
 
     def __init__(self, compiled: CompiledSet, *, use_numba: bool | None = None) -> None:
         self.width = compiled.width
         self.words = w = words_for(compiled.width)
-        n_cond = len(compiled.cond_value)
-        bits = max(4, int(np.ceil(np.log2(max(1, 2 * n_cond)))))
-        self._size = size = 1 << bits
-        self._shift = 64 - bits
-        table = np.full(size, -1, dtype=np.int32)
-        max_probe = 0
-        for cid, (g, v) in enumerate(zip(compiled.cond_group, compiled.cond_value)):
-            slot = _hash_py(g, _split(v, w)) >> self._shift
-            probe = 0
-            while table[(slot + probe) & (size - 1)] >= 0:
-                probe += 1
-            table[(slot + probe) & (size - 1)] = cid
-            max_probe = max(max_probe, probe)
-        self._table = table
+        by_group: list[list[int]] = [[] for _ in compiled.masks]
+        for cid, g in enumerate(compiled.cond_group):
+            by_group[g].append(cid)
+        offsets, bits_of, max_probe = [0], [], []
+        for members in by_group:
+            bits = max(3, int(np.ceil(np.log2(max(1, 2 * len(members))))))
+            bits_of.append(bits)
+            offsets.append(offsets[-1] + (1 << bits))
+        # a bitmap per group lets the usual case, a masked message matching no condition, skip the table
+        fbits = min(24, max(9, int(np.ceil(np.log2(32 * max(1, *map(len, by_group)))))))
+        filters = np.zeros((len(by_group), (1 << fbits) // 32), dtype=np.uint32)
+        table_cid = np.full(offsets[-1], -1, dtype=np.int32)
+        table_val = np.zeros((offsets[-1], w), dtype=np.uint64)
+        for g, members in enumerate(by_group):
+            size, base = 1 << bits_of[g], offsets[g]
+            longest = 0
+            for cid in members:
+                words = _split(compiled.cond_value[cid], w)
+                h = _hash_py(words)
+                slot, probe = h & (size - 1), 0
+                f = h >> (32 - fbits)
+                filters[g, f >> 5] |= np.uint32(1 << (f & 31))
+                while table_cid[base + ((slot + probe) & (size - 1))] >= 0:
+                    probe += 1
+                at = base + ((slot + probe) & (size - 1))
+                table_cid[at] = cid
+                table_val[at] = words
+                longest = max(longest, probe)
+            max_probe.append(longest)
+        self._table_cid, self._table_val = table_cid, table_val
+        self._filters, self._fbits = filters, fbits
+        self._offsets = np.array(offsets, dtype=np.int64)
+        self._bits = np.array(bits_of, dtype=np.int64)
         self._max_probe = max_probe
         self._gmask = ints_to_rows(list(compiled.masks), compiled.width)
-        self._cond_group = np.array(compiled.cond_group, dtype=np.int32)
-        self._cond_value = ints_to_rows(list(compiled.cond_value), compiled.width)
         flat, neg, ptr = [], [], [0]
         for pos_ids, neg_ids in zip(compiled.prod_pos, compiled.prod_neg):
             flat += [*pos_ids, *neg_ids]
@@ -190,11 +216,9 @@ class ArrayMatcher:
         self._prod_cond = np.array(flat, dtype=np.int32)
         self._prod_neg = np.array(neg, dtype=np.bool_)
         self._prod_ptr = np.array(ptr, dtype=np.int64)
-        self._n_cond = n_cond
+        self._n_cond = len(compiled.cond_value)
         kernels = _load_kernels() if use_numba in (None, True) else None
         if use_numba and kernels is None:
-            from mrcps.errors import ConfigError
-
             raise ConfigError("the numba matcher needs the 'fast' extra: pip install 'mrcps[fast]'")
         self._kernels = kernels
 
@@ -203,13 +227,18 @@ class ArrayMatcher:
         """Whether the numba kernel runs the match."""
         return self._kernels is not None
 
+    def tables(self) -> tuple[Any, ...]:
+        """The arrays the compiled kernels take, in their order."""
+        return (
+            self._gmask, self._offsets, self._bits, self._table_cid, self._table_val, self._filters, self._fbits,
+            self._n_cond,
+            self._prod_ptr, self._prod_cond, self._prod_neg,
+        )
+
     def satisfied_mask(self, rows: Rows) -> npt.NDArray[np.bool_]:
         """Boolean per production: satisfied by the messages in ``rows`` (shape ``(N, W)``)."""
         if self._kernels is not None:
-            result: npt.NDArray[np.bool_] = self._kernels.match(
-                rows, self._gmask, self._table, self._shift, self._cond_group, self._cond_value,
-                self._prod_ptr, self._prod_cond, self._prod_neg,
-            )
+            result: npt.NDArray[np.bool_] = self._kernels.match(np.ascontiguousarray(rows), *self.tables())
             return result
         matched = self._matched_numpy(rows)
         ok = matched[self._prod_cond] != self._prod_neg
@@ -219,23 +248,21 @@ class ArrayMatcher:
 
     def _matched_numpy(self, rows: Rows) -> npt.NDArray[np.bool_]:
         matched = np.zeros(self._n_cond, dtype=np.bool_)
-        if not len(rows) or not self._n_cond:
+        if not len(rows):
             return matched
-        masked = rows[None, :, :] & self._gmask[:, None, :]  # (G, N, W)
-        groups = np.arange(len(self._gmask), dtype=np.uint64)[:, None]
-        h = (groups + np.uint64(1)) * np.uint64(_K1)
-        for j in range(self.words):
-            h = (h ^ masked[:, :, j]) * np.uint64(_K2)
-            h ^= h >> np.uint64(29)
-        slot = (h >> np.uint64(self._shift)).astype(np.int64)
-        gidx = np.broadcast_to(groups.astype(np.int32), slot.shape)
-        for probe in range(self._max_probe + 1):
-            cid = self._table[(slot + probe) & (self._size - 1)]
-            hit = cid >= 0
-            safe = np.where(hit, cid, 0)
-            hit &= self._cond_group[safe] == gidx
-            hit &= (self._cond_value[safe] == masked).all(axis=-1)
-            matched[safe[hit]] = True
+        for g, gmask in enumerate(self._gmask):
+            masked = rows & gmask  # (N, W)
+            h64 = np.zeros(len(rows), dtype=np.uint64)
+            for j in range(self.words):
+                h64 = (h64 ^ masked[:, j]) * np.uint64(_HK)
+            h = (h64 >> np.uint64(32)).astype(np.uint32)
+            bits, base = int(self._bits[g]), int(self._offsets[g])
+            slot = (h & np.uint32((1 << bits) - 1)).astype(np.int64)
+            for probe in range(self._max_probe[g] + 1):
+                at = base + ((slot + probe) & ((1 << bits) - 1))
+                cid = self._table_cid[at]
+                hit = (cid >= 0) & (self._table_val[at] == masked).all(axis=1)
+                matched[cid[hit]] = True
         return matched
 
     def satisfied_ints(self, messages: Sequence[int]) -> list[int]:
@@ -254,8 +281,6 @@ def _load_kernels():  # type: ignore[no-untyped-def]
 
 def make_matcher(ps: ProductionSet, kind: str = "hash") -> Matcher:
     """Build a matcher by name: ``reference``, ``hash``, ``numpy`` or ``numba``."""
-    from mrcps.errors import ConfigError
-
     if kind == "reference":
         return ReferenceMatcher(ps)
     compiled = CompiledSet.build(ps)

@@ -69,6 +69,9 @@ class _IntBackend:
     def sat_indices(self, sat: list[int]) -> list[int]:
         return sat
 
+    def key(self, state: tuple[int, ...]) -> tuple[int, ...]:
+        return state
+
     def fast_union(self, sat: list[int], ext: list[int], capacity: int | None) -> tuple[int, ...] | None:
         new = set(ext)
         actions = self.actions
@@ -113,12 +116,20 @@ class _ArrayBackend:
         return [int(i) for i in np.flatnonzero(sat)]
 
     def fast_union(self, sat: np.ndarray, ext: Rows | list[int], capacity: int | None) -> Rows | None:
-        ids = np.unique(self.prod_action[sat])
-        rows = np.concatenate([self._rows(ext), self.action_rows[ids]]) if len(ext) else self.action_rows[ids]
-        new = _unique_rows(rows)
+        kernels = self.matcher._kernels
+        ext_rows = self._rows(ext)
+        if kernels is not None:
+            new: Rows = kernels.union(np.ascontiguousarray(ext_rows), sat, self.prod_action, self.action_rows)
+        else:
+            hit = np.zeros(len(self.action_rows), dtype=np.bool_)
+            hit[self.prod_action[sat]] = True
+            new = _unique_rows(np.concatenate([ext_rows, self.action_rows[hit]]))
         if capacity is not None and len(new) > capacity:
             return None
         return new
+
+    def key(self, state: Rows) -> bytes:
+        return _unique_rows(state).tobytes()
 
 
 def _unique_rows(rows: Rows) -> Rows:
@@ -235,6 +246,7 @@ class ProductionSystem:
         return StepRecord(
             self.step_index,
             self.width,
+            len(state),
             lambda: backend.to_ints(state),
             (lambda: backend.sat_indices(sat)) if sat is not None else (lambda: ()),
             labels,
@@ -264,8 +276,7 @@ class ProductionSystem:
 
     def state_key(self) -> bytes | tuple[int, ...]:
         """A hashable, exact key of the current list (for cycle detection)."""
-        s = self._state
-        return s.tobytes() if isinstance(s, np.ndarray) else s
+        return self._backend.key(self._state)
 
     def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
         """Start a run; iterate the returned :class:`Run` for its records.

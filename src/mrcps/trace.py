@@ -31,15 +31,17 @@ class StepRecord:
 
     Attributes:
         step: the step number (0 is the initial list).
+        count: the number of messages on the new list.
         drew_random: whether capacity selection drew random numbers for this list.
     """
 
-    __slots__ = ("__dict__", "_dropped", "_external", "_fired", "_labels", "_values", "_width", "drew_random", "step")
+    __slots__ = ("__dict__", "_dropped", "_external", "_fired", "_labels", "_values", "_width", "count", "drew_random", "step")
 
     def __init__(
         self,
         step: int,
         width: int,
+        count: int,
         values: Callable[[], Sequence[int]],
         fired: Callable[[], Iterable[int]],
         labels: Sequence[str],
@@ -49,6 +51,7 @@ class StepRecord:
     ) -> None:
         self.step = step
         self._width = width
+        self.count = count
         self._values = values
         self._fired = fired
         self._labels = labels
@@ -84,7 +87,7 @@ class StepRecord:
     @property
     def empty(self) -> bool:
         """Whether the new list is empty."""
-        return not self.values
+        return self.count == 0
 
     def to_json(self) -> dict[str, Any]:
         """The record as the stable ``--json`` object."""

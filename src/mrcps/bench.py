@@ -1,0 +1,254 @@
+"""Benchmark workloads (``mrcps bench``; see ``benchmarks/README.md``).
+
+``paper``
+    the Clyde program of section IV driven by a repeating feed of one seeded camera
+    message per step.
+``fleet``
+    255 robots × 64 productions over 26-bit messages (8-bit robot tag, 2-bit segment,
+    16-bit payload) with 16 distinct condition shapes (care masks); 4,096 external
+    messages per step, half of them instances of some condition.
+
+For each workload the engine (``auto`` matcher), the reference matcher and, when
+clipspy is installed, CLIPS (one defrule per production over ordered facts) run the
+same steps; figures are printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from mrcps.message_list import Rows
+from mrcps.production import Production, ProductionSet
+from mrcps.rulefile import load_rules
+from mrcps.system import ProductionSystem
+from mrcps.trace import StepRecord
+
+__all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks"]
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+CLYDE = """width 5
+ignore_humans_and_ducks: 00*0* / 10001
+halt_far_elephant: 00011 / 10000
+turn_after_halt: 10000 / 10001
+turn_close_elephant: 00010 / 10010
+flee_close_elephant: 10010 / 10011
+align_on_rats: 0011* / 10100
+chase_rats: 10100 / 10011
+"""
+
+
+class RowsFeed:
+    """A world that cycles through pre-built postings (ints or encoded rows) forever."""
+
+    def __init__(self, postings: list[Any]) -> None:
+        self.postings = postings
+
+    def post(self, step: int) -> Any:
+        """The posting for ``step``, cyclically."""
+        return self.postings[step % len(self.postings)]
+
+    def read(self, record: StepRecord) -> None:
+        """Ignore the list."""
+
+    def has_more(self, step: int) -> bool:
+        """Always: the run ends at max steps."""
+        return True
+
+
+def paper_workload(seed: int = 0, steps: int = 1024) -> tuple[ProductionSet, RowsFeed]:
+    """The Clyde program and a repeating feed of one random camera message (``00***``) per step."""
+    from mrcps.rulefile import parse_rules
+
+    path = EXAMPLES / "clyde.prs"
+    ps = load_rules(path) if path.exists() else parse_rules(CLYDE)
+    rng = np.random.default_rng(seed)
+    return ps, RowsFeed([[int(v)] for v in rng.integers(0, 8, size=steps)])
+
+
+@dataclass
+class FleetWorkload:
+    """The fleet production set and its external postings."""
+
+    productions: ProductionSet
+    postings: list[Rows]
+
+    @property
+    def feed(self) -> RowsFeed:
+        """A world replaying the postings."""
+        return RowsFeed(self.postings)
+
+
+def fleet_workload(
+    seed: int = 0, robots: int = 255, per_robot: int = 64, external: int = 4096, distinct_steps: int = 32
+) -> FleetWorkload:
+    """Build the fleet workload (deterministic for a seed)."""
+    rng = np.random.default_rng(seed)
+    payload, width = 16, 26
+    shapes = []
+    for _ in range(16):
+        care = rng.choice(payload, size=int(rng.integers(8, 13)), replace=False)
+        shapes.append(sorted(int(c) for c in care))
+
+    def pattern(robot: int, segment: int, shape: list[int]) -> str:
+        bits = ["*"] * payload
+        for c in shape:
+            bits[c] = "01"[int(rng.integers(2))]
+        return f"{robot:08b}{segment:02b}" + "".join(bits)
+
+    prods: list[Production] = []
+    first_conditions: list[str] = []
+    for r in range(1, robots + 1):
+        for k in range(per_robot):
+            conds = [pattern(r, 0, shapes[k % 16])]
+            first_conditions.append(conds[0])
+            kind = k % 4
+            if kind == 1:
+                conds.append(pattern(r, 1, shapes[(k + 5) % 16]))
+            elif kind == 2:
+                conds.append("~" + pattern(r, 2, shapes[(k + 9) % 16]))
+            segment = 1 + int(rng.integers(2))
+            action = f"{r:08b}{segment:02b}{int(rng.integers(1 << payload)):016b}"
+            prods.append(Production.of(conds, action, label=f"r{r}_{k}"))
+    ps = ProductionSet.of(prods, width)
+    postings = []
+    for _ in range(distinct_steps):
+        msgs = np.empty(external, dtype=np.uint64)
+        half = external // 2
+        picks = rng.integers(len(first_conditions), size=half)
+        for i, j in enumerate(picks):
+            c = first_conditions[j]
+            msgs[i] = int("".join(ch if ch != "*" else "01"[int(rng.integers(2))] for ch in c), 2)
+        tags = rng.integers(1, robots + 1, size=external - half).astype(np.uint64)
+        msgs[half:] = (tags << np.uint64(18)) | rng.integers(0, 1 << payload, size=external - half).astype(np.uint64)
+        postings.append(msgs.reshape(-1, 1))
+    return FleetWorkload(ps, postings)
+
+
+def _rate(step: Callable[[], object], seconds: float, min_steps: int = 3) -> tuple[float, int]:
+    """Steps per second of ``step`` over at least ``seconds`` (and ``min_steps`` calls)."""
+    n, start = 0, time.perf_counter()
+    while True:
+        step()
+        n += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds and n >= min_steps:
+            return n / elapsed, n
+
+
+def _engine_rate(ps: ProductionSet, feed: RowsFeed, matcher: str, seconds: float, warm: int = 3) -> tuple[float, int]:
+    system = ProductionSystem(ps, matcher=matcher)
+    run = system.run((), feed, max_steps=10**12)
+    for _ in range(warm):
+        next(run)
+    return _rate(lambda: next(run), seconds)
+
+
+class ClipsRunner:
+    """The same production set as CLIPS defrules over ordered facts ``(m b1 … bn)``."""
+
+    def __init__(self, ps: ProductionSet) -> None:
+        import clips
+
+        self.env = clips.Environment()
+        self.width = ps.width
+        for i, p in enumerate(ps):
+            lhs = []
+            for c in p.conditions:
+                fact = "(m " + " ".join("?" if ch == "*" else ch for ch in c.pattern) + ")"
+                lhs.append(f"(not {fact})" if c.negated else fact)
+            self.env.build(f"(defrule r{i} {' '.join(lhs)} => (assert (out b{p.action})))")
+
+    def step(self, messages: list[str]) -> list[str]:
+        """Assert the list, fire every satisfied rule once, return the posted actions."""
+        env = self.env
+        env.reset()
+        if messages:
+            env.load_facts(" ".join("(m " + " ".join(m) + ")" for m in messages))
+        env.run()
+        out = {str(f[0])[1:] for f in env.facts() if f.template.name == "out"}
+        return sorted(out)
+
+
+def _clips_rate(ps: ProductionSet, feed: RowsFeed, seconds: float) -> tuple[float, int, float] | None:
+    try:
+        import clips  # noqa: F401
+    except ImportError:
+        return None
+    t0 = time.perf_counter()
+    runner = ClipsRunner(ps)
+    build = time.perf_counter() - t0
+    system = ProductionSystem(ps)
+    state: dict[str, Any] = {"t": 0, "list": []}
+
+    def one() -> None:
+        t = state["t"]
+        posted = feed.post(t)
+        ext = [format(int(v), f"0{ps.width}b") for v in np.asarray(posted).reshape(-1)]
+        state["list"] = sorted(set(runner.step(state["list"])) | set(ext))
+        state["t"] = t + 1
+
+    del system
+    rate, n = _rate(one, seconds, min_steps=2)
+    return rate, n, build
+
+
+def _measure(name: str, ps: ProductionSet, feed: RowsFeed, seconds: float, clips: bool, ref_seconds: float) -> dict[str, Any]:
+    system = ProductionSystem(ps)
+    engine, n_engine = _engine_rate(ps, feed, "auto", seconds)
+    ref, n_ref = _engine_rate(ps, feed, "reference", ref_seconds, warm=0)
+    result: dict[str, Any] = {
+        "workload": name,
+        "productions": len(ps),
+        "width": ps.width,
+        "matcher": system.matcher_name,
+        "engine_steps_per_s": round(engine, 1),
+        "engine_steps": n_engine,
+        "reference_steps_per_s": round(ref, 3),
+        "reference_steps": n_ref,
+        "speedup_vs_reference": round(engine / ref, 1),
+    }
+    if name == "fleet":
+        numpy_rate, _ = _engine_rate(ps, feed, "numpy", seconds)
+        result["numpy_steps_per_s"] = round(numpy_rate, 1)
+    if clips:
+        c = _clips_rate(ps, feed, ref_seconds)
+        if c is None:
+            result["clips"] = "clipspy not installed (pip install 'mrcps[bench]')"
+        else:
+            result["clips_steps_per_s"] = round(c[0], 3)
+            result["clips_steps"] = c[1]
+            result["clips_build_s"] = round(c[2], 2)
+            result["speedup_vs_clips"] = round(engine / c[0], 1)
+    return result
+
+
+def run_benchmarks(workload: str = "all", *, seconds: float = 2.0, clips: bool = True, as_json: bool = False,
+                   out: TextIO = sys.stdout) -> list[dict[str, Any]]:
+    """Run the chosen workloads and print one line (or JSON object) per workload."""
+    results = []
+    if workload in ("paper", "all"):
+        ps, feed = paper_workload()
+        results.append(_measure("paper", ps, feed, seconds, clips, seconds))
+        _emit(results[-1], as_json, out)
+    if workload in ("fleet", "all"):
+        print("building the fleet workload ...", file=sys.stderr)
+        w = fleet_workload()
+        results.append(_measure("fleet", w.productions, w.feed, seconds, clips, seconds))
+        _emit(results[-1], as_json, out)
+    return results
+
+
+def _emit(result: dict[str, Any], as_json: bool, out: TextIO) -> None:
+    if as_json:
+        out.write(json.dumps(result) + "\n")
+    else:
+        out.write(" ".join(f"{k}={v}" for k, v in result.items()) + "\n")
+    out.flush()
