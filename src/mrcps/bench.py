@@ -200,7 +200,9 @@ def _clips_rate(ps: ProductionSet, feed: RowsFeed, seconds: float) -> tuple[floa
     return rate, n, build
 
 
-def _measure(name: str, ps: ProductionSet, feed: RowsFeed, seconds: float, clips: bool, ref_seconds: float) -> dict[str, Any]:
+def _measure(
+    name: str, ps: ProductionSet, feed: RowsFeed, seconds: float, clips: bool, ref_seconds: float
+) -> dict[str, Any]:
     system = ProductionSystem(ps)
     engine, n_engine = _engine_rate(ps, feed, "auto", seconds)
     ref, n_ref = _engine_rate(ps, feed, "reference", ref_seconds, warm=0)
@@ -230,8 +232,9 @@ def _measure(name: str, ps: ProductionSet, feed: RowsFeed, seconds: float, clips
     return result
 
 
-def run_benchmarks(workload: str = "all", *, seconds: float = 2.0, clips: bool = True, as_json: bool = False,
-                   out: TextIO = sys.stdout) -> list[dict[str, Any]]:
+def run_benchmarks(
+    workload: str = "all", *, seconds: float = 2.0, clips: bool = True, as_json: bool = False, out: TextIO = sys.stdout
+) -> list[dict[str, Any]]:
     """Run the chosen workloads and print one line (or JSON object) per workload."""
     results = []
     if workload in ("paper", "all"):

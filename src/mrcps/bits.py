@@ -76,4 +76,6 @@ def mask_value(pattern: str) -> tuple[int, int]:
 
 def pattern_matches(pattern: str, messages: Iterable[str]) -> list[str]:
     """Return the messages that match ``pattern``, character by character (reference)."""
-    return [m for m in messages if len(m) == len(pattern) and all(p in ("*", b) for p, b in zip(pattern, m))]
+    return [
+        m for m in messages if len(m) == len(pattern) and all(p in ("*", b) for p, b in zip(pattern, m, strict=True))
+    ]

@@ -18,7 +18,8 @@ from typing import TextIO
 from mrcps import __version__
 from mrcps.analysis.check import check_productions
 from mrcps.analysis.passthrough import expand_rules
-from mrcps.errors import ConfigError, MrcpsError, RuleSyntaxError
+from mrcps.errors import ConfigError, MessageError, MrcpsError, RuleSyntaxError, WidthError
+from mrcps.message_list import encode_messages
 from mrcps.rulefile import format_rules, load_rules
 from mrcps.selection import POLICIES
 from mrcps.system import MATCHERS, ProductionSystem
@@ -50,7 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--feed", metavar="FEED.jsonl", help='external messages: lines {"step": t, "messages": [...]}')
     run.add_argument("--repeat-feed", action="store_true", help="replay the feed from its start when it runs out")
     run.add_argument("--steps", type=_positive, default=1000, metavar="N", help="maximum steps (default 1000)")
-    run.add_argument("--capacity", type=_positive, metavar="M", help="list capacity m (default: file header, else none)")
+    run.add_argument(
+        "--capacity", type=_positive, metavar="M", help="list capacity m (default: file header, else none)"
+    )
     run.add_argument("--policy", choices=POLICIES, help="selection policy when the list overflows")
     run.add_argument("--seed", type=int, metavar="S", help="seed for the strength and random policies")
     run.add_argument("--matcher", choices=MATCHERS, default="auto", help="matching engine (default auto)")
@@ -112,7 +115,11 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
         external_first=not args.internal_first,
         matcher=args.matcher,
     )
-    run = system.run(args.init, world, max_steps=args.steps)
+    try:
+        init = encode_messages(args.init, ps.width)
+    except (MessageError, WidthError) as exc:
+        raise type(exc)(f"--init: {exc}") from None
+    run = system.run(init, world, max_steps=args.steps)
     for record in run:
         if args.quiet:
             continue

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Any, Protocol
 
 import numpy as np
@@ -120,10 +121,10 @@ class HashMatcher:
 
     def __init__(self, compiled: CompiledSet) -> None:
         tables: list[dict[int, list[int]]] = [{} for _ in compiled.masks]
-        for cid, (g, v) in enumerate(zip(compiled.cond_group, compiled.cond_value)):
+        for cid, (g, v) in enumerate(zip(compiled.cond_group, compiled.cond_value, strict=True)):
             tables[g].setdefault(v, []).append(cid)
-        self._groups = list(zip(compiled.masks, tables))
-        self._prods = list(enumerate(zip(compiled.prod_pos, compiled.prod_neg)))
+        self._groups = list(zip(compiled.masks, tables, strict=True))
+        self._prods = list(enumerate(zip(compiled.prod_pos, compiled.prod_neg, strict=True)))
 
     def matched_conditions(self, messages: Sequence[int]) -> set[int]:
         """Ids of the distinct conditions whose pattern some message matches."""
@@ -137,9 +138,7 @@ class HashMatcher:
         """Indices (ascending) of the productions satisfied by ``messages``."""
         matched = self.matched_conditions(messages)
         return [
-            i
-            for i, (pos, neg) in self._prods
-            if all(c in matched for c in pos) and not any(c in matched for c in neg)
+            i for i, (pos, neg) in self._prods if all(c in matched for c in pos) and not any(c in matched for c in neg)
         ]
 
 
@@ -182,7 +181,7 @@ class ArrayMatcher:
             bits_of.append(bits)
             offsets.append(offsets[-1] + (1 << bits))
         # a bitmap per group lets the usual case, a masked message matching no condition, skip the table
-        fbits = min(24, max(9, int(np.ceil(np.log2(32 * max(1, *map(len, by_group)))))))
+        fbits = min(24, max(9, int(np.ceil(np.log2(32 * max([1, *map(len, by_group)]))))))
         filters = np.zeros((len(by_group), (1 << fbits) // 32), dtype=np.uint32)
         table_cid = np.full(offsets[-1], -1, dtype=np.int32)
         table_val = np.zeros((offsets[-1], w), dtype=np.uint64)
@@ -209,7 +208,7 @@ class ArrayMatcher:
         self._max_probe = max_probe
         self._gmask = ints_to_rows(list(compiled.masks), compiled.width)
         flat, neg, ptr = [], [], [0]
-        for pos_ids, neg_ids in zip(compiled.prod_pos, compiled.prod_neg):
+        for pos_ids, neg_ids in zip(compiled.prod_pos, compiled.prod_neg, strict=True):
             flat += [*pos_ids, *neg_ids]
             neg += [False] * len(pos_ids) + [True] * len(neg_ids)
             ptr.append(len(flat))
@@ -230,9 +229,17 @@ class ArrayMatcher:
     def tables(self) -> tuple[Any, ...]:
         """The arrays the compiled kernels take, in their order."""
         return (
-            self._gmask, self._offsets, self._bits, self._table_cid, self._table_val, self._filters, self._fbits,
+            self._gmask,
+            self._offsets,
+            self._bits,
+            self._table_cid,
+            self._table_val,
+            self._filters,
+            self._fbits,
             self._n_cond,
-            self._prod_ptr, self._prod_cond, self._prod_neg,
+            self._prod_ptr,
+            self._prod_cond,
+            self._prod_neg,
         )
 
     def satisfied_mask(self, rows: Rows) -> npt.NDArray[np.bool_]:
@@ -271,7 +278,7 @@ class ArrayMatcher:
         return [int(i) for i in np.flatnonzero(self.satisfied_mask(rows))]
 
 
-def _load_kernels():  # type: ignore[no-untyped-def]
+def _load_kernels() -> ModuleType | None:
     try:
         from mrcps import _kernels
     except ImportError:

@@ -148,7 +148,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool) -> R
         attr_start = cur.pos
         m = cur.match(_ATTR)
         if not m:
-            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cur.text[cur.pos:]!r}")
+            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cur.text[cur.pos :]!r}")
         key, value = m.groups()
         if key in seen:
             raise cur.error(f"{key} given twice", attr_start)
@@ -209,7 +209,9 @@ def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_production
         parsed.externals += (bits,)
 
 
-def parse_raw(text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False) -> tuple[list[RawProduction], _Parsed]:
+def parse_raw(
+    text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False
+) -> tuple[list[RawProduction], _Parsed]:
     """Parse rule text into raw productions and header values, without building a set.
 
     Raises:
@@ -262,7 +264,9 @@ def load_rules(path: str | Path) -> ProductionSet:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror if isinstance(exc, OSError) else exc}", path=path) from None
+        raise RuleSyntaxError(
+            f"cannot read rule file: {exc.strerror if isinstance(exc, OSError) else exc}", path=path
+        ) from None
     return parse_rules(text, path=path)
 
 

@@ -233,23 +233,26 @@ class ProductionSystem:
         return self._build(ext, sat)
 
     def _build(self, ext: Any, sat: Any) -> StepRecord:
+        """Make the new list from ``ext`` and the satisfied productions ``sat`` (``None`` at reset)."""
         backend = self._backend
-        state = backend.fast_union(sat, ext, self.capacity) if sat is not None else None
         dropped: list[int] = []
         drew = False
-        if sat is None and (self.capacity is None or len(set(_as_ints(ext))) <= self.capacity):
-            state = backend.from_ints(ext)
-        if state is None:
+        state: Any
+        if sat is None:
+            fits = self.capacity is None or len(set(_as_ints(ext))) <= self.capacity
+            state = backend.from_ints(ext) if fits else None
+        else:
+            state = backend.fast_union(sat, ext, self.capacity)
+        if state is None:  # over capacity: the selection policy decides
             state, dropped, drew = self._select(ext, backend.sat_indices(sat) if sat is not None else [])
         self._state = state
-        labels = self._labels
         return StepRecord(
             self.step_index,
             self.width,
             len(state),
             lambda: backend.to_ints(state),
             (lambda: backend.sat_indices(sat)) if sat is not None else (lambda: ()),
-            labels,
+            self._labels,
             dropped,
             lambda: _as_ints(ext),
             drew,

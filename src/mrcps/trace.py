@@ -35,7 +35,18 @@ class StepRecord:
         drew_random: whether capacity selection drew random numbers for this list.
     """
 
-    __slots__ = ("__dict__", "_dropped", "_external", "_fired", "_labels", "_values", "_width", "count", "drew_random", "step")
+    __slots__ = (
+        "__dict__",
+        "_dropped",
+        "_external",
+        "_fired",
+        "_labels",
+        "_values",
+        "_width",
+        "count",
+        "drew_random",
+        "step",
+    )
 
     def __init__(
         self,

@@ -42,14 +42,14 @@ def expand_passthrough(
         raise RuleSyntaxError(f"pass-through needs a plain condition; {condition!r} is negated")
     if len(condition) != len(action):
         raise RuleSyntaxError(f"condition {condition!r} and action {action!r} differ in width")
-    action = "".join(c if a == "*" and c != "*" else a for c, a in zip(condition, action))
-    free = [i for i, (c, a) in enumerate(zip(condition, action)) if a == "*"]
+    action = "".join(c if a == "*" and c != "*" else a for c, a in zip(condition, action, strict=True))
+    free = [i for i, (c, a) in enumerate(zip(condition, action, strict=True)) if a == "*"]
     if not free:
         return [Production.of([condition], action, label=label, priority=priority, strength=strength)]
     out = []
     for bits in product("01", repeat=len(free)):
         cond, act = list(condition), list(action)
-        for i, b in zip(free, bits):
+        for i, b in zip(free, bits, strict=True):
             cond[i] = act[i] = b
         name = f"{label}.{''.join(bits)}" if label else ""
         out.append(Production.of(["".join(cond)], "".join(act), label=name, priority=priority, strength=strength))
@@ -67,16 +67,18 @@ def expand_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
         if "*" not in raw.action:
-            prods.append(Production.of(raw.conditions, raw.action, label=label, priority=raw.priority,
-                                       strength=raw.strength))
+            prods.append(
+                Production.of(raw.conditions, raw.action, label=label, priority=raw.priority, strength=raw.strength)
+            )
             continue
         if len(raw.conditions) != 1:
             raise RuleSyntaxError(
                 "pass-through can only be used with a single condition (paper, section II)", path=path, line=raw.line
             )
         try:
-            prods += expand_passthrough(raw.conditions[0], raw.action, label=label, priority=raw.priority,
-                                        strength=raw.strength)
+            prods += expand_passthrough(
+                raw.conditions[0], raw.action, label=label, priority=raw.priority, strength=raw.strength
+            )
         except RuleSyntaxError as exc:
             raise RuleSyntaxError(exc.reason, path=path, line=raw.line) from None
     width = parsed.width if parsed.width is not None else 1

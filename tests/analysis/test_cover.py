@@ -1,0 +1,93 @@
+"""covers(): SAT-based decision of whether conditions cover {0,1}^n."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mrcps import Condition, ConfigError, WidthError, covers
+
+
+def brute_force(patterns: list[str], n: int) -> bool:
+    return all(
+        any(all(p in ("*", b) for p, b in zip(pat, "".join(bits), strict=True)) for pat in patterns)
+        for bits in itertools.product("01", repeat=n)
+    )
+
+
+@given(
+    st.integers(1, 8).flatmap(
+        lambda n: st.tuples(st.just(n), st.lists(st.text("01**", min_size=n, max_size=n), max_size=12))
+    )
+)
+def test_covers_agrees_with_brute_force(case) -> None:  # type: ignore[no-untyped-def]
+    n, patterns = case
+    result = covers(patterns, n)
+    assert result.covered == brute_force(patterns, n)
+    if not result.covered:
+        w = result.witness
+        assert w is not None and len(w) == n
+        assert not any(Condition(p).matches(w) for p in patterns)
+
+
+def test_papers_covers() -> None:
+    assert covers(["*****"], 5)  # the universal condition is the smallest cover
+    full = ["".join(b) for b in itertools.product("01", repeat=4)]
+    assert covers(full, 4)  # the largest: all 2^n strings
+    assert not covers(full[:-1], 4) and covers(full[:-1], 4).witness == "1111"
+    assert not covers([], 3).covered
+
+
+def test_bad_patterns_are_refused() -> None:
+    with pytest.raises(WidthError):
+        covers(["01"], 3)
+    with pytest.raises(ConfigError, match="negated"):
+        covers([Condition("01", negated=True)], 2)
+
+
+def fleet_shaped_conditions(count: int, n: int = 64, seed: int = 0) -> list[str]:
+    """Tag-prefixed conditions with few care masks, like the fleet workload's."""
+    rng = np.random.default_rng(seed)
+    shapes = [rng.choice(np.arange(10, n), size=int(rng.integers(6, 14)), replace=False) for _ in range(16)]
+    out = []
+    for i in range(count):
+        chars = ["*"] * n
+        tag = int(rng.integers(256))
+        for b in range(8):
+            chars[b] = "01"[(tag >> (7 - b)) & 1]
+        chars[8], chars[9] = "0", "01"[int(rng.integers(2))]
+        for c in shapes[i % 16]:
+            chars[int(c)] = "01"[int(rng.integers(2))]
+        out.append("".join(chars))
+    return out
+
+
+def test_practical_size_n64_with_10000_conditions() -> None:
+    conds = fleet_shaped_conditions(10_000)
+    result = covers(conds, 64)
+    assert not result.covered and result.witness is not None
+    assert not any(Condition(c).matches(result.witness) for c in conds)
+    # adding the witness's complement region makes progress: the witness is now covered
+    assert covers([*conds, "*" * 64], 64).covered
+
+
+def test_practical_size_covered_instance() -> None:
+    """10,000 tag-prefixed conditions that do cover {0,1}^64: the solver must prove it (UNSAT)."""
+    rng = np.random.default_rng(1)
+    conds = []
+    for prefix in range(1024):  # every 8-bit tag and 2-bit segment
+        head = format(prefix, "010b")
+        care = sorted(int(c) for c in rng.choice(np.arange(10, 64), size=3, replace=False))
+        for low in range(8):  # a complete split on three payload bits
+            chars = list(head + "*" * 54)
+            for j, c in enumerate(care):
+                chars[c] = "01"[(low >> (2 - j)) & 1]
+            conds.append("".join(chars))
+    conds += fleet_shaped_conditions(10_000 - len(conds), seed=2)
+    assert len(conds) == 10_000
+    assert covers(conds, 64).covered
+    assert not covers(conds[1:], 64).covered  # without one piece of the split, a hole appears

@@ -1,0 +1,131 @@
+"""The mrcps command line: outputs, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import CLYDE, ROOT
+
+from mrcps.cli import main
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_run_clyde_json_matches_the_paper(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, "run", str(CLYDE), "--init", "00011", "--json")
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert code == 0 and err == ""
+    assert lines[0] == {"step": 0, "messages": ["00011"], "fired": [], "dropped": [], "external": ["00011"]}
+    assert lines[1]["messages"] == ["10000"] and lines[1]["fired"] == ["halt_far_elephant"]
+    assert lines[2]["messages"] == ["10001"] and lines[2]["fired"] == ["turn_after_halt"]
+    assert lines[3]["messages"] == []
+    assert lines[-1] == {"end": "halt", "step": 3, "period": None, "cycle_start": None}
+
+
+def test_run_table_and_quiet(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, _ = run_cli(capsys, "run", str(CLYDE), "--init", "00011")
+    assert code == 0 and "step     1  list: 10000  fired: halt_far_elephant" in out
+    assert out.splitlines()[-1] == "end: halt at step 3"
+    code, out, _ = run_cli(capsys, "run", str(CLYDE), "--init", "00011", "--json", "--quiet")
+    assert [json.loads(x) for x in out.splitlines()] == [
+        {"end": "halt", "step": 3, "period": None, "cycle_start": None}
+    ]
+
+
+def test_run_with_feed_repeat_capacity_and_policy(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    feed = tmp_path / "f.jsonl"
+    feed.write_text('{"step": 0, "messages": ["00111"]}\n{"step": 1, "messages": ["00011", "00101"]}\n')
+    code, out, _ = run_cli(capsys, "run", str(CLYDE), "--feed", str(feed), "--repeat-feed", "--steps", "5", "--json")
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert code == 0 and len(lines) == 7 and lines[-1]["end"] == "max_steps" and lines[-1]["step"] == 5
+    assert lines[2]["external"] == ["00111"]  # step 2 replays step 0
+    code, out, _ = run_cli(capsys, "run", str(CLYDE), "--feed", str(feed), "--capacity", "1", "--json", "--steps", "2")
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert lines[1]["messages"] == ["00011"] and lines[1]["dropped"] == ["00101", "10100"]
+    code, out, _ = run_cli(
+        capsys,
+        "run",
+        str(CLYDE),
+        "--feed",
+        str(feed),
+        "--capacity",
+        "1",
+        "--policy",
+        "random",
+        "--seed",
+        "4",
+        "--steps",
+        "2",
+        "--json",
+        "--internal-first",
+    )
+    assert code == 0 and len(json.loads(out.splitlines()[1])["messages"]) == 1
+
+
+def test_run_cycle_end_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    prog = tmp_path / "c.prs"
+    prog.write_text("00 / 01\n01 / 10\n10 / 00\n")
+    code, out, _ = run_cli(capsys, "run", str(prog), "--init", "00", "--json", "--quiet")
+    assert code == 0
+    assert json.loads(out) == {"end": "cycle", "step": 3, "period": 3, "cycle_start": 0}
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["run", "missing.prs"], "cannot read rule file"),
+        (["run", str(CLYDE), "--init", "0001"], "--init"),
+        (["run", str(CLYDE), "--init", "00x11"], "not a bit string"),
+        (["run", str(CLYDE), "--repeat-feed"], "--repeat-feed needs --feed"),
+        (["run", str(CLYDE), "--capacity", "0"], "capacity"),
+        (["run", str(CLYDE), "--feed", "nope.jsonl"], "cannot read feed"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(capsys, args: list[str], fragment: str) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, *args)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("mrcps: error: ") and fragment in err
+
+
+def test_syntax_error_as_a_real_process(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    prog = tmp_path / "bad.prs"
+    prog.write_text("ok: 00011 / 10000\n0011* / 1*100\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "mrcps.cli", "run", str(prog)], capture_output=True, text=True, cwd=ROOT, check=False
+    )
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.strip().startswith(f"mrcps: error: {prog}:2:10: '*' (pass-through)")
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_usage_errors_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
+    for args in (["run", str(CLYDE), "--steps", "-3"], ["run", str(CLYDE), "--policy", "loud"], ["frobnicate"]):
+        with pytest.raises(SystemExit) as info:
+            main(args)
+        assert info.value.code == 2
+    capsys.readouterr()
+
+
+def test_check_fmt_expand(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, _ = run_cli(capsys, "check", str(CLYDE))
+    assert code == 0 and "not covered" in out and "7 productions, width 5: ok" in out
+    code, out, _ = run_cli(capsys, "check", str(CLYDE), "--json")
+    report = json.loads(out)
+    assert report["ok"] and report["covers"] is False and len(report["uncovered_witness"]) == 5
+    dup = tmp_path / "dup.prs"
+    dup.write_text("a: 1* / 01\nb: 1* / 01\nc: 00 / 11\n")
+    code, out, _ = run_cli(capsys, "check", str(dup), "--external", "1*")
+    assert code == 1 and "duplicate productions: a, b" in out and "never fires: c" in out
+    code, out, _ = run_cli(capsys, "fmt", str(CLYDE))
+    assert code == 0 and out.splitlines()[:2] == ["width 5", "external 00***"]
+    pt = tmp_path / "pt.prs"
+    pt.write_text("x: 01*11 / 11*10\n")
+    code, out, _ = run_cli(capsys, "expand", str(pt))
+    assert out == "width 5\nx.0: 01011 / 11010\nx.1: 01111 / 11110\n"

@@ -1,0 +1,107 @@
+"""Rule files: grammar, errors with path/line/column, canonical printing."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import CLYDE, systems
+from hypothesis import given
+
+from mrcps import RuleSyntaxError, format_rules, load_rules, parse_rules
+
+
+def test_clyde_example_is_the_papers_seven_productions() -> None:
+    ps = load_rules(CLYDE)
+    assert [str(p) for p in ps] == [
+        "00*0* / 10001",
+        "00011 / 10000",
+        "10000 / 10001",
+        "00010 / 10010",
+        "10010 / 10011",
+        "0011* / 10100",
+        "10100 / 10011",
+    ]
+    assert ps.width == 5 and ps.externals == ("00***",)
+
+
+def test_grammar_features() -> None:
+    text = """
+    # comment line
+    width 6
+    capacity 4
+    policy strength
+    external 00_****
+    chase: 00_11**, ~10_0000 / 10_0100 priority=2 strength=0.25   # trailing comment
+    01**** / 010000
+    """
+    ps = parse_rules(text)
+    assert (ps.width, ps.capacity, ps.policy, ps.externals) == (6, 4, "strength", ("00****",))
+    first, second = ps
+    assert first.label == "chase" and [str(c) for c in first.conditions] == ["0011**", "~100000"]
+    assert (first.action, first.priority, first.strength) == ("100100", 2, 0.25)
+    assert second.label == "p2"
+
+
+def test_labels_that_look_like_headers_are_labels() -> None:
+    ps = parse_rules("width: 1 / 0\n")
+    assert ps[0].label == "width"
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "fragment"),
+    [
+        ("00011 / 1000\n", 1, 9, "has 4 bits, expected 5"),
+        ("00011 / 10000\n0001 / 10000\n", 2, 1, "has 4 bits, expected 5"),
+        ("0x011 / 10000\n", 1, 2, "expected ',' or '/'"),
+        ("00011 10000\n", 1, 7, "expected ',' or '/'"),
+        ("00011 /\n", 1, 8, "expected an action"),
+        ("0011* / 1*100\n", 1, 10, "pass-through"),
+        ("1 / 0 priority=high\n", 1, 16, "priority must be an integer"),
+        ("1 / 0 strength=-1\n", 1, 16, "finite number >= 0"),
+        ("1 / 0 strength=nan\n", 1, 16, "finite number >= 0"),
+        ("1 / 0 colour=red\n", 1, 7, "unknown attribute"),
+        ("1 / 0 priority=1 priority=2\n", 1, 18, "given twice"),
+        ("a: 1 / 0\na: 0 / 1\n", 2, 1, "already used on line 1"),
+        ("1 / 0\nwidth 1\n", 2, 1, "before the first production"),
+        ("width five\n", 1, 7, "positive integer"),
+        ("width 5 6\n", 1, 9, "one value"),
+        ("capacity 0\n1 / 0\n", 1, 10, "positive integer"),
+        ("policy loud\n", 1, 8, "policy must be one of"),
+        ("width 3\nexternal 0*\n", 2, 10, "has 2 bits, expected 3"),
+        ("# nothing\n", 1, 1, "no productions and no 'width' header"),
+        ("~ / 1\n", 1, 3, "expected a condition"),
+        ("__ / 1\n", 1, 1, "only '_' separators"),
+    ],
+)
+def test_errors_name_line_column_and_expectation(text: str, line: int, column: int, fragment: str) -> None:
+    with pytest.raises(RuleSyntaxError) as info:
+        parse_rules(text, path="prog.prs")
+    err = info.value
+    assert (err.path, err.line, err.column) == ("prog.prs", line, column), str(err)
+    assert fragment in err.reason
+    assert str(err).startswith(f"prog.prs:{line}:{column}: ")
+
+
+def test_passthrough_error_gives_the_papers_reason_and_the_transform() -> None:
+    with pytest.raises(RuleSyntaxError) as info:
+        parse_rules("01*11 / 11*10\n")
+    assert "single-action" in info.value.reason and "expand_passthrough" in info.value.reason
+
+
+def test_unreadable_file_is_a_rule_syntax_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(RuleSyntaxError, match="cannot read"):
+        load_rules(tmp_path / "missing.prs")
+    bad = tmp_path / "bin.prs"
+    bad.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(RuleSyntaxError, match="cannot read"):
+        load_rules(bad)
+
+
+@given(systems())
+def test_parse_of_print_is_identity(case) -> None:  # type: ignore[no-untyped-def]
+    ps, _ = case
+    assert parse_rules(format_rules(ps)) == ps
+
+
+def test_print_is_canonical() -> None:
+    ps = parse_rules("capacity 3\nx: 0_1, ~1* / 11 priority=-2 strength=0.5\n")
+    assert format_rules(ps) == "width 2\ncapacity 3\nx: 01, ~1* / 11 priority=-2 strength=0.5\n"
