@@ -132,6 +132,39 @@ def fleet_workload(
     return FleetWorkload(ps, postings)
 
 
+def fleet_shaped_patterns(count: int, n: int = 64, seed: int = 0) -> list[str]:
+    """Tag-prefixed patterns with 16 care shapes, like the fleet workload's conditions, at width ``n``."""
+    rng = np.random.default_rng(seed)
+    shapes = [rng.choice(np.arange(10, n), size=int(rng.integers(6, 14)), replace=False) for _ in range(16)]
+    out = []
+    for i in range(count):
+        chars = ["*"] * n
+        tag = int(rng.integers(256))
+        for b in range(8):
+            chars[b] = "01"[(tag >> (7 - b)) & 1]
+        chars[8], chars[9] = "0", "01"[int(rng.integers(2))]
+        for c in shapes[i % 16]:
+            chars[int(c)] = "01"[int(rng.integers(2))]
+        out.append("".join(chars))
+    return out
+
+
+def cover_benchmark(count: int = 10_000, n: int = 64) -> dict[str, Any]:
+    """Seconds that :func:`mrcps.covers` takes on ``count`` fleet-shaped patterns of width ``n``."""
+    from mrcps.analysis.cover import covers
+
+    patterns = fleet_shaped_patterns(count, n)
+    start = time.perf_counter()
+    result = covers(patterns, n)
+    return {
+        "workload": "cover",
+        "patterns": count,
+        "width": n,
+        "covered": result.covered,
+        "seconds": round(time.perf_counter() - start, 3),
+    }
+
+
 def _rate(step: Callable[[], object], seconds: float, min_steps: int = 3) -> tuple[float, int]:
     """Steps per second of ``step`` over at least ``seconds`` (and ``min_steps`` calls)."""
     n, start = 0, time.perf_counter()
@@ -152,29 +185,40 @@ def _engine_rate(ps: ProductionSet, feed: RowsFeed, matcher: str, seconds: float
 
 
 class ClipsRunner:
-    """The same production set as CLIPS defrules over ordered facts ``(m b1 … bn)``."""
+    """The same production set as CLIPS defrules over ordered facts ``(m b1 … bn)``.
+
+    A step resets the fact base, asserts the list as facts, and runs; each activated
+    rule calls back ``post`` with its action, so the new list is the set of posted actions.
+    """
 
     def __init__(self, ps: ProductionSet) -> None:
         import clips
 
         self.env = clips.Environment()
         self.width = ps.width
+        self._posted: set[str] = set()
+        posted = self._posted
+
+        def post(action: object) -> None:
+            posted.add(str(action)[1:])
+
+        self.env.define_function(post, "post")
         for i, p in enumerate(ps):
             lhs = []
             for c in p.conditions:
                 fact = "(m " + " ".join("?" if ch == "*" else ch for ch in c.pattern) + ")"
                 lhs.append(f"(not {fact})" if c.negated else fact)
-            self.env.build(f"(defrule r{i} {' '.join(lhs)} => (assert (out b{p.action})))")
+            self.env.build(f"(defrule r{i} {' '.join(lhs)} => (post b{p.action}))")
 
     def step(self, messages: list[str]) -> list[str]:
         """Assert the list, fire every satisfied rule once, return the posted actions."""
         env = self.env
+        self._posted.clear()
         env.reset()
         if messages:
             env.load_facts(" ".join("(m " + " ".join(m) + ")" for m in messages))
         env.run()
-        out = {str(f[0])[1:] for f in env.facts() if f.template.name == "out"}
-        return sorted(out)
+        return sorted(self._posted)
 
 
 def _clips_rate(ps: ProductionSet, feed: RowsFeed, seconds: float) -> tuple[float, int, float] | None:
@@ -240,6 +284,9 @@ def run_benchmarks(
     if workload in ("paper", "all"):
         ps, feed = paper_workload()
         results.append(_measure("paper", ps, feed, seconds, clips, seconds))
+        _emit(results[-1], as_json, out)
+    if workload in ("cover", "all"):
+        results.append(cover_benchmark())
         _emit(results[-1], as_json, out)
     if workload in ("fleet", "all"):
         print("building the fleet workload ...", file=sys.stderr)

@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mrcps import Condition, ConfigError, WidthError, covers
+from mrcps.bench import fleet_shaped_patterns
 
 
 def brute_force(patterns: list[str], n: int) -> bool:
@@ -49,25 +50,8 @@ def test_bad_patterns_are_refused() -> None:
         covers([Condition("01", negated=True)], 2)
 
 
-def fleet_shaped_conditions(count: int, n: int = 64, seed: int = 0) -> list[str]:
-    """Tag-prefixed conditions with few care masks, like the fleet workload's."""
-    rng = np.random.default_rng(seed)
-    shapes = [rng.choice(np.arange(10, n), size=int(rng.integers(6, 14)), replace=False) for _ in range(16)]
-    out = []
-    for i in range(count):
-        chars = ["*"] * n
-        tag = int(rng.integers(256))
-        for b in range(8):
-            chars[b] = "01"[(tag >> (7 - b)) & 1]
-        chars[8], chars[9] = "0", "01"[int(rng.integers(2))]
-        for c in shapes[i % 16]:
-            chars[int(c)] = "01"[int(rng.integers(2))]
-        out.append("".join(chars))
-    return out
-
-
 def test_practical_size_n64_with_10000_conditions() -> None:
-    conds = fleet_shaped_conditions(10_000)
+    conds = fleet_shaped_patterns(10_000)
     result = covers(conds, 64)
     assert not result.covered and result.witness is not None
     assert not any(Condition(c).matches(result.witness) for c in conds)
@@ -87,7 +71,7 @@ def test_practical_size_covered_instance() -> None:
             for j, c in enumerate(care):
                 chars[c] = "01"[(low >> (2 - j)) & 1]
             conds.append("".join(chars))
-    conds += fleet_shaped_conditions(10_000 - len(conds), seed=2)
+    conds += fleet_shaped_patterns(10_000 - len(conds), seed=2)
     assert len(conds) == 10_000
     assert covers(conds, 64).covered
     assert not covers(conds[1:], 64).covered  # without one piece of the split, a hole appears
