@@ -263,6 +263,9 @@ class ArrayMatcher:
             for j in range(self.words):
                 h64 = (h64 ^ masked[:, j]) * np.uint64(_HK)
             h = (h64 >> np.uint64(32)).astype(np.uint32)
+            f = h >> np.uint32(32 - self._fbits)
+            keep = ((self._filters[g][f >> np.uint32(5)] >> (f & np.uint32(31))) & np.uint32(1)).astype(np.bool_)
+            h, masked = h[keep], masked[keep]
             bits, base = int(self._bits[g]), int(self._offsets[g])
             slot = (h & np.uint32((1 << bits) - 1)).astype(np.int64)
             for probe in range(self._max_probe[g] + 1):
