@@ -33,16 +33,13 @@ from mrcps.trace import StepRecord
 
 __all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks"]
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-CLYDE = """width 5
-ignore_humans_and_ducks: 00*0* / 10001
-halt_far_elephant: 00011 / 10000
-turn_after_halt: 10000 / 10001
-turn_close_elephant: 00010 / 10010
-flee_close_elephant: 10010 / 10011
-align_on_rats: 0011* / 10100
-chase_rats: 10100 / 10011
-"""
+def example_path(name: str) -> Path:
+    """Path of a shipped example: inside the installed package, or in the source tree's ``examples/``."""
+    here = Path(__file__).resolve().parent
+    for base in (here / "examples", here.parents[1] / "examples"):
+        if (base / name).exists():
+            return base / name
+    raise FileNotFoundError(f"example {name!r} is not installed")
 
 
 class RowsFeed:
@@ -65,10 +62,7 @@ class RowsFeed:
 
 def paper_workload(seed: int = 0, steps: int = 1024) -> tuple[ProductionSet, RowsFeed]:
     """The Clyde program and a repeating feed of one random camera message (``00***``) per step."""
-    from mrcps.rulefile import parse_rules
-
-    path = EXAMPLES / "clyde.prs"
-    ps = load_rules(path) if path.exists() else parse_rules(CLYDE)
+    ps = load_rules(example_path("clyde.prs"))
     rng = np.random.default_rng(seed)
     return ps, RowsFeed([[int(v)] for v in rng.integers(0, 8, size=steps)])
 
@@ -229,7 +223,6 @@ def _clips_rate(ps: ProductionSet, feed: RowsFeed, seconds: float) -> tuple[floa
     t0 = time.perf_counter()
     runner = ClipsRunner(ps)
     build = time.perf_counter() - t0
-    system = ProductionSystem(ps)
     state: dict[str, Any] = {"t": 0, "list": []}
 
     def one() -> None:
@@ -239,7 +232,6 @@ def _clips_rate(ps: ProductionSet, feed: RowsFeed, seconds: float) -> tuple[floa
         state["list"] = sorted(set(runner.step(state["list"])) | set(ext))
         state["t"] = t + 1
 
-    del system
     rate, n = _rate(one, seconds, min_steps=2)
     return rate, n, build
 
