@@ -33,6 +33,7 @@ from mrcps.trace import StepRecord
 
 __all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks"]
 
+
 def example_path(name: str) -> Path:
     """Path of a shipped example: inside the installed package, or in the source tree's ``examples/``."""
     here = Path(__file__).resolve().parent

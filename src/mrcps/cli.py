@@ -12,15 +12,14 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TextIO
 
 from mrcps import __version__
 from mrcps.analysis.check import check_productions
 from mrcps.analysis.passthrough import expand_rules
-from mrcps.errors import ConfigError, MessageError, MrcpsError, RuleSyntaxError, WidthError
+from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
 from mrcps.message_list import encode_messages
-from mrcps.rulefile import format_rules, load_rules
+from mrcps.rulefile import format_rules, load_rules, read_rule_text
 from mrcps.selection import POLICIES
 from mrcps.system import MATCHERS, ProductionSystem
 from mrcps.trace import EndRecord, StepRecord
@@ -153,11 +152,7 @@ def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _cmd_expand(args: argparse.Namespace, out: TextIO) -> int:
-    try:
-        text = Path(args.program).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror}", path=args.program) from None
-    out.write(format_rules(expand_rules(text, path=args.program)))
+    out.write(format_rules(expand_rules(read_rule_text(args.program), path=args.program)))
     return 0
 
 

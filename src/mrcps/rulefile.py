@@ -34,7 +34,15 @@ from pathlib import Path
 from mrcps.errors import RuleSyntaxError
 from mrcps.production import Condition, Production, ProductionSet
 
-__all__ = ["PASSTHROUGH_REASON", "RawProduction", "format_rules", "load_rules", "parse_raw", "parse_rules"]
+__all__ = [
+    "PASSTHROUGH_REASON",
+    "RawProduction",
+    "format_rules",
+    "load_rules",
+    "parse_raw",
+    "parse_rules",
+    "read_rule_text",
+]
 
 POLICIES = ("priority", "strength", "random")
 
@@ -49,6 +57,8 @@ _LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
 _TERNARY = re.compile(r"[01*_]+")
 _ATTR = re.compile(r"([A-Za-z_]+)=(\S*)")
 _SPACE = re.compile(r"\s*")
+#: an absolute reference in a robot-relative program (see mrcps.mrc.program)
+_REF = re.compile(r"@(?:global|(?:\d+|\*|self)(?:\.posted|>(?:\d+|\*|self))):([01*_]+)")
 
 
 @dataclass(frozen=True)
@@ -117,7 +127,35 @@ class _Line:
         return bits, start
 
 
-def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool) -> RawProduction:
+def _token(cur: _Line, parsed: _Parsed, what: str, refs: bool, passthrough: bool = True) -> tuple[str, int]:
+    """A condition or action: a ternary string, or with ``refs`` an ``@…:bits`` reference.
+
+    ``passthrough=False`` refuses ``*`` (an action).
+    """
+    if refs and cur.peek() == "@":
+        start = cur.pos
+        m = _REF.match(cur.text, cur.pos)
+        if not m:
+            raise cur.error(
+                f"expected a reference @global:BITS, @J.posted:BITS or @J>K:BITS as {what} "
+                "(J, K a robot index, * or self)"
+            )
+        cur.pos = m.end()
+        bits = m.group(1).replace("_", "")
+        head = m.group()[: m.start(1) - m.start()]
+        if not passthrough and "*" in m.group():
+            raise cur.error("an action must be one message: no '*' in a reference's robot or bits", start)
+        if ">" not in head:  # addressed content is measured against the system at compile time
+            _check_width(cur, parsed, "00" + bits, m.start(1), what.split()[-1] + " payload (2 segment bits +)")
+        return head + bits, start
+    bits, start = cur.ternary(what)
+    if not passthrough and "*" in bits:
+        raise cur.error(PASSTHROUGH_REASON, cur.text.index("*", start))
+    _check_width(cur, parsed, bits, start, what.split()[-1])
+    return bits, start
+
+
+def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs: bool = False) -> RawProduction:
     label = ""
     m = cur.match(_LABEL)
     if m:
@@ -127,8 +165,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool) -> R
         negated = cur.peek() == "~"
         if negated:
             cur.pos += 1
-        bits, start = cur.ternary("a condition")
-        _check_width(cur, parsed, bits, start, "condition")
+        bits, _ = _token(cur, parsed, "a condition", refs)
         conditions.append(("~" if negated else "") + bits)
         sep = cur.peek()
         if sep == ",":
@@ -138,10 +175,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool) -> R
             cur.pos += 1
             break
         raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
-    action, start = cur.ternary("an action")
-    if "*" in action and not allow_passthrough:
-        raise cur.error(PASSTHROUGH_REASON, start + action.index("*"))
-    _check_width(cur, parsed, action, start, "action")
+    action, _ = _token(cur, parsed, "an action", refs, passthrough=allow_passthrough)
     priority, strength = 0, 1.0
     seen: set[str] = set()
     while cur.peek():
@@ -210,9 +244,12 @@ def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_production
 
 
 def parse_raw(
-    text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False
+    text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False, refs: bool = False
 ) -> tuple[list[RawProduction], _Parsed]:
     """Parse rule text into raw productions and header values, without building a set.
+
+    With ``refs``, conditions and actions may also be absolute references (``@global:bits``,
+    ``@J.posted:bits``, ``@J>K:bits``), as robot-relative programs allow.
 
     Raises:
         RuleSyntaxError: on the first malformed line.
@@ -229,7 +266,7 @@ def parse_raw(
             _parse_header(cur, parsed, m, bool(raws))
             continue
         cur.pos = 0
-        raws.append(_parse_production(cur, parsed, allow_passthrough))
+        raws.append(_parse_production(cur, parsed, allow_passthrough, refs))
     return raws, parsed
 
 
@@ -255,19 +292,27 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
 
 
+def read_rule_text(path: str | Path) -> str:
+    """The text of a rule file.
+
+    Raises:
+        RuleSyntaxError: when it cannot be read or is not UTF-8.
+    """
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror}", path=path) from None
+    except UnicodeDecodeError as exc:
+        raise RuleSyntaxError(f"cannot read rule file: not UTF-8 ({exc.reason})", path=path) from None
+
+
 def load_rules(path: str | Path) -> ProductionSet:
     """Read and parse a ``.prs`` file.
 
     Raises:
         RuleSyntaxError: when the file is malformed or cannot be read.
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RuleSyntaxError(
-            f"cannot read rule file: {exc.strerror if isinstance(exc, OSError) else exc}", path=path
-        ) from None
-    return parse_rules(text, path=path)
+    return parse_rules(read_rule_text(path), path=path)
 
 
 def format_production(p: Production) -> str:

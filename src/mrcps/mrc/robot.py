@@ -1,0 +1,178 @@
+"""The robot state model under the paper's assumptions (§III, after Table 1).
+
+1. The camera is the vision vector; the arm grasps objects centred by it; locomotion
+   follows the motion vector.
+2. The motion vector must be coupled with the vision vector before MOVE or FAST; while
+   coupled, turning the vision vector (LEFT, RIGHT, TURN, ALIGN) turns the course too.
+3. UNCOUPLE only after HALT; SCAN only when halted.
+4. GRASP only an object aligned in the vision vector and within reach; EXECUTE n only
+   for n ≤ N.
+
+MOVE and FAST set the robot moving until HALT. A command that breaks a rule is
+refused with a reason and leaves the robot exactly as it was.
+
+What the robot can sense comes from :class:`Surroundings` (the simulated world, later);
+:class:`Nothing` sees nothing.
+
+Example:
+    >>> robot = Robot()
+    >>> robot.apply(RobotCommand(Command.FAST)).applied
+    True
+    >>> robot.apply(RobotCommand(Command.UNCOUPLE)).reason
+    'UNCOUPLE only after HALT: the robot is moving'
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+from mrcps.mrc.commands import EXPERT_COMMANDS, Command, RobotCommand
+
+__all__ = ["Nothing", "Outcome", "Robot", "RobotState", "Surroundings"]
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """A robot's state.
+
+    Attributes:
+        heading: vision vector direction, degrees in [0, 360), counter-clockwise.
+        course: motion vector direction, degrees.
+        coupled: whether the motion vector follows the vision vector.
+        motion: ``None`` (halted), ``"move"`` or ``"fast"``.
+        holding: what the arm holds, or ``None``.
+        executed: the last subroutine run by EXECUTE, or ``None``.
+    """
+
+    heading: float = 0.0
+    course: float = 0.0
+    coupled: bool = True
+    motion: str | None = None
+    holding: object | None = None
+    executed: int | None = None
+
+    @property
+    def halted(self) -> bool:
+        """Not moving."""
+        return self.motion is None
+
+
+class Surroundings(Protocol):
+    """What a robot can sense: supplied by the world it lives in."""
+
+    def nearest_in_cone(self, robot: int, state: RobotState) -> float | None:
+        """Bearing (degrees) of the nearest object in robot ``robot``'s vision cone, or ``None``."""
+        ...
+
+    def graspable(self, robot: int, state: RobotState) -> object | None:
+        """The object aligned in the vision vector and within reach, or ``None``."""
+        ...
+
+
+class Nothing:
+    """Surroundings with no objects at all."""
+
+    def nearest_in_cone(self, robot: int, state: RobotState) -> float | None:
+        """Nothing is in view."""
+        return None
+
+    def graspable(self, robot: int, state: RobotState) -> object | None:
+        """Nothing is in reach."""
+        return None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The result of one command: applied, or refused with a reason."""
+
+    command: RobotCommand
+    applied: bool
+    reason: str | None = None
+
+    def to_json(self) -> dict[str, object]:
+        """``{"command": …, "applied": …, "reason": …}``."""
+        return {"command": str(self.command), "applied": self.applied, "reason": self.reason}
+
+
+def _turn(state: RobotState, heading: float) -> RobotState:
+    heading %= 360.0
+    return replace(state, heading=heading, course=heading if state.coupled else state.course)
+
+
+class Robot:
+    """One robot: its state, its arm's subroutine count N and its rotation step ε.
+
+    Args:
+        index: the robot's index (passed to the surroundings).
+        subroutines: N, the number of EXECUTE subroutines.
+        epsilon: ε, the LEFT/RIGHT rotation in degrees.
+        state: the initial state (coupled and halted by default).
+    """
+
+    def __init__(
+        self, index: int = 1, *, subroutines: int = 0, epsilon: float = 15.0, state: RobotState | None = None
+    ) -> None:
+        self.index = index
+        self.subroutines = subroutines
+        self.epsilon = epsilon
+        self.state = state or RobotState()
+
+    def check(self, command: RobotCommand, surroundings: Surroundings | None = None) -> str | None:
+        """Why ``command`` would be refused now, or ``None`` if it is legal."""
+        s, kind = self.state, command.kind
+        env = surroundings or Nothing()
+        if kind in EXPERT_COMMANDS:
+            return f"{kind.value} is an expert command; the production system never issues it"
+        if kind in (Command.MOVE, Command.FAST) and not s.coupled:
+            return f"{kind.value} needs the motion vector coupled with the vision vector"
+        if kind is Command.UNCOUPLE and not s.halted:
+            return "UNCOUPLE only after HALT: the robot is moving"
+        if kind is Command.SCAN and not s.halted:
+            return "SCAN only when halted: the robot is moving"
+        if kind is Command.ALIGN and env.nearest_in_cone(self.index, s) is None:
+            return "ALIGN needs an object in the vision cone"
+        if kind is Command.GRASP and env.graspable(self.index, s) is None:
+            return "GRASP needs an object aligned in the vision vector and within reach"
+        if kind is Command.EXECUTE and not (command.n is not None and 1 <= command.n <= self.subroutines):
+            return f"EXECUTE {command.n}: only subroutines 1..{self.subroutines} exist"
+        return None
+
+    def legal(self, commands: list[RobotCommand], surroundings: Surroundings | None = None) -> list[RobotCommand]:
+        """Those of ``commands`` that would be applied now."""
+        return [c for c in commands if self.check(c, surroundings) is None]
+
+    def apply(self, command: RobotCommand, surroundings: Surroundings | None = None) -> Outcome:
+        """Apply one command, or refuse it and change nothing."""
+        reason = self.check(command, surroundings)
+        if reason is not None:
+            return Outcome(command, False, reason)
+        env = surroundings or Nothing()
+        s, kind = self.state, command.kind
+        if kind is Command.LEFT:
+            s = _turn(s, s.heading + self.epsilon)
+        elif kind is Command.RIGHT:
+            s = _turn(s, s.heading - self.epsilon)
+        elif kind is Command.TURN:
+            s = _turn(s, s.heading + 180.0)
+        elif kind is Command.ALIGN:
+            bearing = env.nearest_in_cone(self.index, s)
+            assert bearing is not None  # checked above
+            s = _turn(s, bearing)
+        elif kind is Command.MOVE:
+            s = replace(s, motion="move")
+        elif kind is Command.FAST:
+            s = replace(s, motion="fast")
+        elif kind is Command.HALT:
+            s = replace(s, motion=None)
+        elif kind is Command.COUPLE:
+            s = replace(s, coupled=True, course=s.heading)
+        elif kind is Command.UNCOUPLE:
+            s = replace(s, coupled=False)
+        elif kind is Command.GRASP:
+            s = replace(s, holding=env.graspable(self.index, s))
+        elif kind is Command.EXECUTE:
+            s = replace(s, executed=command.n)
+        # SCAN sweeps the camera through 360° and leaves the heading where it was
+        self.state = s
+        return Outcome(command, True)
