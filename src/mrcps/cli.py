@@ -1,6 +1,7 @@
 """The ``mrcps`` command-line tool.
 
-Subcommands: ``run`` (run a production system), ``check`` (static checks),
+Subcommands: ``run`` (run a production system or a multi-robot system),
+``check`` (static checks), ``tags`` (the tag layout of a multi-robot system),
 ``fmt`` (print a rule file in canonical form), ``expand`` (expand action
 pass-through), ``bench`` (benchmarks). Results go to stdout; errors go to
 stderr as one line, with exit status 2.
@@ -11,14 +12,19 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TextIO
 
 from mrcps import __version__
-from mrcps.analysis.check import check_productions
+from mrcps.analysis.check import CheckReport, Contradiction, check_productions, contradictory_productions
 from mrcps.analysis.passthrough import expand_rules
 from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
 from mrcps.message_list import encode_messages
+from mrcps.mrc.commands import Codebook
+from mrcps.mrc.config import load_system
+from mrcps.mrc.system import MRCSystem
+from mrcps.mrc.tags import TagLayout
+from mrcps.production import ProductionSet
 from mrcps.rulefile import format_rules, load_rules, read_rule_text
 from mrcps.selection import POLICIES
 from mrcps.system import MATCHERS, ProductionSystem
@@ -45,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run a production system and print its trace")
-    run.add_argument("program", help="a .prs rule file")
+    run.add_argument("program", help="a .prs rule file, or a multi-robot system .toml file")
     run.add_argument("--init", action="append", default=[], metavar="MSG", help="an initial message (repeatable)")
     run.add_argument("--feed", metavar="FEED.jsonl", help='external messages: lines {"step": t, "messages": [...]}')
     run.add_argument("--repeat-feed", action="store_true", help="replay the feed from its start when it runs out")
@@ -62,10 +68,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="print only the final line")
     del out
 
-    check = sub.add_parser("check", help="static checks: duplicates, dead productions, cover")
-    check.add_argument("program")
+    check = sub.add_parser("check", help="static checks: duplicates, dead productions, cover, command conflicts")
+    check.add_argument("program", help="a .prs rule file, or a multi-robot system .toml file")
     check.add_argument("--external", action="append", metavar="PATTERN", help="a possible external message pattern")
+    check.add_argument(
+        "--codebook",
+        choices=("default", "full"),
+        default="default",
+        help="codebook for the command-conflict check of a robot-relative .prs program (default: default)",
+    )
     check.add_argument("--json", action="store_true")
+
+    tags = sub.add_parser("tags", help="print the message tag layout of a multi-robot system")
+    tags.add_argument("--robots", type=_positive, required=True, metavar="R")
+    tags.add_argument("--payload", type=_positive, required=True, metavar="K")
+    tags.add_argument("--json", action="store_true")
 
     fmt = sub.add_parser("fmt", help="print a rule file in canonical form")
     fmt.add_argument("program")
@@ -89,6 +106,14 @@ def _format_step(r: StepRecord) -> str:
         text += f"  external: {' '.join(r.external)}"
     if r.dropped:
         text += f"  dropped: {' '.join(r.dropped)}"
+    for robot in getattr(r, "robots", ()):
+        parts = []
+        if robot.commands:
+            parts.append("commands " + ", ".join(robot.commands))
+        parts += [f"refused {o.name} ({o.reason})" for o in robot.outcomes if not o.applied]
+        parts += [f"conflict {' vs '.join(map(str, c.commands))}" for c in robot.conflicts]
+        if parts:
+            text += f"\n        {robot.name}: " + "; ".join(parts)
     return text
 
 
@@ -99,23 +124,35 @@ def _format_end(e: EndRecord) -> str:
     return text
 
 
-def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
-    ps = load_rules(args.program)
-    world: OutsideWorld = Feed.load(args.feed, ps.width, repeat=args.repeat_feed) if args.feed else Silence()
-    if args.repeat_feed and not args.feed:
-        raise ConfigError("--repeat-feed needs --feed")
+def _make_system(args: argparse.Namespace) -> ProductionSystem | MRCSystem:
     if args.capacity == 0:
         raise ConfigError("--capacity must be >= 1")
-    system = ProductionSystem(
-        ps,
+    if args.program.endswith(".toml"):
+        return load_system(
+            args.program,
+            capacity=args.capacity,
+            policy=args.policy,
+            seed=args.seed,
+            external_first=False if args.internal_first else None,
+        )
+    return ProductionSystem(
+        load_rules(args.program),
         capacity=args.capacity,
         policy=args.policy,
         seed=args.seed,
         external_first=not args.internal_first,
         matcher=args.matcher,
     )
+
+
+def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
+    if args.repeat_feed and not args.feed:
+        raise ConfigError("--repeat-feed needs --feed")
+    system = _make_system(args)
+    width = system.width
+    world: OutsideWorld = Feed.load(args.feed, width, repeat=args.repeat_feed) if args.feed else Silence()
     try:
-        init = encode_messages(args.init, ps.width)
+        init = encode_messages(args.init, width)
     except (MessageError, WidthError) as exc:
         raise type(exc)(f"--init: {exc}") from None
     run = system.run(init, world, max_steps=args.steps)
@@ -129,12 +166,51 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
-def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
+def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, Callable[[str], object | None]]]:
+    """(name, production set, action → command) for each set that ``check`` examines."""
+    if args.program.endswith(".toml"):
+        mrc = load_system(args.program)
+        out = []
+        for j, (spec, ps, book) in enumerate(zip(mrc.specs, mrc.sets, mrc.codebooks, strict=True), 1):
+            seg, k = mrc.layout.segment(j, "control"), mrc.layout.payload
+            out.append((spec.name, ps, _command_of(seg.pattern[: mrc.layout.tag_bits], book, k)))
+        return out
     ps = load_rules(args.program)
-    report = check_productions(ps, args.external)
+    payload = ps.width - 2
+    if payload < (3 if args.codebook == "default" else 4):
+        return [("", ps, lambda _action: None)]
+    return [("", ps, _command_of("10", Codebook.named(args.codebook, payload), payload))]
+
+
+def _command_of(prefix: str, book: Codebook, payload: int) -> Callable[[str], object | None]:
+    def command_of(action: str) -> object | None:
+        return book.command(action[-payload:]) if action.startswith(prefix) else None
+
+    return command_of
+
+
+def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
+    results = []
+    for name, ps, command_of in _checked_sets(args):
+        report = check_productions(ps, args.external)
+        contradictions = contradictory_productions(ps, command_of, args.external)
+        results.append((name, ps, report, contradictions))
     if args.json:
-        out.write(json.dumps(report.to_json()) + "\n")
-        return 0 if report.ok else 1
+        objs = []
+        for name, _ps, report, contradictions in results:
+            obj = report.to_json()
+            obj["contradictory_commands"] = [c.to_json() for c in contradictions]
+            objs.append({"robot": name, **obj} if name else obj)
+        out.write(json.dumps(objs if args.program.endswith(".toml") else objs[0]) + "\n")
+        return 0 if all(r.ok for _, _, r, _ in results) else 1
+    for name, ps, report, contradictions in results:
+        if name:
+            out.write(f"== {name}\n")
+        _print_report(ps, report, contradictions, out)
+    return 0 if all(r.ok for _, _, r, _ in results) else 1
+
+
+def _print_report(ps: ProductionSet, report: CheckReport, contradictions: list[Contradiction], out: TextIO) -> None:
     for group in report.duplicates:
         out.write(f"duplicate productions: {', '.join(group)}\n")
     for label, cond in report.never_fire:
@@ -147,8 +223,27 @@ def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
         out.write(f"cover: not covered; no production fires on the list [{report.cover.witness}]\n")
     if report.uncovered_excluded:
         out.write(f"cover excludes (negated or contradictory conditions): {', '.join(report.uncovered_excluded)}\n")
+    for c in contradictions:
+        out.write(
+            f"contradictory commands in one step: {c.first} ({c.first_command}) and {c.second} ({c.second_command})\n"
+        )
     out.write(f"{len(ps)} productions, width {ps.width}: {'ok' if report.ok else 'problems found'}\n")
-    return 0 if report.ok else 1
+
+
+def _cmd_tags(args: argparse.Namespace, out: TextIO) -> int:
+    layout = TagLayout(args.robots, args.payload)
+    if args.json:
+        out.write(json.dumps(layout.to_json()) + "\n")
+        return 0
+    out.write(
+        f"{layout.robots} robots, primary tag {layout.primary_bits} bits, secondary tag 2 bits, "
+        f"payload {layout.payload} bits: width {layout.width}\n"
+    )
+    for seg in layout.segments():
+        out.write(
+            f"{seg.name:<28} {seg.pattern}  mask {seg.mask:0{layout.width}b} value {seg.value:0{layout.width}b}\n"
+        )
+    return 0
 
 
 def _cmd_expand(args: argparse.Namespace, out: TextIO) -> int:
@@ -178,6 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "expand":
             return _cmd_expand(args, out)
+        if args.command == "tags":
+            return _cmd_tags(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

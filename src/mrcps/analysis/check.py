@@ -4,6 +4,8 @@
 * productions that can never fire: some positive condition matches none of the
   messages that can ever be on the list, the set's actions plus the declared
   external patterns;
+* (for robot programs) pairs of productions that can post contradictory robot control
+  commands in the same step (:func:`contradictory_productions`);
 * whether every non-empty list satisfies some production, so that the list can
   never empty by itself (paper §II, covers). A production with only positive
   conditions is satisfied by a one-message list exactly when the message matches
@@ -13,15 +15,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from itertools import combinations
 from typing import Any
 
 from mrcps.analysis.cover import CoverResult, covers
 from mrcps.bits import mask_value
 from mrcps.production import Condition, Production, ProductionSet
 
-__all__ = ["CheckReport", "check_productions", "intersect"]
+__all__ = ["CheckReport", "Contradiction", "check_productions", "contradictory_productions", "intersect"]
 
 
 @dataclass(frozen=True)
@@ -115,3 +118,59 @@ def check_productions(ps: ProductionSet, externals: Iterable[str] | None = None)
         else:
             patterns.append(single)
     return CheckReport(duplicates, never, covers(patterns, ps.width), ext, excluded)
+
+
+@dataclass(frozen=True)
+class Contradiction:
+    """Two productions whose actions are contradictory commands and that can fire together."""
+
+    first: str
+    second: str
+    first_command: str
+    second_command: str
+
+    def to_json(self) -> dict[str, str]:
+        """``{"first", "second", "first_command", "second_command"}``."""
+        return {
+            "first": self.first,
+            "second": self.second,
+            "first_command": self.first_command,
+            "second_command": self.second_command,
+        }
+
+
+def _within(inner: Condition, outer: Condition) -> bool:
+    """Every message matching ``inner`` matches ``outer``."""
+    return (outer.mask & ~inner.mask) == 0 and (inner.value & outer.mask) == outer.value
+
+
+def _exclusive(a: Production, b: Production) -> bool:
+    """When ``a`` fires some message matches each positive condition, which may switch ``b`` off."""
+    for x, y in ((a, b), (b, a)):
+        for c in x.conditions:
+            if not c.negated and any(d.negated and _within(c, d) for d in y.conditions):
+                return True
+    return False
+
+
+def contradictory_productions(
+    ps: ProductionSet, command_of: Callable[[str], object | None], externals: Iterable[str] | None = None
+) -> list[Contradiction]:
+    """Pairs of productions that can post contradictory commands in the same step.
+
+    Args:
+        ps: the production set.
+        command_of: maps an action to its :class:`~mrcps.mrc.commands.RobotCommand`, or ``None``
+            when it is not a control message (or has no command).
+        externals: possible external patterns, as for :func:`check_productions`.
+    """
+    from mrcps.mrc.conflicts import conflicting
+
+    ext = tuple(externals) if externals is not None else ps.externals
+    possible = [mask_value(a) for a in {p.action for p in ps}] + [mask_value(e) for e in ext]
+    live = [(p, command_of(p.action)) for p in ps if _blocking_condition(p, possible) is None]
+    out = []
+    for (a, ca), (b, cb) in combinations([(p, c) for p, c in live if c is not None], 2):
+        if conflicting(ca, cb) and not _exclusive(a, b):  # type: ignore[arg-type]
+            out.append(Contradiction(a.label, b.label, str(ca), str(cb)))
+    return out

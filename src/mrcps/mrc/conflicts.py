@@ -15,8 +15,9 @@ Resolvers:
 
 ``precedence`` (default)
     commands are taken in :data:`PRECEDENCE` order, in which avoiding danger wins
-    (HALT, then TURN, beat ALIGN, LEFT, RIGHT and motion), and each is kept unless it
-    contradicts one already kept.
+    (HALT, then TURN, beat ALIGN, LEFT, RIGHT and motion; a purposeful ALIGN beats an idle
+    LEFT or RIGHT), and each is kept unless it contradicts one already kept:
+    HALT, TURN, ALIGN, LEFT, RIGHT, SCAN, COUPLE, UNCOUPLE, FAST, MOVE, GRASP, EXECUTE.
 ``priority``
     the same, but ordered by the priority of the production that posted each command
     first (highest wins), precedence breaking ties.
@@ -43,9 +44,9 @@ C = Command
 PRECEDENCE = (
     C.HALT,
     C.TURN,
+    C.ALIGN,
     C.LEFT,
     C.RIGHT,
-    C.ALIGN,
     C.SCAN,
     C.COUPLE,
     C.UNCOUPLE,

@@ -84,15 +84,24 @@ class Nothing:
 
 @dataclass(frozen=True)
 class Outcome:
-    """The result of one command: applied, or refused with a reason."""
+    """The result of one command: applied, or refused with a reason.
 
-    command: RobotCommand
+    ``command`` is ``None`` for a control payload that no codebook entry names; ``code`` holds it.
+    """
+
+    command: RobotCommand | None
     applied: bool
     reason: str | None = None
+    code: str | None = None
+
+    @property
+    def name(self) -> str:
+        """The command as text, or ``code <payload>`` for an unassigned code."""
+        return str(self.command) if self.command is not None else f"code {self.code}"
 
     def to_json(self) -> dict[str, object]:
         """``{"command": …, "applied": …, "reason": …}``."""
-        return {"command": str(self.command), "applied": self.applied, "reason": self.reason}
+        return {"command": self.name, "applied": self.applied, "reason": self.reason}
 
 
 def _turn(state: RobotState, heading: float) -> RobotState:

@@ -1,0 +1,167 @@
+"""Multi-robot systems described in TOML files.
+
+Example file::
+
+    [system]
+    payload = 3              # payload bits k (default: the widest program's payload)
+    capacity = 32            # list capacity m (default: no limit)
+    policy = "priority"      # priority | strength | random
+    fairness = true          # deal list space round-robin between robots on overflow
+    conflicts = "precedence" # precedence | priority | refuse
+    external_first = true
+    seed = 0
+
+    [[robot]]
+    name = "scout"           # default: robot<j>
+    program = "clyde.prs"    # a robot-relative program, relative to this file
+    codebook = "default"     # default | full | a table {code = "COMMAND"}
+    subroutines = 2          # N for EXECUTE n
+    epsilon = 15.0           # degrees for LEFT / RIGHT
+    count = 1                # this many robots, named <name>1 … <name>count when count > 1
+
+Every error names the file and the key, e.g. ``fleet.toml: robot[2].program: …``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mrcps.errors import ConfigError, MrcpsError
+from mrcps.mrc.commands import Codebook
+from mrcps.mrc.program import load_program
+from mrcps.mrc.system import MRCSystem, RobotSpec
+
+__all__ = ["SystemConfig", "load_system", "read_system_config"]
+
+_SYSTEM_KEYS = {"payload", "capacity", "policy", "fairness", "conflicts", "external_first", "seed"}
+_ROBOT_KEYS = {"name", "program", "codebook", "subroutines", "epsilon", "count"}
+
+
+@dataclass
+class SystemConfig:
+    """A parsed system file: robot specs and ``[system]`` options (as ``MRCSystem`` keywords)."""
+
+    path: Path
+    robots: list[RobotSpec]
+    options: dict[str, Any]
+
+    def build(self, **overrides: Any) -> MRCSystem:
+        """An :class:`MRCSystem`; ``overrides`` (not ``None``) replace the file's options."""
+        options = {**self.options, **{k: v for k, v in overrides.items() if v is not None}}
+        try:
+            return MRCSystem(self.robots, **options)
+        except ConfigError as exc:
+            raise ConfigError(f"{self.path}: {exc}") from None
+
+
+def _typed(value: Any, kind: type | tuple[type, ...], where: str, what: str) -> Any:
+    if isinstance(value, bool) and kind is not bool and bool not in (kind if isinstance(kind, tuple) else (kind,)):
+        raise ConfigError(f"{where}: expected {what}, got {value!r}")
+    if not isinstance(value, kind):
+        raise ConfigError(f"{where}: expected {what}, got {value!r}")
+    return value
+
+
+def _system_options(table: Any, path: Path) -> dict[str, Any]:
+    where = f"{path}: system"
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table")
+    unknown = set(table) - _SYSTEM_KEYS
+    if unknown:
+        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown key (expected {', '.join(sorted(_SYSTEM_KEYS))})")
+    out: dict[str, Any] = {}
+    for key, kind, what in [
+        ("payload", int, "an integer >= 1"),
+        ("capacity", int, "an integer >= 1"),
+        ("seed", int, "an integer"),
+        ("policy", str, "a policy name"),
+        ("conflicts", str, "a resolver name"),
+        ("fairness", bool, "true or false"),
+        ("external_first", bool, "true or false"),
+    ]:
+        if key in table:
+            out[key] = _typed(table[key], kind, f"{where}.{key}", what)
+    for key in ("payload", "capacity"):
+        if key in out and out[key] < 1:
+            raise ConfigError(f"{where}.{key}: expected an integer >= 1, got {out[key]}")
+    return out
+
+
+def _codebook(value: Any, payload: int, where: str) -> Codebook | None:
+    try:
+        if isinstance(value, str):
+            return Codebook.named(value, payload)
+        if isinstance(value, dict):
+            return Codebook(
+                {str(k): _typed(v, str, f"{where}.{k}", "a command name") for k, v in value.items()}, payload
+            )
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    raise ConfigError(f"{where}: expected 'default', 'full' or a table of code = command")
+
+
+def read_system_config(path: str | Path) -> SystemConfig:
+    """Read a system file.
+
+    Raises:
+        ConfigError: naming the file and key of the first problem (including program syntax errors).
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    unknown = set(data) - {"system", "robot"}
+    if unknown:
+        raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table (expected [system] and [[robot]])")
+    options = _system_options(data.get("system", {}), path)
+    entries = data.get("robot")
+    if not isinstance(entries, list) or not entries:
+        raise ConfigError(f"{path}: robot: at least one [[robot]] table is needed")
+    parsed = []
+    for n, entry in enumerate(entries, 1):
+        where = f"{path}: robot[{n}]"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{where}: expected a table")
+        bad = set(entry) - _ROBOT_KEYS
+        if bad:
+            raise ConfigError(f"{where}.{sorted(bad)[0]}: unknown key (expected {', '.join(sorted(_ROBOT_KEYS))})")
+        if "program" not in entry:
+            raise ConfigError(f"{where}.program: missing (the robot-relative program file)")
+        prog_file = path.parent / _typed(entry["program"], str, f"{where}.program", "a file name")
+        try:
+            program = load_program(prog_file)
+        except MrcpsError as exc:
+            raise ConfigError(f"{where}.program: {exc}") from None
+        parsed.append((n, entry, where, program))
+    payload = options.get("payload") or max(p.payload for *_, p in parsed)
+    robots: list[RobotSpec] = []
+    for _, entry, where, program in parsed:
+        count = _typed(entry.get("count", 1), int, f"{where}.count", "an integer >= 1")
+        if count < 1:
+            raise ConfigError(f"{where}.count: expected an integer >= 1, got {count}")
+        base = _typed(entry.get("name", ""), str, f"{where}.name", "a name")
+        if base and not base.replace("_", "a").replace("-", "a").isalnum():
+            raise ConfigError(f"{where}.name: {base!r} is not an identifier (letters, digits, '_' and '-')")
+        book = _codebook(entry["codebook"], payload, f"{where}.codebook") if "codebook" in entry else None
+        subs = _typed(entry.get("subroutines", 0), int, f"{where}.subroutines", "an integer >= 0")
+        eps = float(_typed(entry.get("epsilon", 15.0), (int, float), f"{where}.epsilon", "a number of degrees"))
+        for c in range(1, count + 1):
+            index = len(robots) + 1
+            name = (f"{base}{c}" if count > 1 else base) if base else f"robot{index}"
+            robots.append(RobotSpec(name, program, book, subs, eps))
+    names = [r.name for r in robots]
+    dup = next((x for x in names if names.count(x) > 1), None)
+    if dup:
+        raise ConfigError(f"{path}: robot: the name {dup!r} is used twice")
+    return SystemConfig(path, robots, options)
+
+
+def load_system(path: str | Path, **overrides: Any) -> MRCSystem:
+    """Read a system file and build the :class:`MRCSystem` (``overrides`` replace ``[system]`` options)."""
+    return read_system_config(path).build(**overrides)

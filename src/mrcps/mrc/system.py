@@ -1,0 +1,294 @@
+"""The multi-robot production system ``{production_set_1 … production_set_r, message_list_m}`` (§3.1).
+
+Each robot has its own production set, compiled from a robot-relative program for
+its index (:mod:`mrcps.mrc.program`), and every set is matched *separately* against
+the one shared message list, as it would be on a robot processor of its own. The
+robots' postings and the outside world's messages are merged into the new list
+under the list's capacity, optionally with per-robot fairness
+(:func:`mrcps.selection.select_fair`). Then each robot's control messages on the new
+list (selected with its control segment's mask) are translated by its codebook into
+robot control commands, interpretation conflicts are resolved
+(:mod:`mrcps.mrc.conflicts`), and the commands are applied to the robot's state
+model (:mod:`mrcps.mrc.robot`); refusals and conflicts are recorded.
+
+Example:
+    >>> from mrcps.mrc.program import parse_program
+    >>> prog = parse_program("00011 / 10000\\n10000 / 10001\\n")
+    >>> mrc = MRCSystem([RobotSpec("a", prog), RobotSpec("b", prog)], payload=3)
+    >>> mrc.layout.width
+    7
+    >>> rec = mrc.reset(["0100011"])   # robot 1 sees the elephant far away
+    >>> rec = mrc.step()
+    >>> rec.messages, rec.robots[0].commands
+    (['0110000'], ['HALT'])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mrcps.bits import to_bits
+from mrcps.errors import ConfigError
+from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, Matcher
+from mrcps.message_list import MessageList, encode_messages
+from mrcps.mrc.commands import Codebook, RobotCommand
+from mrcps.mrc.conflicts import Conflict, resolve
+from mrcps.mrc.program import RobotProgram
+from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
+from mrcps.mrc.tags import TagLayout
+from mrcps.production import ProductionSet
+from mrcps.selection import Candidate, check_policy, select, select_fair
+from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
+from mrcps.trace import StepRecord
+from mrcps.world import OutsideWorld, Posting
+
+__all__ = ["MRCStepRecord", "MRCSystem", "RobotSpec", "RobotStep"]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot of a system: its name, program, codebook and arm.
+
+    Attributes:
+        name: an identifier, used as the prefix of its productions' labels.
+        program: the robot-relative program it runs.
+        codebook: control payload → command; ``None`` means the default codebook.
+        subroutines: N, the number of EXECUTE subroutines.
+        epsilon: ε, the LEFT/RIGHT rotation in degrees.
+        state: the initial robot state (coupled and halted by default).
+    """
+
+    name: str
+    program: RobotProgram
+    codebook: Codebook | None = None
+    subroutines: int = 0
+    epsilon: float = 15.0
+    state: RobotState = field(default_factory=RobotState)
+
+
+@dataclass
+class RobotStep:
+    """What one robot did in one step."""
+
+    index: int
+    name: str
+    fired: list[str]
+    commands: list[str]
+    outcomes: list[Outcome]
+    conflicts: list[Conflict]
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"name", "fired", "commands", "refused", "conflicts"}``."""
+        return {
+            "name": self.name,
+            "fired": self.fired,
+            "commands": self.commands,
+            "refused": [{"command": o.name, "reason": o.reason} for o in self.outcomes if not o.applied],
+            "conflicts": [c.to_json() for c in self.conflicts],
+        }
+
+
+class MRCStepRecord(StepRecord):
+    """A step record with what each robot did (``robots``, in index order)."""
+
+    robots: list[RobotStep]
+
+    def to_json(self) -> dict[str, Any]:
+        """The core record plus ``"robots": {"1": {...}, …}``."""
+        out = super().to_json()
+        out["robots"] = {str(r.index): r.to_json() for r in self.robots}
+        return out
+
+
+class MRCSystem:
+    """r production sets and one shared message list.
+
+    Args:
+        robots: the robots, indexed 1..r in this order.
+        payload: the payload width k; defaults to the widest program's payload.
+        capacity: the list capacity m (default: no limit).
+        policy: ``priority``, ``strength`` or ``random``.
+        seed: seeds the random policies.
+        fairness: deal list space round-robin between robots when it overflows.
+        external_first: keep external messages first.
+        conflicts: ``precedence``, ``priority`` or ``refuse``.
+        surroundings: what the robots can sense (default: nothing).
+
+    Raises:
+        ConfigError: no robots, duplicate names, a program wider than the payload, and the like.
+    """
+
+    def __init__(
+        self,
+        robots: Sequence[RobotSpec],
+        *,
+        payload: int | None = None,
+        capacity: int | None = None,
+        policy: str | None = None,
+        seed: int | None = None,
+        fairness: bool = False,
+        external_first: bool = True,
+        conflicts: str = "precedence",
+        surroundings: Surroundings | None = None,
+    ) -> None:
+        if not robots:
+            raise ConfigError("a multi-robot system needs at least one robot")
+        names = [r.name for r in robots]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"robot names must be distinct: {names}")
+        self.specs = list(robots)
+        self.layout = TagLayout(len(robots), payload or max(r.program.payload for r in robots))
+        self.width = self.layout.width
+        if capacity is not None and capacity < 1:
+            raise ConfigError(f"capacity must be >= 1, got {capacity}")
+        self.capacity = capacity
+        self.policy = check_policy(policy or "priority")
+        resolve([], conflicts)  # validates the resolver name
+        self.conflicts = conflicts
+        self.fairness = fairness
+        self.external_first = external_first
+        self.rng = np.random.default_rng(seed)
+        self.surroundings: Surroundings = surroundings or Nothing()
+        self.sets: list[ProductionSet] = [
+            spec.program.compile(self.layout, j, prefix=f"{spec.name}.") for j, spec in enumerate(robots, 1)
+        ]
+        self.codebooks = [spec.codebook or _default_codebook(self.layout.payload) for spec in robots]
+        self.robots = [
+            Robot(j, subroutines=spec.subroutines, epsilon=spec.epsilon, state=spec.state)
+            for j, spec in enumerate(robots, 1)
+        ]
+        self._matchers: list[Matcher] = [_matcher(ps) for ps in self.sets]
+        self._actions = [[p.action_value for p in ps] for ps in self.sets]
+        self._control = [self.layout.segment(j, "control") for j in range(1, len(robots) + 1)]
+        self.step_index = 0
+        self._state: tuple[int, ...] = ()
+
+    @property
+    def messages(self) -> MessageList:
+        """The shared message list."""
+        return MessageList(self._state, self.width)
+
+    def state_key(self) -> tuple[int, ...]:
+        """The list, as an exact hashable key."""
+        return self._state
+
+    def reset(self, messages: Posting = ()) -> MRCStepRecord:
+        """Place the initial messages on the list (step 0) and interpret its control messages."""
+        self.step_index = 0
+        ext = encode_messages(messages, self.width)
+        return self._build(ext, [[] for _ in self.specs])
+
+    def step(self, external: Posting = ()) -> MRCStepRecord:
+        """Match every robot's set against the list, rebuild it, and run the robots' commands."""
+        ext = encode_messages(external, self.width)
+        sat = [m.satisfied_ints(self._state) for m in self._matchers]
+        self.step_index += 1
+        return self._build(ext, sat)
+
+    def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
+        """A run, as :meth:`mrcps.ProductionSystem.run`, yielding :class:`MRCStepRecord` objects."""
+        from mrcps.world import Silence
+
+        return Run(self, init, world or Silence(), max_steps)  # type: ignore[arg-type]
+
+    # ---------------------------------------------------------------------------------------------
+
+    def _build(self, ext: list[int], sat: list[list[int]]) -> MRCStepRecord:
+        external = list(dict.fromkeys(ext))
+        ext_set = set(external)
+        groups: list[list[Candidate]] = []
+        best: dict[int, Candidate] = {}
+        for j, indices in enumerate(sat):
+            prods, actions = self.sets[j].productions, self._actions[j]
+            mine: dict[int, Candidate] = {}
+            for i in indices:
+                a, p = actions[i], prods[i]
+                cur = mine.get(a)
+                if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
+                    mine[a] = Candidate(a, p.priority, p.strength, j * 1_000_000 + i)
+            for a, c in mine.items():
+                if a not in ext_set and (
+                    a not in best or (c.priority, c.strength) > (best[a].priority, best[a].strength)
+                ):
+                    best[a] = c
+            groups.append([c for a, c in mine.items() if a not in ext_set])
+        if self.fairness:
+            chosen = select_fair(
+                external,
+                groups,
+                self.capacity,
+                self.policy,
+                self.rng,
+                external_first=self.external_first,
+                start=self.step_index,
+            )
+        else:
+            chosen = select(
+                external, list(best.values()), self.capacity, self.policy, self.rng, external_first=self.external_first
+            )
+        state = tuple(sorted(set(chosen.kept)))
+        self._state = state
+        robots = self._interpret(state, sat, best)
+        labels = [p.label for ps in self.sets for p in ps]
+        offsets = np.cumsum([0] + [len(ps) for ps in self.sets])
+        record = MRCStepRecord(
+            self.step_index,
+            self.width,
+            len(state),
+            lambda: state,
+            lambda: [int(offsets[j]) + i for j, idx in enumerate(sat) for i in idx],
+            labels,
+            chosen.dropped,
+            lambda: external,
+            chosen.drew_random,
+        )
+        record.robots = robots
+        return record
+
+    def _interpret(self, state: tuple[int, ...], sat: list[list[int]], best: dict[int, Candidate]) -> list[RobotStep]:
+        steps = []
+        k = self.layout.payload
+        for j, spec in enumerate(self.specs):
+            seg, book, robot = self._control[j], self.codebooks[j], self.robots[j]
+            mask, value = seg.mask, seg.value
+            commands: list[RobotCommand] = []
+            priorities: dict[RobotCommand, int] = {}
+            outcomes: list[Outcome] = []
+            for m in state:
+                if m & mask != value:
+                    continue
+                payload = to_bits(m, self.width)[-k:]
+                cmd = book.command(payload)
+                if cmd is None:
+                    outcomes.append(
+                        Outcome(None, False, f"no command in the codebook for control payload {payload}", code=payload)
+                    )
+                    continue
+                commands.append(cmd)
+                c = best.get(m)
+                priorities[cmd] = max(priorities.get(cmd, c.priority if c else 0), c.priority if c else 0)
+            kept, conflicts = resolve(commands, self.conflicts, priorities)
+            outcomes += [robot.apply(c, self.surroundings) for c in kept]
+            fired = [self.sets[j][i].label for i in sat[j]]
+            steps.append(RobotStep(j + 1, spec.name, fired, [str(c) for c in kept], outcomes, conflicts))
+        return steps
+
+
+def _default_codebook(payload: int) -> Codebook:
+    return Codebook.default(payload) if payload >= 3 else Codebook({}, payload)
+
+
+def _matcher(ps: ProductionSet) -> Matcher:
+    compiled = CompiledSet.build(ps)
+    if len(ps) > AUTO_ARRAY_THRESHOLD:
+        return ArrayMatcher(compiled)
+    return HashMatcher(compiled)
+
+
+def robot_names(specs: Iterable[RobotSpec]) -> list[str]:
+    """The robots' names, in index order."""
+    return [s.name for s in specs]
