@@ -129,3 +129,60 @@ def test_check_fmt_expand(tmp_path, capsys) -> None:  # type: ignore[no-untyped-
     pt.write_text("x: 01*11 / 11*10\n")
     code, out, _ = run_cli(capsys, "expand", str(pt))
     assert out == "width 5\nx.0: 01011 / 11010\nx.1: 01111 / 11110\n"
+
+
+def test_tags_json_layout(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, _ = run_cli(capsys, "tags", "--robots", "3", "--payload", "2", "--json")
+    layout = json.loads(out)
+    assert code == 0
+    assert {k: layout[k] for k in ("robots", "primary_bits", "secondary_bits", "payload_bits", "width")} == {
+        "robots": 3,
+        "primary_bits": 2,
+        "secondary_bits": 2,
+        "payload_bits": 2,
+        "width": 6,
+    }
+    assert layout["segments"][0] == {"name": "global", "robot": None, "kind": "global", "pattern": "0000**"}
+    assert layout["segments"][4] == {
+        "name": "robot1.posted-global",
+        "robot": 1,
+        "kind": "posted-global",
+        "pattern": "0111**",
+    }
+    assert len(layout["segments"]) == 13
+    code, out, _ = run_cli(capsys, "tags", "--robots", "3", "--payload", "2")
+    assert "robot3.control" in out and "1110**" in out
+
+
+def test_tags_bad_arguments_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, "tags", "--robots", "0", "--payload", "3")
+    assert code == 2 and out == "" and err.count("\n") == 1 and "at least one robot" in err
+    with pytest.raises(SystemExit) as info:
+        main(["tags", "--robots", "x", "--payload", "3"])
+    assert info.value.code == 2
+    capsys.readouterr()
+
+
+def test_run_accepts_a_multi_robot_toml(capsys) -> None:  # type: ignore[no-untyped-def]
+    toml = str(ROOT / "examples" / "clyde-pair.toml")
+    code, out, _ = run_cli(capsys, "run", toml, "--init", "01000110", "--init", "10001110", "--json")
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert code == 0 and lines[-1]["end"] == "halt"
+    step1 = lines[1]
+    assert step1["robots"]["1"]["commands"] == ["HALT"] and step1["robots"]["1"]["name"] == "clyde-watcher1"
+    assert step1["robots"]["2"]["fired"] == ["clyde-watcher2.align_on_rats"]
+    assert step1["robots"]["2"]["refused"][0]["command"] == "ALIGN"
+    code, out, _ = run_cli(capsys, "run", toml, "--init", "01000110")
+    assert code == 0 and "clyde-watcher1: commands HALT" in out
+    code, _, err = run_cli(capsys, "run", toml, "--init", "0100011")
+    assert code == 2 and "--init" in err and "expected 8" in err
+
+
+def test_check_reports_contradictory_commands(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, _ = run_cli(capsys, "check", str(CLYDE))
+    assert "contradictory commands in one step: halt_far_elephant (HALT) and chase_rats (FAST)" in out
+    code, out, _ = run_cli(capsys, "check", str(ROOT / "examples" / "clyde-pair.toml"), "--json")
+    reports = json.loads(out)
+    assert code == 0 and [r["robot"] for r in reports] == ["clyde-watcher1", "clyde-watcher2"]
+    pairs = {(c["first_command"], c["second_command"]) for c in reports[0]["contradictory_commands"]}
+    assert ("TURN", "ALIGN") in pairs and ("HALT", "FAST") in pairs

@@ -146,7 +146,14 @@ def _token(cur: _Line, parsed: _Parsed, what: str, refs: bool, passthrough: bool
         if not passthrough and "*" in m.group():
             raise cur.error("an action must be one message: no '*' in a reference's robot or bits", start)
         if ">" not in head:  # addressed content is measured against the system at compile time
-            _check_width(cur, parsed, "00" + bits, m.start(1), what.split()[-1] + " payload (2 segment bits +)")
+            if parsed.width is None:
+                parsed.width = len(bits) + 2
+            elif len(bits) != parsed.width - 2:
+                raise cur.error(
+                    f"reference payload {bits!r} has {len(bits)} bits, expected {parsed.width - 2} "
+                    f"(the program's width {parsed.width} less its 2 segment bits)",
+                    m.start(1),
+                )
         return head + bits, start
     bits, start = cur.ternary(what)
     if not passthrough and "*" in bits:

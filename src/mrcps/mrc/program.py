@@ -117,6 +117,11 @@ class RobotProgram:
             seg, payload = token[:2], token[2:]
             return layout.primary(robot) + seg + payload + pad * (k - len(payload))
         head, bits = token[1:].split(":", 1)
+        owner = head[: -len(".posted")] if head.endswith(".posted") else head.split(">")[0]
+        if pad == "0" and head != "global" and owner not in ("self", str(robot)):
+            raise ConfigError(
+                f"robot {robot} cannot post {token!r}: a robot posts only in its own segments and the global one"
+            )
         if head == "global":
             return "0" * layout.tag_bits + bits + pad * (k - len(bits))
         if head.endswith(".posted"):
