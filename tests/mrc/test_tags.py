@@ -95,3 +95,10 @@ def test_addressed_messages() -> None:
         TagLayout(5, 2).addressed(1, 2, "")
     with pytest.raises(WidthError):
         layout.addressed(1, 2, "1")
+
+
+def test_camera_payloads_are_padded_with_zeros() -> None:
+    layout = TagLayout(2, 6)
+    assert layout.encode_padded(2, "external", "011") == "1000011000"
+    with pytest.raises(WidthError):
+        layout.encode_padded(2, "external", "0110000")

@@ -182,6 +182,19 @@ class TagLayout:
         from_bits(payload)
         return self.segment(robot, kind).pattern[: self.tag_bits] + payload
 
+    def encode_padded(self, robot: int | None, kind: str, payload: str) -> str:
+        """:meth:`encode` for a payload narrower than the system's, padded with 0 bits at the end.
+
+        This is how a camera written for a narrower program posts into a wider system (the
+        paper: "pad the external messages with dummy features").
+
+        Raises:
+            WidthError: a payload wider than the system's.
+        """
+        if len(payload) > self.payload:
+            raise WidthError(f"payload {payload!r} has {len(payload)} bits, more than the system's {self.payload}")
+        return self.encode(robot, kind, payload.ljust(self.payload, "0"))
+
     def decode(self, message: str) -> Decoded:
         """Take a message apart.
 
