@@ -14,8 +14,9 @@ Conditions and actions may also name absolute segments; these stay absolute:
     robot ``J``'s posted-global segment (``J`` an index, ``*`` any robot in a condition,
     or ``self``): "image data collected by a particular robot" that others want;
 ``@J>K:BITS``
-    an addressed message from ``J`` to ``K`` (0 addresses every robot); ``BITS`` is the
-    content after the addressee tag.
+    an addressed message from ``J`` to ``K`` (0 addresses every robot; sender 0 is the system
+    supervisor, whose addressed messages are in the global segment); ``BITS`` is the content
+    after the addressee tag.
 
 A program narrower than the system's payload is padded, as the paper says: conditions
 with ``*``, actions (and camera messages) with ``0`` bits, at the end.
@@ -63,6 +64,33 @@ class RobotProgram:
     def labels(self) -> list[str]:
         """Labels, unlabelled productions numbered ``p<position>``."""
         return [raw.label or f"p{i}" for i, raw in enumerate(self.productions, 1)]
+
+    def combine(self, *others: RobotProgram) -> RobotProgram:
+        """One program made of this one's productions followed by the others' (same payload width).
+
+        Raises:
+            ConfigError: different payload widths or a label used twice.
+        """
+        prods = list(self.productions)
+        labels = set(self.labels)
+        for other in others:
+            if other.payload != self.payload:
+                raise ConfigError(
+                    f"{other.path}: payload of {other.payload} bits differs from {self.path}'s {self.payload}"
+                )
+            for raw, label in zip(other.productions, other.labels, strict=True):
+                if label in labels:
+                    raise ConfigError(f"{other.path}:{raw.line}: label {label!r} is also used in {self.path}")
+                labels.add(label)
+                prods.append(RawProduction(raw.conditions, raw.action, label, raw.priority, raw.strength, raw.line))
+        return RobotProgram(
+            tuple(prods),
+            self.payload,
+            self.capacity,
+            self.policy,
+            self.externals,
+            "+".join([self.path, *(o.path for o in others)]),
+        )
 
     def relative_set(self) -> ProductionSet | None:
         """The program as a plain production set of width ``2 + payload``, if it uses no references."""
@@ -133,6 +161,13 @@ class RobotProgram:
             )
         sender, addressee = head.split(">")
         content = layout.content_bits
+        if sender == "0":  # the system supervisor: addressed messages in the global segment
+            if content < 0:
+                raise ConfigError(f"addressed messages need a payload of at least {layout.primary_bits} bits")
+            if len(bits) > content:
+                raise ConfigError(f"addressed content {bits!r} has {len(bits)} bits; the system leaves {content}")
+            to = self._robot_tag(addressee, layout, robot, allow_zero=True)
+            return "0" * layout.tag_bits + to + bits + pad * (content - len(bits))
         if content < 0:
             raise ConfigError(f"addressed messages need a payload of at least {layout.primary_bits} bits")
         if len(bits) > content:

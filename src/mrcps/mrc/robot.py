@@ -69,6 +69,10 @@ class Surroundings(Protocol):
         """The object aligned in the vision vector and within reach, or ``None``."""
         ...
 
+    def motion_blocked(self, robot: int, state: RobotState) -> str | None:
+        """Why robot ``robot`` may not start moving along its course now (a lock, say), or ``None``."""
+        ...
+
 
 class Nothing:
     """Surroundings with no objects at all."""
@@ -79,6 +83,10 @@ class Nothing:
 
     def graspable(self, robot: int, state: RobotState) -> object | None:
         """Nothing is in reach."""
+        return None
+
+    def motion_blocked(self, robot: int, state: RobotState) -> str | None:
+        """Nothing blocks motion."""
         return None
 
 
@@ -133,8 +141,13 @@ class Robot:
         env = surroundings or Nothing()
         if kind in EXPERT_COMMANDS:
             return f"{kind.value} is an expert command; the production system never issues it"
-        if kind in (Command.MOVE, Command.FAST) and not s.coupled:
-            return f"{kind.value} needs the motion vector coupled with the vision vector"
+        if kind in (Command.MOVE, Command.FAST):
+            if not s.coupled:
+                return f"{kind.value} needs the motion vector coupled with the vision vector"
+            blocked = getattr(env, "motion_blocked", None)
+            reason = blocked(self.index, s) if blocked is not None else None
+            if reason:
+                return f"{kind.value} refused: {reason}"
         if kind is Command.UNCOUPLE and not s.halted:
             return "UNCOUPLE only after HALT: the robot is moving"
         if kind is Command.SCAN and not s.halted:

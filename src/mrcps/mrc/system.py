@@ -40,7 +40,7 @@ from mrcps.mrc.conflicts import Conflict, resolve
 from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
-from mrcps.production import ProductionSet
+from mrcps.production import Condition, ProductionSet
 from mrcps.selection import Candidate, check_policy, select, select_fair
 from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
 from mrcps.trace import StepRecord
@@ -60,6 +60,8 @@ class RobotSpec:
         subroutines: N, the number of EXECUTE subroutines.
         epsilon: ε, the LEFT/RIGHT rotation in degrees.
         state: the initial robot state (coupled and halted by default).
+        controller: ``program`` (its productions decide) or another controller name that a
+            simulation understands (``random``: one legal command drawn each step).
     """
 
     name: str
@@ -68,6 +70,7 @@ class RobotSpec:
     subroutines: int = 0
     epsilon: float = 15.0
     state: RobotState = field(default_factory=RobotState)
+    controller: str = "program"
 
 
 @dataclass
@@ -117,6 +120,8 @@ class MRCSystem:
         external_first: keep external messages first.
         conflicts: ``precedence``, ``priority`` or ``refuse``.
         surroundings: what the robots can sense (default: nothing).
+        protect: patterns of messages that capacity selection never drops (lock messages, say);
+            they are kept first and count against the capacity.
 
     Raises:
         ConfigError: no robots, duplicate names, a program wider than the payload, and the like.
@@ -134,6 +139,7 @@ class MRCSystem:
         external_first: bool = True,
         conflicts: str = "precedence",
         surroundings: Surroundings | None = None,
+        protect: Sequence[str] = (),
     ) -> None:
         if not robots:
             raise ConfigError("a multi-robot system needs at least one robot")
@@ -164,6 +170,7 @@ class MRCSystem:
         self._matchers: list[Matcher] = [_matcher(ps) for ps in self.sets]
         self._actions = [[p.action_value for p in ps] for ps in self.sets]
         self._control = [self.layout.segment(j, "control") for j in range(1, len(robots) + 1)]
+        self._protect = [(c.mask, c.value) for c in map(Condition, protect)]
         self.step_index = 0
         self._state: tuple[int, ...] = ()
 
@@ -216,11 +223,21 @@ class MRCSystem:
                 ):
                     best[a] = c
             groups.append([c for a, c in mine.items() if a not in ext_set])
-        if self.fairness:
+        protected = [m for m in dict.fromkeys([*external, *best]) if self._protected(m)] if self._protect else []
+        capacity, pool = self.capacity, best
+        if protected:  # kept first, whatever the policy; they count against the capacity
+            keep = set(protected)
+            external = [m for m in external if m not in keep]
+            groups = [[c for c in g if c.message not in keep] for g in groups]
+            pool = {a: c for a, c in best.items() if a not in keep}
+            capacity = None if capacity is None else max(0, capacity - len(keep))
+        if capacity == 0:
+            chosen = Selection([], [*external, *pool], False)
+        elif self.fairness:
             chosen = select_fair(
                 external,
                 groups,
-                self.capacity,
+                capacity,
                 self.policy,
                 self.rng,
                 external_first=self.external_first,
@@ -228,9 +245,9 @@ class MRCSystem:
             )
         else:
             chosen = select(
-                external, list(best.values()), self.capacity, self.policy, self.rng, external_first=self.external_first
+                external, list(pool.values()), capacity, self.policy, self.rng, external_first=self.external_first
             )
-        state = tuple(sorted(set(chosen.kept)))
+        state = tuple(sorted({*protected, *chosen.kept}))
         self._state = state
         robots = self._interpret(state, sat, best)
         labels = [p.label for ps in self.sets for p in ps]
@@ -243,11 +260,14 @@ class MRCSystem:
             lambda: [int(offsets[j]) + i for j, idx in enumerate(sat) for i in idx],
             labels,
             chosen.dropped,
-            lambda: external,
+            lambda: ext,
             chosen.drew_random,
         )
         record.robots = robots
         return record
+
+    def _protected(self, message: int) -> bool:
+        return any(message & mask == value for mask, value in self._protect)
 
     def _interpret(self, state: tuple[int, ...], sat: list[list[int]], best: dict[int, Candidate]) -> list[RobotStep]:
         steps = []

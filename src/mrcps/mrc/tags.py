@@ -92,7 +92,11 @@ class Segment:
 
 @dataclass(frozen=True)
 class Decoded:
-    """A message taken apart: its segment and payload (and addressee, for addressed messages)."""
+    """A message taken apart: its segment and payload.
+
+    ``addressee`` reads the first ``i`` payload bits of a posted-global or global message as the
+    addressee tag (the addressed-message layout); it means nothing for other messages.
+    """
 
     robot: int | None
     kind: str
@@ -212,7 +216,8 @@ class TagLayout:
         if robot == 0:
             if secondary != "00":
                 raise MessageError(f"message {message!r}: primary tag 0 is the global segment, whose tag is all 0")
-            return Decoded(None, "global", payload)
+            to = int(payload[: self.primary_bits], 2) if self.payload >= self.primary_bits else None
+            return Decoded(None, "global", payload, to)
         if robot > self.robots:
             raise MessageError(f"message {message!r}: primary tag {robot} names no robot (1..{self.robots})")
         kind = _KIND_OF[secondary]
@@ -238,22 +243,25 @@ class TagLayout:
     def addressed(self, sender: int | None, addressee: int | None, content: str | None = None) -> str:
         """An addressed message (``content`` given) or pattern (``content=None``; ``None`` tags mean any).
 
-        ``addressee=0`` addresses every robot.
+        ``addressee=0`` addresses every robot. ``sender=0`` is the system supervisor, whose
+        addressed messages live in the global segment (``0…0`` tag, then the addressee).
 
         Raises:
             ConfigError: a payload too narrow for the addressee tag, or a bad robot index.
             WidthError: content of another width.
         """
         self._check_addressing()
-        if sender is not None and sender < 1:
-            raise ConfigError(f"sender {sender} is outside 1..{self.robots}")
-        head = "*" * self.primary_bits if sender is None else self.primary(sender)
+        if sender is not None and sender < 0:
+            raise ConfigError(f"sender {sender} is outside 0..{self.robots}")
+        head = (
+            "*" * self.primary_bits + "11" if sender is None else self.primary(sender) + ("00" if sender == 0 else "11")
+        )
         to = "*" * self.primary_bits if addressee is None else self.primary(addressee)
         if content is None:
-            return head + "11" + to + "*" * self.content_bits
+            return head + to + "*" * self.content_bits
         if len(content) != self.content_bits:
             raise WidthError(f"content {content!r} has {len(content)} bits, expected {self.content_bits}")
-        return head + "11" + to + content
+        return head + to + content
 
     def to_json(self) -> dict[str, object]:
         """The layout as printed by ``mrcps tags --json``."""
