@@ -41,7 +41,7 @@ from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import Condition, ProductionSet
-from mrcps.selection import Candidate, check_policy, select, select_fair
+from mrcps.selection import Candidate, Selection, check_policy, select, select_fair
 from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
 from mrcps.trace import StepRecord
 from mrcps.world import OutsideWorld, Posting
