@@ -20,27 +20,18 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
 from mrcps.message_list import Rows
 from mrcps.production import Production, ProductionSet
+from mrcps.resources import example_path
 from mrcps.rulefile import load_rules
 from mrcps.system import ProductionSystem
 from mrcps.trace import StepRecord
 
 __all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks"]
-
-
-def example_path(name: str) -> Path:
-    """Path of a shipped example: inside the installed package, or in the source tree's ``examples/``."""
-    here = Path(__file__).resolve().parent
-    for base in (here / "examples", here.parents[1] / "examples"):
-        if (base / name).exists():
-            return base / name
-    raise FileNotFoundError(f"example {name!r} is not installed")
 
 
 class RowsFeed:

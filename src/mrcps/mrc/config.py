@@ -13,7 +13,8 @@ Example file::
 
     [[robot]]
     name = "scout"           # default: robot<j>
-    program = "clyde.prs"    # a robot-relative program, relative to this file
+    program = "clyde.prs"    # a robot-relative program (or a list of them, combined), relative to this file
+    controller = "program"   # program | random (a simulation's baseline: one legal command a step)
     codebook = "default"     # default | full | a table {code = "COMMAND"}
     subroutines = 2          # N for EXECUTE n
     epsilon = 15.0           # degrees for LEFT / RIGHT
@@ -31,13 +32,14 @@ from typing import Any
 
 from mrcps.errors import ConfigError, MrcpsError
 from mrcps.mrc.commands import Codebook
-from mrcps.mrc.program import load_program
+from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.mrc.system import MRCSystem, RobotSpec
 
-__all__ = ["SystemConfig", "load_system", "read_system_config"]
+__all__ = ["CONTROLLERS", "SystemConfig", "load_system", "parse_system_tables", "read_system_config", "read_toml"]
 
 _SYSTEM_KEYS = {"payload", "capacity", "policy", "fairness", "conflicts", "external_first", "seed"}
-_ROBOT_KEYS = {"name", "program", "codebook", "subroutines", "epsilon", "count"}
+_ROBOT_KEYS = {"name", "program", "codebook", "subroutines", "epsilon", "count", "controller"}
+CONTROLLERS = ("program", "random")
 
 
 @dataclass
@@ -110,15 +112,46 @@ def read_system_config(path: str | Path) -> SystemConfig:
         ConfigError: naming the file and key of the first problem (including program syntax errors).
     """
     path = Path(path)
+    data = read_toml(path)
+    unknown = set(data) - {"system", "robot"}
+    if unknown:
+        raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table (expected [system] and [[robot]])")
+    return parse_system_tables(data, path)
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file.
+
+    Raises:
+        ConfigError: unreadable or invalid, naming the file.
+    """
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    unknown = set(data) - {"system", "robot"}
-    if unknown:
-        raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table (expected [system] and [[robot]])")
+
+
+def _load_programs(value: Any, base: Path, where: str) -> RobotProgram:
+    files = value if isinstance(value, list) else [value]
+    if not files or not all(isinstance(f, str) for f in files):
+        raise ConfigError(f"{where}: expected a file name or a list of file names, got {value!r}")
+    try:
+        programs = [load_program(base / f) for f in files]
+        return programs[0].combine(*programs[1:])
+    except MrcpsError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 1) -> SystemConfig:
+    """Build a :class:`SystemConfig` from the ``[system]`` and ``[[robot]]`` tables of ``data``.
+
+    Args:
+        data: the parsed TOML document.
+        path: the file it came from (for messages and relative program paths).
+        min_payload: the least payload the caller needs (a simulation's lock messages, say).
+    """
     options = _system_options(data.get("system", {}), path)
     entries = data.get("robot")
     if not isinstance(entries, list) or not entries:
@@ -131,15 +164,19 @@ def read_system_config(path: str | Path) -> SystemConfig:
         bad = set(entry) - _ROBOT_KEYS
         if bad:
             raise ConfigError(f"{where}.{sorted(bad)[0]}: unknown key (expected {', '.join(sorted(_ROBOT_KEYS))})")
+        controller = _typed(entry.get("controller", "program"), str, f"{where}.controller", "a controller name")
+        if controller not in CONTROLLERS:
+            raise ConfigError(f"{where}.controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
         if "program" not in entry:
-            raise ConfigError(f"{where}.program: missing (the robot-relative program file)")
-        prog_file = path.parent / _typed(entry["program"], str, f"{where}.program", "a file name")
-        try:
-            program = load_program(prog_file)
-        except MrcpsError as exc:
-            raise ConfigError(f"{where}.program: {exc}") from None
+            if controller == "program":
+                raise ConfigError(f"{where}.program: missing (the robot-relative program file)")
+            program = RobotProgram((), 3, path=f"{where} (no program)")
+        else:
+            program = _load_programs(entry["program"], path.parent, f"{where}.program")
         parsed.append((n, entry, where, program))
-    payload = options.get("payload") or max(p.payload for *_, p in parsed)
+    payload = max(options.get("payload") or max(p.payload for *_, p in parsed), min_payload)
+    if payload != options.get("payload"):
+        options["payload"] = payload
     robots: list[RobotSpec] = []
     for _, entry, where, program in parsed:
         count = _typed(entry.get("count", 1), int, f"{where}.count", "an integer >= 1")
@@ -151,10 +188,11 @@ def read_system_config(path: str | Path) -> SystemConfig:
         book = _codebook(entry["codebook"], payload, f"{where}.codebook") if "codebook" in entry else None
         subs = _typed(entry.get("subroutines", 0), int, f"{where}.subroutines", "an integer >= 0")
         eps = float(_typed(entry.get("epsilon", 15.0), (int, float), f"{where}.epsilon", "a number of degrees"))
+        controller = entry.get("controller", "program")
         for c in range(1, count + 1):
             index = len(robots) + 1
             name = (f"{base}{c}" if count > 1 else base) if base else f"robot{index}"
-            robots.append(RobotSpec(name, program, book, subs, eps))
+            robots.append(RobotSpec(name, program, book, subs, eps, controller=controller))
     names = [r.name for r in robots]
     dup = next((x for x in names if names.count(x) > 1), None)
     if dup:

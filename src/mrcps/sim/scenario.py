@@ -1,0 +1,113 @@
+"""Scenarios: a world, a multi-robot system and a run length, in one TOML file.
+
+A scenario file has the ``[system]`` and ``[[robot]]`` tables of a system file
+(:mod:`mrcps.mrc.config`) plus::
+
+    [scenario]
+    name = "clyde"
+    steps = 1000          # default run length
+    seed = 0              # default seed
+
+    [world]               # any field of mrcps.sim.world.WorldConfig
+    grid = [2, 2]
+    rats = 5
+    locks = false
+
+Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
+``clyde``, ``clyde-random``, ``fleet``, ``fleet-nolock`` and ``relay``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from mrcps.errors import ConfigError
+from mrcps.mrc.config import SystemConfig, parse_system_tables, read_toml
+from mrcps.resources import example_path
+from mrcps.sim.world import WorldConfig
+
+__all__ = ["BUILTIN", "Scenario", "load_scenario"]
+
+BUILTIN = ("clyde", "clyde-random", "fleet", "fleet-nolock", "relay")
+
+
+@dataclass
+class Scenario:
+    """A parsed scenario."""
+
+    name: str
+    path: Path
+    steps: int
+    seed: int
+    world: WorldConfig
+    system: SystemConfig
+
+
+def _world(table: Any, path: Path) -> WorldConfig:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{path}: world: expected a table")
+    known = {f.name: f for f in fields(WorldConfig)}
+    values: dict[str, Any] = {}
+    default = WorldConfig()
+    for key, value in table.items():
+        if key not in known:
+            raise ConfigError(f"{path}: world.{key}: unknown key (expected one of {', '.join(sorted(known))})")
+        expected = getattr(default, key)
+        if key == "grid":
+            if not (isinstance(value, list) and len(value) == 2 and all(type(v) is int for v in value)):
+                raise ConfigError(f"{path}: world.grid: expected two integers, got {value!r}")
+            value = (value[0], value[1])
+        elif isinstance(expected, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{path}: world.{key}: expected true or false, got {value!r}")
+        elif isinstance(expected, int):
+            if type(value) is not int:
+                raise ConfigError(f"{path}: world.{key}: expected an integer, got {value!r}")
+        elif isinstance(expected, float):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ConfigError(f"{path}: world.{key}: expected a number, got {value!r}")
+            value = float(value)
+        values[key] = value
+    try:
+        return WorldConfig(**values).check()
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def needed_payload(world: WorldConfig, robots: int) -> int:
+    """Payload bits the supervisor's global messages need: addressee tag, type, quadrant."""
+    i = max(1, robots.bit_length())
+    return i + 2 + max(1, (world.quadrants - 1).bit_length())
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name, or a scenario file.
+
+    Raises:
+        ConfigError: an unknown name, or a problem in the file (naming file and key).
+    """
+    text = str(name_or_path)
+    if text in BUILTIN:
+        path = example_path(f"scenarios/{text}.toml")
+    elif text.endswith(".toml"):
+        path = Path(text)
+    else:
+        raise ConfigError(f"unknown scenario {text!r}: expected one of {', '.join(BUILTIN)} or a .toml file")
+    data = read_toml(path)
+    unknown = set(data) - {"scenario", "world", "system", "robot"}
+    if unknown:
+        raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table")
+    head = data.get("scenario", {})
+    if not isinstance(head, dict) or set(head) - {"name", "steps", "seed"}:
+        raise ConfigError(f"{path}: scenario: expected a table with name, steps and seed")
+    steps, seed = head.get("steps", 1000), head.get("seed", 0)
+    if type(steps) is not int or steps < 0:
+        raise ConfigError(f"{path}: scenario.steps: expected an integer >= 0, got {steps!r}")
+    if type(seed) is not int:
+        raise ConfigError(f"{path}: scenario.seed: expected an integer, got {seed!r}")
+    world = _world(data.get("world", {}), path)
+    n_robots = sum(int(r.get("count", 1)) for r in data.get("robot", []) if isinstance(r, dict))
+    system = parse_system_tables(data, path, min_payload=needed_payload(world, max(1, n_robots)))
+    return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system)
