@@ -10,7 +10,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m pip install --quiet -e '.[fast,render]'
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
@@ -18,8 +18,8 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	$(BIN)/mrcps run examples/clyde.prs --init 00011
-	$(BIN)/mrcps run examples/clyde.prs --feed examples/clyde-feed.jsonl --steps 12
+	$(BIN)/mrcps sim clyde --render clyde.gif --plot clyde-trajectories.png
+	@echo "wrote clyde.gif (animation) and clyde-trajectories.png (trajectory plot)"
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks

@@ -1,7 +1,7 @@
 """The ``mrcps`` command-line tool.
 
 Subcommands: ``run`` (run a production system or a multi-robot system),
-``check`` (static checks), ``tags`` (the tag layout of a multi-robot system),
+``sim`` (a simulated world scenario), ``check`` (static checks), ``tags`` (the tag layout of a multi-robot system),
 ``fmt`` (print a rule file in canonical form), ``expand`` (expand action
 pass-through), ``bench`` (benchmarks). Results go to stdout; errors go to
 stderr as one line, with exit status 2.
@@ -27,6 +27,7 @@ from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import format_rules, load_rules, read_rule_text
 from mrcps.selection import POLICIES
+from mrcps.sim import cli as sim_cli
 from mrcps.system import MATCHERS, ProductionSystem
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import Feed, OutsideWorld, Silence
@@ -89,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     expand = sub.add_parser("expand", help="expand action pass-through ('*') into 2^k productions")
     expand.add_argument("program")
+
+    sim_cli.add_parser(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "all"), default="all")
@@ -275,6 +278,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_expand(args, out)
         if args.command == "tags":
             return _cmd_tags(args, out)
+        if args.command == "sim":
+            return sim_cli.run_sim(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

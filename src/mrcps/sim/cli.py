@@ -1,0 +1,176 @@
+"""``mrcps sim``: run a scenario, print its metrics, write traces and pictures.
+
+``--json`` lines (stable):
+
+* ``{"image": R, "step": t, "messages": [{"message", "object", "size", "legs", "range"}, …]}``
+  for each ``--image R@STEP``;
+* ``{"show": R, "step": t, "png": PATH}`` for each ``--show R@STEP``;
+* last: ``{"scenario": NAME, "steps": N, "seed": S, "metrics": {…, "robots": {"1": {…}, …}}}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+from typing import Any, TextIO
+
+from mrcps.errors import ConfigError
+from mrcps.sim.camera import decode_image
+from mrcps.sim.scenario import BUILTIN, load_scenario
+from mrcps.sim.simulation import METRICS, Simulation
+
+__all__ = ["add_parser", "run_sim"]
+
+
+def _at(text: str) -> tuple[int, int]:
+    robot, sep, step = text.partition("@")
+    if not sep or not robot.isdigit() or not step.isdigit() or int(robot) < 1:
+        raise argparse.ArgumentTypeError(f"expected R@STEP (a robot index and a step), got {text!r}")
+    return int(robot), int(step)
+
+
+def _count(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return int(text)
+
+
+def add_parser(sub: Any) -> None:
+    """Add the ``sim`` subcommand to an ``argparse`` subparsers object."""
+    p = sub.add_parser("sim", help="run a simulated MRC world scenario")
+    p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
+    p.add_argument("--steps", type=_count, metavar="N", help="steps to run (default: the scenario's)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed (default: the scenario's)")
+    p.add_argument("--json", action="store_true", help="JSON lines; the last one holds the metrics")
+    p.add_argument("--trace", metavar="OUT.jsonl", help="write every step's record as JSON lines")
+    p.add_argument("--render", metavar="OUT.gif", help="write an animation of the run")
+    p.add_argument("--plot", metavar="OUT.png", help="write a trajectory plot of the run")
+    p.add_argument(
+        "--show",
+        type=_at,
+        action="append",
+        default=[],
+        metavar="R@STEP",
+        help="SHOW R: write robot R's vision-cone view at STEP as a PNG",
+    )
+    p.add_argument(
+        "--image",
+        type=_at,
+        action="append",
+        default=[],
+        metavar="R@STEP",
+        help="IMAGE R: list, decoded, the image messages robot R posted at STEP",
+    )
+    p.add_argument("--out-dir", default=".", metavar="DIR", help="where --show pictures go (default .)")
+
+
+def _open_out(path: str, option: str) -> TextIO:
+    try:
+        return Path(path).open("w", encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{option}: cannot write {path}: {exc.strerror}") from None
+
+
+@contextmanager
+def _progress(total: int) -> Iterator[Any]:
+    """A progress bar on stderr, only when stderr is a terminal (and tqdm is installed)."""
+    bar = None
+    if sys.stderr.isatty():
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, file=sys.stderr, unit="step", leave=False)
+        except ImportError:
+            bar = None
+    try:
+        yield bar
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def run_sim(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps sim``; return the exit status."""
+    scenario = load_scenario(args.scenario)
+    sim = Simulation(scenario, seed=args.seed)
+    steps = scenario.steps if args.steps is None else args.steps
+    for robot, _ in [*args.show, *args.image]:
+        if robot > sim.n:
+            raise ConfigError(f"robot {robot} does not exist: the scenario has robots 1..{sim.n}")
+    animator = None
+    if args.render:
+        from mrcps.sim.render import Animator
+
+        animator = Animator(every=max(1, steps // 200))
+        sim.observers.append(animator)
+    shows, images = set(args.show), set(args.image)
+    with ExitStack() as stack:
+        trace = stack.enter_context(_open_out(args.trace, "--trace")) if args.trace else None
+        bar = stack.enter_context(_progress(steps))
+        for record in sim.run(steps):
+            t = record.step
+            for robot, at in sorted(images):
+                if at == t:
+                    _emit_image(sim, robot, t, args.json, out)
+            for robot, at in sorted(shows):
+                if at == t:
+                    _emit_show(sim, robot, t, Path(args.out_dir), args.json, out)
+            if trace is not None:
+                line = record.to_json()
+                line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sim.bodies}
+                trace.write(json.dumps(line) + "\n")
+            if bar is not None:
+                bar.update(1)
+    if animator is not None:
+        animator.save(args.render)
+    if args.plot:
+        from mrcps.sim.render import save_trajectories
+
+        save_trajectories(sim, args.plot)
+    metrics = sim.metrics_json()
+    if args.json:
+        out.write(json.dumps({"scenario": scenario.name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")
+    else:
+        _print_metrics(scenario.name, steps, sim.seed, metrics, out)
+    return 0
+
+
+def _emit_image(sim: Simulation, robot: int, step: int, as_json: bool, out: TextIO) -> None:
+    k = sim.layout.tag_bits
+    messages = [{"message": m, **decode_image(m[k : k + 3])} for m, _ in sim.camera_log.get(robot, [])]
+    if as_json:
+        out.write(json.dumps({"image": robot, "step": step, "messages": messages}) + "\n")
+        return
+    seen = ", ".join(f"{m['message']} {m['object']} ({m['range']})" for m in messages) or "nothing"
+    out.write(f"IMAGE {robot} at step {step}: {seen}\n")
+
+
+def _emit_show(sim: Simulation, robot: int, step: int, out_dir: Path, as_json: bool, out: TextIO) -> None:
+    from mrcps.sim.render import show_view
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = show_view(sim, robot, out_dir / f"show-{robot}-{step}.png")
+    out.write(
+        (
+            json.dumps({"show": robot, "step": step, "png": str(path)})
+            if as_json
+            else f"SHOW {robot} at step {step}: {path}"
+        )
+        + "\n"
+    )
+
+
+def _print_metrics(name: str, steps: int, seed: int, metrics: dict[str, Any], out: TextIO) -> None:
+    out.write(f"scenario {name}: {steps} steps, seed {seed}\n")
+    robots = metrics["robots"]
+    header = f"{'metric':<22}{'total':>8}" + "".join(f"{r['name'][:12]:>14}" for r in robots.values())
+    out.write(header + "\n")
+    for key in (*METRICS, "lock_grants"):
+        row = f"{key:<22}{metrics[key]:>8}"
+        if key != "lock_grants":
+            row += "".join(f"{r[key]:>14}" for r in robots.values())
+        out.write(row + "\n")
