@@ -224,6 +224,40 @@ class Simulation:
         for observe in self.observers:
             observe(self, record)
 
+    def drive(self, commands: dict[int, list[RobotCommand]]) -> list[list[Outcome]]:
+        """Run one step for controllers outside the production system (the PettingZoo adapter).
+
+        Each robot's commands are resolved for conflicts and applied to its state model; then
+        the world moves exactly as in a production-system step. With locks, a blocked robot's
+        needed quadrants are requested for it.
+
+        Returns:
+            Each robot's outcomes, in index order.
+        """
+        from mrcps.mrc.conflicts import resolve
+
+        self.step_index += 1
+        outcomes: list[list[Outcome]] = []
+        n_conflicts: list[int] = []
+        for j, robot in enumerate(self.mrc.robots, 1):
+            kept, conflicts = resolve(commands.get(j, []), self.mrc.conflicts)
+            outcomes.append([robot.apply(c, self) for c in kept])
+            n_conflicts.append(len(conflicts))
+        for j, outs in enumerate(outcomes):
+            self.metrics[j]["conflicts"] += n_conflicts[j]
+            self._apply_outcomes(j, outs)
+        self._move_robots()
+        self._move_occupants()
+        self._count_world()
+        if self.locks is not None:
+            for j, need in sorted(self._blocked.items()):
+                self.locks.request(j, need, self.step_index)
+            self._release_and_grant(self.step_index)
+            self._blocked = {}
+        for b in self.bodies:
+            b.trail.append((b.x, b.y))
+        return outcomes
+
     def _random_command(self, j: int) -> Outcome:
         robot = self.mrc.robots[j - 1]
         commands = [c for _, c in self.mrc.codebooks[j - 1].items()]
@@ -232,16 +266,20 @@ class Simulation:
 
     def _count_commands(self, record: MRCStepRecord, outcomes: list[list[Outcome]]) -> None:
         for j, outs in enumerate(outcomes):
-            m = self.metrics[j]
-            m["commands_refused"] += sum(not o.applied for o in outs)
-            m["conflicts"] += len(record.robots[j].conflicts)
-            for o in outs:
-                if o.applied and o.command is not None and o.command.kind is Command.GRASP:
-                    held = self.mrc.robots[j].state.holding
-                    if isinstance(held, Occupant) and held.kind == "rat":
-                        m["rats_grasped"] += 1
-                        self._respawn(held)
-                    self.mrc.robots[j].state = replace(self.mrc.robots[j].state, holding=None)
+            self.metrics[j]["conflicts"] += len(record.robots[j].conflicts)
+            self._apply_outcomes(j, outs)
+
+    def _apply_outcomes(self, j: int, outs: list[Outcome]) -> None:
+        """Count refusals and take grasped rats out of the robot's arm (they run off elsewhere)."""
+        m = self.metrics[j]
+        m["commands_refused"] += sum(not o.applied for o in outs)
+        for o in outs:
+            if o.applied and o.command is not None and o.command.kind is Command.GRASP:
+                held = self.mrc.robots[j].state.holding
+                if isinstance(held, Occupant) and held.kind == "rat":
+                    m["rats_grasped"] += 1
+                    self._respawn(held)
+                self.mrc.robots[j].state = replace(self.mrc.robots[j].state, holding=None)
 
     def _move_robots(self) -> None:
         cfg = self.cfg
@@ -328,13 +366,18 @@ class Simulation:
             self.metrics[b]["robot_collisions"] += 1
         self._colliding = colliding
 
-    def _run_locks(self, record: StepRecord) -> None:
+    def _release_and_grant(self, step_no: int) -> None:
         assert self.locks is not None
-        L, step_no = self.layout, record.step
         for j, body in enumerate(self.bodies, 1):
             occupied = self.cfg.quadrants_overlapped(body.x, body.y, body.radius)
             self.locks.entered(j, occupied)
             self.locks.release_unoccupied(j, occupied, step_no)
+        self.locks.expire(step_no)
+        self._new_grants = self.locks.grant(step_no)
+
+    def _run_locks(self, record: StepRecord) -> None:
+        assert self.locks is not None
+        L, step_no = self.layout, record.step
         wanted: dict[int, set[int]] = {}
         i = L.primary_bits
         for v in record.values:
@@ -349,8 +392,7 @@ class Simulation:
                     wanted.setdefault(sender, set()).add(q)
         for j, qs in sorted(wanted.items()):
             self.locks.request(j, qs, step_no)
-        self.locks.expire(step_no)
-        self._new_grants = self.locks.grant(step_no)
+        self._release_and_grant(step_no)
 
     # --- running -------------------------------------------------------------------------------
 
