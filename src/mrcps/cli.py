@@ -280,6 +280,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_tags(args, out)
         if args.command == "sim":
             return sim_cli.run_sim(args, out)
+        if args.command == "compare":
+            return sim_cli.run_compare(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

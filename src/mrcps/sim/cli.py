@@ -23,7 +23,7 @@ from mrcps.sim.camera import decode_image
 from mrcps.sim.scenario import BUILTIN, load_scenario
 from mrcps.sim.simulation import METRICS, Simulation
 
-__all__ = ["add_parser", "run_sim"]
+__all__ = ["add_parser", "run_compare", "run_sim"]
 
 
 def _at(text: str) -> tuple[int, int]:
@@ -40,7 +40,12 @@ def _count(text: str) -> int:
 
 
 def add_parser(sub: Any) -> None:
-    """Add the ``sim`` subcommand to an ``argparse`` subparsers object."""
+    """Add the ``sim`` and ``compare`` subcommands to an ``argparse`` subparsers object."""
+    c = sub.add_parser("compare", help="run scenarios over many seeds and tabulate their metrics")
+    c.add_argument("scenarios", nargs="+", help="built-in scenario names or scenario .toml files")
+    c.add_argument("--seeds", type=_count, default=20, metavar="N", help="seeds 0..N-1 (default 20)")
+    c.add_argument("--steps", type=_count, metavar="N", help="steps per run (default: each scenario's)")
+    c.add_argument("--json", action="store_true", help="one JSON line per scenario")
     p = sub.add_parser("sim", help="run a simulated MRC world scenario")
     p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
     p.add_argument("--steps", type=_count, metavar="N", help="steps to run (default: the scenario's)")
@@ -174,3 +179,43 @@ def _print_metrics(name: str, steps: int, seed: int, metrics: dict[str, Any], ou
         if key != "lock_grants":
             row += "".join(f"{r[key]:>14}" for r in robots.values())
         out.write(row + "\n")
+
+
+def run_compare(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps compare``: every scenario on seeds 0..N-1; mean and standard deviation per metric.
+
+    With ``--json``, one line per scenario:
+    ``{"scenario", "seeds", "steps", "mean": {metric: …}, "std": {metric: …}}``.
+    """
+    import numpy as np
+
+    if args.seeds < 1:
+        raise ConfigError("--seeds must be >= 1")
+    scenarios = [load_scenario(s) for s in args.scenarios]
+    keys = [*METRICS, "lock_grants"]
+    rows = []
+    with _progress(args.seeds * len(scenarios)) as bar:
+        for sc in scenarios:
+            steps = sc.steps if args.steps is None else args.steps
+            values = {k: [] for k in keys}  # type: dict[str, list[float]]
+            for seed in range(args.seeds):
+                sim = Simulation(sc, seed=seed)
+                for _ in sim.run(steps):
+                    pass
+                m = sim.metrics_json()
+                for k in keys:
+                    values[k].append(m[k])
+                if bar is not None:
+                    bar.update(1)
+            mean = {k: round(float(np.mean(v)), 2) for k, v in values.items()}
+            std = {k: round(float(np.std(v)), 2) for k, v in values.items()}
+            rows.append({"scenario": sc.name, "seeds": args.seeds, "steps": steps, "mean": mean, "std": std})
+    if args.json:
+        for row in rows:
+            out.write(json.dumps(row) + "\n")
+        return 0
+    out.write(f"{'metric (mean ± sd)':<22}" + "".join(f"{r['scenario']:>20}" for r in rows) + "\n")
+    for k in keys:
+        cells = "".join(f"{r['mean'][k]:>12.2f} ± {r['std'][k]:<5.1f}" for r in rows)
+        out.write(f"{k:<22}{cells}\n")
+    return 0
