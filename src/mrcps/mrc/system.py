@@ -46,7 +46,7 @@ from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
 from mrcps.trace import StepRecord
 from mrcps.world import OutsideWorld, Posting
 
-__all__ = ["MRCStepRecord", "MRCSystem", "RobotSpec", "RobotStep"]
+__all__ = ["MRCStepRecord", "MRCSystem", "RobotPosting", "RobotSpec", "RobotStep"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,14 @@ class RobotSpec:
     epsilon: float = 15.0
     state: RobotState = field(default_factory=RobotState)
     controller: str = "program"
+
+
+@dataclass(frozen=True)
+class RobotPosting:
+    """What one robot processor posts for a step: its candidate messages and the labels that fired."""
+
+    candidates: tuple[Candidate, ...]
+    fired: tuple[str, ...]
 
 
 @dataclass
@@ -187,14 +195,48 @@ class MRCSystem:
         """Place the initial messages on the list (step 0) and interpret its control messages."""
         self.step_index = 0
         ext = encode_messages(messages, self.width)
-        return self._build(ext, [[] for _ in self.specs])
+        return self._build(ext, [[] for _ in self.specs], [[] for _ in self.specs])
 
     def step(self, external: Posting = ()) -> MRCStepRecord:
         """Match every robot's set against the list, rebuild it, and run the robots' commands."""
         ext = encode_messages(external, self.width)
         sat = [m.satisfied_ints(self._state) for m in self._matchers]
         self.step_index += 1
-        return self._build(ext, sat)
+        return self._build(ext, [self.candidates(j, s) for j, s in enumerate(sat)], self._fired_labels(sat))
+
+    def step_with(self, external: Posting, postings: Sequence[RobotPosting | None]) -> MRCStepRecord:
+        """A step whose matching was done elsewhere (by robot processors): merge their postings.
+
+        Args:
+            external: the outside world's messages for the new list.
+            postings: per robot (index order), what its processor posted, or ``None`` when it is
+                absent: its segment then gets nothing from it.
+
+        Raises:
+            ConfigError: a posting list of the wrong length.
+        """
+        if len(postings) != len(self.specs):
+            raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
+        ext = encode_messages(external, self.width)
+        self.step_index += 1
+        return self._build(
+            ext, [list(p.candidates) if p else [] for p in postings], [list(p.fired) if p else [] for p in postings]
+        )
+
+    def candidates(self, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
+        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire: one candidate
+        per distinct action, ranked by its best producer (priority, strength, then order)."""
+        prods, actions = self.sets[robot].productions, self._actions[robot]
+        mine: dict[int, Candidate] = {}
+        for i in satisfied:
+            a, p = actions[i], prods[i]
+            cur = mine.get(a)
+            if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
+                mine[a] = Candidate(a, p.priority, p.strength, robot * 1_000_000 + i)
+        return list(mine.values())
+
+    def _fired_labels(self, sat: Sequence[Sequence[int]]) -> list[list[str]]:
+        return [[self.sets[j][i].label for i in idx] for j, idx in enumerate(sat)]
 
     def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
         """A run, as :meth:`mrcps.ProductionSystem.run`, yielding :class:`MRCStepRecord` objects."""
@@ -204,25 +246,19 @@ class MRCSystem:
 
     # ---------------------------------------------------------------------------------------------
 
-    def _build(self, ext: list[int], sat: list[list[int]]) -> MRCStepRecord:
+    def _build(self, ext: list[int], per_robot: list[list[Candidate]], fired: list[list[str]]) -> MRCStepRecord:
         external = list(dict.fromkeys(ext))
         ext_set = set(external)
         groups: list[list[Candidate]] = []
         best: dict[int, Candidate] = {}
-        for j, indices in enumerate(sat):
-            prods, actions = self.sets[j].productions, self._actions[j]
-            mine: dict[int, Candidate] = {}
-            for i in indices:
-                a, p = actions[i], prods[i]
-                cur = mine.get(a)
-                if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
-                    mine[a] = Candidate(a, p.priority, p.strength, j * 1_000_000 + i)
-            for a, c in mine.items():
+        for mine in per_robot:
+            for c in mine:
+                a = c.message
                 if a not in ext_set and (
                     a not in best or (c.priority, c.strength) > (best[a].priority, best[a].strength)
                 ):
                     best[a] = c
-            groups.append([c for a, c in mine.items() if a not in ext_set])
+            groups.append([c for c in mine if c.message not in ext_set])
         protected = [m for m in dict.fromkeys([*external, *best]) if self._protected(m)] if self._protect else []
         capacity, pool = self.capacity, best
         if protected:  # kept first, whatever the policy; they count against the capacity
@@ -249,15 +285,14 @@ class MRCSystem:
             )
         state = tuple(sorted({*protected, *chosen.kept}))
         self._state = state
-        robots = self._interpret(state, sat, best)
-        labels = [p.label for ps in self.sets for p in ps]
-        offsets = np.cumsum([0] + [len(ps) for ps in self.sets])
+        robots = self._interpret(state, fired, best)
+        labels = [label for f in fired for label in f]
         record = MRCStepRecord(
             self.step_index,
             self.width,
             len(state),
             lambda: state,
-            lambda: [int(offsets[j]) + i for j, idx in enumerate(sat) for i in idx],
+            lambda: range(len(labels)),
             labels,
             chosen.dropped,
             lambda: ext,
@@ -269,7 +304,7 @@ class MRCSystem:
     def _protected(self, message: int) -> bool:
         return any(message & mask == value for mask, value in self._protect)
 
-    def _interpret(self, state: tuple[int, ...], sat: list[list[int]], best: dict[int, Candidate]) -> list[RobotStep]:
+    def _interpret(self, state: tuple[int, ...], fired: list[list[str]], best: dict[int, Candidate]) -> list[RobotStep]:
         steps = []
         k = self.layout.payload
         for j, spec in enumerate(self.specs):
@@ -293,8 +328,7 @@ class MRCSystem:
                 priorities[cmd] = max(priorities.get(cmd, c.priority if c else 0), c.priority if c else 0)
             kept, conflicts = resolve(commands, self.conflicts, priorities)
             outcomes += [robot.apply(c, self.surroundings) for c in kept]
-            fired = [self.sets[j][i].label for i in sat[j]]
-            steps.append(RobotStep(j + 1, spec.name, fired, [str(c) for c in kept], outcomes, conflicts))
+            steps.append(RobotStep(j + 1, spec.name, fired[j], [str(c) for c in kept], outcomes, conflicts))
         return steps
 
 
