@@ -26,6 +26,7 @@ from mrcps.mrc.system import MRCSystem
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import format_rules, load_rules, read_rule_text
+from mrcps.runtime import cli as runtime_cli
 from mrcps.selection import POLICIES
 from mrcps.sim import cli as sim_cli
 from mrcps.system import MATCHERS, ProductionSystem
@@ -92,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     expand.add_argument("program")
 
     sim_cli.add_parser(sub)
+    runtime_cli.add_parsers(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "all"), default="all")
@@ -282,6 +284,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return sim_cli.run_sim(args, out)
         if args.command == "compare":
             return sim_cli.run_compare(args, out)
+        if args.command == "supervisor":
+            return runtime_cli.run_supervisor(args, out)
+        if args.command == "robot":
+            return runtime_cli.run_robot(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

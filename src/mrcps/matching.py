@@ -221,6 +221,16 @@ class ArrayMatcher:
             raise ConfigError("the numba matcher needs the 'fast' extra: pip install 'mrcps[fast]'")
         self._kernels = kernels
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_kernels"] = state["_kernels"] is not None  # a module does not pickle: remember if it ran
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        use = state.pop("_kernels")
+        self.__dict__.update(state)
+        self._kernels = _load_kernels() if use else None
+
     @property
     def compiled_loop(self) -> bool:
         """Whether the numba kernel runs the match."""

@@ -46,7 +46,15 @@ from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
 from mrcps.trace import StepRecord
 from mrcps.world import OutsideWorld, Posting
 
-__all__ = ["MRCStepRecord", "MRCSystem", "RobotPosting", "RobotSpec", "RobotStep"]
+__all__ = [
+    "MRCStepRecord",
+    "MRCSystem",
+    "RobotPosting",
+    "RobotSpec",
+    "RobotStep",
+    "make_matcher_for",
+    "rank_candidates",
+]
 
 
 @dataclass(frozen=True)
@@ -224,16 +232,8 @@ class MRCSystem:
         )
 
     def candidates(self, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
-        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire: one candidate
-        per distinct action, ranked by its best producer (priority, strength, then order)."""
-        prods, actions = self.sets[robot].productions, self._actions[robot]
-        mine: dict[int, Candidate] = {}
-        for i in satisfied:
-            a, p = actions[i], prods[i]
-            cur = mine.get(a)
-            if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
-                mine[a] = Candidate(a, p.priority, p.strength, robot * 1_000_000 + i)
-        return list(mine.values())
+        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire."""
+        return rank_candidates(self.sets[robot], robot, satisfied)
 
     def _fired_labels(self, sat: Sequence[Sequence[int]]) -> list[list[str]]:
         return [[self.sets[j][i].label for i in idx] for j, idx in enumerate(sat)]
@@ -330,6 +330,25 @@ class MRCSystem:
             outcomes += [robot.apply(c, self.surroundings) for c in kept]
             steps.append(RobotStep(j + 1, spec.name, fired[j], [str(c) for c in kept], outcomes, conflicts))
         return steps
+
+
+def rank_candidates(ps: ProductionSet, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
+    """One candidate per distinct action of the satisfied productions, carrying its best producer's
+    priority and strength; ``order`` is ``robot * 1_000_000 + index`` (robot 0-based), so that ties
+    break the same way wherever the matching ran."""
+    mine: dict[int, Candidate] = {}
+    for i in satisfied:
+        p = ps.productions[i]
+        a = p.action_value
+        cur = mine.get(a)
+        if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
+            mine[a] = Candidate(a, p.priority, p.strength, robot * 1_000_000 + i)
+    return list(mine.values())
+
+
+def make_matcher_for(ps: ProductionSet) -> Matcher:
+    """The matcher ``auto`` picks: hash for small sets, the vectorised one for large."""
+    return _matcher(ps)
 
 
 def _default_codebook(payload: int) -> Codebook:

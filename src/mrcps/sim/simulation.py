@@ -97,6 +97,11 @@ class Simulation:
         self.step_index = 0
         self.observers: list[Callable[[Simulation, StepRecord], None]] = []
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["observers"] = []  # pictures and callbacks are not part of a checkpoint
+        return state
+
     # --- placement ----------------------------------------------------------------------------
 
     def _free_point(self, r: float, avoid: list[tuple[float, float, float]]) -> tuple[float, float]:

@@ -1,0 +1,175 @@
+"""``mrcps supervisor`` and ``mrcps robot``: the distributed runtime from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any, TextIO
+
+from mrcps.errors import ConfigError
+from mrcps.runtime.protocol import Keys
+from mrcps.sim.scenario import BUILTIN, load_scenario
+
+__all__ = ["add_parsers", "run_robot", "run_supervisor"]
+
+
+def _ms(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected milliseconds, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError("expected a positive number of milliseconds")
+    return value / 1000.0
+
+
+def add_parsers(sub: Any) -> None:
+    """Add ``supervisor`` and ``robot`` to an ``argparse`` subparsers object."""
+    s = sub.add_parser("supervisor", help="run a scenario's world and message list for remote robot processors")
+    s.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
+    s.add_argument(
+        "--listen",
+        action="append",
+        required=True,
+        metavar="ENDPOINT",
+        help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    s.add_argument("--system", default="default", help="system name: keys live under mrcps/<system>/")
+    s.add_argument("--steps", type=int, metavar="N", help="steps to run (default: the scenario's)")
+    s.add_argument("--seed", type=int, metavar="S")
+    s.add_argument("--step-timeout", type=_ms, default=2.0, metavar="MS", help="wait per step (default 2000)")
+    s.add_argument("--join-timeout", type=float, default=30.0, metavar="S", help="wait for the robots (default 30)")
+    s.add_argument("--json", action="store_true", help="the same --json lines as mrcps sim")
+    s.add_argument("--trace", metavar="OUT.jsonl")
+    s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
+    s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
+    s.add_argument(
+        "--users",
+        metavar="FILE",
+        help="user:password lines; switches on authentication and access "
+        "control (robot k's keys accept only user robot<k>)",
+    )
+    r = sub.add_parser("robot", help="run one robot processor")
+    r.add_argument("--id", type=int, required=True, metavar="K", help="the robot's index")
+    r.add_argument("--connect", action="append", required=True, metavar="ENDPOINT", help="the supervisor's endpoint")
+    r.add_argument("--listen", action="append", metavar="ENDPOINT", help="default tcp/127.0.0.1:0")
+    r.add_argument("--system", default="default")
+    r.add_argument("--program", metavar="FILE", help="a robot-relative program instead of the scenario's")
+    r.add_argument("--join-timeout", type=float, default=30.0, metavar="S")
+    r.add_argument("--user", metavar="NAME", help="Zenoh user (with --password-file)")
+    r.add_argument("--password-file", metavar="FILE")
+
+
+def _users(path: str) -> dict[str, str]:
+    out = {}
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise ConfigError(f"--users: cannot read {path}: {exc.strerror}") from None
+    for n, line in enumerate(lines, 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        user, sep, pw = line.partition(":")
+        if not sep or not user:
+            raise ConfigError(f"{path}:{n}: expected user:password")
+        out[user] = pw
+    return out
+
+
+def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps supervisor``."""
+    from mrcps.runtime.supervisor import Supervisor
+    from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
+
+    scenario = load_scenario(args.scenario)
+    keys = Keys(args.system)
+    auth = None
+    if args.users:
+        users = _users(args.users)
+        acl = {
+            u: [keys.key("robot", u[5:], "**"), keys.key("alive", u[5:], "**"), keys.list, keys.end]
+            for u in users
+            if u.startswith("robot") and u[5:].isdigit()
+        }
+        auth = ZenohAuth(dictionary=users, acl=acl)
+    with ExitStack() as stack:
+        transport = ZenohTransport(args.listen, (), auth, workdir=Path(args.checkpoint or ".").resolve().parent)
+        stack.callback(transport.close)
+        sup = Supervisor(
+            scenario,
+            transport,
+            keys,
+            seed=args.seed,
+            step_timeout=args.step_timeout,
+            checkpoint=args.checkpoint,
+            resume=args.resume,
+        )
+        steps = scenario.steps if args.steps is None else args.steps
+        print(
+            f"supervisor of system {keys.system!r} ({scenario.name}) listening on {', '.join(args.listen)}; "
+            f"waiting for {sup.n} robots",
+            file=sys.stderr,
+            flush=True,
+        )
+        sup.wait_for_robots(args.join_timeout)
+        trace = stack.enter_context(Path(args.trace).open("w", encoding="utf-8")) if args.trace else None
+        for record in sup.run(steps):
+            if trace is not None:
+                line = record.to_json()
+                line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sup.sim.bodies}
+                trace.write(json.dumps(line) + "\n")
+        metrics = sup.sim.metrics_json()
+        metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]
+        metrics["refused_frames"] = sup.refused_frames
+        result = {"scenario": scenario.name, "steps": steps, "seed": sup.sim.seed, "metrics": metrics}
+        out.write((json.dumps(result) if args.json else _summary(result)) + "\n")
+    return 0
+
+
+def _summary(result: dict[str, Any]) -> str:
+    m = result["metrics"]
+    keys = ("rats_caught", "steps_near_elephant", "robot_collisions", "commands_refused", "refused_frames")
+    parts = [f"{k}={m[k]}" for k in keys]
+    return (
+        f"scenario {result['scenario']}: {result['steps']} steps, seed {result['seed']}: "
+        + " ".join(parts)
+        + (f"; absent: {len(m['absent'])} events" if m["absent"] else "")
+    )
+
+
+def run_robot(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
+    from mrcps.runtime.processor import RobotProcessor
+    from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
+
+    auth = None
+    if args.user:
+        if not args.password_file:
+            raise ConfigError("--user needs --password-file")
+        try:
+            password = Path(args.password_file).read_text(encoding="utf-8").strip()
+        except OSError as exc:
+            raise ConfigError(f"--password-file: cannot read {args.password_file}: {exc.strerror}") from None
+        auth = ZenohAuth(user=args.user, password=password)
+    transport = ZenohTransport(args.listen or ["tcp/127.0.0.1:0"], args.connect, auth)
+    stopping = {"flag": False}
+
+    def stop(signum: int, frame: Any) -> None:
+        stopping["flag"] = True
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        proc = RobotProcessor(transport, Keys(args.system), args.id, program=args.program)
+        proc.start(args.join_timeout)
+        while not proc.ended.wait(0.2) and not stopping["flag"]:
+            pass
+        print(f"robot {args.id}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        transport.close()
+    return 0

@@ -1,0 +1,170 @@
+"""Eclipse Zenoh as the transport (the ``distributed`` extra: ``pip install 'mrcps[distributed]'``).
+
+Sessions are peers with multicast scouting off, explicit ``listen`` endpoints (Zenoh's peer
+default would listen on every interface) and explicit ``connect`` endpoints. User/password
+authentication and access control are switched on with :class:`ZenohAuth`.
+
+TLS: use ``tls/HOST:PORT`` endpoints and set ``transport/link/tls/root_ca_certificate``,
+``listen_certificate`` and ``listen_private_key`` (supervisor) and the root CA (robots) with
+:attr:`ZenohTransport.extra_config`; see Zenoh's DEFAULT_CONFIG.json5.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mrcps.errors import ConfigError
+from mrcps.runtime.transport import Handler, LivenessHandler
+
+__all__ = ["ZenohAuth", "ZenohTransport", "zenoh_config"]
+
+
+def _zenoh() -> Any:
+    try:
+        import zenoh
+    except ImportError:
+        raise ConfigError("the distributed runtime needs Eclipse Zenoh: pip install 'mrcps[distributed]'") from None
+    return zenoh
+
+
+@dataclass
+class ZenohAuth:
+    """User/password authentication.
+
+    Attributes:
+        user, password: this participant's credentials (robots).
+        dictionary: ``user -> password`` the listening side accepts (the supervisor).
+        acl: for the supervisor: ``user -> key expressions that user may publish on``;
+            everything else from those users is denied.
+    """
+
+    user: str | None = None
+    password: str | None = None
+    dictionary: dict[str, str] = field(default_factory=dict)
+    acl: dict[str, list[str]] = field(default_factory=dict)
+
+
+def zenoh_config(
+    listen: Sequence[str],
+    connect: Sequence[str] = (),
+    auth: ZenohAuth | None = None,
+    workdir: Path | None = None,
+    extra: dict[str, Any] | None = None,
+) -> Any:
+    """A peer-mode Zenoh config with multicast scouting off and explicit endpoints.
+
+    Raises:
+        ConfigError: no listen endpoint, or an endpoint without a protocol.
+    """
+    zenoh = _zenoh()
+    if not listen:
+        raise ConfigError("a Zenoh session needs explicit listen endpoints (for example tcp/127.0.0.1:0)")
+    for e in [*listen, *connect]:
+        if "/" not in e:
+            raise ConfigError(f"endpoint {e!r} needs a protocol, for example tcp/127.0.0.1:7447")
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    c.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    if auth is not None:
+        if auth.user is not None:
+            c.insert_json5("transport/auth/usrpwd/user", json.dumps(auth.user))
+            c.insert_json5("transport/auth/usrpwd/password", json.dumps(auth.password or ""))
+        if auth.dictionary:
+            path = (workdir or Path(".")) / "mrcps-zenoh-users.txt"
+            path.write_text("".join(f"{u}:{p}\n" for u, p in auth.dictionary.items()), encoding="utf-8")
+            path.chmod(0o600)
+            c.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(path)))
+        if auth.acl:
+            c.insert_json5("access_control", json.dumps(_acl(auth.acl)))
+    for key, value in (extra or {}).items():
+        c.insert_json5(key, json.dumps(value))
+    return c
+
+
+def _acl(acl: dict[str, list[str]]) -> dict[str, Any]:
+    rules, subjects, policies = [], [], []
+    for user, keys in acl.items():
+        rules.append(
+            {
+                "id": f"put-{user}",
+                "messages": [
+                    "put",
+                    "delete",
+                    "declare_subscriber",
+                    "liveliness_token",
+                    "declare_liveliness_subscriber",
+                    "liveliness_query",
+                ],
+                "flows": ["ingress", "egress"],
+                "permission": "allow",
+                "key_exprs": keys,
+            }
+        )
+        subjects.append({"id": f"user-{user}", "usernames": [user]})
+        policies.append({"rules": [f"put-{user}"], "subjects": [f"user-{user}"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+class ZenohTransport:
+    """A :class:`~mrcps.runtime.transport.Transport` over one Zenoh session."""
+
+    def __init__(
+        self,
+        listen: Sequence[str],
+        connect: Sequence[str] = (),
+        auth: ZenohAuth | None = None,
+        workdir: Path | None = None,
+        extra_config: dict[str, Any] | None = None,
+    ) -> None:
+        zenoh = _zenoh()
+        try:
+            self.session = zenoh.open(zenoh_config(listen, connect, auth, workdir, extra_config))
+        except ConfigError:
+            raise
+        except Exception as exc:  # zenoh raises its own ZError
+            raise ConfigError(
+                f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {exc}"
+            ) from None
+        self._handles: list[Any] = []
+
+    def put(self, key: str, payload: bytes) -> None:
+        """Publish."""
+        self.session.put(key, payload)
+
+    def subscribe(self, key_expr: str, handler: Handler) -> Any:
+        """Subscribe with a callback."""
+        sub = self.session.declare_subscriber(key_expr, lambda s: handler(str(s.key_expr), s.payload.to_bytes()))
+        self._handles.append(sub)
+        return sub
+
+    def declare_token(self, key: str) -> Any:
+        """A liveliness token."""
+        token = self.session.liveliness().declare_token(key)
+        self._handles.append(token)
+        return token
+
+    def watch_liveliness(self, key_expr: str, handler: LivenessHandler) -> Any:
+        """Liveliness changes, present tokens included (history)."""
+        zenoh = _zenoh()
+
+        def on_sample(s: Any) -> None:
+            handler(str(s.key_expr), s.kind == zenoh.SampleKind.PUT)
+
+        sub = self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
+        self._handles.append(sub)
+        return sub
+
+    def close(self) -> None:
+        """Undeclare everything, then close the session (in that order: it avoids shutdown hangs)."""
+        for h in reversed(self._handles):
+            with contextlib.suppress(Exception):
+                h.undeclare()
+        self._handles.clear()
+        self.session.close()
