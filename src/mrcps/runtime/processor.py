@@ -63,12 +63,9 @@ class RobotProcessor:
         Raises:
             ConfigError: the supervisor refused the join, or did not answer within ``timeout`` seconds.
         """
+        self.begin()
         t, k = self.transport, self.robot
-        t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
-        t.subscribe(self.keys.list, self._on_list)
-        t.subscribe(self.keys.end, lambda key, payload: self.ended.set())
-        t.declare_token(self.keys.alive(k, self.nonce))
-        join = encode({"robot": k, "nonce": self.nonce, "program": self.own_program is not None})
+        join = self._join_frame()
         waited = 0.0
         while not self.welcomed.is_set():
             t.put(self.keys.robot(k, "join"), join)
@@ -81,6 +78,18 @@ class RobotProcessor:
                 )
         if self.refusal is not None:
             raise ConfigError(f"robot {k}: the supervisor refused to let it join: {self.refusal}")
+
+    def begin(self) -> None:
+        """Subscribe, declare the liveliness token and send one join (without waiting for the answer)."""
+        t, k = self.transport, self.robot
+        t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
+        t.subscribe(self.keys.list, self._on_list)
+        t.subscribe(self.keys.end, lambda key, payload: self.ended.set())
+        t.declare_token(self.keys.alive(k, self.nonce))
+        t.put(self.keys.robot(k, "join"), self._join_frame())
+
+    def _join_frame(self) -> bytes:
+        return encode({"robot": self.robot, "nonce": self.nonce, "program": self.own_program is not None})
 
     def _on_welcome(self, key: str, payload: bytes) -> None:
         try:
@@ -118,7 +127,8 @@ class RobotProcessor:
         )
 
     def _on_list(self, key: str, payload: bytes) -> None:
-        if self.production_set is None or self.layout is None:
+        # a list can overtake the welcome's handling (Zenoh runs callbacks on several threads)
+        if not self.welcomed.wait(10) or self.production_set is None or self.layout is None:
             return
         try:
             obj = decode(payload)

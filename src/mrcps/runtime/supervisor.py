@@ -209,6 +209,8 @@ class Supervisor:
         deadline = time.monotonic() + timeout
         while len(self.live) < self.n and time.monotonic() < deadline:
             self._drain(deadline - time.monotonic())
+        while not self._events.empty():
+            self._drain(0)
         missing = sorted(set(range(1, self.n + 1)) - self.live)
         if missing:
             raise ConfigError(f"robots {', '.join(map(str, missing))} did not join within {timeout:g} s")
@@ -216,9 +218,18 @@ class Supervisor:
     def _gather(self, step: int) -> list[RobotPosting | None]:
         self._expected = step
         self._pending_posts = {}
-        deadline = time.monotonic() + self.step_timeout
+        start = time.monotonic()
+        deadline = start + self.step_timeout
+        resent = False
         while not self.live <= set(self._pending_posts) and time.monotonic() < deadline:
-            self._drain(deadline - time.monotonic())
+            if not resent and time.monotonic() - start > self.step_timeout / 2:
+                self._publish_list()  # once, for a processor that missed it (its answer is idempotent)
+                resent = True
+            self._drain(
+                min(deadline, start + self.step_timeout / 2) - time.monotonic()
+                if not resent
+                else deadline - time.monotonic()
+            )
         while not self._events.empty():  # handle what already arrived (deaths, late joins)
             self._drain(0)
         for k in sorted(self.live - set(self._pending_posts)):
@@ -235,9 +246,7 @@ class Supervisor:
             self._save()
             yield record
         while self.step < steps:
-            self.transport.put(
-                self.keys.list, encode({"step": self.step, "width": sim.layout.width, "messages": self.last})
-            )
+            self._publish_list()
             postings = self._gather(self.step + 1)
             for k, p in enumerate(postings, 1):
                 if p is None:
@@ -261,6 +270,11 @@ class Supervisor:
             self._save()
             yield record
         self.transport.put(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
+
+    def _publish_list(self) -> None:
+        self.transport.put(
+            self.keys.list, encode({"step": self.step, "width": self.sim.layout.width, "messages": self.last})
+        )
 
     def _save(self) -> None:
         if self.checkpoint is None:

@@ -39,8 +39,9 @@ class ZenohAuth:
     Attributes:
         user, password: this participant's credentials (robots).
         dictionary: ``user -> password`` the listening side accepts (the supervisor).
-        acl: for the supervisor: ``user -> key expressions that user may publish on``;
-            everything else from those users is denied.
+        acl: for the supervisor: ``user -> the key expressions that belong to that user``; every
+            other user is denied publishing on them (and, with ``dictionary``, nobody without
+            valid credentials can connect at all).
     """
 
     user: str | None = None
@@ -89,27 +90,24 @@ def zenoh_config(
 
 
 def _acl(acl: dict[str, list[str]]) -> dict[str, Any]:
+    """Access control that denies each user publishing on the keys that belong to the other users."""
     rules, subjects, policies = [], [], []
-    for user, keys in acl.items():
+    for user in acl:
+        others = [k for other, keys in acl.items() if other != user for k in keys]
+        if not others:
+            continue
         rules.append(
             {
-                "id": f"put-{user}",
-                "messages": [
-                    "put",
-                    "delete",
-                    "declare_subscriber",
-                    "liveliness_token",
-                    "declare_liveliness_subscriber",
-                    "liveliness_query",
-                ],
-                "flows": ["ingress", "egress"],
-                "permission": "allow",
-                "key_exprs": keys,
+                "id": f"deny-{user}",
+                "messages": ["put", "delete", "liveliness_token"],
+                "flows": ["ingress"],
+                "permission": "deny",
+                "key_exprs": others,
             }
         )
         subjects.append({"id": f"user-{user}", "usernames": [user]})
-        policies.append({"rules": [f"put-{user}"], "subjects": [f"user-{user}"]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+        policies.append({"rules": [f"deny-{user}"], "subjects": [f"user-{user}"]})
+    return {"enabled": True, "default_permission": "allow", "rules": rules, "subjects": subjects, "policies": policies}
 
 
 class ZenohTransport:

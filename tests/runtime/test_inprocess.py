@@ -1,0 +1,155 @@
+"""Supervisor and robot processors over the in-process bus: equivalence, faults, frames, resume."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pytest
+
+from mrcps.runtime.processor import RobotProcessor
+from mrcps.runtime.protocol import Keys, encode
+from mrcps.runtime.supervisor import Supervisor
+from mrcps.runtime.transport import InProcessBus, InProcessTransport, key_matches
+from mrcps.sim.scenario import load_scenario
+from mrcps.sim.simulation import Simulation
+
+KEYS = Keys("t")
+
+
+def lines(records) -> list[str]:  # type: ignore[no-untyped-def]
+    return [json.dumps(r.to_json()) for r in records]
+
+
+def start(scenario: str, seed: int = 1, robots: list[int] | None = None, **kw: object):  # type: ignore[no-untyped-def]
+    bus = InProcessBus()
+    log = io.StringIO()
+    sup = Supervisor(
+        load_scenario(scenario), InProcessTransport(bus), KEYS, seed=seed, log=log, step_timeout=0.05, **kw
+    )  # type: ignore[arg-type]
+    procs = {}
+    for k in robots if robots is not None else range(1, sup.n + 1):
+        p = RobotProcessor(InProcessTransport(bus), KEYS, k, log=io.StringIO())
+        p.begin()
+        procs[k] = p
+    return bus, sup, procs, log
+
+
+def test_key_expressions() -> None:
+    assert key_matches("mrcps/t/robot/*/post", "mrcps/t/robot/3/post")
+    assert not key_matches("mrcps/t/robot/*/post", "mrcps/t/robot/3/4/post")
+    assert key_matches("mrcps/t/alive/**", "mrcps/t/alive/3/abc")
+
+
+def test_distributed_trace_equals_in_process() -> None:
+    _, sup, _, _ = start("fleet", seed=4)
+    sup.wait_for_robots(1)
+    distributed = lines(sup.run(80))
+    sim = Simulation(load_scenario("fleet"), seed=4)
+    assert distributed == lines(sim.run(80))
+    assert sup.sim.metrics_json() == sim.metrics_json()
+
+
+def test_a_dead_processor_is_marked_absent_halts_and_can_rejoin() -> None:
+    bus, sup, procs, log = start("fleet-nolock", seed=2)
+    sup.wait_for_robots(1)
+    run = sup.run(60)
+    for _ in range(21):
+        next(run)
+    procs[2].transport.close()  # its liveliness token goes away
+    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[2]]
+    for _ in range(10):
+        rec = next(run)
+    assert sup.sim.mrc.robots[1].state.motion is None
+    assert all(not lbl.startswith("bot2.") for lbl in rec.fired)
+    assert "robot 2 (bot2) marked absent at step 20: its processor died" in log.getvalue()
+    again = RobotProcessor(InProcessTransport(bus), KEYS, 2, log=io.StringIO())
+    again.begin()
+    rest = list(run)
+    assert any(lbl.startswith("bot2.") for r in rest for lbl in r.fired) or again.steps > 0
+    assert "robot 2 (bot2) joined" in log.getvalue().split("marked absent")[1]
+
+
+def test_a_stalled_processor_is_marked_absent_and_the_others_go_on() -> None:
+    bus, sup, procs, log = start("fleet-nolock", seed=3)
+    sup.wait_for_robots(1)
+    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[3]]  # 3 stops answering
+    records = list(sup.run(15))
+    assert len(records) == 16
+    assert "robot 3 (bot3) marked absent at step 0: stalled: no post for step 1 within 50 ms" in log.getvalue()
+    assert all(k in sup.live for k in (1, 2, 4)) and 3 not in sup.live
+
+
+def test_second_process_claiming_a_live_id_is_refused() -> None:
+    bus, sup, _, log = start("fleet", seed=1)
+    sup.wait_for_robots(1)
+    impostor = RobotProcessor(InProcessTransport(bus), KEYS, 1, log=io.StringIO())
+    impostor.begin()
+    for _ in range(5):
+        sup._drain(0.01)
+    assert impostor.refusal == "robot 1 is already live"
+    assert "refused a second process claiming robot 1: robot 1 is already live" in log.getvalue()
+    assert sup.accepted[1] != impostor.nonce
+
+
+@pytest.mark.parametrize(
+    ("mutate", "reason"),
+    [
+        (lambda f: f.update(step=f["step"] - 1), "stale step"),
+        (lambda f: f.update(step=f["step"] + 5), "future step"),
+        (lambda f: f.update(nonce="forged"), "unknown nonce"),
+        (lambda f: f.update(candidates=[["0101", 0, 1.0, 0]]), "is not a 14-bit message"),
+        (lambda f: f.update(candidates=[["01x10000000000", 0, 1.0, 0]]), "is not a 14-bit message"),
+        (lambda f: f.update(candidates=[["01000000000000", 0, 1.0, 0]]), "only its own segments"),
+        (lambda f: f.update(extra=1), "exactly step, robot, nonce"),
+        (lambda f: f.update(robot=3), "claims to come from robot 3"),
+    ],
+)
+def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: str) -> None:  # type: ignore[no-untyped-def]
+    bus, sup, procs, log = start("fleet", seed=5)
+    sup.wait_for_robots(1)
+    transport = InProcessTransport(bus)
+    sent = {}
+
+    def forge(key: str, payload: bytes) -> None:  # replace robot 1's posts by a tampered copy
+        if key.endswith("/list") and "done" not in sent:
+            frame = {
+                "step": json.loads(payload)["step"] + 1,
+                "robot": 1,
+                "nonce": procs[1].nonce,
+                "fired": [],
+                "candidates": [],
+            }
+            mutate(frame)
+            sent["done"] = True
+            transport.put(KEYS.robot(1, "post"), encode(frame))
+
+    transport.subscribe(KEYS.list, forge)
+    records = list(sup.run(3))
+    assert reason in log.getvalue()
+    assert "01000000000000" not in records[1].messages  # robot 2's segment got nothing forged
+    assert sup.refused_frames >= 1
+
+
+def test_unknown_robot_ids_and_garbage_are_refused() -> None:
+    bus, sup, _, log = start("fleet", seed=1)
+    t = InProcessTransport(bus)
+    t.put(KEYS.robot(9, "join"), encode({"robot": 9, "nonce": "x"}))
+    t.put(KEYS.robot(1, "join"), b"\xff\xfe not json")
+    sup.wait_for_robots(1)
+    text = log.getvalue()
+    assert "unknown robot id (the system has robots 1..4)" in text and "not a UTF-8 JSON frame" in text
+
+
+def test_checkpoint_resume_gives_the_same_trace(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    ck = tmp_path / "ck.pickle"
+    _, sup, _, _ = start("fleet", seed=6)
+    sup.wait_for_robots(1)
+    whole = lines(sup.run(50))
+    _, first, _, _ = start("fleet", seed=6, checkpoint=ck)
+    first.wait_for_robots(1)
+    part1 = lines(first.run(20))
+    _, second, _, _ = start("fleet", seed=99, resume=ck)  # the seed comes from the checkpoint
+    second.wait_for_robots(1)
+    part2 = lines(second.run(50))
+    assert part1 + part2 == whole

@@ -1,0 +1,232 @@
+"""Real Zenoh sessions on loopback only (multicast scouting off, explicit tcp/127.0.0.1 endpoints)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("zenoh")
+
+from mrcps.sim.scenario import load_scenario
+from mrcps.sim.simulation import Simulation
+
+pytestmark = pytest.mark.network
+MRCPS = [sys.executable, "-m", "mrcps.cli"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def spawn(*args: str, log: Path) -> subprocess.Popen[bytes]:
+    with log.open("wb") as err:  # the child keeps its own copy of the descriptor
+        out = subprocess.PIPE if args[0] == "supervisor" else subprocess.DEVNULL
+        return subprocess.Popen([*MRCPS, *args], cwd=ROOT, stdout=out, stderr=err)
+
+
+def wait_lines(path: Path, n: int, timeout: float = 60) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and path.read_text().count("\n") >= n:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{path} did not reach {n} lines")
+
+
+def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
+    port = free_port()
+    trace = tmp_path / "sup.jsonl"
+    sup = spawn(
+        "supervisor",
+        "fleet",
+        "--listen",
+        f"tcp/127.0.0.1:{port}",
+        "--steps",
+        "60",
+        "--seed",
+        "7",
+        "--json",
+        "--trace",
+        str(trace),
+        "--system",
+        "eq",
+        log=tmp_path / "sup.err",
+    )
+    robots = [
+        spawn(
+            "robot", "--id", str(k), "--connect", f"tcp/127.0.0.1:{port}", "--system", "eq", log=tmp_path / f"r{k}.err"
+        )
+        for k in range(1, 5)
+    ]
+    out, _ = sup.communicate(timeout=120)
+    for r in robots:
+        assert r.wait(timeout=30) == 0  # robot processors end cleanly with the run
+    assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
+    result = json.loads(out.decode().splitlines()[-1])
+    sim = Simulation(load_scenario("fleet"), seed=7)
+    expected = []
+    for rec in sim.run(60):
+        line = rec.to_json()
+        line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sim.bodies}
+        expected.append(json.dumps(line))
+    assert trace.read_text().splitlines() == expected
+    metrics = sim.metrics_json()
+    assert {k: v for k, v in result["metrics"].items() if k not in ("absent", "refused_frames")} == metrics
+    assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] == 0
+
+
+def test_killing_a_robot_processor_mid_run(tmp_path: Path) -> None:
+    scenario = tmp_path / "three.toml"
+    scenario.write_text(
+        (ROOT / "examples" / "scenarios" / "fleet-nolock.toml")
+        .read_text()
+        .replace("count = 4", "count = 3")
+        .replace('"../', f'"{ROOT / "examples"}/')
+    )
+    port = free_port()
+    trace = tmp_path / "t.jsonl"
+    sup = spawn(
+        "supervisor",
+        str(scenario),
+        "--listen",
+        f"tcp/127.0.0.1:{port}",
+        "--steps",
+        "120",
+        "--step-timeout",
+        "400",
+        "--json",
+        "--trace",
+        str(trace),
+        "--system",
+        "kill",
+        log=tmp_path / "sup.err",
+    )
+    robots = {
+        k: spawn(
+            "robot",
+            "--id",
+            str(k),
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--system",
+            "kill",
+            log=tmp_path / f"r{k}.err",
+        )
+        for k in (1, 2, 3)
+    }
+    wait_lines(trace, 30)
+    os.kill(robots[2].pid, signal.SIGKILL)
+    out, _ = sup.communicate(timeout=120)
+    err = (tmp_path / "sup.err").read_text()
+    assert sup.returncode == 0, err
+    result = json.loads(out.decode().splitlines()[-1])
+    records = [json.loads(x) for x in trace.read_text().splitlines()]
+    assert len(records) == 121  # the run finished
+    absent = result["metrics"]["absent"]
+    assert absent and {a["robot"] for a in absent} == {2}  # the killed robot's absence is recorded
+    assert "robot 2 (bot2) marked absent" in err and "robot 1" not in err.split("joined")[-1]
+    killed_at = absent[0]["step"]
+    late = records[killed_at + 3 :]
+    for r in late:  # the others go on posting every step; robot 2's productions no longer fire
+        assert not any(lbl.startswith("bot2.") for lbl in r["fired"])
+    for k in (1, 3):  # the survivors answered every list to the end and stopped cleanly
+        assert robots[k].wait(timeout=30) == 0
+        answered = int((tmp_path / f"r{k}.err").read_text().split("run ended after ")[1].split()[0])
+        assert answered >= 120
+    assert robots[2].wait(timeout=5) == -signal.SIGKILL
+
+
+def test_authentication_and_access_control(tmp_path: Path) -> None:
+    users = tmp_path / "users.txt"
+    users.write_text("".join(f"robot{k}:secret{k}\n" for k in range(1, 5)))
+    for k in range(1, 5):
+        (tmp_path / f"pw{k}").write_text(f"secret{k}\n")
+    (tmp_path / "wrong").write_text("nope\n")
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    sup = spawn(
+        "supervisor",
+        "fleet",
+        "--listen",
+        ep,
+        "--steps",
+        "20",
+        "--json",
+        "--system",
+        "auth",
+        "--users",
+        str(users),
+        "--join-timeout",
+        "40",
+        log=tmp_path / "sup.err",
+    )
+    # robot 3's credentials cannot claim robot 2's keys (Zenoh access control drops the join)
+    impostor = spawn(
+        "robot",
+        "--id",
+        "2",
+        "--connect",
+        ep,
+        "--system",
+        "auth",
+        "--user",
+        "robot3",
+        "--password-file",
+        str(tmp_path / "pw3"),
+        "--join-timeout",
+        "3",
+        log=tmp_path / "imp.err",
+    )
+    # a wrong password cannot even open a session with the supervisor
+    stranger = spawn(
+        "robot",
+        "--id",
+        "1",
+        "--connect",
+        ep,
+        "--system",
+        "auth",
+        "--user",
+        "robot1",
+        "--password-file",
+        str(tmp_path / "wrong"),
+        "--join-timeout",
+        "3",
+        log=tmp_path / "str.err",
+    )
+    assert impostor.wait(timeout=30) == 2 and "no answer" in (tmp_path / "imp.err").read_text()
+    assert stranger.wait(timeout=30) == 2 and "no answer" in (tmp_path / "str.err").read_text()
+    robots = [
+        spawn(
+            "robot",
+            "--id",
+            str(k),
+            "--connect",
+            ep,
+            "--system",
+            "auth",
+            "--user",
+            f"robot{k}",
+            "--password-file",
+            str(tmp_path / f"pw{k}"),
+            log=tmp_path / f"r{k}.err",
+        )
+        for k in range(1, 5)
+    ]
+    out, _ = sup.communicate(timeout=120)
+    assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
+    result = json.loads(out.decode().splitlines()[-1])
+    assert result["steps"] == 20 and result["metrics"]["absent"] == []
+    for r in robots:
+        assert r.wait(timeout=30) == 0
