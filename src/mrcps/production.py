@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -86,6 +87,8 @@ class Production:
         label: a name, unique within its production set.
         priority: larger wins list space first under the ``priority`` policy.
         strength: non-negative; weights the ``strength`` policy and learning.
+        source: where it came from (``expert`` for expert advice, ``""`` otherwise).
+        protected: the genetic algorithm never deletes it.
     """
 
     conditions: tuple[Condition, ...]
@@ -93,6 +96,8 @@ class Production:
     label: str = ""
     priority: int = 0
     strength: float = 1.0
+    source: str = ""
+    protected: bool = False
 
     def __post_init__(self) -> None:
         if not self.conditions:
@@ -181,10 +186,7 @@ class ProductionSet:
             if not prods:
                 raise WidthError("an empty production set needs an explicit width")
             width = prods[0].width
-        labelled = tuple(
-            p if p.label else Production(p.conditions, p.action, f"p{i}", p.priority, p.strength)
-            for i, p in enumerate(prods, 1)
-        )
+        labelled = tuple(p if p.label else dataclasses.replace(p, label=f"p{i}") for i, p in enumerate(prods, 1))
         return cls(labelled, width, **header)  # type: ignore[arg-type]
 
     def __len__(self) -> int:

@@ -6,7 +6,7 @@ Grammar, one item per line (``#`` starts a comment, blank lines are ignored)::
     capacity M              optional header: list capacity m
     policy NAME             optional header: priority | strength | random
     external PATTERN        optional, repeatable: messages the outside world may post
-    [label:] cond[, cond ...] / action [priority=P] [strength=S]
+    [label:] cond[, cond ...] / action [priority=P] [strength=S] [source=NAME] [protected]
 
 A condition is a string over ``{0,1,*}``, negated with a leading ``~``; an
 action is a string over ``{0,1}``; ``_`` may separate bits visually. Headers
@@ -55,7 +55,8 @@ PASSTHROUGH_REASON = (
 _HEADER = re.compile(r"(width|capacity|policy|external)(?=\s|$)(?!\s*:)\s*(\S+)?\s*(\S.*)?$")
 _LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
 _TERNARY = re.compile(r"[01*_]+")
-_ATTR = re.compile(r"([A-Za-z_]+)=(\S*)")
+_ATTR = re.compile(r"([A-Za-z_]+)(?:=(\S*))?")
+_SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SPACE = re.compile(r"\s*")
 #: an absolute reference in a robot-relative program (see mrcps.mrc.program)
 _REF = re.compile(r"@(?:global|(?:\d+|\*|self)(?:\.posted|>(?:\d+|\*|self))):([01*_]+)")
@@ -80,6 +81,8 @@ class RawProduction:
     priority: int
     strength: float
     line: int
+    source: str = ""
+    protected: bool = False
 
 
 @dataclass
@@ -183,7 +186,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs
             break
         raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
     action, _ = _token(cur, parsed, "an action", refs, passthrough=allow_passthrough)
-    priority, strength = 0, 1.0
+    priority, strength, source, protected = 0, 1.0, "", False
     seen: set[str] = set()
     while cur.peek():
         attr_start = cur.pos
@@ -207,9 +210,19 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs
                 raise cur.error(f"strength must be a number, found {value!r}", value_col) from None
             if not (math.isfinite(strength) and strength >= 0):
                 raise cur.error(f"strength must be a finite number >= 0, found {value!r}", value_col)
+        elif key == "source":
+            if not _SOURCE.fullmatch(value or ""):
+                raise cur.error(f"source must be a name such as 'expert', found {value!r}", value_col)
+            source = value or ""
+        elif key == "protected":
+            if value is not None:
+                raise cur.error("'protected' takes no value", attr_start)
+            protected = True
         else:
-            raise cur.error(f"unknown attribute {key!r}: expected priority= or strength=", attr_start)
-    return RawProduction(tuple(conditions), action, label, priority, strength, cur.line)
+            raise cur.error(
+                f"unknown attribute {key!r}: expected priority=, strength=, source= or protected", attr_start
+            )
+    return RawProduction(tuple(conditions), action, label, priority, strength, cur.line, source, protected)
 
 
 def _check_width(cur: _Line, parsed: _Parsed, bits: str, start: int, what: str) -> None:
@@ -295,7 +308,7 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
             raise RuleSyntaxError(f"label {label!r} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
         conds = tuple(Condition.parse(c) for c in raw.conditions)
-        productions.append(Production(conds, raw.action, label, raw.priority, raw.strength))
+        productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
 
 
@@ -329,6 +342,10 @@ def format_production(p: Production) -> str:
         text += f" priority={p.priority}"
     if p.strength != 1.0:
         text += f" strength={p.strength!r}"
+    if p.source:
+        text += f" source={p.source}"
+    if p.protected:
+        text += " protected"
     return text
 
 

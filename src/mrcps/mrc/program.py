@@ -30,6 +30,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,7 +83,7 @@ class RobotProgram:
                 if label in labels:
                     raise ConfigError(f"{other.path}:{raw.line}: label {label!r} is also used in {self.path}")
                 labels.add(label)
-                prods.append(RawProduction(raw.conditions, raw.action, label, raw.priority, raw.strength, raw.line))
+                prods.append(dataclasses.replace(raw, label=label))
         return RobotProgram(
             tuple(prods),
             self.payload,
@@ -97,7 +98,15 @@ class RobotProgram:
         if any(t.lstrip("~").startswith("@") for raw in self.productions for t in (*raw.conditions, raw.action)):
             return None
         prods = [
-            Production(tuple(Condition.parse(c) for c in raw.conditions), raw.action, label, raw.priority, raw.strength)
+            Production(
+                tuple(Condition.parse(c) for c in raw.conditions),
+                raw.action,
+                label,
+                raw.priority,
+                raw.strength,
+                raw.source,
+                raw.protected,
+            )
             for raw, label in zip(self.productions, self.labels, strict=True)
         ]
         return ProductionSet(tuple(prods), self.payload + 2, self.capacity, self.policy, self.externals)
@@ -130,7 +139,9 @@ class RobotProgram:
                 action = self._absolute(raw.action, layout, robot, "0")
             except ConfigError as exc:
                 raise ConfigError(f"{self.path}:{raw.line}: {exc}") from None
-            prods.append(Production(conds, action, prefix + label, raw.priority, raw.strength))
+            prods.append(
+                Production(conds, action, prefix + label, raw.priority, raw.strength, raw.source, raw.protected)
+            )
         return ProductionSet(
             tuple(prods),
             layout.width,
