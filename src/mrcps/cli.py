@@ -19,6 +19,7 @@ from mrcps import __version__
 from mrcps.analysis.check import CheckReport, Contradiction, check_productions, contradictory_productions
 from mrcps.analysis.passthrough import expand_rules
 from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
+from mrcps.learning import cli as learning_cli
 from mrcps.message_list import encode_messages
 from mrcps.mrc.commands import Codebook
 from mrcps.mrc.config import load_system
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim_cli.add_parser(sub)
     runtime_cli.add_parsers(sub)
+    learning_cli.add_parsers(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "all"), default="all")
@@ -288,6 +290,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return runtime_cli.run_supervisor(args, out)
         if args.command == "robot":
             return runtime_cli.run_robot(args, out)
+        if args.command == "learn":
+            return learning_cli.run_learn(args, out)
+        if args.command == "explain":
+            return learning_cli.run_explain(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

@@ -44,7 +44,7 @@ __all__ = [
     "read_rule_text",
 ]
 
-POLICIES = ("priority", "strength", "random")
+POLICIES = ("priority", "strength", "random", "bid")
 
 PASSTHROUGH_REASON = (
     "'*' (pass-through) is not allowed in an action: when two messages match the condition the "

@@ -10,6 +10,9 @@ When more than ``m`` distinct messages compete for the new list, ``m`` are kept:
     largest strength among a message's producers), seeded.
 ``random``
     a uniform draw without replacement, seeded.
+``bid``
+    the highest effective bids (:mod:`mrcps.learning.bidding`), carried in the candidates'
+    ``strength`` field; ties by file order. Deterministic.
 
 By default messages from the outside world are kept before internal ones; when
 they alone exceed ``m``, the first ``m`` posted are kept under ``priority`` and a
@@ -30,7 +33,7 @@ from mrcps.errors import ConfigError
 
 __all__ = ["POLICIES", "Candidate", "Selection", "select", "select_fair"]
 
-POLICIES = ("priority", "strength", "random")
+POLICIES = ("priority", "strength", "random", "bid")
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +71,8 @@ def _ranking(cands: Sequence[Candidate], policy: str, rng: np.random.Generator) 
     if policy == "priority" or len(cands) <= 1:
         order = sorted(range(len(cands)), key=lambda i: (-cands[i].priority, -cands[i].strength, cands[i].order))
         return order, False
+    if policy == "bid":
+        return sorted(range(len(cands)), key=lambda i: (-cands[i].strength, cands[i].order)), False
     u = rng.random(len(cands))
     if policy == "random":
         keys = u
@@ -115,7 +120,7 @@ def select(
         return Selection([*external, *(c.message for c in internal)], [], False)
     if external_first:
         ext_cands = [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)]
-        ext_policy = "priority" if policy == "priority" else "random"
+        ext_policy = "priority" if policy in ("priority", "bid") else "random"
         ext_idx, drew_ext = _choose(ext_cands, capacity, ext_policy, rng)
         int_idx, drew_int = _choose(internal, capacity - len(ext_idx), policy, rng)
         kept = [external[i] for i in ext_idx] + [internal[i].message for i in int_idx]
@@ -166,7 +171,7 @@ def select_fair(
         ext_idx, drew = _choose(
             [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)],
             capacity,
-            "priority" if policy == "priority" else "random",
+            "priority" if policy in ("priority", "bid") else "random",
             rng,
         )
         kept = [external[i] for i in ext_idx]

@@ -187,6 +187,9 @@ class MRCSystem:
         self._actions = [[p.action_value for p in ps] for ps in self.sets]
         self._control = [self.layout.segment(j, "control") for j in range(1, len(robots) + 1)]
         self._protect = [(c.mask, c.value) for c in map(Condition, protect)]
+        from mrcps.learning.bidding import BidParams
+
+        self.bid_params = BidParams()
         self.step_index = 0
         self._state: tuple[int, ...] = ()
 
@@ -232,7 +235,13 @@ class MRCSystem:
         )
 
     def candidates(self, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
-        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire."""
+        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire.
+
+        Under the ``bid`` policy each candidate's ``strength`` is its best producer's effective bid
+        (without noise, :mod:`mrcps.learning.bidding`).
+        """
+        if self.policy == "bid":
+            return bid_candidates(self.sets[robot], robot, satisfied, self.bid_params)
         return rank_candidates(self.sets[robot], robot, satisfied)
 
     def _fired_labels(self, sat: Sequence[Sequence[int]]) -> list[list[str]]:
@@ -343,6 +352,33 @@ def rank_candidates(ps: ProductionSet, robot: int, satisfied: Sequence[int]) -> 
         cur = mine.get(a)
         if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
             mine[a] = Candidate(a, p.priority, p.strength, robot * 1_000_000 + i)
+    return list(mine.values())
+
+
+def bid_candidates(
+    ps: ProductionSet,
+    robot: int,
+    satisfied: Sequence[int],
+    params: Any,
+    strengths: Sequence[float] | None = None,
+    rng: np.random.Generator | None = None,
+) -> list[Candidate]:
+    """One candidate per distinct action, carrying the highest effective bid among its producers.
+
+    Args:
+        strengths: current strengths by production (default: the productions' own).
+        rng: draws the bid noise when given.
+    """
+    from mrcps.learning.bidding import effective_bid, specificity
+
+    mine: dict[int, Candidate] = {}
+    for i in satisfied:
+        p = ps.productions[i]
+        s = p.strength if strengths is None else strengths[i]
+        e = effective_bid(s, specificity(p), params, rng)
+        cur = mine.get(p.action_value)
+        if cur is None or e > cur.strength:
+            mine[p.action_value] = Candidate(p.action_value, p.priority, e, robot * 1_000_000 + i)
     return list(mine.values())
 
 

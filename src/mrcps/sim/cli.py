@@ -71,6 +71,12 @@ def add_parser(sub: Any) -> None:
         help="IMAGE R: list, decoded, the image messages robot R posted at STEP",
     )
     p.add_argument("--out-dir", default=".", metavar="DIR", help="where --show pictures go (default .)")
+    p.add_argument(
+        "--program",
+        metavar="FILE.prs",
+        help="run this robot-relative program for the scenario's "
+        "robots (beside the fleet's lock productions), with the policy and capacity its header names",
+    )
 
 
 def _open_out(path: str, option: str) -> TextIO:
@@ -101,6 +107,14 @@ def _progress(total: int) -> Iterator[Any]:
 def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps sim``; return the exit status."""
     scenario = load_scenario(args.scenario)
+    if args.program:
+        from mrcps.learning.train import with_program
+        from mrcps.mrc.program import load_program
+
+        try:
+            scenario = with_program(scenario, load_program(args.program))
+        except ConfigError as exc:
+            raise ConfigError(f"--program: {exc}") from None
     sim = Simulation(scenario, seed=args.seed)
     steps = scenario.steps if args.steps is None else args.steps
     for robot, _ in [*args.show, *args.image]:
@@ -174,10 +188,11 @@ def _print_metrics(name: str, steps: int, seed: int, metrics: dict[str, Any], ou
     robots = metrics["robots"]
     header = f"{'metric':<22}{'total':>8}" + "".join(f"{r['name'][:12]:>14}" for r in robots.values())
     out.write(header + "\n")
-    for key in (*METRICS, "lock_grants"):
-        row = f"{key:<22}{metrics[key]:>8}"
+    for key in (*METRICS, "lock_grants", "payoff"):
+        fmt = (lambda v: f"{v:.2f}") if key == "payoff" else str
+        row = f"{key:<22}{fmt(metrics[key]):>8}"
         if key != "lock_grants":
-            row += "".join(f"{r[key]:>14}" for r in robots.values())
+            row += "".join(f"{fmt(r[key]):>14}" for r in robots.values())
         out.write(row + "\n")
 
 
@@ -192,7 +207,7 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     if args.seeds < 1:
         raise ConfigError("--seeds must be >= 1")
     scenarios = [load_scenario(s) for s in args.scenarios]
-    keys = [*METRICS, "lock_grants"]
+    keys = [*METRICS, "lock_grants", "payoff"]
     rows = []
     with _progress(args.seeds * len(scenarios)) as bar:
         for sc in scenarios:

@@ -13,19 +13,23 @@ A scenario file has the ``[system]`` and ``[[robot]]`` tables of a system file
     rats = 5
     locks = false
 
+    [payoff]              # weights on metric changes (see mrcps.sim.payoff)
+    rats_caught = 10.0
+
 Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
 ``clyde``, ``clyde-random``, ``fleet``, ``fleet-nolock`` and ``relay``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
 from mrcps.mrc.config import SystemConfig, parse_system_tables, read_toml
 from mrcps.resources import example_path
+from mrcps.sim.payoff import PayoffFunction
 from mrcps.sim.world import WorldConfig
 
 __all__ = ["BUILTIN", "Scenario", "load_scenario"]
@@ -43,6 +47,7 @@ class Scenario:
     seed: int
     world: WorldConfig
     system: SystemConfig
+    payoff: PayoffFunction = field(default_factory=PayoffFunction)
 
 
 def _world(table: Any, path: Path) -> WorldConfig:
@@ -96,7 +101,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         raise ConfigError(f"unknown scenario {text!r}: expected one of {', '.join(BUILTIN)} or a .toml file")
     data = read_toml(path)
-    unknown = set(data) - {"scenario", "world", "system", "robot"}
+    unknown = set(data) - {"scenario", "world", "system", "robot", "payoff"}
     if unknown:
         raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table")
     head = data.get("scenario", {})
@@ -110,4 +115,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     world = _world(data.get("world", {}), path)
     n_robots = sum(int(r.get("count", 1)) for r in data.get("robot", []) if isinstance(r, dict))
     system = parse_system_tables(data, path, min_payload=needed_payload(world, max(1, n_robots)))
-    return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system)
+    from mrcps.sim.simulation import METRICS
+
+    payoff = PayoffFunction.from_table(data.get("payoff", {}), f"{path}: payoff", METRICS)
+    return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system, payoff)

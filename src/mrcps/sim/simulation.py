@@ -96,6 +96,10 @@ class Simulation:
         self.camera_log: dict[int, list[tuple[str, Sighting]]] = {}
         self.step_index = 0
         self.observers: list[Callable[[Simulation, StepRecord], None]] = []
+        #: extra judgements: ``judge(sim, record) -> {robot index: payoff}`` (a person or a script)
+        self.judges: list[Callable[[Simulation, StepRecord], dict[int, float]]] = []
+        self.payoff = [0.0] * self.n
+        self.last_payoff = [0.0] * self.n
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
@@ -214,6 +218,7 @@ class Simulation:
         assert isinstance(record, MRCStepRecord)
         self.step_index = record.step
         outcomes: list[list[Outcome]] = [list(r.outcomes) for r in record.robots]
+        before = [dict(m) for m in self.metrics]
         if record.step > 0:
             for j, spec in enumerate(self.mrc.specs):
                 if spec.controller == "random":
@@ -226,8 +231,19 @@ class Simulation:
             self._run_locks(record)
         for b in self.bodies:
             b.trail.append((b.x, b.y))
+        self._score(before, record)
         for observe in self.observers:
             observe(self, record)
+
+    def _score(self, before: list[dict[str, int]], record: StepRecord | None) -> None:
+        """This step's payoff per robot: the scenario's payoff function plus any judges."""
+        pay = [self.scenario.payoff(b, m) for b, m in zip(before, self.metrics, strict=True)]
+        if record is not None:
+            for judge in self.judges:
+                for j, extra in judge(self, record).items():
+                    pay[j - 1] += float(extra)
+        self.last_payoff = pay
+        self.payoff = [t + p for t, p in zip(self.payoff, pay, strict=True)]
 
     def drive(self, commands: dict[int, list[RobotCommand]]) -> list[list[Outcome]]:
         """Run one step for controllers outside the production system (the PettingZoo adapter).
@@ -242,6 +258,7 @@ class Simulation:
         from mrcps.mrc.conflicts import resolve
 
         self.step_index += 1
+        before = [dict(m) for m in self.metrics]
         outcomes: list[list[Outcome]] = []
         n_conflicts: list[int] = []
         for j, robot in enumerate(self.mrc.robots, 1):
@@ -261,6 +278,7 @@ class Simulation:
             self._blocked = {}
         for b in self.bodies:
             b.trail.append((b.x, b.y))
+        self._score(before, None)
         return outcomes
 
     def _random_command(self, j: int) -> Outcome:
@@ -413,7 +431,9 @@ class Simulation:
         totals: dict[str, Any] = {k: sum(m[k] for m in self.metrics) for k in METRICS}
         totals["robot_collisions"] = self.collisions_total
         totals["lock_grants"] = self.locks.grants if self.locks is not None else 0
+        totals["payoff"] = round(sum(self.payoff), 6)
         totals["robots"] = {
-            str(j): {"name": spec.name, **self.metrics[j - 1]} for j, spec in enumerate(self.mrc.specs, 1)
+            str(j): {"name": spec.name, **self.metrics[j - 1], "payoff": round(self.payoff[j - 1], 6)}
+            for j, spec in enumerate(self.mrc.specs, 1)
         }
         return totals

@@ -1,0 +1,160 @@
+"""``mrcps learn`` and ``mrcps explain``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+from mrcps.errors import ConfigError
+from mrcps.sim.scenario import BUILTIN, load_scenario
+
+__all__ = ["add_parsers", "run_explain", "run_learn"]
+
+
+def add_parsers(sub: Any) -> None:
+    """Add ``learn`` and ``explain`` to an ``argparse`` subparsers object."""
+    p = sub.add_parser("learn", help="train a scenario's robots (bucket brigade + GA) and write the learned set")
+    p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
+    p.add_argument("--episodes", type=int, default=20, metavar="N")
+    p.add_argument("--episode-steps", type=int, default=600, metavar="N")
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    start = p.add_mutually_exclusive_group()
+    start.add_argument("--from", dest="start", metavar="FILE.prs", help="start from this robot-relative program")
+    start.add_argument("--random", type=int, metavar="K", help="start from K random productions")
+    p.add_argument("--capacity", type=int, default=4, metavar="M", help="list capacity while learning (default 4)")
+    p.add_argument("--out", metavar="LEARNED.prs", help="write robot 1's learned set here")
+    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    p.add_argument("--json", action="store_true")
+    e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
+    e.add_argument("scenario")
+    e.add_argument("--program", metavar="FILE.prs", help="judge this program instead of the scenario's")
+    e.add_argument("--steps", type=int, default=1000, metavar="N")
+    e.add_argument("--seed", type=int, default=0, metavar="S")
+    e.add_argument("--json", action="store_true")
+
+
+def _curve_png(curve: list[float], path: str) -> None:
+    try:
+        from PIL import Image, ImageDraw
+    except ImportError:
+        raise ConfigError("--curve needs Pillow: pip install 'mrcps[render]'") from None
+    w, h, pad = 480, 240, 30
+    img = Image.new("RGB", (w, h), "white")
+    d = ImageDraw.Draw(img)
+    lo, hi = min([*curve, 0.0]), max([*curve, 1.0])
+    span = (hi - lo) or 1.0
+    pts = [
+        (pad + i * (w - 2 * pad) / max(1, len(curve) - 1), h - pad - (v - lo) / span * (h - 2 * pad))
+        for i, v in enumerate(curve)
+    ]
+    d.rectangle([pad, pad, w - pad, h - pad], outline=(0, 0, 0))
+    if len(pts) > 1:
+        d.line(pts, fill=(200, 40, 40), width=2)
+    d.text((pad, 8), f"payoff per episode ({len(curve)} episodes): {lo:.1f} .. {hi:.1f}", fill=(0, 0, 0))
+    img.save(path)
+
+
+def run_learn(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps learn``."""
+    from mrcps.learning.adaptive import rules_of
+    from mrcps.learning.train import format_program, train
+    from mrcps.mrc.program import load_program
+
+    if args.episodes < 1 or args.episode_steps < 1:
+        raise ConfigError("--episodes and --episode-steps must be >= 1")
+    scenario = load_scenario(args.scenario)
+    start = None
+    if args.start:
+        rules = rules_of(load_program(args.start))
+        start = [rules] * len(scenario.system.robots)
+    bar = None
+    if sys.stderr.isatty():
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=args.episodes, file=sys.stderr, unit="episode", leave=False)
+        except ImportError:
+            bar = None
+    result = train(
+        scenario,
+        episodes=args.episodes,
+        seed=args.seed,
+        start=start,
+        random_count=args.random,
+        episode_steps=args.episode_steps,
+        capacity=args.capacity,
+        progress=(lambda e, v: bar.update(1)) if bar is not None else None,
+    )
+    if bar is not None:
+        bar.close()
+    payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
+    text = format_program(result.rules[0], payload, capacity=result.capacity)
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+    if args.curve:
+        _curve_png(result.curve, args.curve)
+    if args.json:
+        out.write(
+            json.dumps(
+                {
+                    "scenario": scenario.name,
+                    "episodes": args.episodes,
+                    "seed": args.seed,
+                    "curve": [round(v, 6) for v in result.curve],
+                    "productions": len(result.rules[0]),
+                    "out": args.out,
+                }
+            )
+            + "\n"
+        )
+    else:
+        out.write(
+            f"learned {len(result.rules[0])} productions over {args.episodes} episodes; "
+            f"last episode payoff {result.curve[-1]:.2f}\n"
+        )
+        if not args.out:
+            out.write(text)
+    return 0
+
+
+def run_explain(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps explain``: credit assignment on, GA off, one run; rank by payoff received."""
+    from mrcps.learning.adaptive import AdaptiveSimulation
+    from mrcps.learning.ga import GAParams
+    from mrcps.learning.train import with_program
+    from mrcps.mrc.program import load_program
+
+    scenario = load_scenario(args.scenario)
+    if args.program:
+        scenario = with_program(scenario, load_program(args.program))
+    run = AdaptiveSimulation(scenario, seed=args.seed, ga=GAParams(period=0))
+    for _ in run.run(args.steps):
+        pass
+    rows: list[dict[str, Any]] = []
+    for j, rules in enumerate(run.rules, 1):
+        for r in rules:
+            rows.append(
+                {
+                    "robot": j,
+                    "label": r.label,
+                    "production": f"{', '.join(r.conditions)} / {r.action}",
+                    "payoff": round(r.payoff, 6),
+                    "wins": r.wins,
+                    "strength": round(r.strength, 6),
+                }
+            )
+    rows.sort(key=lambda x: (-x["payoff"], -x["wins"], x["robot"], x["label"]))
+    if args.json:
+        for row in rows:
+            out.write(json.dumps(row) + "\n")
+        return 0
+    out.write(f"{'robot':>5} {'label':<28} {'payoff':>10} {'wins':>6} {'strength':>10}  production\n")
+    for row in rows:
+        out.write(
+            f"{row['robot']:>5} {row['label'][:28]:<28} {row['payoff']:>10.2f} {row['wins']:>6} "
+            f"{row['strength']:>10.2f}  {row['production']}\n"
+        )
+    return 0
