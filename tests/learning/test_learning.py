@@ -151,13 +151,15 @@ def test_learn_writes_a_program_the_sim_can_judge(tmp_path, capsys) -> None:  # 
             "6",
             "--seed",
             "4",
+            "--restarts",
+            "2",
             "--out",
             str(out_file),
             "--json",
         ]
     )
     result = json.loads(capsys.readouterr().out.splitlines()[-1])
-    assert code == 0 and len(result["curve"]) == 2
+    assert code == 0 and len(result["curve"]) == 4 and len(result["validation"]) == 4
     text = out_file.read_text()
     assert "policy bid" in text and "capacity 4" in text
     parse_rules(text)

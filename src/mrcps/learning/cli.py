@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import sys
 from pathlib import Path
@@ -25,6 +26,27 @@ def add_parsers(sub: Any) -> None:
     start.add_argument("--from", dest="start", metavar="FILE.prs", help="start from this robot-relative program")
     start.add_argument("--random", type=int, metavar="K", help="start from K random productions")
     p.add_argument("--capacity", type=int, default=4, metavar="M", help="list capacity while learning (default 4)")
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=4,
+        metavar="R",
+        help="independent learning runs; the best on the validation seeds is kept (default 4)",
+    )
+    p.add_argument(
+        "--initial-strength",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="strength given to --from productions not marked source=expert (default 10)",
+    )
+    p.add_argument(
+        "--life-tax",
+        type=float,
+        default=0.01,
+        metavar="T",
+        help="life tax while learning (default 0.01; SCS's is 0, see docs)",
+    )
     p.add_argument("--out", metavar="LEARNED.prs", help="write robot 1's learned set here")
     p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
     p.add_argument("--json", action="store_true")
@@ -60,6 +82,7 @@ def _curve_png(curve: list[float], path: str) -> None:
 def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps learn``."""
     from mrcps.learning.adaptive import rules_of
+    from mrcps.learning.bidding import BidParams
     from mrcps.learning.train import format_program, train
     from mrcps.mrc.program import load_program
 
@@ -69,17 +92,22 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     start = None
     if args.start:
         rules = rules_of(load_program(args.start))
-        start = [rules] * len(scenario.system.robots)
+        for r in rules:
+            if r.source != "expert":
+                r.strength = args.initial_strength
+        start = [copy.deepcopy(rules) for _ in scenario.system.robots]
     bar = None
     if sys.stderr.isatty():
         try:
             from tqdm import tqdm
 
-            bar = tqdm(total=args.episodes, file=sys.stderr, unit="episode", leave=False)
+            bar = tqdm(total=args.episodes * args.restarts, file=sys.stderr, unit="episode", leave=False)
         except ImportError:
             bar = None
     result = train(
         scenario,
+        restarts=args.restarts,
+        bids=BidParams(life_tax=args.life_tax),
         episodes=args.episodes,
         seed=args.seed,
         start=start,
@@ -102,8 +130,10 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
                 {
                     "scenario": scenario.name,
                     "episodes": args.episodes,
+                    "restarts": args.restarts,
                     "seed": args.seed,
                     "curve": [round(v, 6) for v in result.curve],
+                    "validation": [[e, round(v, 6)] for e, v in result.validation],
                     "productions": len(result.rules[0]),
                     "out": args.out,
                 }

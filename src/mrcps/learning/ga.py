@@ -40,14 +40,14 @@ class Rule:
 class GAParams:
     """GA settings (period in steps; 0 switches the GA off)."""
 
-    period: int = 25
+    period: int = 100
     p_crossover: float = 0.8
     p_uniform: float = 0.5
     p_mutation: float = 0.02
     crowding_factor: int = 3
     crowding_subpop: int = 3
     p_hash: float = 0.33
-    max_rules: int = 40
+    max_rules: int = 20
 
 
 def _similarity(a: str, b: str) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -22,16 +23,21 @@ from mrcps.rulefile import format_production
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
-__all__ = ["TrainResult", "evaluate", "format_program", "train", "with_program"]
+__all__ = ["TrainResult", "evaluate", "format_program", "train", "train_once", "with_program"]
 
 
 @dataclass
 class TrainResult:
-    """Learned rules per robot and the payoff of every episode."""
+    """Learned rules per robot, the payoff of every episode, and the validation record.
+
+    ``rules`` is the snapshot that scored best on the validation seeds (frozen), which are
+    disjoint from the seeds a learned set is judged on.
+    """
 
     rules: list[list[Rule]]
     curve: list[float]
     capacity: int | None
+    validation: list[tuple[int, float]]
 
 
 def with_program(scenario: Scenario, program: RobotProgram) -> Scenario:
@@ -57,6 +63,29 @@ def with_program(scenario: Scenario, program: RobotProgram) -> Scenario:
 def train(
     scenario: Scenario,
     *,
+    restarts: int = 1,
+    **kwargs: Any,
+) -> TrainResult:
+    """Train ``restarts`` times (seeds ``seed * 1000 + r``) and keep the best-validated result.
+
+    Independent restarts with model selection on the validation seeds make learning reliable
+    where a single run of the bucket brigade and the GA may converge on a poor set. Other
+    arguments are those of :func:`train_once`.
+    """
+    seed = int(kwargs.pop("seed", 0))
+    results = [train_once(scenario, seed=seed * 1000 + r, **kwargs) for r in range(max(1, restarts))]
+    best = max(results, key=lambda res: max((v for _, v in res.validation), default=float("-inf")))
+    return TrainResult(
+        best.rules,
+        [v for res in results for v in res.curve],
+        best.capacity,
+        [(e, v) for res in results for e, v in res.validation],
+    )
+
+
+def train_once(
+    scenario: Scenario,
+    *,
     episodes: int,
     seed: int = 0,
     start: list[list[Rule]] | None = None,
@@ -66,8 +95,14 @@ def train(
     ga: GAParams | None = None,
     bids: BidParams | None = None,
     progress: Callable[[int, float], None] | None = None,
+    validate_every: int = 2,
+    validation_seeds: Sequence[int] | None = None,
 ) -> TrainResult:
     """Train the scenario's robots for ``episodes`` episodes (seeds ``seed * 100003 + e``).
+
+    Every ``validate_every`` episodes (and before the first) the current rules are judged frozen
+    on the validation seeds (default ``10**6 + 3 * seed + k`` for k < 3, far from the seeds a
+    learned set is judged on); the best snapshot is returned.
 
     Args:
         start: initial rules per robot (default: the scenario's programs, or random ones).
@@ -78,17 +113,44 @@ def train(
         probe = AdaptiveSimulation(scenario, seed=seed, capacity=capacity)
         rng = np.random.default_rng(seed)
         rules = [random_rules(random_count, probe.payload[j], probe._actions[j], rng) for j in range(len(probe.rules))]
-    curve = []
+    val_seeds = list(validation_seeds) if validation_seeds is not None else [10**6 + 3 * seed + k for k in range(3)]
+    curve: list[float] = []
+    validation: list[tuple[int, float]] = []
+    best: tuple[float, list[list[Rule]]] | None = None
+
+    def validate(e: int, current: list[list[Rule]] | None) -> None:
+        nonlocal best
+        score = _frozen_score(scenario, current, capacity, val_seeds, episode_steps)
+        validation.append((e, score))
+        if best is None or score > best[0]:
+            best = (score, copy.deepcopy(current) if current is not None else None)  # type: ignore[assignment]
+
+    if validate_every and rules is not None:
+        validate(0, rules)
     for e in range(episodes):
         run = AdaptiveSimulation(scenario, rules, seed=seed * 100003 + e, ga=ga, bids=bids, capacity=capacity)
         for _ in run.run(episode_steps):
             pass
         rules = run.rules
         curve.append(float(sum(run.sim.payoff)))
+        if validate_every and (e + 1) % validate_every == 0:
+            validate(e + 1, rules)
         if progress is not None:
             progress(e, curve[-1])
     assert rules is not None
-    return TrainResult(rules, curve, capacity)
+    chosen = best[1] if best is not None and best[1] is not None else rules
+    return TrainResult(chosen, curve, capacity, validation)
+
+
+def _frozen_score(
+    scenario: Scenario, rules: list[list[Rule]] | None, capacity: int | None, seeds: Sequence[int], steps: int
+) -> float:
+    """Mean payoff of the rules (robot 1's, for every robot) judged frozen as ``mrcps sim --program``."""
+    if rules is None:
+        return float("-inf")
+    payload = max(1, len(rules[0][0].action) - 2) if rules[0] else 3
+    program = program_of(rules[0], payload, capacity=capacity, policy="bid")
+    return float(np.mean(evaluate(scenario, program, seeds, steps)))
 
 
 def format_program(rules: Sequence[Rule], payload: int, *, capacity: int | None, policy: str = "bid") -> str:
