@@ -177,3 +177,28 @@ def test_explain_ranks_by_payoff(capsys) -> None:  # type: ignore[no-untyped-def
 def test_rules_round_trip_through_programs() -> None:
     rules = rules_of(load_program(CLYDE))
     assert [r.label for r in rules][:2] == ["ignore_humans_and_ducks", "halt_far_elephant"]
+
+
+def test_cli_expert_advice_changes_the_task_and_judges_steps(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["sim", "clyde", "--steps", "200", "--seed", "2", "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out.splitlines()[-1])["metrics"]
+    args = [
+        "sim",
+        "clyde",
+        "--steps",
+        "200",
+        "--seed",
+        "2",
+        "--json",
+        "--payoff",
+        "rats_caught=100",
+        "--judge",
+        "learning.judges:every_step",
+    ]
+    assert main(args) == 0
+    advised = json.loads(capsys.readouterr().out.splitlines()[-1])["metrics"]
+    extra = 90 * plain["rats_caught"] + 201
+    assert advised["payoff"] == pytest.approx(plain["payoff"] + extra)
+    assert main(["sim", "clyde", "--payoff", "rats=1"]) == 2
+    assert main(["sim", "clyde", "--judge", "no.such:thing"]) == 2
+    capsys.readouterr()

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from mrcps.errors import ConfigError
+from mrcps.sim.cli import add_advice_options, apply_advice
 from mrcps.sim.scenario import BUILTIN, load_scenario
 
 __all__ = ["add_parsers", "run_explain", "run_learn"]
@@ -49,6 +50,7 @@ def add_parsers(sub: Any) -> None:
     )
     p.add_argument("--out", metavar="LEARNED.prs", help="write robot 1's learned set here")
     p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    add_advice_options(p)
     p.add_argument("--json", action="store_true")
     e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
     e.add_argument("scenario")
@@ -88,7 +90,7 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
 
     if args.episodes < 1 or args.episode_steps < 1:
         raise ConfigError("--episodes and --episode-steps must be >= 1")
-    scenario = load_scenario(args.scenario)
+    scenario, judges = apply_advice(load_scenario(args.scenario), args)
     start = None
     if args.start:
         rules = rules_of(load_program(args.start))
@@ -108,6 +110,7 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
         scenario,
         restarts=args.restarts,
         bids=BidParams(life_tax=args.life_tax),
+        judges=judges,
         episodes=args.episodes,
         seed=args.seed,
         start=start,

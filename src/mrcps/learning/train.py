@@ -97,6 +97,7 @@ def train_once(
     progress: Callable[[int, float], None] | None = None,
     validate_every: int = 2,
     validation_seeds: Sequence[int] | None = None,
+    judges: Sequence[Callable[..., dict[int, float]]] = (),
 ) -> TrainResult:
     """Train the scenario's robots for ``episodes`` episodes (seeds ``seed * 100003 + e``).
 
@@ -129,6 +130,7 @@ def train_once(
         validate(0, rules)
     for e in range(episodes):
         run = AdaptiveSimulation(scenario, rules, seed=seed * 100003 + e, ga=ga, bids=bids, capacity=capacity)
+        run.sim.judges += list(judges)  # expert advice shapes what is learned (not the validation)
         for _ in run.run(episode_steps):
             pass
         rules = run.rules

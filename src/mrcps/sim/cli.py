@@ -20,7 +20,7 @@ from typing import Any, TextIO
 
 from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
-from mrcps.sim.scenario import BUILTIN, load_scenario
+from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
 from mrcps.sim.simulation import METRICS, Simulation
 
 __all__ = ["add_parser", "run_compare", "run_sim"]
@@ -71,12 +71,66 @@ def add_parser(sub: Any) -> None:
         help="IMAGE R: list, decoded, the image messages robot R posted at STEP",
     )
     p.add_argument("--out-dir", default=".", metavar="DIR", help="where --show pictures go (default .)")
+    add_advice_options(p)
     p.add_argument(
         "--program",
         metavar="FILE.prs",
         help="run this robot-relative program for the scenario's "
         "robots (beside the fleet's lock productions), with the policy and capacity its header names",
     )
+
+
+def add_advice_options(p: Any) -> None:
+    """``--payoff METRIC=W`` (change the task's weights) and ``--judge module:function``."""
+    p.add_argument(
+        "--payoff",
+        action="append",
+        default=[],
+        metavar="METRIC=W",
+        help="expert advice: change a payoff weight (the task), e.g. rats_caught=20",
+    )
+    p.add_argument(
+        "--judge",
+        action="append",
+        default=[],
+        metavar="MODULE:FUNCTION",
+        help="expert advice: a callback judge(sim, record) -> {robot: payoff} added every step",
+    )
+
+
+def apply_advice(scenario: Scenario, args: argparse.Namespace) -> tuple[Scenario, list[Any]]:
+    """The scenario with ``--payoff`` weights applied, and the ``--judge`` callbacks.
+
+    Raises:
+        ConfigError: a malformed weight, an unknown metric, or a judge that cannot be imported.
+    """
+    import dataclasses
+    import importlib
+
+    from mrcps.sim.payoff import PayoffFunction
+
+    if args.payoff:
+        table: dict[str, float] = dict(scenario.payoff.weights)
+        for item in args.payoff:
+            key, sep, value = item.partition("=")
+            try:
+                table[key] = float(value)
+            except ValueError:
+                raise ConfigError(f"--payoff: expected METRIC=NUMBER, got {item!r}") from None
+            if not sep:
+                raise ConfigError(f"--payoff: expected METRIC=NUMBER, got {item!r}")
+        scenario = dataclasses.replace(scenario, payoff=PayoffFunction.from_table(table, "--payoff", METRICS))
+    judges = []
+    for spec in args.judge:
+        module, sep, name = spec.partition(":")
+        try:
+            judge = getattr(importlib.import_module(module), name) if sep else None
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"--judge: cannot load {spec!r}: {exc}") from None
+        if not callable(judge):
+            raise ConfigError(f"--judge: {spec!r} is not a callable module:function")
+        judges.append(judge)
+    return scenario, judges
 
 
 def _open_out(path: str, option: str) -> TextIO:
@@ -115,7 +169,9 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
             scenario = with_program(scenario, load_program(args.program))
         except ConfigError as exc:
             raise ConfigError(f"--program: {exc}") from None
+    scenario, judges = apply_advice(scenario, args)
     sim = Simulation(scenario, seed=args.seed)
+    sim.judges += judges
     steps = scenario.steps if args.steps is None else args.steps
     for robot, _ in [*args.show, *args.image]:
         if robot > sim.n:
