@@ -102,7 +102,7 @@ def train_once(
     """Train the scenario's robots for ``episodes`` episodes (seeds ``seed * 100003 + e``).
 
     Every ``validate_every`` episodes (and before the first) the current rules are judged frozen
-    on the validation seeds (default ``10**6 + 3 * seed + k`` for k < 3, far from the seeds a
+    on the validation seeds (default ``10**6 + 5 * seed + k`` for k < 5, far from the seeds a
     learned set is judged on); the best snapshot is returned.
 
     Args:
@@ -114,7 +114,7 @@ def train_once(
         probe = AdaptiveSimulation(scenario, seed=seed, capacity=capacity)
         rng = np.random.default_rng(seed)
         rules = [random_rules(random_count, probe.payload[j], probe._actions[j], rng) for j in range(len(probe.rules))]
-    val_seeds = list(validation_seeds) if validation_seeds is not None else [10**6 + 3 * seed + k for k in range(3)]
+    val_seeds = list(validation_seeds) if validation_seeds is not None else [10**6 + 5 * seed + k for k in range(5)]
     curve: list[float] = []
     validation: list[tuple[int, float]] = []
     best: tuple[float, list[list[Rule]]] | None = None
