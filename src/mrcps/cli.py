@@ -33,6 +33,7 @@ from mrcps.sim import cli as sim_cli
 from mrcps.system import MATCHERS, ProductionSystem
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import Feed, OutsideWorld, Silence
+from mrcps.xcs import cli as xcs_cli
 
 __all__ = ["build_parser", "main"]
 
@@ -96,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim_cli.add_parser(sub)
     runtime_cli.add_parsers(sub)
     learning_cli.add_parsers(sub)
+    xcs_cli.add_parser(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "all"), default="all")
@@ -294,6 +296,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return learning_cli.run_learn(args, out)
         if args.command == "explain":
             return learning_cli.run_explain(args, out)
+        if args.command == "xcs":
+            return xcs_cli.run(args, out)
         return _cmd_bench(args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)

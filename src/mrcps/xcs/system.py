@@ -1,0 +1,336 @@
+"""XCS following Butz & Wilson, "An algorithmic description of XCS" (2002), step by step.
+
+The population is a set of macroclassifiers kept as parallel numpy arrays; a condition over
+{0,1,#} is a (care mask, value) pair of ``uint64`` words, as in mrcps's matcher, so matching a
+situation against the whole population is one vectorised ``(σ & mask) == value``. Inputs up to
+64 bits (the 37-multiplexer fits). Every random choice draws from one seeded generator: one
+seed gives one run.
+
+Function names follow the paper's pseudo-code: ``generate_match_set``, ``generate_prediction_array``,
+``select_action``, ``update_set``, ``update_fitness``, ``run_ga``, ``insert_in_population``,
+``delete_from_population``, ``do_action_set_subsumption``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from mrcps.errors import ConfigError
+from mrcps.xcs.params import XCSParams
+
+__all__ = ["XCS"]
+
+I64 = npt.NDArray[np.int64]
+
+
+@dataclass
+class _Child:
+    """An offspring in the making."""
+
+    mask: int
+    value: int
+    action: int
+    pred: float
+    err: float
+    fit: float
+
+
+class XCS:
+    """An XCS for ``n``-bit situations and ``actions`` actions.
+
+    Args:
+        n: situation width (1..64).
+        actions: number of actions.
+        params: the parameters (``theta_mna`` defaults to ``actions``).
+        seed: seeds every random choice.
+    """
+
+    def __init__(self, n: int, actions: int, params: XCSParams | None = None, seed: int | None = None) -> None:
+        if not 1 <= n <= 64:
+            raise ConfigError(f"XCS handles situations of 1..64 bits, got {n}")
+        if actions < 1:
+            raise ConfigError("XCS needs at least one action")
+        self.n, self.k = n, actions
+        self.p = params or XCSParams()
+        self.theta_mna = self.p.theta_mna or actions
+        self.rng = np.random.default_rng(seed)
+        cap = self.p.N + 8
+        self.mask = np.zeros(cap, dtype=np.uint64)
+        self.value = np.zeros(cap, dtype=np.uint64)
+        self.action = np.zeros(cap, dtype=np.int64)
+        self.pred = np.zeros(cap)
+        self.err = np.zeros(cap)
+        self.fit = np.zeros(cap)
+        self.num = np.zeros(cap, dtype=np.int64)
+        self.asz = np.zeros(cap)
+        self.exp = np.zeros(cap, dtype=np.int64)
+        self.ts = np.zeros(cap, dtype=np.int64)
+        self.size = 0
+        self._dead = 0
+        self.t = 0
+        self._full = np.uint64((1 << n) - 1) if n < 64 else np.uint64(0xFFFFFFFFFFFFFFFF)
+
+    # --- population ------------------------------------------------------------------------
+
+    @property
+    def numerosity(self) -> int:
+        """The number of microclassifiers."""
+        return int(self.num[: self.size].sum())
+
+    def _grow(self) -> None:
+        for name in ("mask", "value", "action", "pred", "err", "fit", "num", "asz", "exp", "ts"):
+            a = getattr(self, name)
+            setattr(self, name, np.concatenate([a, np.zeros_like(a)]))
+
+    def _add(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> int:
+        if self.size == len(self.mask):
+            self._grow()
+        i = self.size
+        self.mask[i], self.value[i], self.action[i] = mask, value, action
+        self.pred[i], self.err[i], self.fit[i] = pred, err, fit
+        self.num[i], self.asz[i], self.exp[i], self.ts[i] = 1, 1.0, 0, self.t
+        self.size += 1
+        return i
+
+    def _remove(self, i: int) -> None:
+        """Mark a macroclassifier dead (numerosity 0); :meth:`_compact` drops it between problems,
+        so that indices held during a step (the action set) stay valid."""
+        self.num[i] = 0
+        self.fit[i] = 0.0
+        self.asz[i] = 0.0
+        self._dead += 1
+
+    def _compact(self) -> None:
+        if not self._dead:
+            return
+        self._dead = 0
+        s = self.size
+        live = np.flatnonzero(self.num[:s] > 0)
+        if len(live) == s:
+            return
+        for name in ("mask", "value", "action", "pred", "err", "fit", "num", "asz", "exp", "ts"):
+            a = getattr(self, name)
+            a[: len(live)] = a[live]
+        self.size = len(live)
+
+    def insert_in_population(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> None:
+        """Add a classifier, or raise the numerosity of an identical one."""
+        s = self.size
+        same = np.flatnonzero(
+            (self.mask[:s] == mask) & (self.value[:s] == value) & (self.action[:s] == action) & (self.num[:s] > 0)
+        )
+        if len(same):
+            self.num[same[0]] += 1
+        else:
+            self._add(mask, value, action, pred, err, fit)
+
+    def delete_from_population(self) -> None:
+        """While the population exceeds N microclassifiers, delete by deletion vote (roulette)."""
+        while True:
+            s = self.size
+            num = self.num[:s]
+            total = int(num.sum())
+            if total <= self.p.N:
+                return
+            fit = self.fit[:s]
+            av_fitness = fit.sum() / total
+            vote = self.asz[:s] * num
+            with np.errstate(divide="ignore", invalid="ignore"):
+                per = fit / num  # NaN for dead entries, whose vote is 0 anyway
+                low = (self.exp[:s] > self.p.theta_del) & (per < self.p.delta * av_fitness)
+                if low.any():
+                    vote[low] *= av_fitness / per[low]
+            cum = np.cumsum(vote)
+            i = int(min(np.searchsorted(cum, self.rng.random() * cum[-1], side="right"), s - 1))
+            if self.num[i] > 1:
+                self.num[i] -= 1
+            else:
+                self._remove(i)
+
+    # --- the step ------------------------------------------------------------------------------
+
+    def _encode(self, situation: npt.ArrayLike) -> int:
+        bits = np.asarray(situation).reshape(-1)
+        if bits.shape[0] != self.n:
+            raise ConfigError(f"a situation must have {self.n} bits, got {bits.shape[0]}")
+        v = 0
+        for b in bits.tolist():
+            v = (v << 1) | (1 if b else 0)
+        return v
+
+    def generate_match_set(self, sigma: int) -> I64:
+        """Indices of the classifiers matching σ, covering until θ_mna actions are present."""
+        self._compact()
+        while True:
+            s = self.size
+            m = np.flatnonzero((np.uint64(sigma) & self.mask[:s]) == self.value[:s])
+            if self._dead:  # deletions while covering left dead entries behind
+                m = m[self.num[m] > 0]
+            counts = np.bincount(self.action[m], minlength=self.k)
+            if np.count_nonzero(counts) >= self.theta_mna:
+                return m
+            missing = np.flatnonzero(counts == 0).tolist()
+            a = missing[int(self.rng.integers(len(missing)))]
+            hashes = self.rng.random(self.n) < self.p.P_hash
+            mask = 0
+            for h in hashes.tolist():
+                mask = (mask << 1) | (0 if h else 1)
+            self._add(mask, sigma & mask, a, self.p.p_I, self.p.epsilon_I, self.p.F_I)
+            self.delete_from_population()
+
+    def generate_prediction_array(self, m: I64) -> npt.NDArray[np.float64]:
+        """Fitness-weighted mean prediction per action (NaN for actions absent from M)."""
+        acts = self.action[m]
+        f = self.fit[m]
+        num = np.bincount(acts, weights=self.pred[m] * f, minlength=self.k)
+        den = np.bincount(acts, weights=f, minlength=self.k)
+        present = np.bincount(acts, minlength=self.k) > 0
+        pa = np.full(self.k, np.nan)
+        pa[present] = num[present] / np.where(den[present] > 0, den[present], 1.0)
+        return pa
+
+    def select_action(self, pa: npt.NDArray[np.float64], explore: bool, p_explr: float = 1.0) -> int:
+        """Random among present actions when exploring (with probability ``p_explr``), else the best."""
+        present = np.flatnonzero(~np.isnan(pa))
+        if explore and self.rng.random() < p_explr:
+            return int(present[int(self.rng.integers(len(present)))])
+        best = np.nanmax(pa)
+        return int(present[np.flatnonzero(pa[present] == best)[0]])
+
+    def update_set(self, a_set: I64, payoff: float) -> None:
+        """Update exp, p, ε, as (MAM), fitness, then action-set subsumption."""
+        a_set = a_set[self.num[a_set] > 0]
+        beta = self.p.beta
+        self.exp[a_set] += 1
+        exp = self.exp[a_set].astype(float)
+        rate = np.where(exp < 1.0 / beta, 1.0 / exp, beta)
+        self.pred[a_set] += rate * (payoff - self.pred[a_set])
+        self.err[a_set] += rate * (np.abs(payoff - self.pred[a_set]) - self.err[a_set])
+        size = float(self.num[a_set].sum())
+        self.asz[a_set] += rate * (size - self.asz[a_set])
+        self.update_fitness(a_set)
+        if self.p.do_action_set_subsumption:
+            self.do_action_set_subsumption(a_set)
+
+    def update_fitness(self, a_set: I64) -> None:
+        """Relative accuracy, shared by numerosity."""
+        e = self.err[a_set]
+        ratio = np.maximum(e, self.p.epsilon_0) / self.p.epsilon_0  # >= 1 where the power is used
+        kappa = np.where(e < self.p.epsilon_0, 1.0, self.p.alpha * ratio ** (-self.p.nu))
+        weighted = kappa * self.num[a_set]
+        self.fit[a_set] += self.p.beta * (weighted / weighted.sum() - self.fit[a_set])
+
+    def _could_subsume(self, i: int) -> bool:
+        return bool(self.exp[i] > self.p.theta_sub and self.err[i] < self.p.epsilon_0)
+
+    def _more_general(self, g: int, s_mask: int, s_value: int) -> bool:
+        gm = int(self.mask[g])
+        return (
+            bin(gm).count("1") < bin(s_mask).count("1") and (gm & s_mask) == gm and (s_value & gm) == int(self.value[g])
+        )
+
+    def do_action_set_subsumption(self, a_set: I64) -> None:
+        """The most general accurate, experienced classifier of A absorbs those it is more general than."""
+        best = -1
+        best_hash = -1
+        for i in a_set.tolist():
+            if self.num[i] > 0 and self._could_subsume(i):
+                h = self.n - bin(int(self.mask[i])).count("1")
+                if best < 0 or h > best_hash or (h == best_hash and self.rng.random() < 0.5):
+                    best, best_hash = i, h
+        if best < 0:
+            return
+        victims = [
+            i for i in a_set.tolist() if i != best and self._more_general(best, int(self.mask[i]), int(self.value[i]))
+        ]
+        if not victims:
+            return
+        self.num[best] += int(self.num[victims].sum())
+        for i in victims:
+            self._remove(i)
+
+    def run_ga(self, a_set: I64, sigma: int) -> None:
+        """The GA in the action set (steady state), when its mean time stamp is θ_GA old."""
+        a_set = a_set[self.num[a_set] > 0]
+        if not len(a_set):
+            return
+        num = self.num[a_set]
+        if self.t - float((self.ts[a_set] * num).sum()) / float(num.sum()) <= self.p.theta_GA:
+            return
+        self.ts[a_set] = self.t
+        parents = [self._select_offspring(a_set) for _ in range(2)]
+        kids = [
+            _Child(
+                int(self.mask[q]),
+                int(self.value[q]),
+                int(self.action[q]),
+                float(self.pred[q]),
+                float(self.err[q]),
+                float(self.fit[q]),
+            )
+            for q in parents
+        ]
+        if self.rng.random() < self.p.chi:  # two-point crossover of the conditions
+            x, y = sorted(int(v) for v in self.rng.integers(0, self.n + 1, size=2))
+            seg = ((1 << y) - 1) ^ ((1 << x) - 1)
+            a, b = kids
+            a.mask, b.mask = (a.mask & ~seg) | (b.mask & seg), (b.mask & ~seg) | (a.mask & seg)
+            a.value, b.value = (a.value & ~seg) | (b.value & seg), (b.value & ~seg) | (a.value & seg)
+            pa, pb = parents
+            for kid in kids:
+                kid.pred = float(self.pred[pa] + self.pred[pb]) / 2
+                kid.err = float(self.err[pa] + self.err[pb]) / 2
+                kid.fit = float(self.fit[pa] + self.fit[pb]) / 2
+        for kid in kids:
+            kid.fit *= 0.1
+            self._mutate(kid, sigma)
+            if self.p.do_GA_subsumption:
+                subsumer = next(
+                    (
+                        q
+                        for q in parents
+                        if kid.action == int(self.action[q])
+                        and self._could_subsume(q)
+                        and self._more_general(q, kid.mask, kid.value)
+                    ),
+                    None,
+                )
+                if subsumer is not None:
+                    self.num[subsumer] += 1
+                    self.delete_from_population()
+                    continue
+            self.insert_in_population(kid.mask, kid.value, kid.action, kid.pred, kid.err, kid.fit)
+            self.delete_from_population()
+
+    def _select_offspring(self, a_set: I64) -> int:
+        f = self.fit[a_set]
+        point = self.rng.random() * f.sum()
+        return int(a_set[min(int(np.searchsorted(np.cumsum(f), point, side="right")), len(a_set) - 1)])
+
+    def _mutate(self, kid: _Child, sigma: int) -> None:
+        """Niche mutation: a mutated position becomes # or σ's bit; the action may change."""
+        mut = 0
+        for hit in (self.rng.random(self.n) < self.p.mu).tolist():
+            mut = (mut << 1) | int(hit)
+        mask, value = kid.mask, kid.value
+        kid.mask = mask ^ mut
+        kid.value = (value & ~mut) | (sigma & mut & ~mask)
+        if self.k > 1 and self.rng.random() < self.p.mu:
+            others = [a for a in range(self.k) if a != kid.action]
+            kid.action = others[int(self.rng.integers(len(others)))]
+
+    # --- problems --------------------------------------------------------------------------------
+
+    def situation(self, observation: npt.ArrayLike) -> int:
+        """An observation (0/1 array) as the integer situation."""
+        return self._encode(observation)
+
+    def act(self, sigma: int, explore: bool, p_explr: float = 1.0) -> tuple[int, I64, npt.NDArray[np.float64]]:
+        """Match, predict and choose: the action, the action set and the prediction array."""
+        m = self.generate_match_set(sigma)
+        pa = self.generate_prediction_array(m)
+        a = self.select_action(pa, explore, p_explr)
+        return a, m[self.action[m] == a], pa
