@@ -1,6 +1,7 @@
 """Running XCS on an environment: explore and exploit problems alternating (Wilson 1995).
 
-An explore problem learns (random actions in single-step problems; ``p_explr`` random otherwise);
+An explore problem learns (random actions in single-step problems; in multi-step ones a random
+action with probability ``p_explr``, the best otherwise);
 an exploit problem takes the best action and does not learn. Performance is recorded over a
 moving window of 50 exploit problems: fraction correct for the multiplexers (an ``info["correct"]``
 flag), mean reward for other single-step environments, mean steps per episode for multi-step ones.
@@ -30,14 +31,16 @@ class XCSRun:
     xcs: XCS
 
 
-def _episode(xcs: XCS, env: Any, explore: bool, seed: int | None) -> tuple[float, int, bool | None]:
+def _episode(
+    xcs: XCS, env: Any, explore: bool, seed: int | None, p_explr: float = 1.0
+) -> tuple[float, int, bool | None]:
     """One problem; returns (total reward, steps, correct flag if reported)."""
     obs, _ = env.reset(seed=seed)
     prev_set, prev_reward, prev_sigma = None, 0.0, 0
     total, steps, correct = 0.0, 0, None
     while True:
         sigma = xcs.situation(obs)
-        a, a_set, pa = xcs.act(sigma, explore, 1.0 if explore else 0.0)
+        a, a_set, pa = xcs.act(sigma, explore, p_explr if explore else 0.0)
         obs, reward, terminated, truncated, info = env.step(a)
         total += float(reward)
         steps += 1
@@ -88,9 +91,11 @@ def run_xcs(
     recent: deque[float] = deque(maxlen=window)
     curve: list[tuple[int, float]] = []
     measure = "reward"
+    multi = False  # multi-step problems explore with p_explr, single-step ones always
     for i in range(problems):
         # the environment is seeded once, by the first reset; later resets continue its stream
-        _episode(xcs, env, True, int(seeds[0]) if i == 0 else None)
+        _, explore_steps, _ = _episode(xcs, env, True, int(seeds[0]) if i == 0 else None, p.p_explr if multi else 1.0)
+        multi = multi or explore_steps > 1
         total, steps, correct = _episode(xcs, env, False, None)
         if correct is not None:
             measure, value = "fraction correct", float(correct)

@@ -103,8 +103,8 @@ class XCS:
         self.asz[i] = 0.0
         self._dead += 1
 
-    def _compact(self) -> None:
-        if not self._dead:
+    def _compact(self, force: bool = False) -> None:
+        if self._dead < (1 if force else 32):  # dead entries are filtered where they matter: drop them in batches
             return
         self._dead = 0
         s = self.size
@@ -234,15 +234,17 @@ class XCS:
 
     def do_action_set_subsumption(self, a_set: I64) -> None:
         """The most general accurate, experienced classifier of A absorbs those it is more general than."""
+        able = a_set[
+            (self.num[a_set] > 0) & (self.exp[a_set] > self.p.theta_sub) & (self.err[a_set] < self.p.epsilon_0)
+        ]
+        if not len(able):
+            return
         best = -1
         best_hash = -1
-        for i in a_set.tolist():
-            if self.num[i] > 0 and self._could_subsume(i):
-                h = self.n - bin(int(self.mask[i])).count("1")
-                if best < 0 or h > best_hash or (h == best_hash and self.rng.random() < 0.5):
-                    best, best_hash = i, h
-        if best < 0:
-            return
+        hashes = self.n - np.bitwise_count(self.mask[able]).astype(np.int64)
+        for i, h in zip(able.tolist(), hashes.tolist(), strict=True):  # ties broken at random, as in the paper
+            if best < 0 or h > best_hash or (h == best_hash and self.rng.random() < 0.5):
+                best, best_hash = i, h
         victims = [
             i for i in a_set.tolist() if i != best and self._more_general(best, int(self.mask[i]), int(self.value[i]))
         ]
