@@ -48,6 +48,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", type=int, default=3000)
     args = parser.parse_args()
+    ours(50)  # compile the optional numba helpers first
     a = float(np.median([ours(args.problems, s) for s in range(3)]))
     b = theirs(args.problems)
     print(

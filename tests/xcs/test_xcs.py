@@ -157,3 +157,11 @@ def test_cli_json(capsys) -> None:  # type: ignore[no-untyped-def]
     assert out["env"] == "mux6" and out["problems"] == 300 and [p for p, _ in out["performance"]] == [100, 200, 300]
     assert main(["xcs", "mux9"]) == 2
     capsys.readouterr()
+
+
+def test_the_mrc_world_as_a_gymnasium_environment() -> None:
+    env = make_env("clyde")
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space.contains(obs) and env.action_space.n == 5
+    run = run_xcs(env, 2, seed=0, population=100, every=1)
+    assert run.measure == "steps" and run.performance[-1][1] == 200  # an episode is 200 steps

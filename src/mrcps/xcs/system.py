@@ -14,6 +14,7 @@ Function names follow the paper's pseudo-code: ``generate_match_set``, ``generat
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +23,12 @@ from mrcps.errors import ConfigError
 from mrcps.xcs.params import XCSParams
 
 __all__ = ["XCS"]
+
+_KERNELS: Any
+try:  # the compiled roulette wheel of the deletion (the ``fast`` extra)
+    from mrcps.xcs import _kernels as _KERNELS
+except ImportError:  # pragma: no cover - numpy path
+    _KERNELS = None
 
 I64 = npt.NDArray[np.int64]
 
@@ -70,6 +77,7 @@ class XCS:
         self.ts = np.zeros(cap, dtype=np.int64)
         self.size = 0
         self._dead = 0
+        self._index: dict[tuple[int, int, int], int] = {}  # (mask, value, action) -> live macroclassifier
         self.t = 0
         self._full = np.uint64((1 << n) - 1) if n < 64 else np.uint64(0xFFFFFFFFFFFFFFFF)
 
@@ -92,6 +100,7 @@ class XCS:
         self.mask[i], self.value[i], self.action[i] = mask, value, action
         self.pred[i], self.err[i], self.fit[i] = pred, err, fit
         self.num[i], self.asz[i], self.exp[i], self.ts[i] = 1, 1.0, 0, self.t
+        self._index[(mask, value, action)] = i
         self.size += 1
         return i
 
@@ -102,6 +111,7 @@ class XCS:
         self.fit[i] = 0.0
         self.asz[i] = 0.0
         self._dead += 1
+        self._index.pop((int(self.mask[i]), int(self.value[i]), int(self.action[i])), None)
 
     def _compact(self, force: bool = False) -> None:
         if self._dead < (1 if force else 32):  # dead entries are filtered where they matter: drop them in batches
@@ -115,15 +125,23 @@ class XCS:
             a = getattr(self, name)
             a[: len(live)] = a[live]
         self.size = len(live)
+        self._index = {
+            (int(m), int(v), int(a)): i
+            for i, (m, v, a) in enumerate(
+                zip(
+                    self.mask[: self.size].tolist(),
+                    self.value[: self.size].tolist(),
+                    self.action[: self.size].tolist(),
+                    strict=True,
+                )
+            )
+        }
 
     def insert_in_population(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> None:
         """Add a classifier, or raise the numerosity of an identical one."""
-        s = self.size
-        same = np.flatnonzero(
-            (self.mask[:s] == mask) & (self.value[:s] == value) & (self.action[:s] == action) & (self.num[:s] > 0)
-        )
-        if len(same):
-            self.num[same[0]] += 1
+        i = self._index.get((mask, value, action))
+        if i is not None:
+            self.num[i] += 1
         else:
             self._add(mask, value, action, pred, err, fit)
 
@@ -135,6 +153,17 @@ class XCS:
             total = int(num.sum())
             if total <= self.p.N:
                 return
+            if _KERNELS is not None:
+                i = int(
+                    _KERNELS.deletion_index(
+                        self.asz, self.num, self.fit, self.exp, s, self.p.theta_del, self.p.delta, self.rng.random()
+                    )
+                )
+                if self.num[i] > 1:
+                    self.num[i] -= 1
+                else:
+                    self._remove(i)
+                continue
             fit = self.fit[:s]
             av_fitness = fit.sum() / total
             vote = self.asz[:s] * num
@@ -201,27 +230,39 @@ class XCS:
         return int(present[np.flatnonzero(pa[present] == best)[0]])
 
     def update_set(self, a_set: I64, payoff: float) -> None:
-        """Update exp, p, ε, as (MAM), fitness, then action-set subsumption."""
+        """Update exp, p, ε, as (MAM), fitness, then action-set subsumption (Butz & Wilson's order:
+        the error is measured against the prediction just updated)."""
         a_set = a_set[self.num[a_set] > 0]
         beta = self.p.beta
-        self.exp[a_set] += 1
-        exp = self.exp[a_set].astype(float)
+        exp = self.exp[a_set] + 1
+        self.exp[a_set] = exp
         rate = np.where(exp < 1.0 / beta, 1.0 / exp, beta)
-        self.pred[a_set] += rate * (payoff - self.pred[a_set])
-        self.err[a_set] += rate * (np.abs(payoff - self.pred[a_set]) - self.err[a_set])
-        size = float(self.num[a_set].sum())
-        self.asz[a_set] += rate * (size - self.asz[a_set])
-        self.update_fitness(a_set)
+        pred = self.pred[a_set]
+        pred += rate * (payoff - pred)
+        self.pred[a_set] = pred
+        err = self.err[a_set]
+        err += rate * (np.abs(payoff - pred) - err)
+        self.err[a_set] = err
+        num = self.num[a_set]
+        asz = self.asz[a_set]
+        asz += rate * (float(num.sum()) - asz)
+        self.asz[a_set] = asz
+        self._update_fitness(a_set, err, num)
         if self.p.do_action_set_subsumption:
             self.do_action_set_subsumption(a_set)
 
     def update_fitness(self, a_set: I64) -> None:
         """Relative accuracy, shared by numerosity."""
-        e = self.err[a_set]
-        ratio = np.maximum(e, self.p.epsilon_0) / self.p.epsilon_0  # >= 1 where the power is used
-        kappa = np.where(e < self.p.epsilon_0, 1.0, self.p.alpha * ratio ** (-self.p.nu))
-        weighted = kappa * self.num[a_set]
-        self.fit[a_set] += self.p.beta * (weighted / weighted.sum() - self.fit[a_set])
+        a_set = a_set[self.num[a_set] > 0]
+        self._update_fitness(a_set, self.err[a_set], self.num[a_set])
+
+    def _update_fitness(self, a_set: I64, err: npt.NDArray[np.float64], num: I64) -> None:
+        ratio = np.maximum(err, self.p.epsilon_0) / self.p.epsilon_0  # >= 1 where the power is used
+        kappa = np.where(err < self.p.epsilon_0, 1.0, self.p.alpha * ratio ** (-self.p.nu))
+        weighted = kappa * num
+        fit = self.fit[a_set]
+        fit += self.p.beta * (weighted / weighted.sum() - fit)
+        self.fit[a_set] = fit
 
     def _could_subsume(self, i: int) -> bool:
         return bool(self.exp[i] > self.p.theta_sub and self.err[i] < self.p.epsilon_0)

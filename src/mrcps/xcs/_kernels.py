@@ -1,0 +1,41 @@
+"""Compiled helpers for XCS (numba, the ``fast`` extra); :mod:`mrcps.xcs.system` falls back to numpy.
+
+``deletion_index`` is the roulette wheel of DELETE FROM POPULATION over deletion votes, computed
+exactly as the numpy path does.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def deletion_index(asz, num, fit, exp, size, theta_del, delta, u):  # type: ignore[no-untyped-def]
+    """The index the roulette wheel picks for ``u`` in [0, 1), or -1 when the population holds no one."""
+    total = 0
+    fsum = 0.0
+    for i in range(size):
+        total += num[i]
+        fsum += fit[i]
+    if total == 0:
+        return -1
+    av = fsum / total
+    votes = np.empty(size)
+    vsum = 0.0
+    for i in range(size):
+        v = 0.0
+        if num[i] > 0:
+            v = asz[i] * num[i]
+            per = fit[i] / num[i]
+            if exp[i] > theta_del and per < delta * av:
+                v = v * av / per if per > 0 else v * av / 1e-300
+        votes[i] = v
+        vsum += v
+    point = u * vsum
+    acc = 0.0
+    for i in range(size):
+        acc += votes[i]
+        if acc > point:
+            return i
+    return size - 1
