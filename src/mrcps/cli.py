@@ -267,38 +267,36 @@ def _cmd_bench(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
+def _cmd_fmt(args: argparse.Namespace, out: TextIO) -> int:
+    out.write(format_rules(load_rules(args.program)))
+    return 0
+
+
+#: subcommand -> handler(args, stdout) -> exit status
+COMMANDS: dict[str, Callable[[argparse.Namespace, TextIO], int]] = {
+    "run": _cmd_run,
+    "check": _cmd_check,
+    "fmt": _cmd_fmt,
+    "expand": _cmd_expand,
+    "tags": _cmd_tags,
+    "bench": _cmd_bench,
+    "sim": sim_cli.run_sim,
+    "compare": sim_cli.run_compare,
+    "supervisor": runtime_cli.run_supervisor,
+    "robot": runtime_cli.run_robot,
+    "learn": learning_cli.run_learn,
+    "explain": learning_cli.run_explain,
+    "xcs": xcs_cli.run,
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``mrcps`` with ``argv`` (default: the process arguments); return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     out = sys.stdout
     try:
-        if args.command == "run":
-            return _cmd_run(args, out)
-        if args.command == "check":
-            return _cmd_check(args, out)
-        if args.command == "fmt":
-            out.write(format_rules(load_rules(args.program)))
-            return 0
-        if args.command == "expand":
-            return _cmd_expand(args, out)
-        if args.command == "tags":
-            return _cmd_tags(args, out)
-        if args.command == "sim":
-            return sim_cli.run_sim(args, out)
-        if args.command == "compare":
-            return sim_cli.run_compare(args, out)
-        if args.command == "supervisor":
-            return runtime_cli.run_supervisor(args, out)
-        if args.command == "robot":
-            return runtime_cli.run_robot(args, out)
-        if args.command == "learn":
-            return learning_cli.run_learn(args, out)
-        if args.command == "explain":
-            return learning_cli.run_explain(args, out)
-        if args.command == "xcs":
-            return xcs_cli.run(args, out)
-        return _cmd_bench(args, out)
+        return COMMANDS[args.command](args, out)
     except MrcpsError as exc:
         print(f"mrcps: error: {exc}", file=sys.stderr)
         return 2

@@ -168,13 +168,7 @@ class AdaptiveSimulation:
             new_list = set(record.values)
             winners = [[i for i in sat if self._sets[j][i].action_value in new_list] for j, sat in enumerate(sats)]
             if self.learn:
-                self._credit(
-                    state,
-                    producers,
-                    sats,
-                    winners,
-                    set(record.values) - set().union(*[{c.message for c in p.candidates} for p in postings]),
-                )
+                self._credit(state, producers, sats, winners)
             producers = {}
             for j, win in enumerate(winners):
                 for i in win:
@@ -190,7 +184,6 @@ class AdaptiveSimulation:
         producers: dict[int, list[Rule]],
         sats: list[list[int]],
         winners: list[list[int]],
-        _external: set[int],
     ) -> None:
         params = self.params
         for j, rules in enumerate(self.rules):

@@ -67,13 +67,19 @@ def _typed(value: Any, kind: type | tuple[type, ...], where: str, what: str) -> 
     return value
 
 
+def _table(value: Any, where: str, allowed: set[str]) -> dict[str, Any]:
+    """``value`` as a TOML table whose keys are all ``allowed``."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table")
+    unknown = set(value) - allowed
+    if unknown:
+        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown key (expected {', '.join(sorted(allowed))})")
+    return value
+
+
 def _system_options(table: Any, path: Path) -> dict[str, Any]:
     where = f"{path}: system"
-    if not isinstance(table, dict):
-        raise ConfigError(f"{where}: expected a table")
-    unknown = set(table) - _SYSTEM_KEYS
-    if unknown:
-        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown key (expected {', '.join(sorted(_SYSTEM_KEYS))})")
+    table = _table(table, where, _SYSTEM_KEYS)
     out: dict[str, Any] = {}
     for key, kind, what in [
         ("payload", int, "an integer >= 1"),
@@ -159,11 +165,7 @@ def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 
     parsed = []
     for n, entry in enumerate(entries, 1):
         where = f"{path}: robot[{n}]"
-        if not isinstance(entry, dict):
-            raise ConfigError(f"{where}: expected a table")
-        bad = set(entry) - _ROBOT_KEYS
-        if bad:
-            raise ConfigError(f"{where}.{sorted(bad)[0]}: unknown key (expected {', '.join(sorted(_ROBOT_KEYS))})")
+        entry = _table(entry, where, _ROBOT_KEYS)
         controller = _typed(entry.get("controller", "program"), str, f"{where}.controller", "a controller name")
         if controller not in CONTROLLERS:
             raise ConfigError(f"{where}.controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")

@@ -25,7 +25,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -184,7 +184,6 @@ class MRCSystem:
             for j, spec in enumerate(robots, 1)
         ]
         self._matchers: list[Matcher] = [_matcher(ps) for ps in self.sets]
-        self._actions = [[p.action_value for p in ps] for ps in self.sets]
         self._control = [self.layout.segment(j, "control") for j in range(1, len(robots) + 1)]
         self._protect = [(c.mask, c.value) for c in map(Condition, protect)]
         from mrcps.learning.bidding import BidParams
@@ -396,8 +395,3 @@ def _matcher(ps: ProductionSet) -> Matcher:
     if len(ps) > AUTO_ARRAY_THRESHOLD:
         return ArrayMatcher(compiled)
     return HashMatcher(compiled)
-
-
-def robot_names(specs: Iterable[RobotSpec]) -> list[str]:
-    """The robots' names, in index order."""
-    return [s.name for s in specs]

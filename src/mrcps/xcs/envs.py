@@ -35,10 +35,11 @@ class MultiplexerEnv(gym.Env[np.ndarray, Any]):
         self.observation_space = spaces.MultiBinary(bits)
         self.action_space = spaces.Discrete(2)
         self._state = np.zeros(bits, dtype=np.int8)
+        self._weights = 1 << np.arange(self.address_bits - 1, -1, -1, dtype=np.int64)
 
     def correct(self, state: np.ndarray) -> int:
-        """The data bit selected by the address bits."""
-        address = int("".join(map(str, state[: self.address_bits].tolist())), 2)
+        """The data bit selected by the address bits (the first bit is the most significant)."""
+        address = int(state[: self.address_bits].astype(np.int64) @ self._weights)
         return int(state[self.address_bits + address])
 
     def reset(

@@ -40,7 +40,13 @@ def _episode(
     total, steps, correct = 0.0, 0, None
     while True:
         sigma = xcs.situation(obs)
-        a, a_set, pa = xcs.act(sigma, explore, p_explr if explore else 0.0)
+        # pure exploration needs the prediction array only to pass a value back (multi-step)
+        a, a_set, pa = xcs.act(
+            sigma,
+            explore,
+            p_explr if explore else 0.0,
+            want_prediction=not explore or p_explr < 1.0 or prev_set is not None,
+        )
         obs, reward, terminated, truncated, info = env.step(a)
         total += float(reward)
         steps += 1

@@ -79,7 +79,7 @@ class XCS:
         self._dead = 0
         self._index: dict[tuple[int, int, int], int] = {}  # (mask, value, action) -> live macroclassifier
         self.t = 0
-        self._full = np.uint64((1 << n) - 1) if n < 64 else np.uint64(0xFFFFFFFFFFFFFFFF)
+        self._weights = 1 << np.arange(min(n, 62) - 1, -1, -1, dtype=np.int64)  # first bit most significant
 
     # --- population ------------------------------------------------------------------------
 
@@ -185,6 +185,8 @@ class XCS:
         bits = np.asarray(situation).reshape(-1)
         if bits.shape[0] != self.n:
             raise ConfigError(f"a situation must have {self.n} bits, got {bits.shape[0]}")
+        if self.n <= 62:
+            return int((bits != 0).astype(np.int64) @ self._weights)
         v = 0
         for b in bits.tolist():
             v = (v << 1) | (1 if b else 0)
@@ -371,9 +373,20 @@ class XCS:
         """An observation (0/1 array) as the integer situation."""
         return self._encode(observation)
 
-    def act(self, sigma: int, explore: bool, p_explr: float = 1.0) -> tuple[int, I64, npt.NDArray[np.float64]]:
-        """Match, predict and choose: the action, the action set and the prediction array."""
+    def act(
+        self, sigma: int, explore: bool, p_explr: float = 1.0, want_prediction: bool = True
+    ) -> tuple[int, I64, npt.NDArray[np.float64]]:
+        """Match, predict and choose: the action, the action set and the prediction array.
+
+        A pure-exploration step (``explore`` with ``p_explr`` 1) that does not ask for the
+        prediction array skips it: the action is drawn among those present (all, after covering).
+        """
         m = self.generate_match_set(sigma)
+        if explore and p_explr >= 1.0 and not want_prediction:
+            present = np.flatnonzero(np.bincount(self.action[m], minlength=self.k))
+            self.rng.random()  # the draw select_action makes against p_explr: the random stream stays the same
+            a = int(present[int(self.rng.integers(len(present)))])
+            return a, m[self.action[m] == a], np.full(self.k, np.nan)
         pa = self.generate_prediction_array(m)
         a = self.select_action(pa, explore, p_explr)
         return a, m[self.action[m] == a], pa
