@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules, rules_of
+from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules
 from mrcps.learning.bidding import BidParams
 from mrcps.learning.ga import GAParams, Rule
 from mrcps.mrc.program import RobotProgram, load_program
@@ -181,8 +181,3 @@ def evaluate(scenario: Scenario, program: RobotProgram, seeds: Sequence[int], st
             pass
         out.append(float(sum(sim.payoff)))
     return out
-
-
-def rules_from_file(path: str) -> list[Rule]:
-    """Rules from a robot-relative program file."""
-    return rules_of(load_program(path))
