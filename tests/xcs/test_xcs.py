@@ -165,3 +165,20 @@ def test_the_mrc_world_as_a_gymnasium_environment() -> None:
     assert env.observation_space.contains(obs) and env.action_space.n == 5
     run = run_xcs(env, 2, seed=0, population=100, every=1)
     assert run.measure == "steps" and run.performance[-1][1] == 200  # an episode is 200 steps
+
+
+def test_compiled_and_numpy_paths_give_the_same_run(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import mrcps.xcs.system as system
+
+    if system._KERNELS is None:
+        pytest.skip("numba is not installed")
+    compiled = run_xcs(make_env("mux6"), 800, seed=4, population=200)
+    monkeypatch.setattr(system, "_KERNELS", None)
+    plain = run_xcs(make_env("mux6"), 800, seed=4, population=200)
+    assert compiled.performance == plain.performance
+    s = compiled.xcs.size
+    assert s == plain.xcs.size
+    for name in ("mask", "value", "action", "num", "exp"):
+        assert (getattr(compiled.xcs, name)[:s] == getattr(plain.xcs, name)[:s]).all(), name
+    for name in ("pred", "err", "fit", "asz"):
+        assert np.allclose(getattr(compiled.xcs, name)[:s], getattr(plain.xcs, name)[:s], rtol=0, atol=1e-9), name

@@ -39,3 +39,31 @@ def deletion_index(asz, num, fit, exp, size, theta_del, delta, u):  # type: igno
         if acc > point:
             return i
     return size - 1
+
+
+@numba.njit(cache=True, nogil=True)
+def update_set(a_set, payoff, exp, pred, err, asz, num, fit, beta, epsilon_0, alpha, nu):  # type: ignore[no-untyped-def]
+    """UPDATE SET and UPDATE FITNESS of Butz & Wilson for the live members of ``a_set``, in place.
+
+    Returns the live members (the numpy path's ``a_set[num[a_set] > 0]``).
+    """
+    live = a_set[num[a_set] > 0]
+    size = 0.0
+    for i in live:
+        size += num[i]
+    acc_sum = 0.0
+    kappa = np.empty(live.shape[0])
+    for n in range(live.shape[0]):
+        i = live[n]
+        exp[i] += 1
+        rate = 1.0 / exp[i] if exp[i] < 1.0 / beta else beta
+        pred[i] += rate * (payoff - pred[i])
+        err[i] += rate * (abs(payoff - pred[i]) - err[i])
+        asz[i] += rate * (size - asz[i])
+        k = 1.0 if err[i] < epsilon_0 else alpha * (err[i] / epsilon_0) ** (-nu)
+        kappa[n] = k * num[i]
+        acc_sum += kappa[n]
+    for n in range(live.shape[0]):
+        i = live[n]
+        fit[i] += beta * (kappa[n] / acc_sum - fit[i])
+    return live

@@ -165,7 +165,7 @@ class XCS:
                     self._remove(i)
                 continue
             fit = self.fit[:s]
-            av_fitness = fit.sum() / total
+            av_fitness = float(np.cumsum(fit)[-1]) / total  # a sequential sum, as the compiled path adds
             vote = self.asz[:s] * num
             with np.errstate(divide="ignore", invalid="ignore"):
                 per = fit / num  # NaN for dead entries, whose vote is 0 anyway
@@ -234,6 +234,25 @@ class XCS:
     def update_set(self, a_set: I64, payoff: float) -> None:
         """Update exp, p, ε, as (MAM), fitness, then action-set subsumption (Butz & Wilson's order:
         the error is measured against the prediction just updated)."""
+        if _KERNELS is not None:
+            p = self.p
+            live = _KERNELS.update_set(
+                a_set,
+                float(payoff),
+                self.exp,
+                self.pred,
+                self.err,
+                self.asz,
+                self.num,
+                self.fit,
+                p.beta,
+                p.epsilon_0,
+                p.alpha,
+                p.nu,
+            )
+            if p.do_action_set_subsumption:
+                self.do_action_set_subsumption(live)
+            return
         a_set = a_set[self.num[a_set] > 0]
         beta = self.p.beta
         exp = self.exp[a_set] + 1
@@ -263,7 +282,7 @@ class XCS:
         kappa = np.where(err < self.p.epsilon_0, 1.0, self.p.alpha * ratio ** (-self.p.nu))
         weighted = kappa * num
         fit = self.fit[a_set]
-        fit += self.p.beta * (weighted / weighted.sum() - fit)
+        fit += self.p.beta * (weighted / float(np.cumsum(weighted)[-1]) - fit)  # sequential, as compiled
         self.fit[a_set] = fit
 
     def _could_subsume(self, i: int) -> bool:
