@@ -110,8 +110,19 @@ class Animator:
 
 
 def save_trajectories(sim: Simulation, path: str | Path, size: int = 600) -> Path:
-    """A PNG of every robot's whole path over the run, on the final scene."""
-    img = draw_world(sim, size, trails=True)
+    """A PNG of every robot's whole path over the run, on the final scene, with a legend below."""
+    image_mod, draw_mod = _pil()
+    world = draw_world(sim, size, trails=True)
+    rows = len(sim.bodies) + len(COLOURS)
+    img = image_mod.new("RGB", (world.width, world.height + 14 * ((rows + 2) // 3) + 8), (255, 255, 255))
+    img.paste(world, (0, 0))
+    d = draw_mod.Draw(img)
+    entries = [(robot_colour(b.index), f"robot {b.index} ({sim.mrc.specs[b.index - 1].name})") for b in sim.bodies]
+    entries += [(c, k) for k, c in COLOURS.items()]
+    for n, (colour, text) in enumerate(entries):
+        x, y = 6 + (n % 3) * (world.width // 3), world.height + 6 + 14 * (n // 3)
+        d.ellipse([x, y + 2, x + 8, y + 10], fill=colour)
+        d.text((x + 12, y), text, fill=(0, 0, 0))
     path = Path(path)
     img.save(path)
     return path
