@@ -234,3 +234,20 @@ def test_authentication_and_access_control(tmp_path: Path) -> None:
     assert result["steps"] == 20 and result["metrics"]["absent"] == []
     for r in robots:
         assert r.wait(timeout=30) == 0
+
+
+def test_a_busy_port_is_one_clear_line(tmp_path: Path) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        proc = subprocess.run(
+            [*MRCPS, "supervisor", "fleet", "--listen", f"tcp/127.0.0.1:{port}", "--steps", "1"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and "Address already in use" in proc.stderr and ".rs:" not in proc.stderr

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,8 +128,9 @@ class ZenohTransport:
         except ConfigError:
             raise
         except Exception as exc:  # zenoh raises its own ZError
+            reason = re.sub(r" at /\S+", "", str(exc)).strip()  # drop the Rust source locations
             raise ConfigError(
-                f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {exc}"
+                f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {reason}"
             ) from None
         self._handles: list[Any] = []
 
