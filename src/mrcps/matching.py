@@ -278,11 +278,20 @@ class ArrayMatcher:
             h, masked = h[keep], masked[keep]
             bits, base = int(self._bits[g]), int(self._offsets[g])
             slot = (h & np.uint32((1 << bits) - 1)).astype(np.int64)
-            for probe in range(self._max_probe[g] + 1):
-                at = base + ((slot + probe) & ((1 << bits) - 1))
+            for _ in range(self._max_probe[g] + 1):
+                if not len(slot):
+                    break
+                at = base + (slot & ((1 << bits) - 1))
                 cid = self._table_cid[at]
-                hit = (cid >= 0) & (self._table_val[at] == masked).all(axis=1)
+                empty = cid < 0
+                if self.words == 1:
+                    same = self._table_val[at, 0] == masked[:, 0]
+                else:
+                    same = (self._table_val[at] == masked).all(axis=1)
+                hit = ~empty & same
                 matched[cid[hit]] = True
+                going = ~(empty | hit)  # a probe sequence ends at a hit or an empty slot
+                slot, masked = slot[going] + 1, masked[going]
         return matched
 
     def satisfied_ints(self, messages: Sequence[int]) -> list[int]:
