@@ -77,11 +77,7 @@ def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
     result = json.loads(out.decode().splitlines()[-1])
     sim = Simulation(load_scenario("fleet"), seed=7)
-    expected = []
-    for rec in sim.run(60):
-        line = rec.to_json()
-        line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sim.bodies}
-        expected.append(json.dumps(line))
+    expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
     assert trace.read_text().splitlines() == expected
     metrics = sim.metrics_json()
     assert {k: v for k, v in result["metrics"].items() if k not in ("absent", "refused_frames")} == metrics

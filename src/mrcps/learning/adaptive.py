@@ -111,11 +111,12 @@ class AdaptiveSimulation:
         self.rng = np.random.default_rng(np.random.SeedSequence(self.sim.seed).spawn(4)[3])
         self.rules = rules if rules is not None else [rules_of(s.program) for s in self.mrc.specs]
         self.payload = [s.program.payload for s in self.mrc.specs]
-        self._sets: list[ProductionSet] = []
-        self._matchers: list[Any] = []
-        self._specs: list[list[float]] = []
-        for j in range(len(self.rules)):
-            self._compile(j)
+        compiled = [self._compiled(j) for j in range(len(self.rules))]
+        self._sets: list[ProductionSet] = [c[0] for c in compiled]
+        self._matchers: list[Any] = [c[1] for c in compiled]
+        self._specs: list[list[float]] = [c[2] for c in compiled]
+        for j, ps in enumerate(self._sets):
+            self.mrc.sets[j] = ps
         self.to_environment = 0.0
         self.taxed = 0.0
         self.payoff_assigned = 0.0
@@ -129,19 +130,17 @@ class AdaptiveSimulation:
             for j in range(len(self.rules))
         ]
 
-    def _compile(self, j: int) -> None:
+    def _compiled(self, j: int) -> tuple[ProductionSet, Any, list[float]]:
+        """Robot ``j``'s rules as an absolute production set, its matcher and its specificities."""
         from mrcps.learning.bidding import specificity
 
         program = program_of(self.rules[j], self.mrc.specs[j].program.payload)
         ps = program.compile(self.mrc.layout, j + 1, prefix=f"{self.mrc.specs[j].name}.")
-        if j < len(self._sets):
-            self._sets[j], self._matchers[j] = ps, make_matcher_for(ps)
-            self._specs[j] = [specificity(p) for p in ps]
-        else:
-            self._sets.append(ps)
-            self._matchers.append(make_matcher_for(ps))
-            self._specs.append([specificity(p) for p in ps])
-        self.mrc.sets[j] = ps
+        return ps, make_matcher_for(ps), [specificity(p) for p in ps]
+
+    def _compile(self, j: int) -> None:
+        self._sets[j], self._matchers[j], self._specs[j] = self._compiled(j)
+        self.mrc.sets[j] = self._sets[j]
 
     def total_strength(self) -> float:
         """The sum of every rule's strength."""

@@ -5,12 +5,11 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-import sys
 from pathlib import Path
 from typing import Any, TextIO
 
 from mrcps.errors import ConfigError
-from mrcps.sim.cli import add_advice_options, apply_advice
+from mrcps.sim.cli import add_advice_options, apply_advice, progress_bar
 from mrcps.sim.scenario import BUILTIN, load_scenario
 
 __all__ = ["add_parsers", "run_explain", "run_learn"]
@@ -98,29 +97,20 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
             if r.source != "expert":
                 r.strength = args.initial_strength
         start = [copy.deepcopy(rules) for _ in scenario.system.robots]
-    bar = None
-    if sys.stderr.isatty():
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=args.episodes * args.restarts, file=sys.stderr, unit="episode", leave=False)
-        except ImportError:
-            bar = None
-    result = train(
-        scenario,
-        restarts=args.restarts,
-        bids=BidParams(life_tax=args.life_tax),
-        judges=judges,
-        episodes=args.episodes,
-        seed=args.seed,
-        start=start,
-        random_count=args.random,
-        episode_steps=args.episode_steps,
-        capacity=args.capacity,
-        progress=(lambda e, v: bar.update(1)) if bar is not None else None,
-    )
-    if bar is not None:
-        bar.close()
+    with progress_bar(args.episodes * args.restarts, "episode") as bar:
+        result = train(
+            scenario,
+            restarts=args.restarts,
+            bids=BidParams(life_tax=args.life_tax),
+            judges=judges,
+            episodes=args.episodes,
+            seed=args.seed,
+            start=start,
+            random_count=args.random,
+            episode_steps=args.episode_steps,
+            capacity=args.capacity,
+            progress=(lambda e, v: bar.update(1)) if bar is not None else None,
+        )
     payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
     text = format_program(result.rules[0], payload, capacity=result.capacity)
     if args.out:

@@ -119,8 +119,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         trace = stack.enter_context(Path(args.trace).open("w", encoding="utf-8")) if args.trace else None
         for record in sup.run(steps):
             if trace is not None:
-                line = record.to_json()
-                line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sup.sim.bodies}
+                line = sup.sim.trace_line(record)
                 trace.write(json.dumps(line) + "\n")
         metrics = sup.sim.metrics_json()
         metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]

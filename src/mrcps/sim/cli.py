@@ -141,14 +141,14 @@ def _open_out(path: str, option: str) -> TextIO:
 
 
 @contextmanager
-def _progress(total: int) -> Iterator[Any]:
-    """A progress bar on stderr, only when stderr is a terminal (and tqdm is installed)."""
+def progress_bar(total: int, unit: str = "step") -> Iterator[Any]:
+    """A progress bar on stderr, only when stderr is a terminal (and tqdm is installed); else ``None``."""
     bar = None
     if sys.stderr.isatty():
         try:
             from tqdm import tqdm
 
-            bar = tqdm(total=total, file=sys.stderr, unit="step", leave=False)
+            bar = tqdm(total=total, file=sys.stderr, unit=unit, leave=False)
         except ImportError:
             bar = None
     try:
@@ -185,7 +185,7 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
         trace = stack.enter_context(_open_out(args.trace, "--trace")) if args.trace else None
-        bar = stack.enter_context(_progress(steps))
+        bar = stack.enter_context(progress_bar(steps))
         for record in sim.run(steps):
             t = record.step
             for robot, at in sorted(images):
@@ -195,8 +195,7 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
                 if at == t:
                     _emit_show(sim, robot, t, Path(args.out_dir), args.json, out)
             if trace is not None:
-                line = record.to_json()
-                line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in sim.bodies}
+                line = sim.trace_line(record)
                 trace.write(json.dumps(line) + "\n")
             if bar is not None:
                 bar.update(1)
@@ -265,7 +264,7 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     scenarios = [load_scenario(s) for s in args.scenarios]
     keys = [*METRICS, "lock_grants", "payoff"]
     rows = []
-    with _progress(args.seeds * len(scenarios)) as bar:
+    with progress_bar(args.seeds * len(scenarios)) as bar:
         for sc in scenarios:
             steps = sc.steps if args.steps is None else args.steps
             values = {k: [] for k in keys}  # type: dict[str, list[float]]

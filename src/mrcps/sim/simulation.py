@@ -426,6 +426,12 @@ class Simulation:
             assert isinstance(record, MRCStepRecord)
             yield record
 
+    def trace_line(self, record: StepRecord) -> dict[str, Any]:
+        """A ``--trace`` line: the step record plus every robot's position (``"world"``)."""
+        line = record.to_json()
+        line["world"] = {str(b.index): [round(b.x, 3), round(b.y, 3)] for b in self.bodies}
+        return line
+
     def metrics_json(self) -> dict[str, Any]:
         """Run totals and per-robot metrics."""
         totals: dict[str, Any] = {k: sum(m[k] for m in self.metrics) for k in METRICS}

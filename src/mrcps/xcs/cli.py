@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any, TextIO
 
 from mrcps.errors import ConfigError
@@ -39,24 +38,17 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.population is not None and args.population < 1:
         raise ConfigError("--population must be >= 1")
     env = make_env(args.env)
-    bar = None
-    if sys.stderr.isatty():
-        try:
-            from tqdm import tqdm
+    from mrcps.sim.cli import progress_bar
 
-            bar = tqdm(total=args.problems, file=sys.stderr, unit="problem", leave=False)
-        except ImportError:
-            bar = None
-    result = run_xcs(
-        env,
-        args.problems,
-        seed=args.seed,
-        population=args.population,
-        every=args.every,
-        progress=(lambda i: bar.update(1)) if bar is not None else None,
-    )
-    if bar is not None:
-        bar.close()
+    with progress_bar(args.problems, "problem") as bar:
+        result = run_xcs(
+            env,
+            args.problems,
+            seed=args.seed,
+            population=args.population,
+            every=args.every,
+            progress=(lambda i: bar.update(1)) if bar is not None else None,
+        )
     if args.curve:
         from mrcps.learning.cli import _curve_png
 
