@@ -11,8 +11,18 @@ When more than ``m`` distinct messages compete for the new list, ``m`` are kept:
 ``random``
     a uniform draw without replacement, seeded.
 ``bid``
-    the highest effective bids (:mod:`mrcps.learning.bidding`), carried in the candidates'
+    the highest effective bids (:mod:`mrcps.bidding`), carried in the candidates'
     ``strength`` field; ties by file order. Deterministic.
+
+**Candidates.** :func:`candidates` is the one function that turns satisfied productions into
+candidates, for every policy and every caller (the production system, the multi-robot system,
+the robot processors, learning): one candidate per distinct action (per robot, when asked),
+carrying its *best producer*'s rank — under ``bid`` the highest effective bid, otherwise the
+highest priority, then strength — with ties broken by ``order`` (file order; in a multi-robot
+system ``robot << 32 | index``, so it is the same wherever the matching ran). Candidates come
+in ``order`` of their best producer. :func:`best_per_message` merges candidates computed
+separately (robot by robot, on robot processors) into exactly what :func:`candidates` gives
+for the whole set.
 
 By default messages from the outside world are kept before internal ones; when
 they alone exceed ``m``, the first ``m`` posted are kept under ``priority`` and a
@@ -28,10 +38,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
+from mrcps.bidding import BidParams, effective_bids, specificities
 from mrcps.errors import ConfigError
+from mrcps.production import ProductionSet
 
-__all__ = ["POLICIES", "Candidate", "Selection", "select", "select_fair"]
+__all__ = [
+    "POLICIES",
+    "Candidate",
+    "Producers",
+    "Selection",
+    "best_per_message",
+    "candidates",
+    "check_policy",
+    "select",
+    "select_fair",
+]
 
 POLICIES = ("priority", "strength", "random", "bid")
 
@@ -44,6 +67,7 @@ class Candidate:
     priority: int
     strength: float
     order: int
+    group: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +77,126 @@ class Selection:
     kept: list[int]
     dropped: list[int]
     drew_random: bool
+
+
+@dataclass(frozen=True)
+class Producers:
+    """What ranks each production of a set as the producer of its action (arrays in file order).
+
+    Attributes:
+        actions: the distinct action values; ``action[i]`` indexes them.
+        action: per production, its action's index.
+        priority, strength, specificity: per production.
+        group: per production, its owner (the robot, 0-based; 0 in a plain set).
+        order: per production, the tie-break rank (``group << 32 | index within the group``).
+    """
+
+    actions: tuple[int, ...]
+    action: npt.NDArray[np.int64]
+    priority: npt.NDArray[np.int64]
+    strength: npt.NDArray[np.float64]
+    specificity: npt.NDArray[np.float64]
+    group: npt.NDArray[np.int64]
+    order: npt.NDArray[np.int64]
+
+    @classmethod
+    def of(cls, ps: ProductionSet, group: int | Sequence[int] = 0, local: Sequence[int] | None = None) -> Producers:
+        """The producers of ``ps``; ``group`` is one owner for all or one per production, ``local``
+        each production's index within its owner's set (default: its index in ``ps``)."""
+        n = len(ps)
+        action_of: dict[int, int] = {}
+        action = np.array([action_of.setdefault(p.action_value, len(action_of)) for p in ps], dtype=np.int64)
+        groups = np.full(n, group, dtype=np.int64) if isinstance(group, int) else np.asarray(group, dtype=np.int64)
+        idx = np.arange(n, dtype=np.int64) if local is None else np.asarray(local, dtype=np.int64)
+        return cls(
+            tuple(action_of),
+            action,
+            np.array([p.priority for p in ps], dtype=np.int64),
+            np.array([p.strength for p in ps], dtype=np.float64),
+            specificities(ps),
+            groups,
+            (groups << 32) | idx,
+        )
+
+
+def candidates(
+    producers: Producers,
+    satisfied: Sequence[int] | npt.NDArray[np.int64],
+    policy: str,
+    *,
+    strengths: npt.NDArray[np.float64] | None = None,
+    bid_params: BidParams | None = None,
+    noise: np.random.Generator | None = None,
+    by_group: bool = False,
+) -> list[Candidate]:
+    """The candidates the ``satisfied`` productions post: one per distinct action (per group and
+    action with ``by_group``), carrying its best producer's rank, in ``order`` of that producer.
+
+    Args:
+        producers: the set's producer table.
+        satisfied: indices of the satisfied productions.
+        policy: the selection policy (``bid`` ranks by effective bid; the others by priority, then strength).
+        strengths: current strengths (default: the productions' own).
+        bid_params: bidding parameters for ``bid`` (default: SCS's).
+        noise: draws the bid noise, one draw per satisfied production in index order, when given.
+        by_group: one candidate per group and action instead of per action.
+
+    Example:
+        >>> from mrcps.rulefile import parse_rules
+        >>> ps = parse_rules("a: 0* / 11 priority=1\\nb: *0 / 11 priority=2\\nc: ** / 01\\n")
+        >>> [(c.message, c.priority, c.order) for c in candidates(Producers.of(ps), [0, 1, 2], "priority")]
+        [(3, 2, 1), (1, 0, 2)]
+    """
+    sat = np.asarray(satisfied, dtype=np.int64)
+    if not len(sat):
+        return []
+    act = producers.action[sat]
+    pri = producers.priority[sat]
+    s = (producers.strength if strengths is None else strengths)[sat]
+    if policy == "bid":
+        s = effective_bids(s, producers.specificity[sat], bid_params or BidParams(), noise)
+        first_key = np.zeros(len(sat), dtype=np.int64)
+    else:
+        first_key = pri
+    grp = producers.group[sat] if by_group else np.zeros(len(sat), dtype=np.int64)
+    order = producers.order[sat]
+    idx = np.lexsort((order, -s, -first_key, act, grp))
+    head = np.ones(len(idx), dtype=np.bool_)
+    head[1:] = (act[idx[1:]] != act[idx[:-1]]) | (grp[idx[1:]] != grp[idx[:-1]])
+    best = idx[head]
+    best = best[np.argsort(order[best], kind="stable")]
+    actions = producers.actions
+    return [
+        Candidate(actions[a], p, w, o, g)
+        for a, p, w, o, g in zip(
+            act[best].tolist(),
+            pri[best].tolist(),
+            s[best].tolist(),
+            order[best].tolist(),
+            producers.group[sat][best].tolist(),
+            strict=True,
+        )
+    ]
+
+
+def _rank_key(c: Candidate, policy: str) -> tuple[float, ...]:
+    if policy == "bid":
+        return (-c.strength, c.order)
+    return (-c.priority, -c.strength, c.order)
+
+
+def best_per_message(cands: Sequence[Candidate], policy: str) -> list[Candidate]:
+    """One candidate per message, its best by ``policy`` (as :func:`candidates` ranks), in ``order``.
+
+    Merging candidates computed group by group gives what :func:`candidates` computes for
+    the whole set at once.
+    """
+    best: dict[int, Candidate] = {}
+    for c in cands:
+        cur = best.get(c.message)
+        if cur is None or _rank_key(c, policy) < _rank_key(cur, policy):
+            best[c.message] = c
+    return sorted(best.values(), key=lambda c: c.order)
 
 
 def check_policy(policy: str) -> str:
@@ -69,10 +213,10 @@ def check_policy(policy: str) -> str:
 def _ranking(cands: Sequence[Candidate], policy: str, rng: np.random.Generator) -> tuple[list[int], bool]:
     """All indices of ``cands``, best first by ``policy``, and whether randomness was used."""
     if policy == "priority" or len(cands) <= 1:
-        order = sorted(range(len(cands)), key=lambda i: (-cands[i].priority, -cands[i].strength, cands[i].order))
+        order = sorted(range(len(cands)), key=lambda i: _rank_key(cands[i], "priority"))
         return order, False
     if policy == "bid":
-        return sorted(range(len(cands)), key=lambda i: (-cands[i].strength, cands[i].order)), False
+        return sorted(range(len(cands)), key=lambda i: _rank_key(cands[i], "bid")), False
     u = rng.random(len(cands))
     if policy == "random":
         keys = u

@@ -26,16 +26,17 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
+from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError
 from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
 from mrcps.message_list import MessageList, Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
 from mrcps.production import ProductionSet
-from mrcps.selection import Candidate, check_policy, select
+from mrcps.selection import Candidate, Producers, Selection, candidates, check_policy, select
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import OutsideWorld, Posting, Silence
 
@@ -150,11 +151,18 @@ class ProductionSystem:
     Args:
         productions: the production set.
         capacity: the list capacity ``m``; defaults to the set's ``capacity`` header, else no limit.
-        policy: ``priority``, ``strength`` or ``random``; defaults to the set's header, else ``priority``.
+        policy: ``priority``, ``strength``, ``random`` or ``bid``; defaults to the set's header, else
+            ``priority``.
         seed: seeds the generator that the ``strength`` and ``random`` policies draw from.
         external_first: keep messages from the outside world before internal ones.
         matcher: ``auto`` (hash for small sets, vectorised for large), ``reference``, ``hash``,
             ``numpy`` or ``numba``.
+
+    Attributes:
+        strengths: the current strength of every production (``bid`` and ``strength`` rank by it;
+            learning changes it).
+        bid_params: the bidding parameters of the ``bid`` policy.
+        noise: draws the bid noise when set (learning); ``None`` bids without noise.
 
     Raises:
         ConfigError: an unknown policy or matcher, or a capacity below 1.
@@ -170,19 +178,32 @@ class ProductionSystem:
         external_first: bool = True,
         matcher: str = "auto",
     ) -> None:
-        self.productions = productions
-        self.width = productions.width
         self.capacity = capacity if capacity is not None else productions.capacity
         if self.capacity is not None and self.capacity < 1:
             raise ConfigError(f"capacity must be >= 1, got {self.capacity}")
         self.policy = check_policy(policy or productions.policy or "priority")
         self.external_first = external_first
         self.rng = np.random.default_rng(seed)
-        self._labels = [p.label for p in productions]
-        self._compiled = CompiledSet.build(productions)
-        self._backend = self._make_backend(matcher)
+        self.bid_params = BidParams()
+        self.noise: np.random.Generator | None = None
+        self._matcher_kind = matcher
+        self._by_group = False
+        self._load(productions)
         self.step_index = 0
         self._state: Any = self._backend.from_ints(())
+
+    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
+        """Compile ``productions`` for matching and candidate building (the list is kept)."""
+        old = getattr(self, "_backend", None)
+        self.productions = productions
+        self.width = productions.width
+        self._labels = [p.label for p in productions]
+        self._compiled = CompiledSet.build(productions)
+        self._producers = Producers.of(productions, group, local)
+        self.strengths = self._producers.strength.copy()
+        self._backend = self._make_backend(self._matcher_kind)
+        if old is not None:
+            self._state = self._backend.from_ints(old.to_ints(self._state))
 
     def _make_backend(self, matcher: str) -> _IntBackend | _ArrayBackend:
         if matcher not in MATCHERS:
@@ -232,21 +253,61 @@ class ProductionSystem:
         self.step_index += 1
         return self._build(ext, sat)
 
-    def _build(self, ext: Any, sat: Any) -> StepRecord:
-        """Make the new list from ``ext`` and the satisfied productions ``sat`` (``None`` at reset)."""
+    def satisfied(self) -> list[int]:
+        """Indices (ascending) of the productions the current list satisfies."""
+        backend: Any = self._backend
+        return list(backend.sat_indices(backend.satisfied(self._state)))
+
+    def candidates(self, satisfied: Sequence[int], *, by_group: bool = False) -> list[Candidate]:
+        """What the ``satisfied`` productions post, ranked by this system's policy and strengths
+        (:func:`mrcps.selection.candidates`)."""
+        return candidates(
+            self._producers,
+            satisfied,
+            self.policy,
+            strengths=self.strengths,
+            bid_params=self.bid_params,
+            noise=self.noise,
+            by_group=by_group,
+        )
+
+    def _build(self, ext: Any, sat: Any, posted: Sequence[Candidate] | None = None) -> StepRecord:
+        """Make the new list from ``ext`` and the satisfied productions ``sat`` (``None`` at reset),
+        or from candidates ``posted`` elsewhere (robot processors)."""
         backend = self._backend
         dropped: list[int] = []
         drew = False
-        state: Any
-        if sat is None:
+        state: Any = None
+        cands: list[Candidate] | None = None
+        if posted is not None:
+            cands = list(posted)
+            union = {*_as_ints(ext), *(c.message for c in cands)}
+            if self.capacity is None or len(union) <= self.capacity:
+                state = backend.from_ints(union)
+        elif sat is None:
             fits = self.capacity is None or len(set(_as_ints(ext))) <= self.capacity
             state = backend.from_ints(ext) if fits else None
         else:
             state = backend.fast_union(sat, ext, self.capacity)
         if state is None:  # over capacity: the selection policy decides
-            state, dropped, drew = self._select(ext, backend.sat_indices(sat) if sat is not None else [])
+            if cands is None:
+                cands = self.candidates(backend.sat_indices(sat) if sat is not None else [], by_group=self._by_group)
+            external = list(dict.fromkeys(_as_ints(ext)))
+            ext_set = set(external)
+            chosen = self._choose(external, [c for c in cands if c.message not in ext_set])
+            state, dropped, drew = backend.from_ints(chosen.kept), chosen.dropped, chosen.drew_random
         self._state = state
-        return StepRecord(
+        return self._record(state, sat, dropped, ext, drew, cands)
+
+    def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
+        """Choose the new list when ``external`` and ``cands`` overflow the capacity."""
+        return select(external, cands, self.capacity, self.policy, self.rng, external_first=self.external_first)
+
+    def _record(
+        self, state: Any, sat: Any, dropped: list[int], ext: Any, drew: bool, cands: list[Candidate] | None
+    ) -> StepRecord:
+        backend = self._backend
+        record = self._record_type(
             self.step_index,
             self.width,
             len(state),
@@ -257,41 +318,40 @@ class ProductionSystem:
             lambda: _as_ints(ext),
             drew,
         )
+        self._annotate(record, state, sat, cands)
+        return record
 
-    def _select(self, ext: Any, sat: list[int]) -> tuple[Any, list[int], bool]:
-        external = list(dict.fromkeys(_as_ints(ext)))
-        ext_set = set(external)
-        best: dict[int, Candidate] = {}
-        prods = self.productions.productions
-        actions = self._backend.actions
-        for i in sat:
-            a = actions[i]
-            if a in ext_set:
-                continue
-            p = prods[i]
-            cur = best.get(a)
-            if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
-                best[a] = Candidate(a, p.priority, p.strength, i)
-        chosen = select(
-            external, list(best.values()), self.capacity, self.policy, self.rng, external_first=self.external_first
-        )
-        return self._backend.from_ints(chosen.kept), chosen.dropped, chosen.drew_random
+    _record_type: type[StepRecord] = StepRecord
+
+    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: list[Candidate] | None) -> None:
+        """Add to a step's record (the multi-robot system interprets its commands here)."""
 
     def state_key(self) -> bytes | tuple[int, ...]:
         """A hashable, exact key of the current list (for cycle detection)."""
         return self._backend.key(self._state)
 
-    def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
+    def run(
+        self,
+        init: Posting = (),
+        world: OutsideWorld | None = None,
+        *,
+        max_steps: int = 1000,
+        step: Callable[[Posting], StepRecord] | None = None,
+        resume: bool = False,
+    ) -> Run:
         """Start a run; iterate the returned :class:`Run` for its records.
 
         Args:
             init: messages of the initial list (joined by what ``world`` posts for step 0).
             world: the outside world; by default one that never posts.
             max_steps: the last step to run.
+            step: what makes one step from the world's postings (default :meth:`step`; the
+                supervisor passes one that gathers the robot processors' posts).
+            resume: go on from the current list and step instead of starting afresh.
         """
         if max_steps < 0:
             raise ConfigError(f"max_steps must be >= 0, got {max_steps}")
-        return Run(self, init, world or Silence(), max_steps)
+        return Run(self, init, world or Silence(), max_steps, step=step, resume=resume)
 
 
 def _as_ints(ext: Any) -> list[int]:
@@ -299,14 +359,29 @@ def _as_ints(ext: Any) -> list[int]:
 
 
 class Run:
-    """An iterator over a run's step records; ``end`` is set when it finishes."""
+    """An iterator over a run's step records; ``end`` is set when it finishes.
 
-    def __init__(self, system: ProductionSystem, init: Posting, world: OutsideWorld, max_steps: int) -> None:
+    This is the one run loop: the core, the multi-robot system, the simulation, the supervisor
+    and learning (an observer of the simulation's steps) all run through it.
+    """
+
+    def __init__(
+        self,
+        system: ProductionSystem,
+        init: Posting,
+        world: OutsideWorld,
+        max_steps: int,
+        *,
+        step: Callable[[Posting], StepRecord] | None = None,
+        resume: bool = False,
+    ) -> None:
         self.system = system
         self.world = world
         self.max_steps = max_steps
         self.end: EndRecord | None = None
         self._init = init
+        self._step = step or system.step
+        self._resume = resume
         self._iter = self._steps()
 
     def __iter__(self) -> Iterator[StepRecord]:
@@ -322,39 +397,46 @@ class Run:
         assert self.end is not None  # set by _steps before it returns
         return self.end
 
-    def _steps(self) -> Iterator[StepRecord]:
+    def _first(self) -> tuple[StepRecord | None, int]:
+        """The record of the first list (``None`` when resuming) and its step."""
         system, world = self.system, self.world
+        if self._resume:
+            return None, system.step_index
         first = world.post(0)
         init = self._init
         if len(first):
             init = _join(init, first, system.width)
-        record = system.reset(init)
+        return system.reset(init), 0
+
+    def _steps(self) -> Iterator[StepRecord]:
+        system, world = self.system, self.world
+        record, t = self._first()
         seen: dict[Any, int] = {}
-        t = 0
         while True:
-            world.read(record)
-            yield record
-            more = world.has_more(t)
-            if record.empty and not more:
-                self.end = EndRecord("halt", t)
-                return
-            if more:
-                seen.clear()
-            elif record.drew_random:
-                seen = {system.state_key(): t}
-            else:
-                key = system.state_key()
-                start = seen.get(key)
-                if start is not None:
-                    period = t - start
-                    self.end = EndRecord("fixed_point" if period == 1 else "cycle", t, period, start)
+            if record is not None:
+                world.read(record)
+                yield record
+                more = world.has_more(t)
+                if record.empty and not more:
+                    self.end = EndRecord("halt", t)
                     return
-                seen[key] = t
+                if more:
+                    seen.clear()
+                elif record.drew_random:
+                    seen = {system.state_key(): t}
+                else:
+                    key = system.state_key()
+                    start = seen.get(key)
+                    if start is not None:
+                        period = t - start
+                        self.end = EndRecord("fixed_point" if period == 1 else "cycle", t, period, start)
+                        return
+                    seen[key] = t
             if t >= self.max_steps:
                 self.end = EndRecord("max_steps", t)
                 return
             t += 1
-            record = system.step(world.post(t))
+            record = self._step(world.post(t))
 
 
 def _join(a: Posting, b: Posting, width: int) -> list[int]:

@@ -81,6 +81,11 @@ class StepRecord:
         return [to_bits(v, self._width) for v in self.values]
 
     @cached_property
+    def satisfied(self) -> list[int]:
+        """Indices (ascending) of the productions the previous list satisfied, in the system's set."""
+        return list(self._fired())
+
+    @cached_property
     def fired(self) -> list[str]:
         """Labels of the productions the previous list satisfied, in file order."""
         return [self._labels[i] for i in self._fired()]

@@ -15,6 +15,12 @@ So within credit assignment strength is conserved: what leaves one production ar
 is taxed, or goes to the environment, and only payoff brings new strength. Strengths never go
 below zero (the difference is counted in :attr:`AdaptiveSimulation.floored`). The documented
 exceptions are the GA's offspring and covering, which create strength.
+
+Learning runs no loop of its own: the simulation runs (the one run loop, :class:`mrcps.system.Run`)
+with the ``bid`` policy, and the learner *observes* each step's record (which productions were
+satisfied, which list they made) and assigns credit; it gives the multi-robot system the new
+strengths (:meth:`~mrcps.mrc.system.MRCSystem.set_strengths`) and the GA's new programs
+(:meth:`~mrcps.mrc.system.MRCSystem.set_program`) through its public methods.
 """
 
 from __future__ import annotations
@@ -25,14 +31,14 @@ from typing import Any
 
 import numpy as np
 
-from mrcps.learning.bidding import BidParams, bid
+from mrcps.learning.bidding import BidParams, bid, specificity
 from mrcps.learning.ga import GAParams, Rule, breed, cover, crowding_victim
 from mrcps.mrc.program import RobotProgram
-from mrcps.mrc.system import MRCStepRecord, RobotPosting, bid_candidates, make_matcher_for
-from mrcps.production import ProductionSet
+from mrcps.mrc.system import MRCStepRecord
 from mrcps.rulefile import RawProduction
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.trace import StepRecord
 
 __all__ = ["AdaptiveSimulation", "program_of", "random_rules", "rules_of"]
 
@@ -109,14 +115,12 @@ class AdaptiveSimulation:
         self.ga = ga or GAParams()
         self.learn = learn
         self.rng = np.random.default_rng(np.random.SeedSequence(self.sim.seed).spawn(4)[3])
+        self.mrc.noise = self.rng if learn else None
         self.rules = rules if rules is not None else [rules_of(s.program) for s in self.mrc.specs]
         self.payload = [s.program.payload for s in self.mrc.specs]
-        compiled = [self._compiled(j) for j in range(len(self.rules))]
-        self._sets: list[ProductionSet] = [c[0] for c in compiled]
-        self._matchers: list[Any] = [c[1] for c in compiled]
-        self._specs: list[list[float]] = [c[2] for c in compiled]
-        for j, ps in enumerate(self._sets):
-            self.mrc.sets[j] = ps
+        self._specs: list[list[float]] = [[] for _ in self.rules]
+        for j in range(len(self.rules)):
+            self._compile(j)
         self.to_environment = 0.0
         self.taxed = 0.0
         self.payoff_assigned = 0.0
@@ -129,18 +133,15 @@ class AdaptiveSimulation:
             ["10" + code[: self.payload[j]] for code, _ in books[j].items() if set(code[self.payload[j] :]) <= {"0"}]
             for j in range(len(self.rules))
         ]
-
-    def _compiled(self, j: int) -> tuple[ProductionSet, Any, list[float]]:
-        """Robot ``j``'s rules as an absolute production set, its matcher and its specificities."""
-        from mrcps.learning.bidding import specificity
-
-        program = program_of(self.rules[j], self.mrc.specs[j].program.payload)
-        ps = program.compile(self.mrc.layout, j + 1, prefix=f"{self.mrc.specs[j].name}.")
-        return ps, make_matcher_for(ps), [specificity(p) for p in ps]
+        self._previous: list[int] = []
+        self._producers: dict[int, list[Rule]] = {}
+        self.sim.observers.append(self._observe)
 
     def _compile(self, j: int) -> None:
-        self._sets[j], self._matchers[j], self._specs[j] = self._compiled(j)
-        self.mrc.sets[j] = self._sets[j]
+        """Give robot ``j`` (0-based) its rules as its program, with their strengths."""
+        program = program_of(self.rules[j], self.mrc.specs[j].program.payload)
+        self.mrc.set_program(j, program, [r.strength for r in self.rules[j]])
+        self._specs[j] = [specificity(p) for p in self.mrc.sets[j]]
 
     def total_strength(self) -> float:
         """The sum of every rule's strength."""
@@ -148,34 +149,31 @@ class AdaptiveSimulation:
 
     def run(self, steps: int) -> Iterator[MRCStepRecord]:
         """Run ``steps`` steps, learning as it goes; yields each step's record."""
-        sim, mrc = self.sim, self.mrc
-        record = mrc.reset(sim.post(0))
-        sim.read(record)
-        yield record
-        producers: dict[int, list[Rule]] = {}
-        for t in range(1, steps + 1):
-            state = mrc.state_key()
-            sats, postings = [], []
-            for j, rules in enumerate(self.rules):
-                sat = self._matchers[j].satisfied_ints(state)
-                strengths = [r.strength for r in rules]
-                cands = bid_candidates(self._sets[j], j, sat, self.params, strengths, self.rng if self.learn else None)
-                postings.append(RobotPosting(tuple(cands), tuple(self._sets[j][i].label for i in sat)))
-                sats.append(sat)
-            record = mrc.step_with(sim.post(t), postings)
-            sim.read(record)
+        yield from self.sim.run(steps)
+
+    def _observe(self, sim: Simulation, record: StepRecord) -> None:
+        """Credit assignment and the GA after step ``record.step``; then the system gets the new strengths."""
+        assert isinstance(record, MRCStepRecord)
+        if record.step > 0:
+            sats: list[list[int]] = [[] for _ in self.rules]
+            for g in record.satisfied:
+                j, i = self.mrc.robot_of(g)
+                sats[j].append(i)
             new_list = set(record.values)
-            winners = [[i for i in sat if self._sets[j][i].action_value in new_list] for j, sat in enumerate(sats)]
+            sets = self.mrc.sets
+            winners = [[i for i in sat if sets[j][i].action_value in new_list] for j, sat in enumerate(sats)]
             if self.learn:
-                self._credit(state, producers, sats, winners)
-            producers = {}
+                self._credit(self._previous, self._producers, sats, winners)
+            self._producers = {}
             for j, win in enumerate(winners):
                 for i in win:
-                    producers.setdefault(self._sets[j][i].action_value, []).append(self.rules[j][i])
+                    self._producers.setdefault(sets[j][i].action_value, []).append(self.rules[j][i])
                     self.rules[j][i].wins += 1
-            if self.learn and self.ga.period and t % self.ga.period == 0:
+            if self.learn and self.ga.period and record.step % self.ga.period == 0:
                 self._evolve(record)
-            yield record
+        self._previous = record.values
+        for j, rules in enumerate(self.rules):
+            self.mrc.set_strengths(j, [r.strength for r in rules])
 
     def _credit(
         self,
@@ -186,7 +184,7 @@ class AdaptiveSimulation:
     ) -> None:
         params = self.params
         for j, rules in enumerate(self.rules):
-            ps = self._sets[j]
+            ps = self.mrc.sets[j]
             for i in winners[j]:
                 rule = rules[i]
                 b = bid(rule.strength, self._specs[j][i], params)
@@ -235,7 +233,7 @@ class AdaptiveSimulation:
             p = self.payload[j]
             mean = float(np.mean([r.strength for r in rules])) if rules else 10.0
             # covering: an external message of this robot that no production's condition matches
-            ps = self._sets[j]
+            ps = self.mrc.sets[j]
             for m in record.external:
                 d = L.decode(m)
                 if d.robot != j + 1 or d.kind != "external":

@@ -1,15 +1,26 @@
 """The multi-robot production system ``{production_set_1 … production_set_r, message_list_m}`` (§3.1).
 
-Each robot has its own production set, compiled from a robot-relative program for
-its index (:mod:`mrcps.mrc.program`), and every set is matched *separately* against
-the one shared message list, as it would be on a robot processor of its own. The
-robots' postings and the outside world's messages are merged into the new list
-under the list's capacity, optionally with per-robot fairness
-(:func:`mrcps.selection.select_fair`). Then each robot's control messages on the new
-list (selected with its control segment's mask) are translated by its codebook into
-robot control commands, interpretation conflicts are resolved
-(:mod:`mrcps.mrc.conflicts`), and the commands are applied to the robot's state
-model (:mod:`mrcps.mrc.robot`); refusals and conflicts are recorded.
+Each robot has its own production set, compiled from a robot-relative program for its index
+(:mod:`mrcps.mrc.program`). The robots' sets are compiled into **one** production set for the
+whole system, with an owner (the robot) and an index within its robot's set for every
+production, and matched **once** per step by the fast matcher: a production of robot ``j``
+refers only to robot ``j``'s segments and the shared ones, so matching all sets at once
+against the one list gives what each robot processor would find on its own (a hypothesis test
+compares it with per-robot matching). :class:`MRCSystem` *is* a
+:class:`~mrcps.system.ProductionSystem` over that set: one step, one candidate function
+(:func:`mrcps.selection.candidates`), one run loop.
+
+The robots' postings and the outside world's messages are merged into the new list under the
+list's capacity ``m``, optionally with per-robot fairness (:func:`mrcps.selection.select_fair`).
+**Protected** messages (the lock protocol's, say) are kept first when the list overflows, but
+they count against ``m``: the outside world's protected messages come first, then each robot's,
+at most ``protect_share`` of them per robot (default ``ceil(m / (r + 1))``, a robot's fair share of
+the list); the rest compete like any other message. Then each robot's control messages on the
+new list (read from the control segment's tag bits, for all robots at once) are translated by its
+codebook into robot control commands, interpretation conflicts are resolved
+(:mod:`mrcps.mrc.conflicts`), and the commands are applied to the robot's state model
+(:mod:`mrcps.mrc.robot`); refusals and conflicts are recorded. Only robots with control messages
+do any work: interpretation is O(r + m) a step.
 
 Example:
     >>> from mrcps.mrc.program import parse_program
@@ -25,26 +36,26 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from mrcps.bits import to_bits
 from mrcps.errors import ConfigError
-from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, Matcher
-from mrcps.message_list import MessageList, encode_messages
+from mrcps.message_list import encode_messages, rows_to_ints
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import Conflict, resolve
 from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import Condition, ProductionSet
-from mrcps.selection import Candidate, Selection, check_policy, select, select_fair
-from mrcps.system import AUTO_ARRAY_THRESHOLD, Run
+from mrcps.selection import Candidate, Selection, best_per_message, select, select_fair
+from mrcps.system import ProductionSystem
 from mrcps.trace import StepRecord
-from mrcps.world import OutsideWorld, Posting
+from mrcps.world import Posting
 
 __all__ = [
     "MRCStepRecord",
@@ -52,8 +63,6 @@ __all__ = [
     "RobotPosting",
     "RobotSpec",
     "RobotStep",
-    "make_matcher_for",
-    "rank_candidates",
 ]
 
 
@@ -112,9 +121,30 @@ class RobotStep:
 
 
 class MRCStepRecord(StepRecord):
-    """A step record with what each robot did (``robots``, in index order)."""
+    """A step record with what each robot did.
 
-    robots: list[RobotStep]
+    ``robots`` lists every robot's :class:`RobotStep` (index order, built when first asked);
+    ``acted`` holds only the robots that had control messages this step (0-based index → step),
+    which is what a world with a thousand robots iterates.
+    """
+
+    acted: dict[int, RobotStep]
+    _fired_by: Callable[[], list[list[str]]]
+    _names: Sequence[str]
+
+    @cached_property
+    def robots(self) -> list[RobotStep]:
+        """Every robot's step, in index order."""
+        fired = self._fired_by()
+        out = []
+        for j, name in enumerate(self._names):
+            done = self.acted.get(j)
+            if done is None:
+                out.append(RobotStep(j + 1, name, fired[j], [], [], []))
+            else:
+                done.fired = fired[j]
+                out.append(done)
+        return out
 
     def to_json(self) -> dict[str, Any]:
         """The core record plus ``"robots": {"1": {...}, …}``."""
@@ -123,21 +153,24 @@ class MRCStepRecord(StepRecord):
         return out
 
 
-class MRCSystem:
+class MRCSystem(ProductionSystem):
     """r production sets and one shared message list.
 
     Args:
         robots: the robots, indexed 1..r in this order.
         payload: the payload width k; defaults to the widest program's payload.
         capacity: the list capacity m (default: no limit).
-        policy: ``priority``, ``strength`` or ``random``.
+        policy: ``priority``, ``strength``, ``random`` or ``bid``.
         seed: seeds the random policies.
         fairness: deal list space round-robin between robots when it overflows.
         external_first: keep external messages first.
         conflicts: ``precedence``, ``priority`` or ``refuse``.
         surroundings: what the robots can sense (default: nothing).
-        protect: patterns of messages that capacity selection never drops (lock messages, say);
-            they are kept first and count against the capacity.
+        protect: patterns of the messages kept first when the list overflows (the lock protocol's);
+            they count against the capacity.
+        protect_share: at most this many of one robot's protected messages are kept first
+            (default ``ceil(m / (r + 1))``).
+        matcher: as :class:`~mrcps.system.ProductionSystem`'s.
 
     Raises:
         ConfigError: no robots, duplicate names, a program wider than the payload, and the like.
@@ -156,6 +189,8 @@ class MRCSystem:
         conflicts: str = "precedence",
         surroundings: Surroundings | None = None,
         protect: Sequence[str] = (),
+        protect_share: int | None = None,
+        matcher: str = "auto",
     ) -> None:
         if not robots:
             raise ConfigError("a multi-robot system needs at least one robot")
@@ -164,55 +199,94 @@ class MRCSystem:
             raise ConfigError(f"robot names must be distinct: {names}")
         self.specs = list(robots)
         self.layout = TagLayout(len(robots), payload or max(r.program.payload for r in robots))
-        self.width = self.layout.width
         if capacity is not None and capacity < 1:
             raise ConfigError(f"capacity must be >= 1, got {capacity}")
-        self.capacity = capacity
-        self.policy = check_policy(policy or "priority")
         resolve([], conflicts)  # validates the resolver name
         self.conflicts = conflicts
         self.fairness = fairness
-        self.external_first = external_first
-        self.rng = np.random.default_rng(seed)
         self.surroundings: Surroundings = surroundings or Nothing()
         self.sets: list[ProductionSet] = [
             spec.program.compile(self.layout, j, prefix=f"{spec.name}.") for j, spec in enumerate(robots, 1)
         ]
-        self.codebooks = [spec.codebook or _default_codebook(self.layout.payload) for spec in robots]
+        default_book = _default_codebook(self.layout.payload)
+        self.codebooks = [spec.codebook or default_book for spec in robots]
+        self._decode = [_code_table(book) for book in self.codebooks]
         self.robots = [
             Robot(j, subroutines=spec.subroutines, epsilon=spec.epsilon, state=spec.state)
             for j, spec in enumerate(robots, 1)
         ]
-        self._matchers: list[Matcher] = [_matcher(ps) for ps in self.sets]
-        self._control = [self.layout.segment(j, "control") for j in range(1, len(robots) + 1)]
         self._protect = [(c.mask, c.value) for c in map(Condition, protect)]
-        from mrcps.learning.bidding import BidParams
+        if protect_share is not None and protect_share < 0:
+            raise ConfigError(f"protect_share must be >= 0, got {protect_share}")
+        share = math.ceil(capacity / (len(robots) + 1)) if capacity is not None else None
+        self.protect_share = protect_share if protect_share is not None else share
+        super().__init__(
+            self._combined(),
+            capacity=capacity,
+            policy=policy or "priority",
+            seed=seed,
+            external_first=external_first,
+            matcher=matcher,
+        )
+        self._by_group = fairness
+        self._names = [spec.name for spec in self.specs]
 
-        self.bid_params = BidParams()
-        self.step_index = 0
-        self._state: tuple[int, ...] = ()
+    # --- the one compiled set ---------------------------------------------------------------
 
-    @property
-    def messages(self) -> MessageList:
-        """The shared message list."""
-        return MessageList(self._state, self.width)
+    def _combined(self) -> ProductionSet:
+        prods = tuple(p for ps in self.sets for p in ps.productions)
+        return ProductionSet(prods, self.layout.width)
 
-    def state_key(self) -> tuple[int, ...]:
-        """The list, as an exact hashable key."""
-        return self._state
+    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
+        sizes = [len(ps) for ps in self.sets]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.owner = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+        local_index = np.arange(int(self.offsets[-1]), dtype=np.int64) - self.offsets[self.owner]
+        super()._load(productions, self.owner, local_index)
+
+    def set_program(self, robot: int, program: RobotProgram, strengths: Sequence[float] | None = None) -> None:
+        """Give robot ``robot`` (0-based) a new program (learning's offspring); the list is kept.
+
+        Args:
+            strengths: the new productions' current strengths (default: the program's own).
+        """
+        spec = self.specs[robot]
+        self.specs[robot] = replace(spec, program=program)
+        self.sets[robot] = program.compile(self.layout, robot + 1, prefix=f"{spec.name}.")
+        others = self.strengths.copy()
+        old = self.offsets.copy()
+        self._load(self._combined())
+        for j in range(len(self.sets)):
+            if j != robot:
+                self.strengths[self.offsets[j] : self.offsets[j + 1]] = others[old[j] : old[j + 1]]
+        if strengths is not None:
+            self.set_strengths(robot, strengths)
+
+    def set_strengths(self, robot: int, strengths: Sequence[float]) -> None:
+        """Set the current strengths of robot ``robot``'s (0-based) productions, in its file order."""
+        lo, hi = int(self.offsets[robot]), int(self.offsets[robot + 1])
+        if len(strengths) != hi - lo:
+            raise ConfigError(f"robot {robot + 1} has {hi - lo} productions, got {len(strengths)} strengths")
+        self.strengths[lo:hi] = strengths
+
+    def robot_of(self, production: int) -> tuple[int, int]:
+        """The robot (0-based) that owns production ``production`` of the whole set, and its index there."""
+        j = int(self.owner[production])
+        return j, production - int(self.offsets[j])
+
+    # --- steps --------------------------------------------------------------------------------
 
     def reset(self, messages: Posting = ()) -> MRCStepRecord:
         """Place the initial messages on the list (step 0) and interpret its control messages."""
-        self.step_index = 0
-        ext = encode_messages(messages, self.width)
-        return self._build(ext, [[] for _ in self.specs], [[] for _ in self.specs])
+        record = super().reset(messages)
+        assert isinstance(record, MRCStepRecord)
+        return record
 
     def step(self, external: Posting = ()) -> MRCStepRecord:
-        """Match every robot's set against the list, rebuild it, and run the robots' commands."""
-        ext = encode_messages(external, self.width)
-        sat = [m.satisfied_ints(self._state) for m in self._matchers]
-        self.step_index += 1
-        return self._build(ext, [self.candidates(j, s) for j, s in enumerate(sat)], self._fired_labels(sat))
+        """Match every robot's set against the list (at once), rebuild it, and run the robots' commands."""
+        record = super().step(external)
+        assert isinstance(record, MRCStepRecord)
+        return record
 
     def step_with(self, external: Posting, postings: Sequence[RobotPosting | None]) -> MRCStepRecord:
         """A step whose matching was done elsewhere (by robot processors): merge their postings.
@@ -229,55 +303,47 @@ class MRCSystem:
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
         ext = encode_messages(external, self.width)
         self.step_index += 1
-        return self._build(
-            ext, [list(p.candidates) if p else [] for p in postings], [list(p.fired) if p else [] for p in postings]
-        )
+        cands = [replace(c, group=j) for j, p in enumerate(postings) if p for c in p.candidates]
+        if not self.fairness:
+            cands = best_per_message(cands, self.policy)
+        self._posted_fired = [list(p.fired) if p else [] for p in postings]
+        try:
+            record = self._build(ext, None, cands)
+        finally:
+            self._posted_fired = None
+        assert isinstance(record, MRCStepRecord)
+        return record
 
-    def candidates(self, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
-        """What robot ``robot`` (0-based) posts when its productions ``satisfied`` fire.
+    _posted_fired: list[list[str]] | None = None
 
-        Under the ``bid`` policy each candidate's ``strength`` is its best producer's effective bid
-        (without noise, :mod:`mrcps.learning.bidding`).
-        """
-        if self.policy == "bid":
-            return bid_candidates(self.sets[robot], robot, satisfied, self.bid_params)
-        return rank_candidates(self.sets[robot], robot, satisfied)
-
-    def _fired_labels(self, sat: Sequence[Sequence[int]]) -> list[list[str]]:
-        return [[self.sets[j][i].label for i in idx] for j, idx in enumerate(sat)]
-
-    def run(self, init: Posting = (), world: OutsideWorld | None = None, *, max_steps: int = 1000) -> Run:
-        """A run, as :meth:`mrcps.ProductionSystem.run`, yielding :class:`MRCStepRecord` objects."""
-        from mrcps.world import Silence
-
-        return Run(self, init, world or Silence(), max_steps)  # type: ignore[arg-type]
-
-    # ---------------------------------------------------------------------------------------------
-
-    def _build(self, ext: list[int], per_robot: list[list[Candidate]], fired: list[list[str]]) -> MRCStepRecord:
-        external = list(dict.fromkeys(ext))
-        ext_set = set(external)
-        groups: list[list[Candidate]] = []
-        best: dict[int, Candidate] = {}
-        for mine in per_robot:
-            for c in mine:
-                a = c.message
-                if a not in ext_set and (
-                    a not in best or (c.priority, c.strength) > (best[a].priority, best[a].strength)
-                ):
-                    best[a] = c
-            groups.append([c for c in mine if c.message not in ext_set])
-        protected = [m for m in dict.fromkeys([*external, *best]) if self._protected(m)] if self._protect else []
-        capacity, pool = self.capacity, best
-        if protected:  # kept first, whatever the policy; they count against the capacity
-            keep = set(protected)
-            external = [m for m in external if m not in keep]
-            groups = [[c for c in g if c.message not in keep] for g in groups]
-            pool = {a: c for a, c in best.items() if a not in keep}
-            capacity = None if capacity is None else max(0, capacity - len(keep))
+    def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
+        capacity = self.capacity
+        assert capacity is not None  # only called when the list overflows
+        keep: list[int] = []
+        if self._protect:
+            keep = [m for m in external if self._protected(m)][:capacity]
+            taken = dict.fromkeys(keep)
+            per_robot: dict[int, int] = {}
+            share = self.protect_share if self.protect_share is not None else capacity
+            for c in sorted(cands, key=lambda c: c.order):
+                if len(taken) >= capacity:
+                    break
+                if c.message in taken or not self._protected(c.message):
+                    continue
+                if per_robot.get(c.group, 0) < share:
+                    per_robot[c.group] = per_robot.get(c.group, 0) + 1
+                    taken[c.message] = None
+            keep = list(taken)
+            if keep:
+                external = [m for m in external if m not in taken]
+                cands = [c for c in cands if c.message not in taken]
+                capacity -= len(keep)
         if capacity == 0:
-            chosen = Selection([], [*external, *pool], False)
+            chosen = Selection([], [*external, *dict.fromkeys(c.message for c in cands)], False)
         elif self.fairness:
+            groups: list[list[Candidate]] = [[] for _ in self.specs]
+            for c in cands:
+                groups[c.group].append(c)
             chosen = select_fair(
                 external,
                 groups,
@@ -288,110 +354,98 @@ class MRCSystem:
                 start=self.step_index,
             )
         else:
-            chosen = select(
-                external, list(pool.values()), capacity, self.policy, self.rng, external_first=self.external_first
-            )
-        state = tuple(sorted({*protected, *chosen.kept}))
-        self._state = state
-        robots = self._interpret(state, fired, best)
-        labels = [label for f in fired for label in f]
-        record = MRCStepRecord(
-            self.step_index,
-            self.width,
-            len(state),
-            lambda: state,
-            lambda: range(len(labels)),
-            labels,
-            chosen.dropped,
-            lambda: ext,
-            chosen.drew_random,
-        )
-        record.robots = robots
-        return record
+            chosen = select(external, cands, capacity, self.policy, self.rng, external_first=self.external_first)
+        return Selection([*keep, *chosen.kept], chosen.dropped, chosen.drew_random)
 
     def _protected(self, message: int) -> bool:
         return any(message & mask == value for mask, value in self._protect)
 
-    def _interpret(self, state: tuple[int, ...], fired: list[list[str]], best: dict[int, Candidate]) -> list[RobotStep]:
-        steps = []
+    # --- interpretation -----------------------------------------------------------------------
+
+    _record_type = MRCStepRecord
+
+    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: list[Candidate] | None) -> None:
+        assert isinstance(record, MRCStepRecord)
+        posted = self._posted_fired
+        if posted is not None:
+            labels = [label for f in posted for label in f]
+            record._labels = labels
+            record._fired = lambda: range(len(labels))
+            record._fired_by = lambda: posted
+        else:
+            fired_idx = record._fired
+            record._fired_by = lambda: self._fired_by_robot(fired_idx())
+        record._names = self._names
+        record.acted = self._interpret(state, sat, cands)
+
+    def _fired_by_robot(self, fired: Any) -> list[list[str]]:
+        idx = np.asarray(list(fired), dtype=np.int64)
+        labels = self._labels
+        cuts = np.searchsorted(idx, self.offsets[1:-1])
+        return [[labels[i] for i in part.tolist()] for part in np.split(idx, cuts)]
+
+    def _controls(self, state: Any) -> dict[int, list[int]]:
+        """Control payloads on the list, by robot (0-based), from the tag bits of all messages at once."""
         k = self.layout.payload
-        for j, spec in enumerate(self.specs):
-            seg, book, robot = self._control[j], self.codebooks[j], self.robots[j]
-            mask, value = seg.mask, seg.value
+        if isinstance(state, np.ndarray) and state.shape[1] == 1:
+            v = state[:, 0]
+            sel = v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)]
+            values = [int(x) for x in sel.tolist()]
+        else:
+            ints = rows_to_ints(state) if isinstance(state, np.ndarray) else state
+            values = [m for m in ints if (m >> k) & 3 == 2]
+        out: dict[int, list[int]] = {}
+        low = (1 << k) - 1
+        for m in values:
+            robot = m >> (k + 2)
+            if robot:
+                out.setdefault(robot - 1, []).append(m & low)
+        return out
+
+    def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
+        acted: dict[int, RobotStep] = {}
+        k = self.layout.payload
+        priority_of: dict[int, int] | None = None
+        for j, payloads in sorted(self._controls(state).items()):
+            table, robot = self._decode[j], self.robots[j]
             commands: list[RobotCommand] = []
-            priorities: dict[RobotCommand, int] = {}
             outcomes: list[Outcome] = []
-            for m in state:
-                if m & mask != value:
-                    continue
-                payload = to_bits(m, self.width)[-k:]
-                cmd = book.command(payload)
+            for code in sorted(payloads):
+                cmd = table.get(code)
                 if cmd is None:
+                    bits = format(code, f"0{k}b")
                     outcomes.append(
-                        Outcome(None, False, f"no command in the codebook for control payload {payload}", code=payload)
+                        Outcome(None, False, f"no command in the codebook for control payload {bits}", code=bits)
                     )
-                    continue
-                commands.append(cmd)
-                c = best.get(m)
-                priorities[cmd] = max(priorities.get(cmd, c.priority if c else 0), c.priority if c else 0)
+                else:
+                    commands.append(cmd)
+            priorities: dict[RobotCommand, int] | None = None
+            if self.conflicts == "priority" and len(commands) > 1:
+                if priority_of is None:
+                    priority_of = self._command_priorities(sat, cands)
+                base = (j + 1) << (k + 2) | 0b10 << k
+                priorities = {}
+                for code in sorted(payloads):
+                    cmd = table.get(code)
+                    if cmd is not None:
+                        p = priority_of.get(base | code, 0)
+                        priorities[cmd] = max(priorities.get(cmd, p), p)
             kept, conflicts = resolve(commands, self.conflicts, priorities)
             outcomes += [robot.apply(c, self.surroundings) for c in kept]
-            steps.append(RobotStep(j + 1, spec.name, fired[j], [str(c) for c in kept], outcomes, conflicts))
-        return steps
+            acted[j] = RobotStep(j + 1, self.specs[j].name, [], [str(c) for c in kept], outcomes, conflicts)
+        return acted
 
-
-def rank_candidates(ps: ProductionSet, robot: int, satisfied: Sequence[int]) -> list[Candidate]:
-    """One candidate per distinct action of the satisfied productions, carrying its best producer's
-    priority and strength; ``order`` is ``robot * 1_000_000 + index`` (robot 0-based), so that ties
-    break the same way wherever the matching ran."""
-    mine: dict[int, Candidate] = {}
-    for i in satisfied:
-        p = ps.productions[i]
-        a = p.action_value
-        cur = mine.get(a)
-        if cur is None or (p.priority, p.strength) > (cur.priority, cur.strength):
-            mine[a] = Candidate(a, p.priority, p.strength, robot * 1_000_000 + i)
-    return list(mine.values())
-
-
-def bid_candidates(
-    ps: ProductionSet,
-    robot: int,
-    satisfied: Sequence[int],
-    params: Any,
-    strengths: Sequence[float] | None = None,
-    rng: np.random.Generator | None = None,
-) -> list[Candidate]:
-    """One candidate per distinct action, carrying the highest effective bid among its producers.
-
-    Args:
-        strengths: current strengths by production (default: the productions' own).
-        rng: draws the bid noise when given.
-    """
-    from mrcps.learning.bidding import effective_bid, specificity
-
-    mine: dict[int, Candidate] = {}
-    for i in satisfied:
-        p = ps.productions[i]
-        s = p.strength if strengths is None else strengths[i]
-        e = effective_bid(s, specificity(p), params, rng)
-        cur = mine.get(p.action_value)
-        if cur is None or e > cur.strength:
-            mine[p.action_value] = Candidate(p.action_value, p.priority, e, robot * 1_000_000 + i)
-    return list(mine.values())
-
-
-def make_matcher_for(ps: ProductionSet) -> Matcher:
-    """The matcher ``auto`` picks: hash for small sets, the vectorised one for large."""
-    return _matcher(ps)
+    def _command_priorities(self, sat: Any, cands: list[Candidate] | None) -> dict[int, int]:
+        """Each posted message's priority: its best candidate's (as selection ranks them)."""
+        if cands is None:
+            cands = self.candidates(self._backend.sat_indices(sat) if sat is not None else [])
+        return {c.message: c.priority for c in best_per_message(cands, self.policy)}
 
 
 def _default_codebook(payload: int) -> Codebook:
     return Codebook.default(payload) if payload >= 3 else Codebook({}, payload)
 
 
-def _matcher(ps: ProductionSet) -> Matcher:
-    compiled = CompiledSet.build(ps)
-    if len(ps) > AUTO_ARRAY_THRESHOLD:
-        return ArrayMatcher(compiled)
-    return HashMatcher(compiled)
+def _code_table(book: Codebook) -> dict[int, RobotCommand]:
+    """A codebook as payload value → command."""
+    return {int(code, 2): cmd for code, cmd in book.items()}

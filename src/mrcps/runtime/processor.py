@@ -13,14 +13,17 @@ import uuid
 from pathlib import Path
 from typing import Any, TextIO
 
+from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError, MrcpsError
+from mrcps.matching import make_matcher
 from mrcps.mrc.program import RobotProgram, parse_program
-from mrcps.mrc.system import make_matcher_for, rank_candidates
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import read_rule_text
 from mrcps.runtime.protocol import FrameError, Keys, decode, encode
 from mrcps.runtime.transport import Transport
+from mrcps.selection import Producers, candidates, check_policy
+from mrcps.system import AUTO_ARRAY_THRESHOLD
 
 __all__ = ["RobotProcessor"]
 
@@ -56,6 +59,9 @@ class RobotProcessor:
         self.ended = threading.Event()
         self.steps = 0
         self._matcher: Any = None
+        self._producers: Producers | None = None
+        self.policy = "priority"
+        self.bid_params = BidParams()
 
     def start(self, timeout: float = 30.0) -> None:
         """Join the supervisor and start answering lists.
@@ -117,8 +123,13 @@ class RobotProcessor:
         else:
             parts = [parse_program(text, path=f"<{self.name} program {i}>") for i, text in enumerate(obj["programs"])]
             program = parts[0].combine(*parts[1:]) if parts else RobotProgram((), 3)
-        self.production_set = program.compile(self.layout, self.robot, prefix=f"{self.name}.")
-        self._matcher = make_matcher_for(self.production_set)
+        self.production_set = ps = program.compile(self.layout, self.robot, prefix=f"{self.name}.")
+        self._matcher = make_matcher(ps, "hash" if len(ps) <= AUTO_ARRAY_THRESHOLD else "numba")
+        # the candidates' order is ``robot << 32 | index``, as in the in-process system's one compiled set
+        self._producers = Producers.of(ps, group=self.robot - 1)
+        self.policy = check_policy(str(obj.get("policy", "priority")))
+        bid = obj.get("bid") or {}
+        self.bid_params = BidParams(**{k: float(v) for k, v in bid.items() if k in BidParams.__dataclass_fields__})
         print(
             f"robot {self.robot} ({self.name}) joined system {self.keys.system!r}: "
             f"{len(self.production_set)} productions",
@@ -144,8 +155,9 @@ class RobotProcessor:
         except (FrameError, KeyError) as exc:
             print(f"robot {self.robot}: refused a list frame: {exc}", file=self.log, flush=True)
             return
+        assert self._producers is not None  # set with the production set
         sat = self._matcher.satisfied_ints(values)
-        cands = rank_candidates(self.production_set, self.robot - 1, sat)
+        cands = candidates(self._producers, sat, self.policy, bid_params=self.bid_params)
         post = {
             "step": step + 1,
             "robot": self.robot,

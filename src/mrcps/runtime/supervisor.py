@@ -13,6 +13,7 @@ may join again. Each event is one line on stderr naming the robot. Frames are va
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pickle
 import queue
@@ -30,6 +31,7 @@ from mrcps.runtime.protocol import FrameError, Keys, decode, encode, parse_post
 from mrcps.runtime.transport import Transport
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.world import Posting
 
 __all__ = ["Supervisor"]
 
@@ -160,6 +162,8 @@ class Supervisor:
                     "robots": self.n,
                     "payload": self.sim.layout.payload,
                     "programs": texts,
+                    "policy": self.sim.mrc.policy,
+                    "bid": dataclasses.asdict(self.sim.mrc.bid_params),
                 }
             ),
         )
@@ -237,39 +241,45 @@ class Supervisor:
         return [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
 
     def run(self, steps: int) -> Iterator[MRCStepRecord]:
-        """Run to step ``steps``, yielding every step's record (after a resume, from the next step)."""
+        """Run to step ``steps``, yielding every step's record (after a resume, from the next step).
+
+        The steps go through the one run loop (:meth:`mrcps.system.ProductionSystem.run`) with the
+        simulation as the outside world; only making a step differs: the robot processors match.
+        """
         sim, mrc = self.sim, self.sim.mrc
-        if not self.last and self.step == 0:
-            record = mrc.reset(sim.post(0))
-            sim.read(record)
+        resume = bool(self.last) or self.step > 0
+        for record in mrc.run((), sim, max_steps=steps, step=self._remote_step, resume=resume):
+            assert isinstance(record, MRCStepRecord)
+            self.step = record.step
             self.last = record.messages
-            self._save()
-            yield record
-        while self.step < steps:
-            self._publish_list()
-            postings = self._gather(self.step + 1)
-            for k, p in enumerate(postings, 1):
-                if p is None:
-                    robot = mrc.robots[k - 1]
-                    robot.state = replace(robot.state, motion=None)
-            record = mrc.step_with(sim.post(self.step + 1), postings)
-            sim.read(record)
-            self.step += 1
-            self.last = record.messages
-            for r in record.robots:
-                self.transport.put(
-                    self.keys.robot(r.index, "cmd"),
-                    encode(
-                        {
-                            "step": self.step,
-                            "commands": r.commands,
-                            "refused": [{"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied],
-                        }
-                    ),
-                )
+            if record.step > 0:
+                for r in record.robots:
+                    self.transport.put(
+                        self.keys.robot(r.index, "cmd"),
+                        encode(
+                            {
+                                "step": self.step,
+                                "commands": r.commands,
+                                "refused": [
+                                    {"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied
+                                ],
+                            }
+                        ),
+                    )
             self._save()
             yield record
         self.transport.put(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
+
+    def _remote_step(self, external: Posting) -> MRCStepRecord:
+        """One step made by the robot processors: publish the list, gather their posts, merge them."""
+        mrc = self.sim.mrc
+        self._publish_list()
+        postings = self._gather(self.step + 1)
+        for k, p in enumerate(postings, 1):
+            if p is None:
+                robot = mrc.robots[k - 1]
+                robot.state = replace(robot.state, motion=None)
+        return mrc.step_with(external, postings)
 
     def _publish_list(self) -> None:
         self.transport.put(
