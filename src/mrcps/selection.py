@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -59,9 +60,8 @@ __all__ = [
 POLICIES = ("priority", "strength", "random", "bid")
 
 
-@dataclass(frozen=True, slots=True)
-class Candidate:
-    """A message competing for list space and the rank of its best producer."""
+class Candidate(NamedTuple):
+    """A message competing for list space and the rank of its best producer (and its group: the robot)."""
 
     message: int
     priority: int
@@ -212,19 +212,22 @@ def check_policy(policy: str) -> str:
 
 def _ranking(cands: Sequence[Candidate], policy: str, rng: np.random.Generator) -> tuple[list[int], bool]:
     """All indices of ``cands``, best first by ``policy``, and whether randomness was used."""
-    if policy == "priority" or len(cands) <= 1:
-        order = sorted(range(len(cands)), key=lambda i: _rank_key(cands[i], "priority"))
-        return order, False
+    n = len(cands)
+    if n <= 1:
+        return list(range(n)), False
+    _, pri, strength, order, _ = (np.array(col) for col in zip(*cands, strict=True))
+    if policy == "priority":
+        return np.lexsort((order, -strength.astype(np.float64), -pri)).tolist(), False
     if policy == "bid":
-        return sorted(range(len(cands)), key=lambda i: _rank_key(cands[i], "bid")), False
-    u = rng.random(len(cands))
+        return np.lexsort((order, -strength.astype(np.float64))).tolist(), False
+    u = rng.random(n)
     if policy == "random":
         keys = u
     else:  # Efraimidis-Spirakis: key = u ** (1 / w); zero strengths come last, in random order
-        w = np.array([c.strength for c in cands], dtype=float)
+        w = strength.astype(np.float64)
         with np.errstate(divide="ignore"):
             keys = np.where(w > 0, np.log(u) / np.where(w > 0, w, 1.0), -np.inf)
-    return [int(i) for i in np.lexsort((u, -keys))], True
+    return np.lexsort((u, -keys)).tolist(), True
 
 
 def _choose(cands: Sequence[Candidate], k: int, policy: str, rng: np.random.Generator) -> tuple[list[int], bool]:
@@ -263,9 +266,7 @@ def select(
     if capacity is None or total <= capacity:
         return Selection([*external, *(c.message for c in internal)], [], False)
     if external_first:
-        ext_cands = [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)]
-        ext_policy = "priority" if policy in ("priority", "bid") else "random"
-        ext_idx, drew_ext = _choose(ext_cands, capacity, ext_policy, rng)
+        ext_idx, drew_ext = _choose_external(external, capacity, policy, rng)
         int_idx, drew_int = _choose(internal, capacity - len(ext_idx), policy, rng)
         kept = [external[i] for i in ext_idx] + [internal[i].message for i in int_idx]
         drew = drew_ext or drew_int
@@ -274,8 +275,20 @@ def select(
         idx, drew = _choose(pool, capacity, policy, rng)
         kept = [pool[i].message for i in idx]
     kept_set = set(kept)
-    dropped = [m for m in external if m not in kept_set] + [c.message for c in internal if c.message not in kept_set]
+    dropped = [m for m in external if m not in kept_set]
+    dropped += [m for m in (c.message for c in internal) if m not in kept_set]
     return Selection(kept, dropped, drew)
+
+
+def _choose_external(
+    external: Sequence[int], capacity: int, policy: str, rng: np.random.Generator
+) -> tuple[list[int], bool]:
+    """Indices of the external messages kept first: all that fit; beyond, the first posted under
+    ``priority`` and ``bid``, a uniform draw otherwise."""
+    if len(external) <= capacity:
+        return list(range(len(external))), False
+    cands = [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)]
+    return _choose(cands, capacity, "priority" if policy in ("priority", "bid") else "random", rng)
 
 
 def select_fair(
@@ -312,12 +325,7 @@ def select_fair(
     queues: list[list[int]] = []
     drew = False
     if external_first:
-        ext_idx, drew = _choose(
-            [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)],
-            capacity,
-            "priority" if policy in ("priority", "bid") else "random",
-            rng,
-        )
+        ext_idx, drew = _choose_external(external, capacity, policy, rng)
         kept = [external[i] for i in ext_idx]
     else:
         kept = []

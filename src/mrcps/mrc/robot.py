@@ -24,12 +24,28 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 from mrcps.mrc.commands import EXPERT_COMMANDS, Command, RobotCommand
 
 __all__ = ["Nothing", "Outcome", "Robot", "RobotState", "Surroundings"]
+
+
+# the commands as module constants: looking a member up on the enum class costs ~100 ns, in a loop run
+# for every robot every step
+_LEFT = Command.LEFT
+_RIGHT = Command.RIGHT
+_TURN = Command.TURN
+_HALT = Command.HALT
+_COUPLE = Command.COUPLE
+_MOVE = Command.MOVE
+_FAST = Command.FAST
+_ALIGN = Command.ALIGN
+_GRASP = Command.GRASP
+_UNCOUPLE = Command.UNCOUPLE
+_SCAN = Command.SCAN
+_EXECUTE = Command.EXECUTE
 
 
 @dataclass(frozen=True)
@@ -90,8 +106,7 @@ class Nothing:
         return None
 
 
-@dataclass(frozen=True)
-class Outcome:
+class Outcome(NamedTuple):
     """The result of one command: applied, or refused with a reason.
 
     ``command`` is ``None`` for a control payload that no codebook entry names; ``code`` holds it.
@@ -110,6 +125,15 @@ class Outcome:
     def to_json(self) -> dict[str, object]:
         """``{"command": …, "applied": …, "reason": …}``."""
         return {"command": self.name, "applied": self.applied, "reason": self.reason}
+
+
+def replace(state: RobotState, **changes: Any) -> RobotState:
+    """``dataclasses.replace`` for the state: a copy with ``changes``, without re-running ``__init__``
+    (the state has no validation to run), so that a thousand robots' commands stay cheap."""
+    new = object.__new__(RobotState)
+    new.__dict__.update(state.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 def _turn(state: RobotState, heading: float) -> RobotState:
@@ -137,28 +161,36 @@ class Robot:
 
     def check(self, command: RobotCommand, surroundings: Surroundings | None = None) -> str | None:
         """Why ``command`` would be refused now, or ``None`` if it is legal."""
+        return self._check(command, surroundings or _NOTHING)[0]
+
+    def _check(self, command: RobotCommand, env: Surroundings) -> tuple[str | None, Any]:
+        """The refusal reason (or ``None``) and what was sensed on the way (ALIGN's bearing, GRASP's object)."""
         s, kind = self.state, command.kind
-        env = surroundings or Nothing()
-        if kind in EXPERT_COMMANDS:
-            return f"{kind.value} is an expert command; the production system never issues it"
-        if kind in (Command.MOVE, Command.FAST):
+        if kind is _LEFT or kind is _RIGHT or kind is _TURN or kind is _HALT or kind is _COUPLE:
+            return None, None
+        if kind is _MOVE or kind is _FAST:
             if not s.coupled:
-                return f"{kind.value} needs the motion vector coupled with the vision vector"
+                return f"{kind.value} needs the motion vector coupled with the vision vector", None
             blocked = getattr(env, "motion_blocked", None)
             reason = blocked(self.index, s) if blocked is not None else None
-            if reason:
-                return f"{kind.value} refused: {reason}"
-        if kind is Command.UNCOUPLE and not s.halted:
-            return "UNCOUPLE only after HALT: the robot is moving"
-        if kind is Command.SCAN and not s.halted:
-            return "SCAN only when halted: the robot is moving"
-        if kind is Command.ALIGN and env.nearest_in_cone(self.index, s) is None:
-            return "ALIGN needs an object in the vision cone"
-        if kind is Command.GRASP and env.graspable(self.index, s) is None:
-            return "GRASP needs an object aligned in the vision vector and within reach"
-        if kind is Command.EXECUTE and not (command.n is not None and 1 <= command.n <= self.subroutines):
-            return f"EXECUTE {command.n}: only subroutines 1..{self.subroutines} exist"
-        return None
+            return (f"{kind.value} refused: {reason}" if reason else None), None
+        if kind is _ALIGN:
+            bearing = env.nearest_in_cone(self.index, s)
+            return ("ALIGN needs an object in the vision cone" if bearing is None else None), bearing
+        if kind is _GRASP:
+            held = env.graspable(self.index, s)
+            return (
+                "GRASP needs an object aligned in the vision vector and within reach" if held is None else None
+            ), held
+        if kind in EXPERT_COMMANDS:
+            return f"{kind.value} is an expert command; the production system never issues it", None
+        if kind is _UNCOUPLE and not s.halted:
+            return "UNCOUPLE only after HALT: the robot is moving", None
+        if kind is _SCAN and not s.halted:
+            return "SCAN only when halted: the robot is moving", None
+        if kind is _EXECUTE and not (command.n is not None and 1 <= command.n <= self.subroutines):
+            return f"EXECUTE {command.n}: only subroutines 1..{self.subroutines} exist", None
+        return None, None
 
     def legal(self, commands: list[RobotCommand], surroundings: Surroundings | None = None) -> list[RobotCommand]:
         """Those of ``commands`` that would be applied now."""
@@ -166,35 +198,36 @@ class Robot:
 
     def apply(self, command: RobotCommand, surroundings: Surroundings | None = None) -> Outcome:
         """Apply one command, or refuse it and change nothing."""
-        reason = self.check(command, surroundings)
+        reason, sensed = self._check(command, surroundings or _NOTHING)
         if reason is not None:
             return Outcome(command, False, reason)
-        env = surroundings or Nothing()
         s, kind = self.state, command.kind
-        if kind is Command.LEFT:
+        if kind is _LEFT:
             s = _turn(s, s.heading + self.epsilon)
-        elif kind is Command.RIGHT:
+        elif kind is _RIGHT:
             s = _turn(s, s.heading - self.epsilon)
-        elif kind is Command.TURN:
+        elif kind is _TURN:
             s = _turn(s, s.heading + 180.0)
-        elif kind is Command.ALIGN:
-            bearing = env.nearest_in_cone(self.index, s)
-            assert bearing is not None  # checked above
-            s = _turn(s, bearing)
-        elif kind is Command.MOVE:
+        elif kind is _ALIGN:
+            s = _turn(s, sensed)
+        elif kind is _MOVE:
             s = replace(s, motion="move")
-        elif kind is Command.FAST:
+        elif kind is _FAST:
             s = replace(s, motion="fast")
-        elif kind is Command.HALT:
-            s = replace(s, motion=None)
-        elif kind is Command.COUPLE:
+        elif kind is _HALT:
+            if s.motion is not None:
+                s = replace(s, motion=None)
+        elif kind is _COUPLE:
             s = replace(s, coupled=True, course=s.heading)
-        elif kind is Command.UNCOUPLE:
+        elif kind is _UNCOUPLE:
             s = replace(s, coupled=False)
-        elif kind is Command.GRASP:
-            s = replace(s, holding=env.graspable(self.index, s))
-        elif kind is Command.EXECUTE:
+        elif kind is _GRASP:
+            s = replace(s, holding=sensed)
+        elif kind is _EXECUTE:
             s = replace(s, executed=command.n)
         # SCAN sweeps the camera through 360° and leaves the heading where it was
         self.state = s
         return Outcome(command, True)
+
+
+_NOTHING = Nothing()

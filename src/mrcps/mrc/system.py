@@ -210,7 +210,12 @@ class MRCSystem(ProductionSystem):
         ]
         default_book = _default_codebook(self.layout.payload)
         self.codebooks = [spec.codebook or default_book for spec in robots]
-        self._decode = [_code_table(book) for book in self.codebooks]
+        tables: dict[int, dict[int, RobotCommand]] = {}
+        for book in self.codebooks:
+            tables.setdefault(id(book), _code_table(book))
+        self._decode = [tables[id(book)] for book in self.codebooks]
+        self._book_of = [id(book) for book in self.codebooks]
+        self._plans: dict[tuple[int, tuple[int, ...]], _Plan] = {}
         self.robots = [
             Robot(j, subroutines=spec.subroutines, epsilon=spec.epsilon, state=spec.state)
             for j, spec in enumerate(robots, 1)
@@ -303,7 +308,7 @@ class MRCSystem(ProductionSystem):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
         ext = encode_messages(external, self.width)
         self.step_index += 1
-        cands = [replace(c, group=j) for j, p in enumerate(postings) if p for c in p.candidates]
+        cands = [c._replace(group=j) for j, p in enumerate(postings) if p for c in p.candidates]
         if not self.fairness:
             cands = best_per_message(cands, self.policy)
         self._posted_fired = [list(p.fired) if p else [] for p in postings]
@@ -404,42 +409,66 @@ class MRCSystem(ProductionSystem):
 
     def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
         acted: dict[int, RobotStep] = {}
-        k = self.layout.payload
         priority_of: dict[int, int] | None = None
         for j, payloads in sorted(self._controls(state).items()):
-            table, robot = self._decode[j], self.robots[j]
-            commands: list[RobotCommand] = []
-            outcomes: list[Outcome] = []
-            for code in sorted(payloads):
-                cmd = table.get(code)
-                if cmd is None:
-                    bits = format(code, f"0{k}b")
-                    outcomes.append(
-                        Outcome(None, False, f"no command in the codebook for control payload {bits}", code=bits)
-                    )
-                else:
-                    commands.append(cmd)
-            priorities: dict[RobotCommand, int] | None = None
-            if self.conflicts == "priority" and len(commands) > 1:
+            codes = tuple(sorted(payloads))
+            key = (self._book_of[j], codes)
+            plan = self._plans.get(key)
+            if plan is None:
+                plan = self._plan(j, codes, None)
+                if plan.cacheable:
+                    if len(self._plans) > 4096:
+                        self._plans.clear()
+                    self._plans[key] = plan
+            if not plan.cacheable:  # several commands under the priority resolver: the posters' priorities decide
                 if priority_of is None:
                     priority_of = self._command_priorities(sat, cands)
-                base = (j + 1) << (k + 2) | 0b10 << k
-                priorities = {}
-                for code in sorted(payloads):
-                    cmd = table.get(code)
-                    if cmd is not None:
-                        p = priority_of.get(base | code, 0)
-                        priorities[cmd] = max(priorities.get(cmd, p), p)
-            kept, conflicts = resolve(commands, self.conflicts, priorities)
-            outcomes += [robot.apply(c, self.surroundings) for c in kept]
-            acted[j] = RobotStep(j + 1, self.specs[j].name, [], [str(c) for c in kept], outcomes, conflicts)
+                base = (j + 1) << (self.layout.payload + 2) | 0b10 << self.layout.payload
+                plan = self._plan(j, codes, {c: priority_of.get(base | c, 0) for c in codes})
+            robot = self.robots[j]
+            outcomes = [*plan.unknown, *(robot.apply(c, self.surroundings) for c in plan.kept)]
+            acted[j] = RobotStep(j + 1, self._names[j], [], list(plan.names), outcomes, list(plan.conflicts))
         return acted
+
+    def _plan(self, j: int, codes: tuple[int, ...], code_priority: dict[int, int] | None) -> _Plan:
+        """What robot ``j``'s control payloads ``codes`` ask for: commands, unknown codes, conflicts."""
+        table, k = self._decode[j], self.layout.payload
+        commands: list[RobotCommand] = []
+        unknown: list[Outcome] = []
+        priorities: dict[RobotCommand, int] = {}
+        for code in codes:
+            cmd = table.get(code)
+            if cmd is None:
+                bits = format(code, f"0{k}b")
+                unknown.append(
+                    Outcome(None, False, f"no command in the codebook for control payload {bits}", code=bits)
+                )
+                continue
+            commands.append(cmd)
+            if code_priority is not None:
+                p = code_priority.get(code, 0)
+                priorities[cmd] = max(priorities.get(cmd, p), p)
+        if self.conflicts == "priority" and code_priority is None and len(set(commands)) > 1:
+            return _Plan((), (), (), [], cacheable=False)
+        kept, conflicts = resolve(commands, self.conflicts, priorities or None)
+        return _Plan(tuple(kept), tuple(unknown), tuple(conflicts), [str(c) for c in kept])
 
     def _command_priorities(self, sat: Any, cands: list[Candidate] | None) -> dict[int, int]:
         """Each posted message's priority: its best candidate's (as selection ranks them)."""
         if cands is None:
             cands = self.candidates(self._backend.sat_indices(sat) if sat is not None else [])
         return {c.message: c.priority for c in best_per_message(cands, self.policy)}
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """One robot's interpretation of a set of control payloads (cached: the same codes mean the same)."""
+
+    kept: tuple[RobotCommand, ...]
+    unknown: tuple[Outcome, ...]
+    conflicts: tuple[Conflict, ...]
+    names: list[str]
+    cacheable: bool = True
 
 
 def _default_codebook(payload: int) -> Codebook:
