@@ -125,3 +125,26 @@ def test_bad_systems() -> None:
         MRCSystem([RobotSpec("a", CLYDE_PROG)], payload=2)
     with pytest.raises(ConfigError, match="resolver"):
         MRCSystem([RobotSpec("a", CLYDE_PROG)], conflicts="vote")
+
+
+def test_protected_messages_count_against_m_and_a_robot_has_a_bounded_share() -> None:
+    greedy = parse_program("\n".join(f"g{i}: 00000 / @global:{i:03b}" for i in range(8)))
+    modest = parse_program("m: 00000 / 01000\n")
+    specs = [RobotSpec("greedy", greedy), RobotSpec("modest", modest)]
+    layout = MRCSystem(specs, payload=3).layout
+    for share, modest_kept in [(None, True), (4, False)]:
+        mrc = MRCSystem(
+            specs, payload=3, capacity=4, fairness=True, protect=[layout.segment().pattern], protect_share=share
+        )
+        assert mrc.protect_share == (2 if share is None else 4)  # default: ceil(m / (r + 1))
+        mrc.reset([layout.encode(1, "external", "000"), layout.encode(2, "external", "000")])
+        rec = mrc.step()
+        assert len(rec.messages) == 4  # the list never holds more than m, protected messages included
+        assert (layout.encode(2, "internal", "000") in rec.messages) is modest_kept
+
+
+def test_a_primary_tag_above_r_names_no_robot() -> None:
+    prog = parse_program("00000 / 10000\n")
+    mrc = MRCSystem([RobotSpec("a", prog), RobotSpec("b", prog)], payload=3)  # 2-bit tags: 3 is no robot
+    rec = mrc.reset(["1110000"])
+    assert [r.commands for r in rec.robots] == [[], []]

@@ -153,3 +153,46 @@ def test_checkpoint_resume_gives_the_same_trace(tmp_path) -> None:  # type: igno
     second.wait_for_robots(1)
     part2 = lines(second.run(50))
     assert part1 + part2 == whole
+
+
+# Written at the scenario's payload (6 bits: the camera's 3 feature bits padded with 0), so no padding
+# changes the specificities: under ``bid`` chase (specificity 1.0) outbids align (0.6) although align
+# is the stronger production, so ranking by strength instead of bidding would show.
+BID_PROGRAM = """\
+width 8
+ignore: 00*0**** / 10001000 strength=4.5
+halt:   00011*** / 10000000 strength=9.0 priority=1
+flee:   00010*** / 10010000 strength=6.0
+align:  0011**** / 10100000 strength=5.5
+chase:  10100000 / 10011000 strength=5.0
+"""
+
+
+def policy_scenario(tmp_path, policy: str):  # type: ignore[no-untyped-def]
+    """Two robots running a 5-production program under ``policy``; the camera posts at most one message
+    per robot, so the third place on the list goes to the productions' candidates, by the policy."""
+    (tmp_path / "p.prs").write_text(BID_PROGRAM)
+    (tmp_path / "s.toml").write_text(
+        f'[scenario]\nname = "{policy}"\n[world]\ngrid = [2, 2]\nrats = 12\nmax_camera_messages = 1\n'
+        f'[system]\npolicy = "{policy}"\ncapacity = 3\n[[robot]]\nname = "bot"\nprogram = "p.prs"\ncount = 2\n'
+    )
+    return load_scenario(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize("policy", ["priority", "strength", "random", "bid"])
+def test_distributed_run_equals_in_process_under_every_policy(tmp_path, policy: str) -> None:  # type: ignore[no-untyped-def]
+    scenario = policy_scenario(tmp_path, policy)
+    bus, log = InProcessBus(), io.StringIO()
+    sup = Supervisor(scenario, InProcessTransport(bus), KEYS, seed=3, log=log, step_timeout=2.0)
+    for k in (1, 2):
+        RobotProcessor(InProcessTransport(bus), KEYS, k, log=io.StringIO()).begin()
+    sup.wait_for_robots(1)
+    distributed = lines(sup.run(150))
+    sim = Simulation(scenario, seed=3)
+    in_process = lines(sim.run(150))
+    internal_dropped = [
+        m for line in in_process for m in json.loads(line)["dropped"] if m not in json.loads(line)["external"]
+    ]
+    assert len(internal_dropped) > 20  # the policy really decides between the productions' candidates
+    assert distributed == in_process
+    assert sup.sim.metrics_json() == sim.metrics_json()

@@ -84,6 +84,34 @@ def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] == 0
 
 
+def test_bid_policy_over_zenoh_equals_in_process(tmp_path: Path) -> None:
+    """The bid policy, where the robot processors once ranked while the in-process system bid."""
+    from runtime.test_inprocess import policy_scenario
+
+    scenario = policy_scenario(tmp_path, "bid")
+    port = free_port()
+    trace = tmp_path / "sup.jsonl"
+    listen = ["--listen", f"tcp/127.0.0.1:{port}", "--system", "bid"]
+    sup = spawn(
+        "supervisor", str(scenario.path), *listen, "--steps", "120", "--step-timeout", "15000", "--seed", "3",
+        "--json", "--trace", str(trace), log=tmp_path / "sup.err",
+    )  # fmt: skip
+    robots = [
+        spawn(
+            "robot", "--id", str(k), "--connect", f"tcp/127.0.0.1:{port}", "--system", "bid", log=tmp_path / f"r{k}.err"
+        )
+        for k in (1, 2)
+    ]
+    out, _ = sup.communicate(timeout=120)
+    for r in robots:
+        assert r.wait(timeout=30) == 0
+    assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
+    sim = Simulation(scenario, seed=3)
+    expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(120)]
+    assert trace.read_text().splitlines() == expected
+    assert json.loads(out.decode().splitlines()[-1])["metrics"]["refused_frames"] == 0
+
+
 def test_killing_a_robot_processor_mid_run(tmp_path: Path) -> None:
     scenario = tmp_path / "three.toml"
     scenario.write_text(

@@ -400,10 +400,10 @@ class MRCSystem(ProductionSystem):
             ints = rows_to_ints(state) if isinstance(state, np.ndarray) else state
             values = [m for m in ints if (m >> k) & 3 == 2]
         out: dict[int, list[int]] = {}
-        low = (1 << k) - 1
+        low, n = (1 << k) - 1, len(self.specs)
         for m in values:
             robot = m >> (k + 2)
-            if robot:
+            if 0 < robot <= n:  # a primary tag above r names no robot
                 out.setdefault(robot - 1, []).append(m & low)
         return out
 
