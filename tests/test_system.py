@@ -60,9 +60,15 @@ def test_empty_list_is_only_quiet_while_feed_has_more() -> None:
     ps = parse_rules("~1 / 1\n")
     feed = Feed({3: ["0"]})
     run = ProductionSystem(ps).run([], feed)
-    # the empty lists of steps 0 and 2 are quiet steps; once the feed is over, step 4 halts
-    assert [r.messages for r in run] == [[], ["1"], [], ["0", "1"], []]
-    assert run.end is not None and (run.end.end, run.end.step) == ("halt", 4)
+    # nothing fires on an empty list (paper: the system stops processing), not even `~1 / 1`: steps
+    # 0-2 are quiet; the feed's posting at step 3 starts the system again; once it is over, step 5 halts
+    assert [r.messages for r in run] == [[], [], [], ["0"], ["1"], []]
+    assert [r.fired for r in run_records(ps, feed)] == [[], [], [], [], ["p1"], []]
+    assert run.end is not None and (run.end.end, run.end.step) == ("halt", 5)
+
+
+def run_records(ps, feed):  # type: ignore[no-untyped-def]
+    return list(ProductionSystem(ps).run([], feed))
 
 
 def test_fixed_point_and_cycle_detection() -> None:

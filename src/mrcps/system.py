@@ -7,8 +7,10 @@ cut to the capacity ``m`` by a selection policy (:mod:`mrcps.selection`).
 
 A run repeats steps until a terminal condition (:meth:`ProductionSystem.run`):
 
-* ``halt``: the list is empty and the outside world has nothing more to post
-  (productions with only negated conditions do not restart an empty list);
+* ``halt``: the list is empty and the outside world has nothing more to post. "Once an empty
+  message list appears, the system stops processing": no production fires on an empty list
+  (not even one whose conditions are all negated); while the outside world still has steps to
+  come the run keeps stepping, one quiet step after another, and its later postings start it again;
 * ``cycle`` / ``fixed_point``: a list repeats, checked only once the outside
   world has finished and only over steps whose selection drew no random
   numbers, so that the repetition really is forever;
@@ -67,6 +69,9 @@ class _IntBackend:
     def satisfied(self, state: tuple[int, ...]) -> list[int]:
         return self.matcher.satisfied_ints(state)
 
+    def nothing(self) -> list[int]:
+        return []
+
     def sat_indices(self, sat: list[int]) -> list[int]:
         return sat
 
@@ -112,6 +117,9 @@ class _ArrayBackend:
 
     def satisfied(self, state: Rows) -> np.ndarray:
         return self.matcher.satisfied_mask(state)
+
+    def nothing(self) -> np.ndarray:
+        return np.zeros(len(self.prod_action), dtype=np.bool_)
 
     def sat_indices(self, sat: np.ndarray) -> list[int]:
         return [int(i) for i in np.flatnonzero(sat)]
@@ -249,7 +257,8 @@ class ProductionSystem:
             WidthError, MessageError: for a malformed external message (the list is left as it was).
         """
         ext = self._backend.encode(external, self.width)
-        sat = self._backend.satisfied(self._state)
+        # "Once an empty message list appears, the system stops processing": nothing fires on it
+        sat = self._backend.satisfied(self._state) if len(self._state) else self._backend.nothing()
         self.step_index += 1
         return self._build(ext, sat)
 

@@ -65,7 +65,8 @@ class ReferenceMRC:
         return self._build(external, [[] for _ in self.sets])
 
     def step(self, external: list[int]) -> dict[str, object]:
-        sats = [m.satisfied_ints(self.state) for m in self.matchers]
+        # nothing fires on an empty list (paper §II: the system stops processing)
+        sats = [m.satisfied_ints(self.state) if self.state else [] for m in self.matchers]
         self.step_index += 1
         return self._build(external, sats)
 
