@@ -98,7 +98,7 @@ class RobotPosting:
     fired: tuple[str, ...]
 
 
-@dataclass
+@dataclass(slots=True)
 class RobotStep:
     """What one robot did in one step."""
 
@@ -389,45 +389,56 @@ class MRCSystem(ProductionSystem):
         cuts = np.searchsorted(idx, self.offsets[1:-1])
         return [[labels[i] for i in part.tolist()] for part in np.split(idx, cuts)]
 
-    def _controls(self, state: Any) -> dict[int, list[int]]:
-        """Control payloads on the list, by robot (0-based), from the tag bits of all messages at once."""
-        k = self.layout.payload
+    def _controls(self, state: Any) -> list[tuple[int, tuple[int, ...]]]:
+        """Control payloads on the list, by robot (0-based, ascending), read from the tag bits of all
+        messages at once. The list is sorted, so each robot's payloads come together and in order."""
+        k, n = self.layout.payload, len(self.specs)
         if isinstance(state, np.ndarray) and state.shape[1] == 1:
             v = state[:, 0]
-            sel = v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)]
-            values = [int(x) for x in sel.tolist()]
-        else:
-            ints = rows_to_ints(state) if isinstance(state, np.ndarray) else state
-            values = [m for m in ints if (m >> k) & 3 == 2]
+            v = v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)]
+            robot = (v >> np.uint64(k + 2)).astype(np.int64)
+            keep = (robot > 0) & (robot <= n)  # a primary tag above r names no robot
+            robot, code = robot[keep], (v[keep] & np.uint64((1 << k) - 1)).astype(np.int64)
+            if not len(robot):
+                return []
+            starts = np.flatnonzero(np.diff(robot, prepend=-1))
+            codes = code.tolist()
+            bounds = [*starts.tolist(), len(codes)]
+            return [
+                (r - 1, tuple(codes[a:b])) for r, a, b in zip(robot[starts].tolist(), bounds, bounds[1:], strict=False)
+            ]
+        ints = rows_to_ints(state) if isinstance(state, np.ndarray) else state
         out: dict[int, list[int]] = {}
-        low, n = (1 << k) - 1, len(self.specs)
-        for m in values:
+        low = (1 << k) - 1
+        for m in ints:
             robot = m >> (k + 2)
-            if 0 < robot <= n:  # a primary tag above r names no robot
+            if (m >> k) & 3 == 2 and 0 < robot <= n:
                 out.setdefault(robot - 1, []).append(m & low)
-        return out
+        return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
 
     def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
         acted: dict[int, RobotStep] = {}
         priority_of: dict[int, int] | None = None
-        for j, payloads in sorted(self._controls(state).items()):
-            codes = tuple(sorted(payloads))
-            key = (self._book_of[j], codes)
-            plan = self._plans.get(key)
+        plans, book_of, robots, names, env = self._plans, self._book_of, self.robots, self._names, self.surroundings
+        for j, codes in self._controls(state):
+            key = (book_of[j], codes)
+            plan = plans.get(key)
             if plan is None:
                 plan = self._plan(j, codes, None)
                 if plan.cacheable:
-                    if len(self._plans) > 4096:
-                        self._plans.clear()
-                    self._plans[key] = plan
+                    if len(plans) > 4096:
+                        plans.clear()
+                    plans[key] = plan
             if not plan.cacheable:  # several commands under the priority resolver: the posters' priorities decide
                 if priority_of is None:
                     priority_of = self._command_priorities(sat, cands)
                 base = (j + 1) << (self.layout.payload + 2) | 0b10 << self.layout.payload
                 plan = self._plan(j, codes, {c: priority_of.get(base | c, 0) for c in codes})
-            robot = self.robots[j]
-            outcomes = [*plan.unknown, *(robot.apply(c, self.surroundings) for c in plan.kept)]
-            acted[j] = RobotStep(j + 1, self._names[j], [], list(plan.names), outcomes, list(plan.conflicts))
+            apply = robots[j].apply
+            outcomes = [apply(c, env) for c in plan.kept]
+            if plan.unknown:
+                outcomes[:0] = plan.unknown
+            acted[j] = RobotStep(j + 1, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
         return acted
 
     def _plan(self, j: int, codes: tuple[int, ...], code_priority: dict[int, int] | None) -> _Plan:
