@@ -16,12 +16,18 @@ from collections.abc import Callable, Sequence
 from typing import TextIO
 
 from mrcps import __version__
-from mrcps.analysis.check import CheckReport, Contradiction, check_productions, contradictory_productions
+from mrcps.analysis.check import CheckReport, check_productions
 from mrcps.analysis.passthrough import expand_rules
 from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
 from mrcps.learning import cli as learning_cli
 from mrcps.message_list import encode_messages
-from mrcps.mrc.commands import Codebook
+from mrcps.mrc.check import (
+    CommandReader,
+    Contradiction,
+    command_reader,
+    contradictory_productions,
+    program_command_reader,
+)
 from mrcps.mrc.config import load_system
 from mrcps.mrc.system import MRCSystem
 from mrcps.mrc.tags import TagLayout
@@ -175,27 +181,17 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
-def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, Callable[[str], object | None]]]:
+def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, CommandReader]]:
     """(name, production set, action → command) for each set that ``check`` examines."""
     if args.program.endswith(".toml"):
         mrc = load_system(args.program)
         out = []
         for j, (spec, ps, book) in enumerate(zip(mrc.specs, mrc.sets, mrc.codebooks, strict=True), 1):
             seg, k = mrc.layout.segment(j, "control"), mrc.layout.payload
-            out.append((spec.name, ps, _command_of(seg.pattern[: mrc.layout.tag_bits], book, k)))
+            out.append((spec.name, ps, command_reader(seg.pattern[: mrc.layout.tag_bits], book, k)))
         return out
     ps = load_rules(args.program)
-    payload = ps.width - 2
-    if payload < (3 if args.codebook == "default" else 4):
-        return [("", ps, lambda _action: None)]
-    return [("", ps, _command_of("10", Codebook.named(args.codebook, payload), payload))]
-
-
-def _command_of(prefix: str, book: Codebook, payload: int) -> Callable[[str], object | None]:
-    def command_of(action: str) -> object | None:
-        return book.command(action[-payload:]) if action.startswith(prefix) else None
-
-    return command_of
+    return [("", ps, program_command_reader(ps.width, args.codebook))]
 
 
 def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:

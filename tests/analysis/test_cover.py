@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -75,3 +77,36 @@ def test_practical_size_covered_instance() -> None:
     assert len(conds) == 10_000
     assert covers(conds, 64).covered
     assert not covers(conds[1:], 64).covered  # without one piece of the split, a hole appears
+
+
+_WITHOUT_PYSAT = """
+import sys
+sys.modules["pysat"] = None  # as if python-sat were not installed: `import pysat...` raises ImportError
+import mrcps
+from mrcps import MrcpsError, covers
+assert "pysat" not in {name.split(".")[0] for name, mod in sys.modules.items() if mod is not None}
+try:
+    covers(["0*"], 2)
+except MrcpsError as exc:
+    print(f"refused: {exc}")
+else:
+    raise SystemExit("covers() ran without python-sat")
+"""
+
+
+def test_import_mrcps_works_without_python_sat_and_covers_names_the_package() -> None:
+    proc = subprocess.run([sys.executable, "-c", _WITHOUT_PYSAT], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("refused: covers() needs a SAT solver: the python-sat package is not installed")
+
+
+def test_check_without_python_sat_is_one_clear_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    rules = tmp_path / "two.prs"
+    rules.write_text("0* / 10\n1* / 01\n")
+    script = (
+        "import sys\nsys.modules['pysat'] = None\nfrom mrcps.cli import main\n"
+        f"raise SystemExit(main(['check', {str(rules)!r}]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2 and proc.stderr.startswith("mrcps: error: covers() needs a SAT solver")
+    assert "python-sat" in proc.stderr and "Traceback" not in proc.stderr

@@ -15,7 +15,6 @@ from mrcps.cli import main
 from mrcps.learning.adaptive import AdaptiveSimulation, rules_of
 from mrcps.learning.bidding import BidParams, bid, effective_bid, specificity
 from mrcps.learning.ga import GAParams, Rule, breed, cover, crowding_victim
-from mrcps.learning.train import with_program
 from mrcps.mrc.program import load_program, parse_program
 from mrcps.selection import Candidate, select
 from mrcps.sim.scenario import load_scenario
@@ -68,7 +67,7 @@ def test_bucket_brigade_conserves_strength(life_tax: float) -> None:
 def test_bucket_brigade_pays_suppliers() -> None:
     # a -> b chain: b is satisfied by a's message and pays a; a is satisfied by a camera message (paid to nobody)
     prog = parse_program("a: 0011* / 10100 strength=10\nb: 10100 / 10011 strength=10\n")
-    sc = with_program(load_scenario("clyde"), prog)
+    sc = load_scenario("clyde").with_program(prog)
     run = AdaptiveSimulation(sc, seed=0, ga=GAParams(period=0))
     a, b = run.rules[0]
     for _ in run.run(1000):
@@ -106,7 +105,7 @@ def test_expert_productions_survive_learning() -> None:
     text = CLYDE.read_text() + "expert_flee: 00010 / 10010 strength=50 source=expert protected\n"
     prog = parse_program(text)
     assert prog.productions[-1].source == "expert" and prog.productions[-1].protected
-    sc = with_program(load_scenario("clyde"), prog)
+    sc = load_scenario("clyde").with_program(prog)
     run = AdaptiveSimulation(sc, seed=1, ga=GAParams(period=5, max_rules=9), capacity=3)
     for _ in run.run(600):
         pass
@@ -128,7 +127,7 @@ def test_payoff_is_the_weighted_metrics_and_judges_add_to_it() -> None:
 def test_sim_program_keeps_lock_productions_and_takes_the_header(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     prog = tmp_path / "p.prs"
     prog.write_text("capacity 5\npolicy bid\nalign: 0011* / 10100 strength=3\nchase: 10100 / 10011 strength=2\n")
-    sc = with_program(load_scenario("fleet"), load_program(prog))
+    sc = load_scenario("fleet").with_program(load_program(prog))
     assert sc.system.options["capacity"] == 5 and sc.system.options["policy"] == "bid"
     labels = [r.label for r in sc.system.robots[0].program.productions]
     assert labels[:2] == ["align", "chase"] and "resume" in labels

@@ -4,7 +4,8 @@ A cover keeps the list from ever emptying. Deciding it is co-NP-complete in
 general, so it is handed to a SAT solver (python-sat): a string ``x`` escapes
 condition ``c`` when it differs from ``c`` at some fixed position, one clause
 per condition; the conditions cover the space iff the clauses are unsatisfiable,
-and a model is an uncovered string.
+and a model is an uncovered string. python-sat is imported only when a solver is needed, so
+``import mrcps`` works without it.
 
 Example:
     >>> covers(["0*", "1*"], 2).covered
@@ -19,13 +20,27 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
-from pysat.solvers import Solver
-
-from mrcps.errors import ConfigError, WidthError
+from mrcps.errors import ConfigError, MrcpsError, WidthError
 from mrcps.production import Condition
 
 __all__ = ["CoverResult", "covers"]
+
+
+def _solver_class() -> Any:
+    """python-sat's ``Solver``, imported on first use.
+
+    Raises:
+        MrcpsError: python-sat is not installed.
+    """
+    try:
+        from pysat.solvers import Solver
+    except ImportError:
+        raise MrcpsError(
+            "covers() needs a SAT solver: the python-sat package is not installed (pip install python-sat)"
+        ) from None
+    return Solver
 
 
 @dataclass(frozen=True)
@@ -55,6 +70,7 @@ def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadi
     Raises:
         WidthError: a pattern of another width.
         ConfigError: a negated condition (a cover is made of patterns).
+        MrcpsError: python-sat is not installed (and the answer needs a solver).
     """
     clauses: set[tuple[int, ...]] = set()
     for c in conditions:
@@ -67,7 +83,7 @@ def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadi
         if not clause:
             return CoverResult(True)
         clauses.add(clause)
-    with Solver(name=solver, bootstrap_with=[list(c) for c in clauses]) as s:
+    with _solver_class()(name=solver, bootstrap_with=[list(c) for c in clauses]) as s:
         if not s.solve():
             return CoverResult(True)
         model = {abs(lit): lit > 0 for lit in s.get_model() or ()}

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-from pathlib import Path
 from typing import Any, TextIO
 
+from mrcps.cli_support import curve_png, progress_bar, write_output
 from mrcps.errors import ConfigError
-from mrcps.sim.cli import add_advice_options, apply_advice, progress_bar
+from mrcps.sim.cli import add_advice_options, apply_advice
 from mrcps.sim.scenario import BUILTIN, load_scenario
 
 __all__ = ["add_parsers", "run_explain", "run_learn"]
@@ -59,27 +59,6 @@ def add_parsers(sub: Any) -> None:
     e.add_argument("--json", action="store_true")
 
 
-def _curve_png(curve: list[float], path: str) -> None:
-    try:
-        from PIL import Image, ImageDraw
-    except ImportError:
-        raise ConfigError("--curve needs Pillow: pip install 'mrcps[render]'") from None
-    w, h, pad = 480, 240, 30
-    img = Image.new("RGB", (w, h), "white")
-    d = ImageDraw.Draw(img)
-    lo, hi = min([*curve, 0.0]), max([*curve, 1.0])
-    span = (hi - lo) or 1.0
-    pts = [
-        (pad + i * (w - 2 * pad) / max(1, len(curve) - 1), h - pad - (v - lo) / span * (h - 2 * pad))
-        for i, v in enumerate(curve)
-    ]
-    d.rectangle([pad, pad, w - pad, h - pad], outline=(0, 0, 0))
-    if len(pts) > 1:
-        d.line(pts, fill=(200, 40, 40), width=2)
-    d.text((pad, 8), f"payoff per episode ({len(curve)} episodes): {lo:.1f} .. {hi:.1f}", fill=(0, 0, 0))
-    img.save(path)
-
-
 def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps learn``."""
     from mrcps.learning.adaptive import rules_of
@@ -114,9 +93,9 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
     text = format_program(result.rules[0], payload, capacity=result.capacity)
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        write_output(args.out, text, "--out")
     if args.curve:
-        _curve_png(result.curve, args.curve)
+        curve_png(result.curve, args.curve)
     if args.json:
         out.write(
             json.dumps(
@@ -147,12 +126,11 @@ def run_explain(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps explain``: credit assignment on, GA off, one run; rank by payoff received."""
     from mrcps.learning.adaptive import AdaptiveSimulation
     from mrcps.learning.ga import GAParams
-    from mrcps.learning.train import with_program
     from mrcps.mrc.program import load_program
 
     scenario = load_scenario(args.scenario)
     if args.program:
-        scenario = with_program(scenario, load_program(args.program))
+        scenario = scenario.with_program(load_program(args.program))
     run = AdaptiveSimulation(scenario, seed=args.seed, ga=GAParams(period=0))
     for _ in run.run(args.steps):
         pass

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,12 +18,12 @@ import numpy as np
 from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules
 from mrcps.learning.bidding import BidParams
 from mrcps.learning.ga import GAParams, Rule
-from mrcps.mrc.program import RobotProgram, load_program
+from mrcps.mrc.program import RobotProgram
 from mrcps.rulefile import format_production
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
-__all__ = ["TrainResult", "evaluate", "format_program", "train", "train_once", "with_program"]
+__all__ = ["TrainResult", "evaluate", "format_program", "train", "train_once"]
 
 
 @dataclass
@@ -38,26 +38,6 @@ class TrainResult:
     curve: list[float]
     capacity: int | None
     validation: list[tuple[int, float]]
-
-
-def with_program(scenario: Scenario, program: RobotProgram) -> Scenario:
-    """The scenario with ``program`` in place of each program-driven robot's (first) program; the
-    other programs it combines (the fleet's lock productions) stay; the program's ``policy`` and
-    ``capacity`` headers become the system's."""
-    robots = []
-    for spec in scenario.system.robots:
-        if spec.controller != "program":
-            robots.append(spec)
-            continue
-        rest = [load_program(p) for p in spec.program.path.split("+")[1:]]
-        robots.append(replace(spec, program=program.combine(*rest) if rest else program))
-    options = dict(scenario.system.options)
-    if program.policy:
-        options["policy"] = program.policy
-    if program.capacity:
-        options["capacity"] = program.capacity
-    system = replace(scenario.system, robots=robots, options=options)
-    return replace(scenario, system=system)
 
 
 def train(
@@ -173,7 +153,7 @@ def format_program(rules: Sequence[Rule], payload: int, *, capacity: int | None,
 
 def evaluate(scenario: Scenario, program: RobotProgram, seeds: Sequence[int], steps: int = 1000) -> list[float]:
     """Payoff of ``program`` on each seed with learning frozen (as ``mrcps sim --program``)."""
-    sc = with_program(scenario, program)
+    sc = scenario.with_program(program)
     out = []
     for s in seeds:
         sim = Simulation(sc, seed=s)

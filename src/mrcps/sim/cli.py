@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
+from mrcps.cli_support import open_output, progress_bar
 from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
 from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
@@ -133,40 +132,14 @@ def apply_advice(scenario: Scenario, args: argparse.Namespace) -> tuple[Scenario
     return scenario, judges
 
 
-def _open_out(path: str, option: str) -> TextIO:
-    try:
-        return Path(path).open("w", encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{option}: cannot write {path}: {exc.strerror}") from None
-
-
-@contextmanager
-def progress_bar(total: int, unit: str = "step") -> Iterator[Any]:
-    """A progress bar on stderr, only when stderr is a terminal (and tqdm is installed); else ``None``."""
-    bar = None
-    if sys.stderr.isatty():
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total, file=sys.stderr, unit=unit, leave=False)
-        except ImportError:
-            bar = None
-    try:
-        yield bar
-    finally:
-        if bar is not None:
-            bar.close()
-
-
 def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps sim``; return the exit status."""
     scenario = load_scenario(args.scenario)
     if args.program:
-        from mrcps.learning.train import with_program
         from mrcps.mrc.program import load_program
 
         try:
-            scenario = with_program(scenario, load_program(args.program))
+            scenario = scenario.with_program(load_program(args.program))
         except ConfigError as exc:
             raise ConfigError(f"--program: {exc}") from None
     scenario, judges = apply_advice(scenario, args)
@@ -184,7 +157,7 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
         sim.observers.append(animator)
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
-        trace = stack.enter_context(_open_out(args.trace, "--trace")) if args.trace else None
+        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
         bar = stack.enter_context(progress_bar(steps))
         for record in sim.run(steps):
             t = record.step

@@ -22,12 +22,13 @@ Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
 from mrcps.mrc.config import SystemConfig, parse_system_tables, read_toml
+from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.resources import example_path
 from mrcps.sim.payoff import PayoffFunction
 from mrcps.sim.world import WorldConfig
@@ -48,6 +49,30 @@ class Scenario:
     world: WorldConfig
     system: SystemConfig
     payoff: PayoffFunction = field(default_factory=PayoffFunction)
+
+    def with_program(self, program: RobotProgram) -> Scenario:
+        """The scenario with ``program`` in place of each program-driven robot's (first) program.
+
+        The other programs a robot's program combines (the fleet's lock productions) stay; the
+        program's ``policy`` and ``capacity`` headers become the system's. This is what
+        ``mrcps sim --program``, ``mrcps explain --program`` and a learned set's evaluation run.
+
+        Raises:
+            ConfigError: the program's payload differs from a combined program's, or a label clashes.
+        """
+        robots = []
+        for spec in self.system.robots:
+            if spec.controller != "program":
+                robots.append(spec)
+                continue
+            rest = [load_program(p) for p in spec.program.path.split("+")[1:]]
+            robots.append(replace(spec, program=program.combine(*rest) if rest else program))
+        options = dict(self.system.options)
+        if program.policy:
+            options["policy"] = program.policy
+        if program.capacity:
+            options["capacity"] = program.capacity
+        return replace(self, system=replace(self.system, robots=robots, options=options))
 
 
 def _world(table: Any, path: Path) -> WorldConfig:

@@ -11,6 +11,7 @@ import argparse
 import json
 from typing import Any, TextIO
 
+from mrcps.cli_support import curve_png, progress_bar
 from mrcps.errors import ConfigError
 
 __all__ = ["add_parser", "run"]
@@ -38,8 +39,6 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
     if args.population is not None and args.population < 1:
         raise ConfigError("--population must be >= 1")
     env = make_env(args.env)
-    from mrcps.sim.cli import progress_bar
-
     with progress_bar(args.problems, "problem") as bar:
         result = run_xcs(
             env,
@@ -50,9 +49,7 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             progress=(lambda i: bar.update(1)) if bar is not None else None,
         )
     if args.curve:
-        from mrcps.learning.cli import _curve_png
-
-        _curve_png([v for _, v in result.performance], args.curve)
+        curve_png([v for _, v in result.performance], args.curve, title=result.measure, unit="records")
     perf = [[i, round(v, 6)] for i, v in result.performance]
     if args.json:
         out.write(

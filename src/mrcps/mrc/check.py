@@ -1,0 +1,116 @@
+"""Contradictory robot control commands, found statically (``mrcps check``; paper §III, Table 1).
+
+Two productions of one robot contradict each other when their actions are control messages
+whose commands conflict (:func:`mrcps.mrc.conflicts.conflicting`, e.g. HALT and FAST) and both
+can fire in the same step: each can fire at all (:func:`mrcps.analysis.check.blocking_condition`)
+and neither is switched off by a message the other needs (a positive condition of one inside a
+negated condition of the other).
+
+Example:
+    >>> from mrcps.rulefile import parse_rules
+    >>> ps = parse_rules("external 00***\\nstop: 00011 / 10000\\nflee: 00*11 / 10011\\n")
+    >>> [c.to_json() for c in contradictory_productions(ps, program_command_reader(ps.width, "default"))]
+    [{'first': 'stop', 'second': 'flee', 'first_command': 'HALT', 'second_command': 'FAST'}]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from itertools import combinations
+
+from mrcps.analysis.check import blocking_condition, possible_messages
+from mrcps.mrc.commands import Codebook, RobotCommand
+from mrcps.mrc.conflicts import conflicting
+from mrcps.mrc.tags import SECONDARY
+from mrcps.production import Condition, Production, ProductionSet
+
+__all__ = ["CommandReader", "Contradiction", "command_reader", "contradictory_productions", "program_command_reader"]
+
+#: maps an action to the robot control command it issues, or ``None`` (not a control message)
+CommandReader = Callable[[str], RobotCommand | None]
+
+
+@dataclass(frozen=True)
+class Contradiction:
+    """Two productions whose actions are contradictory commands and that can fire together."""
+
+    first: str
+    second: str
+    first_command: str
+    second_command: str
+
+    def to_json(self) -> dict[str, str]:
+        """``{"first", "second", "first_command", "second_command"}``."""
+        return {
+            "first": self.first,
+            "second": self.second,
+            "first_command": self.first_command,
+            "second_command": self.second_command,
+        }
+
+
+def command_reader(control_prefix: str, book: Codebook, payload: int) -> CommandReader:
+    """The command of an action in the control segment ``control_prefix`` (tags), read with ``book``.
+
+    Args:
+        control_prefix: the tag bits of the robot's control segment (primary and secondary tag).
+        book: the robot's codebook.
+        payload: the system's payload width; the command code is the action's last ``payload`` bits.
+    """
+
+    def read(action: str) -> RobotCommand | None:
+        return book.command(action[-payload:]) if action.startswith(control_prefix) else None
+
+    return read
+
+
+def program_command_reader(width: int, codebook: str = "default") -> CommandReader:
+    """The command reader of a robot-relative program of ``width`` bits (2 segment bits, then the payload).
+
+    A program too narrow for the named codebook (``default`` needs 3 payload bits, ``full`` 4) has
+    no commands: the reader answers ``None``.
+    """
+    payload = width - 2
+    if payload < (3 if codebook == "default" else 4):
+        return lambda _action: None
+    return command_reader(SECONDARY["control"], Codebook.named(codebook, payload), payload)
+
+
+def _within(inner: Condition, outer: Condition) -> bool:
+    """Every message matching ``inner`` matches ``outer``."""
+    return (outer.mask & ~inner.mask) == 0 and (inner.value & outer.mask) == outer.value
+
+
+def _exclusive(a: Production, b: Production) -> bool:
+    """When ``a`` fires some message matches each positive condition, which may switch ``b`` off."""
+    for x, y in ((a, b), (b, a)):
+        for c in x.conditions:
+            if not c.negated and any(d.negated and _within(c, d) for d in y.conditions):
+                return True
+    return False
+
+
+def contradictory_productions(
+    ps: ProductionSet, command_of: CommandReader, externals: Iterable[str] | None = None
+) -> list[Contradiction]:
+    """Pairs of productions that can post contradictory commands in the same step.
+
+    Args:
+        ps: the production set (one robot's).
+        command_of: maps an action to its :class:`~mrcps.mrc.commands.RobotCommand`, or ``None``
+            when it is not a control message (or has no command); see :func:`command_reader`.
+        externals: possible external patterns, as for :func:`~mrcps.analysis.check.check_productions`.
+    """
+    ext = tuple(externals) if externals is not None else ps.externals
+    possible = possible_messages(ps, ext)
+    commanded: list[tuple[Production, RobotCommand]] = []
+    for p in ps:
+        command = command_of(p.action)
+        if command is not None and blocking_condition(p, possible) is None:
+            commanded.append((p, command))
+    out = []
+    for (a, ca), (b, cb) in combinations(commanded, 2):
+        if conflicting(ca, cb) and not _exclusive(a, b):
+            out.append(Contradiction(a.label, b.label, str(ca), str(cb)))
+    return out
