@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +38,9 @@ from mrcps.production import Condition, Production, ProductionSet
 __all__ = [
     "PASSTHROUGH_REASON",
     "RawProduction",
+    "Token",
+    "TokenError",
+    "TokenHook",
     "format_rules",
     "load_rules",
     "parse_raw",
@@ -58,8 +62,37 @@ _TERNARY = re.compile(r"[01*_]+")
 _ATTR = re.compile(r"([A-Za-z_]+)(?:=(\S*))?")
 _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SPACE = re.compile(r"\s*")
-#: an absolute reference in a robot-relative program (see mrcps.mrc.program)
-_REF = re.compile(r"@(?:global|(?:\d+|\*|self)(?:\.posted|>(?:\d+|\*|self))):([01*_]+)")
+
+
+class TokenError(Exception):
+    """Raised by a :data:`TokenHook`: ``reason``, at ``pos`` (0-based) of the line; the parser
+    turns it into a :class:`RuleSyntaxError` naming path, line and column."""
+
+    def __init__(self, reason: str, pos: int) -> None:
+        super().__init__(reason)
+        self.reason, self.pos = reason, pos
+
+
+@dataclass(frozen=True)
+class Token:
+    """A condition or action read by a :data:`TokenHook`.
+
+    Attributes:
+        text: the token as :class:`RawProduction` keeps it.
+        end: where it ends in the line.
+        width: the message width it implies when it is the first token to tell (else ``None``).
+    """
+
+    text: str
+    end: int
+    width: int | None = None
+
+
+#: ``hook(line, pos, one_message, width) -> Token | None`` reads a condition or action of an
+#: extended grammar at ``pos`` (``one_message``: an action, no ``*``; ``width``: the width known so
+#: far, or ``None``). It returns ``None`` when the text there is an ordinary ternary string, and
+#: raises :class:`TokenError` when it is a malformed token of its own.
+TokenHook = Callable[[str, int, bool, int | None], Token | None]
 
 
 @dataclass(frozen=True)
@@ -130,34 +163,23 @@ class _Line:
         return bits, start
 
 
-def _token(cur: _Line, parsed: _Parsed, what: str, refs: bool, passthrough: bool = True) -> tuple[str, int]:
-    """A condition or action: a ternary string, or with ``refs`` an ``@…:bits`` reference.
+def _token(cur: _Line, parsed: _Parsed, what: str, hook: TokenHook | None, passthrough: bool = True) -> tuple[str, int]:
+    """A condition or action: a ternary string, or a token of the ``hook``'s extended grammar.
 
     ``passthrough=False`` refuses ``*`` (an action).
     """
-    if refs and cur.peek() == "@":
+    if hook is not None:
+        cur.skip_space()
         start = cur.pos
-        m = _REF.match(cur.text, cur.pos)
-        if not m:
-            raise cur.error(
-                f"expected a reference @global:BITS, @J.posted:BITS or @J>K:BITS as {what} "
-                "(J, K a robot index, * or self)"
-            )
-        cur.pos = m.end()
-        bits = m.group(1).replace("_", "")
-        head = m.group()[: m.start(1) - m.start()]
-        if not passthrough and "*" in m.group():
-            raise cur.error("an action must be one message: no '*' in a reference's robot or bits", start)
-        if ">" not in head:  # addressed content is measured against the system at compile time
-            if parsed.width is None:
-                parsed.width = len(bits) + 2
-            elif len(bits) != parsed.width - 2:
-                raise cur.error(
-                    f"reference payload {bits!r} has {len(bits)} bits, expected {parsed.width - 2} "
-                    f"(the program's width {parsed.width} less its 2 segment bits)",
-                    m.start(1),
-                )
-        return head + bits, start
+        try:
+            token = hook(cur.text, start, not passthrough, parsed.width)
+        except TokenError as exc:
+            raise cur.error(exc.reason, exc.pos) from None
+        if token is not None:
+            cur.pos = token.end
+            if token.width is not None and parsed.width is None:
+                parsed.width = token.width
+            return token.text, start
     bits, start = cur.ternary(what)
     if not passthrough and "*" in bits:
         raise cur.error(PASSTHROUGH_REASON, cur.text.index("*", start))
@@ -165,7 +187,9 @@ def _token(cur: _Line, parsed: _Parsed, what: str, refs: bool, passthrough: bool
     return bits, start
 
 
-def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs: bool = False) -> RawProduction:
+def _parse_production(
+    cur: _Line, parsed: _Parsed, allow_passthrough: bool, hook: TokenHook | None = None
+) -> RawProduction:
     label = ""
     m = cur.match(_LABEL)
     if m:
@@ -175,7 +199,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs
         negated = cur.peek() == "~"
         if negated:
             cur.pos += 1
-        bits, _ = _token(cur, parsed, "a condition", refs)
+        bits, _ = _token(cur, parsed, "a condition", hook)
         conditions.append(("~" if negated else "") + bits)
         sep = cur.peek()
         if sep == ",":
@@ -185,7 +209,7 @@ def _parse_production(cur: _Line, parsed: _Parsed, allow_passthrough: bool, refs
             cur.pos += 1
             break
         raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
-    action, _ = _token(cur, parsed, "an action", refs, passthrough=allow_passthrough)
+    action, _ = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
     priority, strength, source, protected = 0, 1.0, "", False
     seen: set[str] = set()
     while cur.peek():
@@ -264,12 +288,16 @@ def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_production
 
 
 def parse_raw(
-    text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False, refs: bool = False
+    text: str, *, path: str | Path = "<string>", allow_passthrough: bool = False, token: TokenHook | None = None
 ) -> tuple[list[RawProduction], _Parsed]:
     """Parse rule text into raw productions and header values, without building a set.
 
-    With ``refs``, conditions and actions may also be absolute references (``@global:bits``,
-    ``@J.posted:bits``, ``@J>K:bits``), as robot-relative programs allow.
+    Args:
+        text: the rule text.
+        path: named in errors.
+        allow_passthrough: let actions hold ``*`` (for :func:`mrcps.expand_passthrough`).
+        token: a hook for an extended grammar of conditions and actions, tried before the
+            ternary strings (see :data:`TokenHook`); what it returns is kept as written.
 
     Raises:
         RuleSyntaxError: on the first malformed line.
@@ -286,7 +314,7 @@ def parse_raw(
             _parse_header(cur, parsed, m, bool(raws))
             continue
         cur.pos = 0
-        raws.append(_parse_production(cur, parsed, allow_passthrough, refs))
+        raws.append(_parse_production(cur, parsed, allow_passthrough, token))
     return raws, parsed
 
 

@@ -101,6 +101,32 @@ def test_covering_matches_the_uncovered_message() -> None:
         assert r.action in ("10000", "10011") and r.strength == 5.0
 
 
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_the_ga_never_breeds_an_action_in_the_external_segment(seed: int, p_mut: float, p_uniform: float) -> None:
+    rng = np.random.default_rng(seed)
+    # parents in internal (01) and control (10): a one-point or uniform cross can put 0 and 0 together
+    rules = [
+        Rule(["00*1*"], "01000", "a", 10.0),
+        Rule(["10000"], "10001", "b", 10.0),
+        Rule(["0011*"], "10100", "c", 10.0),
+        Rule(["01***"], "01110", "d", 10.0),
+    ]
+    params = GAParams(p_crossover=1.0, p_uniform=p_uniform, p_mutation=p_mut)
+    for serial in range(20):
+        for child in breed(rules, params, rng, serial):
+            assert not child.action.startswith("00"), child
+            assert child.action[:2] in {"01", "10", "11"}
+
+
+def test_random_rules_and_covering_act_only_in_the_control_segment() -> None:
+    from mrcps.learning.adaptive import random_rules
+
+    rng = np.random.default_rng(5)
+    actions = ["10000", "10001", "10011"]
+    assert all(r.action in actions for r in random_rules(200, 3, actions, rng))
+    assert all(cover("00110", actions, 1.0, GAParams(), rng, n).action in actions for n in range(50))
+
+
 def test_expert_productions_survive_learning() -> None:
     text = CLYDE.read_text() + "expert_flee: 00010 / 10010 strength=50 source=expert protected\n"
     prog = parse_program(text)

@@ -101,6 +101,7 @@ def test_second_process_claiming_a_live_id_is_refused() -> None:
         (lambda f: f.update(candidates=[["0101", 0, 1.0, 0]]), "is not a 14-bit message"),
         (lambda f: f.update(candidates=[["01x10000000000", 0, 1.0, 0]]), "is not a 14-bit message"),
         (lambda f: f.update(candidates=[["01000000000000", 0, 1.0, 0]]), "only its own segments"),
+        (lambda f: f.update(candidates=[["00100000000000", 0, 1.0, 0]]), "in its external segment"),
         (lambda f: f.update(extra=1), "exactly step, robot, nonce"),
         (lambda f: f.update(robot=3), "claims to come from robot 3"),
     ],
@@ -128,6 +129,7 @@ def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: st
     records = list(sup.run(3))
     assert reason in log.getvalue()
     assert "01000000000000" not in records[1].messages  # robot 2's segment got nothing forged
+    assert "00100000000000" not in records[1].messages  # nor robot 1's camera segment
     assert sup.refused_frames >= 1
 
 

@@ -6,6 +6,10 @@ inherit the parents' mean strength and replace weak productions by De Jong crowd
 ``crowding_factor`` draws of ``crowding_subpop`` productions nominates its weakest; the one
 most like the child is replaced). Protected productions (expert ones) are never replaced.
 Covering creates a production for an external message no production matches.
+
+No offspring acts in its robot's external segment (secondary tag ``00``), which only the camera's
+image processor writes (paper §3.2): a child whose crossed-over or mutated action would start
+with ``00`` keeps its parent's segment bits (and the rest of its action).
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS
 
 __all__ = ["GAParams", "Rule", "breed", "cover", "crowding_victim"]
 
@@ -115,6 +121,8 @@ def breed(rules: Sequence[Rule], params: GAParams, rng: np.random.Generator, ser
             conds.append(("~" if c.startswith("~") else "") + text)
             pos += w
         action = _mutate(g[pos : pos + width], "01", params.p_mutation, rng)
+        if action[:SECONDARY_BITS] == SECONDARY["external"]:  # only the camera posts there
+            action = parent.action[:SECONDARY_BITS] + action[SECONDARY_BITS:]
         children.append(Rule(conds, action, f"ga{serial}_{n}", (a.strength + b.strength) / 2))
     return children
 

@@ -39,8 +39,10 @@ from dataclasses import dataclass
 from mrcps.bits import from_bits, mask_value
 from mrcps.errors import ConfigError, MessageError, WidthError
 
-__all__ = ["KINDS", "SECONDARY", "Decoded", "Segment", "TagLayout"]
+__all__ = ["KINDS", "SECONDARY", "SECONDARY_BITS", "Decoded", "Segment", "TagLayout"]
 
+#: Bits of the secondary tag (the paper's "2 bits are required by the secondary tag").
+SECONDARY_BITS = 2
 #: Secondary tags by segment kind.
 SECONDARY = {"external": "00", "internal": "01", "control": "10", "posted-global": "11"}
 #: Every segment kind; ``global`` has no robot.

@@ -103,7 +103,8 @@ def parse_post(
     """Validate robot ``key_robot``'s post for ``expected_step`` and return it.
 
     Every candidate must be a message of the system's width over {0,1} inside the robot's own
-    segments or the global segment (tag ownership).
+    segments or the global segment (tag ownership), and not in the robot's external segment,
+    which only its camera's image processor writes (paper §3.2).
 
     Raises:
         FrameError: naming what is wrong.
@@ -126,6 +127,7 @@ def parse_post(
         raise FrameError("candidates must be a list")
     out = []
     own = (layout.segment(robot), layout.segment())
+    external = layout.segment(robot, "external")
     for c in cands:
         if not (isinstance(c, list) and len(c) == 4):
             raise FrameError("a candidate is [bits, priority, strength, order]")
@@ -134,6 +136,11 @@ def parse_post(
             raise FrameError(f"candidate {bits!r} is not a {layout.width}-bit message")
         if not any(s.contains(bits) for s in own):
             raise FrameError(f"robot {robot} may not post {bits}: only its own segments and the global one")
+        if external.contains(bits):
+            raise FrameError(
+                f"robot {robot} may not post {bits} in its external segment: "
+                "only the camera's image processor writes there (paper §3.2)"
+            )
         if isinstance(strength, bool) or not isinstance(strength, int | float) or not math.isfinite(strength):
             raise FrameError(f"strength of {bits} must be a finite number")
         out.append(Candidate(int(bits, 2), _int(priority, "priority"), float(strength), _int(order, "order")))
