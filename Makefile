@@ -38,4 +38,4 @@ bench: $(VENV)/.installed-test
 	$(BIN)/mrcps bench
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .import_linter_cache

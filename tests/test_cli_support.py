@@ -55,4 +55,4 @@ def test_layer_contracts_hold() -> None:
         pytest.skip("import-linter is not installed (test extra)")
     proc = subprocess.run([lint], capture_output=True, text=True, cwd=ROOT, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "Contracts: 2 kept, 0 broken." in proc.stdout
+    assert "Contracts: 4 kept, 0 broken." in proc.stdout
