@@ -7,6 +7,7 @@ from conftest import CLYDE, systems
 from hypothesis import given
 
 from mrcps import RuleSyntaxError, format_rules, load_rules, parse_rules
+from mrcps.rulefile import Token, TokenError, parse_raw
 
 
 def test_clyde_example_is_the_papers_seven_productions() -> None:
@@ -105,3 +106,26 @@ def test_parse_of_print_is_identity(case) -> None:  # type: ignore[no-untyped-de
 def test_print_is_canonical() -> None:
     ps = parse_rules("capacity 3\nx: 0_1, ~1* / 11 priority=-2 strength=0.5\n")
     assert format_rules(ps) == "width 2\ncapacity 3\nx: 01, ~1* / 11 priority=-2 strength=0.5\n"
+
+
+def _names(line: str, pos: int, one_message: bool, width: int | None) -> Token | None:
+    """A toy extension grammar: ``$NAME`` stands for a 3-bit message (not in actions)."""
+    if not line.startswith("$", pos):
+        return None
+    end = pos + 1
+    while end < len(line) and line[end].isalpha():
+        end += 1
+    if one_message:
+        raise TokenError("no $names in actions", pos)
+    return Token(line[pos:end], end, 3)
+
+
+def test_the_core_parser_takes_a_token_hook_and_knows_no_grammar_of_its_own() -> None:
+    raws, parsed = parse_raw("$seen, ~0*1 / 100\n", token=_names)
+    assert raws[0].conditions == ("$seen", "~0*1") and raws[0].action == "100" and parsed.width == 3
+    with pytest.raises(RuleSyntaxError, match="no \\$names in actions") as info:
+        parse_raw("001 / $seen\n", path="x.prs", token=_names)
+    assert (info.value.line, info.value.column) == (1, 7)
+    # without a hook, the robot programs' references are not rule-file syntax
+    with pytest.raises(RuleSyntaxError, match="expected a condition over"):
+        parse_raw("@global:011 / 10000\n")

@@ -32,7 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrcps.errors import RuleSyntaxError
+from mrcps.errors import MrcpsError, RuleSyntaxError
 from mrcps.production import Condition, Production, ProductionSet
 
 __all__ = [
@@ -64,7 +64,7 @@ _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SPACE = re.compile(r"\s*")
 
 
-class TokenError(Exception):
+class TokenError(MrcpsError, ValueError):
     """Raised by a :data:`TokenHook`: ``reason``, at ``pos`` (0-based) of the line; the parser
     turns it into a :class:`RuleSyntaxError` naming path, line and column."""
 

@@ -82,7 +82,9 @@ def read_token(line: str, pos: int, one_message: bool, width: int | None) -> Tok
     m = _REF.match(line, pos)
     if not m:
         raise TokenError(
-            "expected a reference @global:BITS, @J.posted:BITS or @J>K:BITS (J, K a robot index, * or self)", pos
+            "expected a reference @global:BITS, @J.posted:BITS or @J>K:BITS as "
+            f"{'an action' if one_message else 'a condition'} (J, K a robot index, * or self)",
+            pos,
         )
     bits = m.group(1).replace("_", "")
     head = m.group()[: m.start(1) - m.start()]
