@@ -56,3 +56,17 @@ def test_layer_contracts_hold() -> None:
     proc = subprocess.run([lint], capture_output=True, text=True, cwd=ROOT, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Contracts: 4 kept, 0 broken." in proc.stdout
+
+
+def test_every_cli_reports_an_unwritable_output_file_the_same_way(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from mrcps.cli import main
+
+    missing = tmp_path / "no-such-dir"
+    for argv, option in (
+        (["sim", "clyde", "--steps", "3", "--trace", str(missing / "t.jsonl")], "--trace"),
+        (["learn", "clyde", "--episodes", "1", "--episode-steps", "5", "--restarts", "1"], "--out"),
+    ):
+        extra = ["--out", str(missing / "learned.prs")] if option == "--out" else []
+        assert main(argv + extra) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"mrcps: error: {option}: cannot write {missing}"), err

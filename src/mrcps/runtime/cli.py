@@ -10,6 +10,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
+from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
 from mrcps.runtime.protocol import Keys
 from mrcps.sim.scenario import BUILTIN, load_scenario
@@ -116,7 +117,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             flush=True,
         )
         sup.wait_for_robots(args.join_timeout)
-        trace = stack.enter_context(Path(args.trace).open("w", encoding="utf-8")) if args.trace else None
+        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
         for record in sup.run(steps):
             if trace is not None:
                 line = sup.sim.trace_line(record)
