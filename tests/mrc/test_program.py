@@ -138,11 +138,11 @@ def test_compiled_program_never_matches_another_robots_messages(r: int, k: int, 
         for c in p.conditions:
             assert not c.matches(foreign)
         assert layout.decode(p.action).robot == j
-    # and the same message in robot j's own segment is seen exactly as the relative program sees it
+    # and the same message in robot j's own segment is seen exactly as the relative program sees it,
+    # when its extra payload bits are the 0 padding (the narrow program's dummy features), else never
     rel = load_program(CLYDE).relative_set()
     assert rel is not None
     rel_msg = {"external": "00", "internal": "01", "control": "10", "posted-global": "11"}[kind] + payload[:3]
+    padding = payload[3:] == "0" * (k - 3)
     for p_abs, p_rel in zip(ps, rel, strict=True):
-        tail_zero = payload[3:] == "0" * (k - 3) or all(ch == "*" for ch in p_abs.conditions[0].pattern[-(k - 3) :])
-        if tail_zero:
-            assert p_abs.conditions[0].matches(own) == p_rel.conditions[0].matches(rel_msg)
+        assert p_abs.conditions[0].matches(own) == (padding and p_rel.conditions[0].matches(rel_msg))

@@ -1,1 +1,2 @@
-"""Multi-robot control (paper §III): tags, robot programs, commands, robots, the MRC system."""
+"""Multi-robot control (paper §III): tags, robot programs, commands, robots, the contradictory-command
+check, the MRC system."""
