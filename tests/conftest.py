@@ -73,7 +73,9 @@ def reference_step(
     def matches(pattern: str, m: str) -> bool:
         return all(p in ("*", b) for p, b in zip(pattern, m, strict=True))
 
+    # "Once an empty message list appears, the system stops processing": nothing fires on it
     fired = [p for p in ps if all(any(matches(c.pattern, m) for m in messages) != c.negated for c in p.conditions)]
+    fired = fired if messages else []
     ext = list(dict.fromkeys(external))
     internal: dict[str, Production] = {}
     for p in fired:

@@ -84,3 +84,66 @@ def test_best_producer_ranks_priority_then_strength_then_file_order() -> None:
     # under bid the highest effective bid wins, whatever the priority
     got = candidates(Producers.of(ps), [0, 1, 2], "bid")
     assert [c.order for c in got] == [0]
+
+
+def old_select_fair(external, groups, capacity, policy, rng, *, external_first=True, start=0):  # type: ignore[no-untyped-def]
+    """The round-robin as first written: every group ranked on its own, one turn per group in a loop."""
+    from mrcps.selection import _choose_external, _ranking
+
+    total = len(external) + len({c.message for g in groups for c in g})
+    if capacity is None or total <= capacity:
+        return [*external, *dict.fromkeys(c.message for g in groups for c in g)], False
+    queues, drew = [], False
+    if external_first:
+        ext_idx, drew = _choose_external(external, capacity, policy, rng)
+        kept = [external[i] for i in ext_idx]
+    else:
+        kept = []
+        queues.append(list(external))
+    for g in groups:
+        order, drew_g = _ranking(g, policy, rng)
+        drew = drew or drew_g
+        queues.append([g[i].message for i in order])
+    kept_set, n = set(kept), len(queues)
+    pos, turn = [0] * n, (start % n) if n else 0
+    while len(kept) < capacity and any(pos[i] < len(queues[i]) for i in range(n)):
+        q = turn % n
+        while pos[q] < len(queues[q]) and queues[q][pos[q]] in kept_set:
+            pos[q] += 1
+        if pos[q] < len(queues[q]):
+            kept.append(queues[q][pos[q]])
+            kept_set.add(queues[q][pos[q]])
+            pos[q] += 1
+        turn += 1
+    return kept, drew
+
+
+@st.composite
+def fair_cases(draw: st.DrawFn):  # type: ignore[no-untyped-def]
+    messages = st.integers(0, 15)
+    groups = []
+    for g in range(draw(st.integers(0, 5))):
+        mine = draw(st.lists(messages, unique=True, max_size=6))
+        groups.append(
+            [
+                Candidate(m, draw(st.integers(0, 2)), draw(st.sampled_from([0.0, 0.5, 1.0, 2.0])), g << 32 | i, g)
+                for i, m in enumerate(mine)
+            ]
+        )
+    taken = {c.message for grp in groups for c in grp}
+    external = draw(st.lists(st.integers(16, 24), unique=True, max_size=4))
+    return external, groups, draw(st.integers(1, 12)), draw(st.integers(0, 9)), draw(st.booleans()), taken
+
+
+@given(fair_cases(), st.sampled_from(POLICIES), st.integers(0, 3))
+def test_fair_selection_deals_as_the_plain_round_robin(case, policy: str, seed: int) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+
+    from mrcps.selection import select_fair
+
+    external, groups, capacity, start, external_first, _ = case
+    rng_a, rng_b = np.random.default_rng(seed), np.random.default_rng(seed)
+    got = select_fair(external, groups, capacity, policy, rng_a, external_first=external_first, start=start)
+    kept, drew = old_select_fair(external, groups, capacity, policy, rng_b, external_first=external_first, start=start)
+    assert (got.kept, got.drew_random) == (kept, drew)
+    assert rng_a.random() == rng_b.random()  # the same random numbers were drawn

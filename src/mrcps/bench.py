@@ -200,6 +200,8 @@ class ClipsRunner:
         """Assert the list, fire every satisfied rule once, return the posted actions."""
         env = self.env
         self._posted.clear()
+        if not messages:  # nothing fires on an empty list (paper §II)
+            return []
         env.reset()
         if messages:
             env.load_facts(" ".join("(m " + " ".join(m) + ")" for m in messages))

@@ -25,8 +25,8 @@ separately (robot by robot, on robot processors) into exactly what :func:`candid
 for the whole set.
 
 By default messages from the outside world are kept before internal ones; when
-they alone exceed ``m``, the first ``m`` posted are kept under ``priority`` and a
-uniform draw decides under the other policies. With ``external_first=False``
+they alone exceed ``m``, the first ``m`` posted are kept under ``priority`` and ``bid``
+and a uniform draw decides under ``strength`` and ``random``. With ``external_first=False``
 external messages compete like a production of priority 0 and strength 1 that
 comes before every production in file order. Dropped messages are returned,
 never silently lost.
@@ -34,6 +34,8 @@ never silently lost.
 
 from __future__ import annotations
 
+import itertools
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -255,7 +257,7 @@ def select(
         external: distinct messages posted by the outside world, in posting order.
         internal: distinct production actions not among ``external``, one candidate each.
         capacity: the list capacity ``m``, or ``None`` for no limit.
-        policy: ``priority``, ``strength`` or ``random``.
+        policy: ``priority``, ``strength``, ``random`` or ``bid``.
         rng: the seeded generator random policies draw from.
         external_first: keep external messages before internal ones.
 
@@ -278,6 +280,67 @@ def select(
     dropped = [m for m in external if m not in kept_set]
     dropped += [m for m in (c.message for c in internal) if m not in kept_set]
     return Selection(kept, dropped, drew)
+
+
+def _rank_groups(
+    groups: Sequence[Sequence[Candidate]], policy: str, rng: np.random.Generator
+) -> tuple[list[list[int]], bool]:
+    """Each group's messages, best first by ``policy`` (as :func:`_ranking` ranks one group), for all
+    groups at once: one sort, and for the random policies the draws of the groups of two or more
+    candidates, in group order, exactly as ranking them one by one would draw."""
+    flat = [c for g in groups for c in g]
+    if not flat:
+        return [[] for _ in groups], False
+    sizes = np.array([len(g) for g in groups], dtype=np.int64)
+    group = np.repeat(np.arange(len(groups), dtype=np.int64), sizes)
+    msg, pri, strength, order, _ = (np.array(col) for col in zip(*flat, strict=True))
+    strength = strength.astype(np.float64)
+    drew = False
+    if policy == "priority":
+        idx = np.lexsort((order, -strength, -pri, group))
+    elif policy == "bid":
+        idx = np.lexsort((order, -strength, group))
+    else:
+        drawn = sizes[group] > 1  # a group of one is not ranked, and draws nothing
+        u = np.zeros(len(flat))
+        u[drawn] = rng.random(int(drawn.sum()))
+        drew = bool(drawn.any())
+        if policy == "random":
+            keys = u
+        else:
+            with np.errstate(divide="ignore"):
+                keys = np.where(strength > 0, np.log(u) / np.where(strength > 0, strength, 1.0), -np.inf)
+        idx = np.lexsort((u, -keys, group))
+    ranked = msg[idx].tolist()
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
+    return [ranked[a:b] for a, b in itertools.pairwise(bounds)], drew
+
+
+def deal_round_robin(
+    queues: Sequence[Sequence[int]], capacity: int, start: int, kept: list[int], kept_set: set[int]
+) -> None:
+    """Deal places one at a time, round-robin from queue ``start % len(queues)``: each queue in its turn
+    takes its next message not already kept; until ``kept`` holds ``capacity`` or the queues run dry.
+    O(places + messages), whatever the number of queues."""
+    n = len(queues)
+    if not n:
+        return
+    first = start % n
+    turns = deque(q for q in [*range(first, n), *range(first)] if queues[q])
+    pos = [0] * n
+    while len(kept) < capacity and turns:
+        q = turns.popleft()
+        queue = queues[q]
+        i = pos[q]
+        while i < len(queue) and queue[i] in kept_set:
+            i += 1
+        if i < len(queue):
+            kept.append(queue[i])
+            kept_set.add(queue[i])
+            i += 1
+            if i < len(queue):
+                turns.append(q)
+        pos[q] = i
 
 
 def _choose_external(
@@ -314,7 +377,7 @@ def select_fair(
         external: distinct external messages, in posting order.
         groups: per robot, distinct candidates (not among ``external``).
         capacity: the list capacity, or ``None``.
-        policy: ``priority``, ``strength`` or ``random``.
+        policy: ``priority``, ``strength``, ``random`` or ``bid``.
         rng: the generator random policies draw from.
         external_first: keep external messages before all others.
         start: the group dealt first.
@@ -330,24 +393,11 @@ def select_fair(
     else:
         kept = []
         queues.append(list(external))
-    for g in groups:
-        order, drew_g = _ranking(g, policy, rng)
-        drew = drew or drew_g
-        queues.append([g[i].message for i in order])
+    ranked, drew_g = _rank_groups(groups, policy, rng)
+    drew = drew or drew_g
+    queues += ranked
     kept_set = set(kept)
-    n = len(queues)
-    pos = [0] * n
-    turn = (start % n) if n else 0
-    while len(kept) < capacity and any(pos[i] < len(queues[i]) for i in range(n)):
-        q = turn % n
-        while pos[q] < len(queues[q]) and queues[q][pos[q]] in kept_set:
-            pos[q] += 1
-        if pos[q] < len(queues[q]):
-            m = queues[q][pos[q]]
-            pos[q] += 1
-            kept.append(m)
-            kept_set.add(m)
-        turn += 1
+    deal_round_robin(queues, capacity, start, kept, kept_set)
     dropped = [m for m in external if m not in kept_set]
     dropped += [m for m in dict.fromkeys(c.message for g in groups for c in g) if m not in kept_set]
     return Selection(kept, dropped, drew)

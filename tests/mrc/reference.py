@@ -95,12 +95,18 @@ class ReferenceMRC:
         s = self.system
         protected = [m for m in ext if self._protected(m)][:capacity]
         share = s.protect_share if s.protect_share is not None else capacity
-        count: dict[int, int] = {}
+        queues: list[list[int]] = [[] for _ in self.sets]
         for c in sorted(cands, key=lambda c: c.order):
-            fits = len(protected) < capacity and count.get(c.group, 0) < share
-            if fits and self._protected(c.message) and c.message not in protected:
-                count[c.group] = count.get(c.group, 0) + 1
-                protected.append(c.message)
+            if self._protected(c.message) and len(queues[c.group]) < share:
+                queues[c.group].append(c.message)
+        turn = self.step_index % len(queues)  # robots' protected messages: round-robin from robot step mod r
+        while len(protected) < capacity and any(queues):
+            q = queues[turn]
+            while q and q[0] in protected:
+                q.pop(0)
+            if q:
+                protected.append(q.pop(0))
+            turn = (turn + 1) % len(queues)
         ext = [m for m in ext if m not in protected]
         cands = [c for c in cands if c.message not in protected]
         room = capacity - len(protected)

@@ -198,3 +198,18 @@ def test_distributed_run_equals_in_process_under_every_policy(tmp_path, policy: 
     assert len(internal_dropped) > 20  # the policy really decides between the productions' candidates
     assert distributed == in_process
     assert sup.sim.metrics_json() == sim.metrics_json()
+
+
+def test_a_distributed_record_names_the_satisfied_productions_of_the_whole_set(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    scenario = policy_scenario(tmp_path, "priority")
+    bus = InProcessBus()
+    sup = Supervisor(scenario, InProcessTransport(bus), KEYS, seed=3, log=io.StringIO(), step_timeout=2.0)
+    for k in (1, 2):
+        RobotProcessor(InProcessTransport(bus), KEYS, k, log=io.StringIO()).begin()
+    sup.wait_for_robots(1)
+    sim = Simulation(scenario, seed=3)
+    owners = set()
+    for got, want in zip(sup.run(60), sim.run(60), strict=True):
+        assert got.satisfied == want.satisfied
+        owners |= {sup.sim.mrc.robot_of(i)[0] for i in got.satisfied}
+    assert owners == {0, 1}  # both robots' productions fired, and are named by their index in the whole set

@@ -25,7 +25,7 @@ strengths (:meth:`~mrcps.mrc.system.MRCSystem.set_strengths`) and the GA's new p
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -119,8 +119,7 @@ class AdaptiveSimulation:
         self.rules = rules if rules is not None else [rules_of(s.program) for s in self.mrc.specs]
         self.payload = [s.program.payload for s in self.mrc.specs]
         self._specs: list[list[float]] = [[] for _ in self.rules]
-        for j in range(len(self.rules)):
-            self._compile(j)
+        self._compile(range(len(self.rules)))
         self.to_environment = 0.0
         self.taxed = 0.0
         self.payoff_assigned = 0.0
@@ -137,11 +136,18 @@ class AdaptiveSimulation:
         self._producers: dict[int, list[Rule]] = {}
         self.sim.observers.append(self._observe)
 
-    def _compile(self, j: int) -> None:
-        """Give robot ``j`` (0-based) its rules as its program, with their strengths."""
-        program = program_of(self.rules[j], self.mrc.specs[j].program.payload)
-        self.mrc.set_program(j, program, [r.strength for r in self.rules[j]])
-        self._specs[j] = [specificity(p) for p in self.mrc.sets[j]]
+    def _compile(self, robots: Iterable[int]) -> None:
+        """Give these robots (0-based) their rules as their programs, with their strengths (one
+        recompilation of the system's set for all of them)."""
+        changed = {
+            j: (program_of(self.rules[j], self.mrc.specs[j].program.payload), [r.strength for r in self.rules[j]])
+            for j in robots
+        }
+        if not changed:
+            return
+        self.mrc.set_programs(changed)  # type: ignore[arg-type]
+        for j in changed:
+            self._specs[j] = [specificity(p) for p in self.mrc.sets[j]]
 
     def total_strength(self) -> float:
         """The sum of every rule's strength."""
@@ -154,7 +160,9 @@ class AdaptiveSimulation:
     def _observe(self, sim: Simulation, record: StepRecord) -> None:
         """Credit assignment and the GA after step ``record.step``; then the system gets the new strengths."""
         assert isinstance(record, MRCStepRecord)
-        if record.step > 0:
+        if record.step == 0:  # a new run: nothing was posted before its first list
+            self._producers = {}
+        else:
             sats: list[list[int]] = [[] for _ in self.rules]
             for g in record.satisfied:
                 j, i = self.mrc.robot_of(g)
@@ -183,6 +191,16 @@ class AdaptiveSimulation:
         winners: list[list[int]],
     ) -> None:
         params = self.params
+        by_mask: dict[int, dict[int, list[int]]] = {}  # the previous list indexed by each condition's mask
+
+        def matching(mask: int, value: int) -> list[int]:
+            index = by_mask.get(mask)
+            if index is None:
+                index = by_mask[mask] = {}
+                for m in state:
+                    index.setdefault(m & mask, []).append(m)
+            return index.get(value, [])
+
         for j, rules in enumerate(self.rules):
             ps = self.mrc.sets[j]
             for i in winners[j]:
@@ -193,9 +211,8 @@ class AdaptiveSimulation:
                 for c in ps[i].conditions:
                     if c.negated:
                         continue
-                    for m in state:
-                        if m & c.mask == c.value:
-                            suppliers.extend(producers.get(m) or [ENV])
+                    for m in matching(c.mask, c.value):
+                        suppliers.extend(producers.get(m) or [ENV])
                 unique = list({id(s): s for s in suppliers}.values()) or [ENV]
                 share = b / len(unique)
                 for s in unique:
@@ -228,29 +245,32 @@ class AdaptiveSimulation:
 
     def _evolve(self, record: MRCStepRecord) -> None:
         L = self.mrc.layout
+        seen: dict[int, list[tuple[int, str]]] = {}  # each robot's camera messages of this step
+        for m in record.external:
+            d = L.decode(m)
+            if d.robot is not None and d.kind == "external":
+                seen.setdefault(d.robot - 1, []).append((int(m, 2), d.payload))
+        changed = []
         for j, rules in enumerate(self.rules):
-            changed = False
             p = self.payload[j]
             mean = float(np.mean([r.strength for r in rules])) if rules else 10.0
             # covering: an external message of this robot that no production's condition matches
             ps = self.mrc.sets[j]
-            for m in record.external:
-                d = L.decode(m)
-                if d.robot != j + 1 or d.kind != "external":
-                    continue
-                rel = "00" + d.payload[:p]
-                if any(not c.negated and c.matches(m) for prod in ps for c in prod.conditions):
+            grew = False
+            for value, payload in seen.get(j, []):
+                if any(not c.negated and c.matches(value) for prod in ps for c in prod.conditions):
                     continue
                 self._serial += 1
-                child = cover(rel, self._actions[j], mean, self.ga, self.rng, self._serial)
+                child = cover("00" + payload[:p], self._actions[j], mean, self.ga, self.rng, self._serial)
                 self._insert(rules, child)
-                changed = True
+                grew = True
             for child in breed(rules, self.ga, self.rng, self._serial + 1):
                 self._serial += 1
                 self._insert(rules, child)
-                changed = True
-            if changed:
-                self._compile(j)
+                grew = True
+            if grew:
+                changed.append(j)
+        self._compile(changed)
 
     def _insert(self, rules: list[Rule], child: Rule) -> None:
         taken = {r.label for r in rules}

@@ -13,9 +13,10 @@ compares it with per-robot matching). :class:`MRCSystem` *is* a
 The robots' postings and the outside world's messages are merged into the new list under the
 list's capacity ``m``, optionally with per-robot fairness (:func:`mrcps.selection.select_fair`).
 **Protected** messages (the lock protocol's, say) are kept first when the list overflows, but
-they count against ``m``: the outside world's protected messages come first, then each robot's,
-at most ``protect_share`` of them per robot (default ``ceil(m / (r + 1))``, a robot's fair share of
-the list); the rest compete like any other message. Then each robot's control messages on the
+they count against ``m``: the outside world's protected messages come first, then the robots',
+dealt round-robin from robot ``step mod r`` (so that no robot is always last), at most
+``protect_share`` of them per robot (default ``ceil(m / (r + 1))``, a robot's fair share of the
+list); the rest compete like any other message. Then each robot's control messages on the
 new list (read from the control segment's tag bits, for all robots at once) are translated by its
 codebook into robot control commands, interpretation conflicts are resolved
 (:mod:`mrcps.mrc.conflicts`), and the commands are applied to the robot's state model
@@ -52,7 +53,15 @@ from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import Condition, ProductionSet
-from mrcps.selection import Candidate, Selection, best_per_message, select, select_fair
+from mrcps.selection import (
+    Candidate,
+    Selection,
+    best_per_message,
+    candidates,
+    deal_round_robin,
+    select,
+    select_fair,
+)
 from mrcps.system import ProductionSystem
 from mrcps.trace import StepRecord
 from mrcps.world import Posting
@@ -243,6 +252,7 @@ class MRCSystem(ProductionSystem):
         return ProductionSet(prods, self.layout.width)
 
     def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
+        self.__dict__.pop("_label_index", None)
         sizes = [len(ps) for ps in self.sets]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self.owner = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
@@ -255,17 +265,29 @@ class MRCSystem(ProductionSystem):
         Args:
             strengths: the new productions' current strengths (default: the program's own).
         """
-        spec = self.specs[robot]
-        self.specs[robot] = replace(spec, program=program)
-        self.sets[robot] = program.compile(self.layout, robot + 1, prefix=f"{spec.name}.")
-        others = self.strengths.copy()
-        old = self.offsets.copy()
+        self.set_programs({robot: (program, strengths)})
+
+    def set_programs(self, programs: dict[int, tuple[RobotProgram, Sequence[float] | None]]) -> None:
+        """Give several robots (0-based) new programs and strengths at once: one recompilation of the
+        whole set, whatever their number; the other robots keep their strengths.
+
+        Raises:
+            ConfigError: a program that does not compile for its robot (nothing is changed then).
+        """
+        compiled = {
+            j: program.compile(self.layout, j + 1, prefix=f"{self.specs[j].name}.")
+            for j, (program, _) in programs.items()
+        }
+        kept = {j: self.strengths[self.offsets[j] : self.offsets[j + 1]].copy() for j in range(len(self.sets))}
+        for j, ps in compiled.items():
+            self.specs[j] = replace(self.specs[j], program=programs[j][0])
+            self.sets[j] = ps
         self._load(self._combined())
         for j in range(len(self.sets)):
-            if j != robot:
-                self.strengths[self.offsets[j] : self.offsets[j + 1]] = others[old[j] : old[j + 1]]
-        if strengths is not None:
-            self.set_strengths(robot, strengths)
+            if j not in compiled:
+                self.strengths[self.offsets[j] : self.offsets[j + 1]] = kept[j]
+            elif programs[j][1] is not None:
+                self.set_strengths(j, programs[j][1])  # type: ignore[arg-type]
 
     def set_strengths(self, robot: int, strengths: Sequence[float]) -> None:
         """Set the current strengths of robot ``robot``'s (0-based) productions, in its file order."""
@@ -273,6 +295,15 @@ class MRCSystem(ProductionSystem):
         if len(strengths) != hi - lo:
             raise ConfigError(f"robot {robot + 1} has {hi - lo} productions, got {len(strengths)} strengths")
         self.strengths[lo:hi] = strengths
+
+    @cached_property
+    def _label_index(self) -> dict[str, int]:
+        return {label: i for i, label in enumerate(self._labels)}
+
+    def owner_of_label(self, label: str) -> int | None:
+        """The robot (0-based) whose production has label ``label``, or ``None``."""
+        i = self._label_index.get(label)
+        return None if i is None else int(self.owner[i])
 
     def robot_of(self, production: int) -> tuple[int, int]:
         """The robot (0-based) that owns production ``production`` of the whole set, and its index there."""
@@ -308,7 +339,14 @@ class MRCSystem(ProductionSystem):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
         ext = encode_messages(external, self.width)
         self.step_index += 1
-        cands = [c._replace(group=j) for j, p in enumerate(postings) if p for c in p.candidates]
+        # a processor's candidates are its robot's: group and the order's robot bits are set here
+        low = (1 << 32) - 1
+        cands = [
+            c._replace(group=j, order=j << 32 | c.order & low)
+            for j, p in enumerate(postings)
+            if p
+            for c in p.candidates
+        ]
         if not self.fairness:
             cands = best_per_message(cands, self.policy)
         self._posted_fired = [list(p.fired) if p else [] for p in postings]
@@ -326,20 +364,9 @@ class MRCSystem(ProductionSystem):
         assert capacity is not None  # only called when the list overflows
         keep: list[int] = []
         if self._protect:
-            keep = [m for m in external if self._protected(m)][:capacity]
-            taken = dict.fromkeys(keep)
-            per_robot: dict[int, int] = {}
-            share = self.protect_share if self.protect_share is not None else capacity
-            for c in sorted(cands, key=lambda c: c.order):
-                if len(taken) >= capacity:
-                    break
-                if c.message in taken or not self._protected(c.message):
-                    continue
-                if per_robot.get(c.group, 0) < share:
-                    per_robot[c.group] = per_robot.get(c.group, 0) + 1
-                    taken[c.message] = None
-            keep = list(taken)
+            keep = self._keep_protected(external, cands, capacity)
             if keep:
+                taken = set(keep)
                 external = [m for m in external if m not in taken]
                 cands = [c for c in cands if c.message not in taken]
                 capacity -= len(keep)
@@ -362,8 +389,29 @@ class MRCSystem(ProductionSystem):
             chosen = select(external, cands, capacity, self.policy, self.rng, external_first=self.external_first)
         return Selection([*keep, *chosen.kept], chosen.dropped, chosen.drew_random)
 
-    def _protected(self, message: int) -> bool:
-        return any(message & mask == value for mask, value in self._protect)
+    def _keep_protected(self, external: list[int], cands: list[Candidate], capacity: int) -> list[int]:
+        """The protected messages kept first: the outside world's (the supervisor's), then the robots',
+        dealt round-robin from robot ``step % r``, at most ``protect_share`` each, all within ``capacity``."""
+        keep = [m for m, p in zip(external, self._protected(external), strict=True) if p][:capacity]
+        share = self.protect_share if self.protect_share is not None else capacity
+        queues: list[list[int]] = [[] for _ in self.specs]
+        for c, p in zip(cands, self._protected([c.message for c in cands]), strict=True):
+            if p and len(queues[c.group]) < share:
+                queues[c.group].append(c.message)
+        deal_round_robin(queues, capacity, self.step_index, keep, set(keep))
+        return keep
+
+    def _protected(self, messages: list[int]) -> list[bool]:
+        """Whether each message is protected, for all at once."""
+        if not messages:
+            return []
+        if self.width <= 64:
+            values = np.array(messages, dtype=np.uint64)
+            hit = np.zeros(len(values), dtype=np.bool_)
+            for mask, value in self._protect:
+                hit |= (values & np.uint64(mask)) == np.uint64(value)
+            return [bool(h) for h in hit.tolist()]
+        return [any(m & mask == value for mask, value in self._protect) for m in messages]
 
     # --- interpretation -----------------------------------------------------------------------
 
@@ -377,6 +425,12 @@ class MRCSystem(ProductionSystem):
             record._labels = labels
             record._fired = lambda: range(len(labels))
             record._fired_by = lambda: posted
+            # indices into the whole set of the labels the processors reported (a processor running a
+            # program of its own reports labels the set does not have: they are left out)
+            index = self._label_index
+            record.__dict__["satisfied"] = sorted(
+                index[label] for j, f in enumerate(posted) for label in f if self.owner_of_label(label) == j
+            )
         else:
             fired_idx = record._fired
             record._fired_by = lambda: self._fired_by_robot(fired_idx())
@@ -391,11 +445,11 @@ class MRCSystem(ProductionSystem):
 
     def _controls(self, state: Any) -> list[tuple[int, tuple[int, ...]]]:
         """Control payloads on the list, by robot (0-based, ascending), read from the tag bits of all
-        messages at once. The list is sorted, so each robot's payloads come together and in order."""
+        messages at once; sorted, each robot's payloads come together and in order."""
         k, n = self.layout.payload, len(self.specs)
         if isinstance(state, np.ndarray) and state.shape[1] == 1:
             v = state[:, 0]
-            v = v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)]
+            v = np.sort(v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)])
             robot = (v >> np.uint64(k + 2)).astype(np.int64)
             keep = (robot > 0) & (robot <= n)  # a primary tag above r names no robot
             robot, code = robot[keep], (v[keep] & np.uint64((1 << k) - 1)).astype(np.int64)
@@ -411,9 +465,9 @@ class MRCSystem(ProductionSystem):
         out: dict[int, list[int]] = {}
         low = (1 << k) - 1
         for m in ints:
-            robot = m >> (k + 2)
-            if (m >> k) & 3 == 2 and 0 < robot <= n:
-                out.setdefault(robot - 1, []).append(m & low)
+            owner = m >> (k + 2)
+            if (m >> k) & 3 == 2 and 0 < owner <= n:
+                out.setdefault(owner - 1, []).append(m & low)
         return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
 
     def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
@@ -466,8 +520,11 @@ class MRCSystem(ProductionSystem):
 
     def _command_priorities(self, sat: Any, cands: list[Candidate] | None) -> dict[int, int]:
         """Each posted message's priority: its best candidate's (as selection ranks them)."""
-        if cands is None:
-            cands = self.candidates(self._backend.sat_indices(sat) if sat is not None else [])
+        if cands is None:  # the ranks without bid noise: interpreting draws no random numbers
+            sat_idx = self._backend.sat_indices(sat) if sat is not None else []
+            cands = candidates(
+                self._producers, sat_idx, self.policy, strengths=self.strengths, bid_params=self.bid_params
+            )
         return {c.message: c.priority for c in best_per_message(cands, self.policy)}
 
 

@@ -156,7 +156,7 @@ class RobotProcessor:
             print(f"robot {self.robot}: refused a list frame: {exc}", file=self.log, flush=True)
             return
         assert self._producers is not None  # set with the production set
-        sat = self._matcher.satisfied_ints(values)
+        sat = self._matcher.satisfied_ints(values) if values else []  # nothing fires on an empty list
         cands = candidates(self._producers, sat, self.policy, bid_params=self.bid_params)
         post = {
             "step": step + 1,

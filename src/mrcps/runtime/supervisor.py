@@ -31,6 +31,7 @@ from mrcps.runtime.protocol import FrameError, Keys, decode, encode, parse_post
 from mrcps.runtime.transport import Transport
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.trace import StepRecord
 from mrcps.world import Posting
 
 __all__ = ["Supervisor"]
@@ -248,7 +249,8 @@ class Supervisor:
         """
         sim, mrc = self.sim, self.sim.mrc
         resume = bool(self.last) or self.step > 0
-        for record in mrc.run((), sim, max_steps=steps, step=self._remote_step, resume=resume):
+        world = _GatheringWorld(self)
+        for record in mrc.run((), world, max_steps=steps, step=world.step, resume=resume):
             assert isinstance(record, MRCStepRecord)
             self.step = record.step
             self.last = record.messages
@@ -270,17 +272,6 @@ class Supervisor:
             yield record
         self.transport.put(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
 
-    def _remote_step(self, external: Posting) -> MRCStepRecord:
-        """One step made by the robot processors: publish the list, gather their posts, merge them."""
-        mrc = self.sim.mrc
-        self._publish_list()
-        postings = self._gather(self.step + 1)
-        for k, p in enumerate(postings, 1):
-            if p is None:
-                robot = mrc.robots[k - 1]
-                robot.state = replace(robot.state, motion=None)
-        return mrc.step_with(external, postings)
-
     def _publish_list(self) -> None:
         self.transport.put(
             self.keys.list, encode({"step": self.step, "width": self.sim.layout.width, "messages": self.last})
@@ -291,8 +282,43 @@ class Supervisor:
             return
         tmp = self.checkpoint.with_suffix(self.checkpoint.suffix + ".tmp")
         with tmp.open("wb") as f:
-            pickle.dump({"format": "mrcps-checkpoint-1", "step": self.step, "list": self.last, "sim": self.sim}, f)
+            pickle.dump({"format": "mrcps-checkpoint-2", "step": self.step, "list": self.last, "sim": self.sim}, f)
         os.replace(tmp, self.checkpoint)
+
+
+class _GatheringWorld:
+    """The simulation as the run's outside world, with the robot processors' posts gathered first.
+
+    Before the world posts into list ``t`` the supervisor publishes list ``t - 1``, gathers the
+    processors' posts and halts the robots that are absent (so the world's motion detector already
+    sees them halted); the step then merges the gathered posts.
+    """
+
+    def __init__(self, supervisor: Supervisor) -> None:
+        self.supervisor = supervisor
+        self.sim = supervisor.sim
+        self._postings: list[RobotPosting | None] = []
+
+    def post(self, step: int) -> Posting:
+        if step > 0:
+            sup, mrc = self.supervisor, self.sim.mrc
+            sup._publish_list()
+            self._postings = sup._gather(step)
+            for k, p in enumerate(self._postings, 1):
+                if p is None:
+                    robot = mrc.robots[k - 1]
+                    robot.state = replace(robot.state, motion=None)
+        return self.sim.post(step)
+
+    def read(self, record: StepRecord) -> None:
+        self.sim.read(record)
+
+    def has_more(self, step: int) -> bool:
+        return self.sim.has_more(step)
+
+    def step(self, external: Posting) -> MRCStepRecord:
+        """One step made by the robot processors: merge the posts gathered for it."""
+        return self.sim.mrc.step_with(external, self._postings)
 
 
 def _load_checkpoint(path: Path) -> tuple[Simulation, int, list[str]]:
@@ -301,7 +327,7 @@ def _load_checkpoint(path: Path) -> tuple[Simulation, int, list[str]]:
             data = pickle.load(f)
     except (OSError, pickle.UnpicklingError, EOFError) as exc:
         raise ConfigError(f"--resume: cannot read checkpoint {path}: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != "mrcps-checkpoint-1":
+    if not isinstance(data, dict) or data.get("format") != "mrcps-checkpoint-2":
         raise ConfigError(f"--resume: {path} is not an mrcps checkpoint")
     sim = data["sim"]
     sim.mrc.surroundings = sim
