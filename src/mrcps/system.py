@@ -262,11 +262,6 @@ class ProductionSystem:
         self.step_index += 1
         return self._build(ext, sat)
 
-    def satisfied(self) -> list[int]:
-        """Indices (ascending) of the productions the current list satisfies."""
-        backend: Any = self._backend
-        return list(backend.sat_indices(backend.satisfied(self._state)))
-
     def candidates(self, satisfied: Sequence[int], *, by_group: bool = False) -> list[Candidate]:
         """What the ``satisfied`` productions post, ranked by this system's policy and strengths
         (:func:`mrcps.selection.candidates`)."""
