@@ -24,7 +24,7 @@ import numpy.typing as npt
 from mrcps.bits import check_message, to_bits
 from mrcps.errors import MessageError, WidthError
 
-__all__ = ["MessageList", "encode_messages", "rows_to_ints", "words_for"]
+__all__ = ["MessageList", "bits_to_rows", "encode_messages", "first_bad_bits", "rows_to_ints", "words_for"]
 
 _WORD = (1 << 64) - 1
 
@@ -58,6 +58,49 @@ def rows_to_ints(rows: Rows) -> list[int]:
             v = (v << 64) | int(word)
         result.append(v)
     return result
+
+
+def first_bad_bits(messages: Sequence[str], width: int) -> int | None:
+    """Index of the first string that is not a ``width``-bit message over {0,1}, or ``None``.
+
+    Vectorised: the strings are checked as one array of code points, not one by one.
+    """
+    n = len(messages)
+    if not n:
+        return None
+    lens = np.fromiter(map(len, messages), dtype=np.int64, count=n)
+    # longer strings are truncated here, shorter ones padded with NUL: both are caught by ``lens``
+    codes = np.array(messages, dtype=f"<U{width}").view(np.uint32).reshape(n, width)
+    bad = (lens != width) | ((codes | np.uint32(1)) != np.uint32(ord("1"))).any(axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+def bits_to_rows(messages: Sequence[str], width: int) -> Rows:
+    """Validate bit strings and encode them as an ``(N, W)`` ``uint64`` array, all at once.
+
+    Gives the same rows as :func:`ints_to_rows` of :func:`mrcps.bits.check_message` per
+    string, and raises the same error for the first bad string.
+
+    Raises:
+        MessageError: a string that is not over {0,1}.
+        WidthError: a string of another width.
+
+    Example:
+        >>> bits_to_rows(["101", "011"], 3).tolist()
+        [[5], [3]]
+    """
+    w = words_for(width)
+    bad = first_bad_bits(messages, width)
+    if bad is not None:
+        check_message(messages[bad], width)  # raises with the usual message
+        raise MessageError(f"not a bit string over {{0,1}}: {messages[bad]!r}")  # pragma: no cover
+    n = len(messages)
+    if not n:
+        return np.empty((0, w), dtype=np.uint64)
+    bits = np.zeros((n, 64 * w), dtype=np.uint8)
+    codes = np.array(messages, dtype=f"<U{width}").view(np.uint32).reshape(n, width)
+    bits[:, 64 * w - width :] = codes == np.uint32(ord("1"))
+    return np.packbits(bits, axis=1).view(">u8").astype(np.uint64)
 
 
 def encode_messages(messages: Iterable[str | int] | Rows, width: int) -> list[int]:

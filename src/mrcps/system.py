@@ -94,8 +94,13 @@ class _ArrayBackend:
 
     def encode(self, posting: Posting, width: int) -> Rows | list[int]:
         if isinstance(posting, np.ndarray):
-            encode_messages(posting[:1], width)  # shape and dtype
-            if posting.size and self.words == 1 and width < 64 and int(posting.max()) >> width:
+            top = width - 64 * (self.words - 1)  # bits used in the first word
+            if (
+                posting.dtype != np.uint64
+                or posting.ndim != 2
+                or posting.shape[1] != self.words
+                or (top < 64 and len(posting) and int(posting[:, 0].max()) >> top)
+            ):
                 encode_messages(posting, width)  # raises with the reason
             return posting
         return encode_messages(posting, width)

@@ -5,7 +5,9 @@ it posts into list ``t`` (``post``), is shown every finished step (``read``),
 and says whether it may still post into some list after ``t`` (``has_more``).
 While it may, an empty list is only a quiet step and no cycle is claimed.
 
-:class:`Feed` replays a JSON-lines file of ``{"step": t, "messages": [...]}``.
+:class:`Feed` replays a JSON-lines file of ``{"step": t, "messages": [...]}``. Loaded
+for a width, it checks and encodes each distinct posting once, so every step hands the
+engine ready ``uint64`` rows (a repeating feed replays the same arrays).
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
+import numpy as np
+
 from mrcps.bits import check_message
 from mrcps.errors import FeedError, MessageError, WidthError
-from mrcps.message_list import Rows
+from mrcps.message_list import Rows, bits_to_rows, first_bad_bits, words_for
 from mrcps.trace import StepRecord
 
 __all__ = ["Feed", "OutsideWorld", "Silence"]
@@ -61,22 +65,36 @@ class Feed:
     """External messages per step, optionally replayed from the start when they run out.
 
     Args:
-        steps: messages by step number.
+        steps: messages (bit strings) by step number.
         repeat: replay with period ``last step + 1`` forever.
+        width: the system's width. Given it, every message is checked and each distinct
+            posting is encoded once, and ``post`` hands out read-only ``uint64`` rows;
+            without it the strings are posted as given and the engine checks them each step.
+
+    Raises:
+        MessageError, WidthError: with ``width``, a message that is not a ``width``-bit string.
+
+    Example:
+        >>> feed = Feed({0: ["01"], 2: ["10", "11"]}, width=2)
+        >>> feed.post(2).tolist()
+        [[2], [3]]
     """
 
-    def __init__(self, steps: Mapping[int, Sequence[str]], *, repeat: bool = False) -> None:
-        self._steps = {t: list(ms) for t, ms in steps.items() if ms}
+    def __init__(self, steps: Mapping[int, Sequence[str]], *, repeat: bool = False, width: int | None = None) -> None:
+        self.width = width
+        given = {t: list(ms) for t, ms in steps.items() if len(ms)}
+        self._steps: dict[int, Posting] = dict(given) if width is None else _encode_postings(given, width)
+        self._empty: Posting = () if width is None else _frozen(np.empty((0, words_for(width)), dtype=np.uint64))
         self._last = max(self._steps, default=-1)
         self.repeat = repeat and self._last >= 0
         self.period = max(steps, default=-1) + 1 if steps else 0
 
     @classmethod
     def load(cls, path: str | Path, width: int, *, repeat: bool = False) -> Feed:
-        """Read a feed file and validate every message against ``width``.
+        """Read a feed file, check every message against ``width`` and encode it.
 
         Raises:
-            FeedError: naming the file and line of the first bad entry.
+            FeedError: naming the file, line and step of the first bad entry.
         """
         try:
             lines = Path(path).read_text(encoding="utf-8").splitlines()
@@ -94,7 +112,7 @@ class Feed:
             if step in steps:
                 raise FeedError(f"step {step} given twice", path=path, line=lineno)
             steps[step] = messages
-        return cls(steps, repeat=repeat)
+        return cls(steps, repeat=repeat, width=width)
 
     @staticmethod
     def _check_entry(obj: object, width: int, path: str | Path, lineno: int) -> tuple[int, list[str]]:
@@ -104,19 +122,20 @@ class Feed:
         if not isinstance(step, int) or isinstance(step, bool) or step < 0:
             raise FeedError(f"step must be an integer >= 0, got {step!r}", path=path, line=lineno)
         if not isinstance(messages, list) or not all(isinstance(m, str) for m in messages):
-            raise FeedError("messages must be a list of bit strings", path=path, line=lineno)
-        for m in messages:
+            raise FeedError(f"step {step}: messages must be a list of bit strings", path=path, line=lineno)
+        bad = first_bad_bits(messages, width)
+        if bad is not None:
             try:
-                check_message(m, width)
+                check_message(messages[bad], width)
             except (MessageError, WidthError) as exc:
-                raise FeedError(str(exc), path=path, line=lineno) from None
+                raise FeedError(f"step {step}, message {bad + 1}: {exc}", path=path, line=lineno) from None
         return step, messages
 
     def post(self, step: int) -> Posting:
         """The messages of ``step`` (modulo the period when repeating)."""
         if self.repeat:
             step %= self.period
-        return self._steps.get(step, ())
+        return self._steps.get(step, self._empty)
 
     def read(self, record: StepRecord) -> None:
         """A feed does not look at the list."""
@@ -124,3 +143,21 @@ class Feed:
     def has_more(self, step: int) -> bool:
         """Whether a later step still has messages."""
         return self.repeat or step < self._last
+
+
+def _frozen(rows: Rows) -> Rows:
+    rows.flags.writeable = False
+    return rows
+
+
+def _encode_postings(steps: Mapping[int, list[str]], width: int) -> dict[int, Posting]:
+    """Encode each distinct posting once; steps with equal postings share one read-only array."""
+    encoded: dict[tuple[str, ...], Rows] = {}
+    out: dict[int, Posting] = {}
+    for t, messages in steps.items():
+        key = tuple(messages)
+        rows = encoded.get(key)
+        if rows is None:
+            rows = encoded[key] = _frozen(bits_to_rows(messages, width))
+        out[t] = rows
+    return out
