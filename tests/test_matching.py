@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from conftest import CLYDE, systems
 from hypothesis import given
+from hypothesis import strategies as st
 
 from mrcps import ArrayMatcher, HashMatcher, ReferenceMatcher
 from mrcps.bits import from_bits
 from mrcps.matching import CompiledSet, make_matcher
+from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.rulefile import load_rules, parse_rules
 
 try:
@@ -86,3 +88,65 @@ def test_array_matcher_handles_empty_rows() -> None:
     ps = parse_rules("~1 / 1\n1 / 0\n")
     m = ArrayMatcher(CompiledSet.build(ps), use_numba=False)
     assert m.satisfied_mask(np.zeros((0, 1), dtype=np.uint64)).tolist() == [True, False]
+
+
+def _reference_step(ps, messages: set[int], ext: list[int]) -> tuple[list[int], set[int]]:  # type: ignore[no-untyped-def]
+    sat = ReferenceMatcher(ps).satisfied_ints(sorted(messages))
+    return sat, set(ext) | {ps.productions[i].action_value for i in sat}
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+@given(systems(max_width=300, max_productions=30), st.data())
+def test_built_lists_and_prepared_postings_agree_with_reference(case, data) -> None:  # type: ignore[no-untyped-def]
+    """Lists built by ArrayMatcher.union, matched from remembered conditions, with postings that repeat
+    (prepared once), hold duplicates, hold actions, or change in place, give the reference's steps."""
+    ps, messages = case
+    width = ps.width
+    matcher = ArrayMatcher(CompiledSet.build(ps), use_numba=True)
+    matcher.memo_bytes = data.draw(st.sampled_from([0, 1 << 20]))  # evicting at once, or keeping
+    actions = [p.action for p in ps] or ["0" * width]
+    pool = [
+        data.draw(st.lists(st.sampled_from(messages + actions) if messages else st.sampled_from(actions), max_size=6))
+        for _ in range(3)
+    ]
+    arrays = [ints_to_rows([from_bits(m) for m in post], width) for post in pool]
+    rows = ints_to_rows(sorted({from_bits(m) for m in messages}), width)
+    state = set(rows_to_ints(rows))
+    for _ in range(data.draw(st.integers(1, 8))):
+        k = data.draw(st.integers(0, len(arrays) - 1))
+        if data.draw(st.booleans()) and len(arrays[k]):  # a world that rewrites its buffer in place
+            arrays[k][0] = ints_to_rows([from_bits(data.draw(st.sampled_from(actions)))], width)[0]
+        sat_mask = matcher.satisfied_mask(rows)
+        expected_sat, state = _reference_step(ps, state, rows_to_ints(arrays[k]))
+        assert [int(i) for i in np.flatnonzero(sat_mask)] == expected_sat
+        rows = matcher.union(arrays[k], sat_mask)
+        got = rows_to_ints(rows)
+        assert len(got) == len(set(got)) and set(got) == state and not rows.flags.writeable
+    # a copy of a built list is matched afresh, with the same result
+    assert (matcher.satisfied_mask(rows.copy()) == matcher.satisfied_mask(rows)).all()
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+@given(systems(max_width=130, max_productions=20))
+def test_compiled_fast_path_agrees_with_the_plain_kernel(case) -> None:  # type: ignore[no-untyped-def]
+    from mrcps import _kernels
+
+    ps, messages = case
+    matcher = ArrayMatcher(CompiledSet.build(ps), use_numba=True)
+    rows = ints_to_rows([from_bits(m) for m in messages], ps.width)
+    plain = _kernels.match(rows, *matcher.tables())
+    assert (matcher.satisfied_mask(rows) == plain).all()
+
+
+def test_array_matcher_pickles_without_its_memory() -> None:
+    import pickle
+
+    ps = parse_rules("1* / 01\n01 / 11\n")
+    m = ArrayMatcher(CompiledSet.build(ps))
+    rows = ints_to_rows([0b10], 2)
+    if m.compiled_loop:
+        built = m.union(rows, m.satisfied_mask(rows))
+        m.satisfied_mask(built)
+    copy = pickle.loads(pickle.dumps(m))
+    assert copy.compiled_loop == m.compiled_loop
+    assert copy.satisfied_mask(rows).tolist() == m.satisfied_mask(rows).tolist() == [True, False]

@@ -2,9 +2,17 @@
 
 Importing this module fails with ImportError when numba is missing; the caller
 then falls back to numpy. ``match`` computes exactly what
-``ArrayMatcher._matched_numpy`` and the production reduction compute; ``union``
-builds the next list's distinct rows. The row hash is the one of
-``matching._hash_py``: one 64-bit multiply per word, top 32 bits kept.
+``ArrayMatcher._matched_numpy`` and the production reduction compute, every production
+against a whole list; it is kept as the reference of the step's fast path:
+
+* ``distinct``, ``conditions_of`` and ``lookup`` prepare an external posting: its distinct
+  rows, the conditions they match, the actions among them;
+* ``union_distinct`` appends the satisfied productions' actions to those rows (the next list);
+* ``satisfied`` evaluates only the productions whose first positive condition matched, from
+  the posting's conditions and the actions' conditions (found once by ``hits``).
+
+The probing hash is the one of ``matching._hash_py``: one 64-bit multiply per word, top 32
+bits kept.
 """
 
 from __future__ import annotations
@@ -21,28 +29,29 @@ _U1 = np.uint32(1)
 
 
 @numba.njit(cache=True, nogil=True)
-def _probe(base, size_mask, slot, table_cid, table_val, masked, matched):  # type: ignore[no-untyped-def]
-    """Linear probing in one group's table; marks the condition whose value equals ``masked``."""
+def _probe(base, size_mask, slot, table_cid, table_val, masked):  # type: ignore[no-untyped-def]
+    """Linear probing in one group's table: the condition whose value equals ``masked``, or -1."""
     n_words = masked.shape[0]
     while True:
         at = base + (slot & size_mask)
         cid = table_cid[at]
         if cid < 0:
-            return
+            return -1
         same = True
         for j in range(n_words):
             if table_val[at, j] != masked[j]:
                 same = False
                 break
         if same:
-            matched[cid] = True
-            return
+            return cid
         slot += 1
 
 
 @numba.njit(cache=True, nogil=True)
-def _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched):  # type: ignore[no-untyped-def]
+def _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist):  # type: ignore[no-untyped-def]
+    """Marks in ``matched`` the conditions some row matches, listing them in ``mlist``; returns how many."""
     n_rows = rows0.shape[0]
+    n_m = 0
     cand = np.empty(n_rows, dtype=np.int64)
     for g in range(gmask.shape[0]):
         m0 = gmask[g, 0]
@@ -64,14 +73,20 @@ def _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, 
                 if cid < 0:
                     break
                 if table_val[at, 0] == v:
-                    matched[cid] = True
+                    if not matched[cid]:
+                        matched[cid] = True
+                        mlist[n_m] = cid
+                        n_m += 1
                     break
                 slot += 1
+    return n_m
 
 
 @numba.njit(cache=True, nogil=True)
-def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched):  # type: ignore[no-untyped-def]
+def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist):  # type: ignore[no-untyped-def]
+    """As :func:`_match_one_word`, for rows of several words."""
     n_rows, n_words = rows.shape
+    n_m = 0
     masked = np.empty(n_words, dtype=np.uint64)
     for g in range(gmask.shape[0]):
         filt = filters[g]
@@ -84,18 +99,24 @@ def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshi
             h = np.uint32(h64 >> _S32)
             f = np.uint32(h >> fshift)
             if (filt[f >> _U5] >> (f & _U31)) & _U1:
-                _probe(offsets[g], size_mask, np.int64(h), table_cid, table_val, masked, matched)
+                cid = _probe(offsets[g], size_mask, np.int64(h), table_cid, table_val, masked)
+                if cid >= 0 and not matched[cid]:
+                    matched[cid] = True
+                    mlist[n_m] = cid
+                    n_m += 1
+    return n_m
 
 
 @numba.njit(cache=True, nogil=True)
 def match(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond, prod_ptr, prod_cond, prod_neg):  # type: ignore[no-untyped-def]
-    """Boolean per production: satisfied by ``rows`` (shape ``(N, W)``)."""
+    """Boolean per production: satisfied by ``rows`` (shape ``(N, W)``). The plain kernel, kept as the reference."""
     matched = np.zeros(n_cond, dtype=np.bool_)
+    mlist = np.empty(n_cond, dtype=np.int32)
     fshift = np.uint32(32 - fbits)
     if rows.shape[1] == 1:
-        _match_one_word(rows[:, 0].copy(), gmask, offsets, bits, table_cid, table_val, filters, fshift, matched)
+        _match_one_word(rows[:, 0].copy(), gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
     else:
-        _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched)
+        _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
     n_prods = prod_ptr.shape[0] - 1
     sat = np.empty(n_prods, dtype=np.bool_)
     for p in range(n_prods):
@@ -109,65 +130,254 @@ def match(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_co
 
 
 @numba.njit(cache=True, nogil=True)
-def union(ext, sat, prod_action, action_rows):  # type: ignore[no-untyped-def]
-    """Distinct rows of ``ext`` and of the satisfied productions' actions (external ones first)."""
-    n_words = action_rows.shape[1]
-    hit = np.zeros(action_rows.shape[0], dtype=np.bool_)
-    n_act = 0
-    for p in range(sat.shape[0]):
-        if sat[p] and not hit[prod_action[p]]:
-            hit[prod_action[p]] = True
-            n_act += 1
-    total = ext.shape[0] + n_act
+def _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, hit_row, hit_cid):  # type: ignore[no-untyped-def]
+    """Every (row, condition) hit, written to ``hit_row``/``hit_cid`` (grown as needed)."""
+    n_rows, n_words = rows.shape
+    masked = np.empty(n_words, dtype=np.uint64)
+    n_hits = 0
+    for g in range(gmask.shape[0]):
+        filt = filters[g]
+        size_mask = (np.int64(1) << bits[g]) - 1
+        base = offsets[g]
+        for i in range(n_rows):
+            h64 = _Z
+            for j in range(n_words):
+                masked[j] = rows[i, j] & gmask[g, j]
+                h64 = (h64 ^ masked[j]) * _HK
+            h = np.uint32(h64 >> _S32)
+            f = np.uint32(h >> fshift)
+            if not (filt[f >> _U5] >> (f & _U31)) & _U1:
+                continue
+            slot = np.int64(h)
+            while True:
+                at = base + (slot & size_mask)
+                cid = table_cid[at]
+                if cid < 0:
+                    break
+                same = True
+                for j in range(n_words):
+                    if table_val[at, j] != masked[j]:
+                        same = False
+                        break
+                if same:
+                    if n_hits == hit_row.shape[0]:
+                        hit_row = np.concatenate((hit_row, np.empty_like(hit_row)))
+                        hit_cid = np.concatenate((hit_cid, np.empty_like(hit_cid)))
+                    hit_row[n_hits] = i
+                    hit_cid[n_hits] = cid
+                    n_hits += 1
+                    break
+                slot += 1
+    return hit_row[:n_hits], hit_cid[:n_hits]
+
+
+@numba.njit(cache=True, nogil=True)
+def hits(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits):  # type: ignore[no-untyped-def]
+    """All (row, condition) pairs where the row matches the condition, in no particular order."""
+    fshift = np.uint32(32 - fbits)
+    hit_row = np.empty(max(16, rows.shape[0]), dtype=np.int64)
+    hit_cid = np.empty(max(16, rows.shape[0]), dtype=np.int32)
+    return _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, hit_row, hit_cid)
+
+
+@numba.njit(cache=True, nogil=True)
+def conditions_of(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond):  # type: ignore[no-untyped-def]
+    """The distinct conditions that some row of ``rows`` matches, in no particular order."""
+    matched = np.zeros(n_cond, dtype=np.bool_)
+    mlist = np.empty(n_cond, dtype=np.int32)
+    fshift = np.uint32(32 - fbits)
+    n_m = 0
+    if rows.shape[0]:
+        if rows.shape[1] == 1:
+            r0 = rows[:, 0].copy()
+            n_m = _match_one_word(r0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
+        else:
+            n_m = _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
+    return mlist[:n_m].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def satisfied(  # type: ignore[no-untyped-def]
+    cids, act_ids, act_ptr, act_cid, n_cond, prod_ptr, prod_cond, prod_neg, trig_ptr, trig_prod, untriggered
+):
+    """Satisfied productions of a list whose rows match ``cids`` and whose actions are ``act_ids``.
+
+    Action ``a`` matches the conditions ``act_cid[act_ptr[a]:act_ptr[a + 1]]``, found once
+    when the set was compiled. A production can only hold when its first positive condition
+    matched (``trig_prod[trig_ptr[c]:trig_ptr[c + 1]]`` for condition ``c``) or when it has
+    none (``untriggered``); only those are evaluated. Returns the boolean mask and the
+    satisfied indices (in no particular order).
+    """
+    matched = np.zeros(n_cond, dtype=np.bool_)
+    mlist = np.empty(n_cond, dtype=np.int32)
+    n_m = 0
+    for c in cids:
+        if not matched[c]:
+            matched[c] = True
+            mlist[n_m] = c
+            n_m += 1
+    for a in act_ids:
+        for k in range(act_ptr[a], act_ptr[a + 1]):
+            c = act_cid[k]
+            if not matched[c]:
+                matched[c] = True
+                mlist[n_m] = c
+                n_m += 1
+    n_prods = prod_ptr.shape[0] - 1
+    sat = np.zeros(n_prods, dtype=np.bool_)
+    idx = np.empty(n_prods, dtype=np.int32)
+    n_sat = 0
+    for i in range(n_m):
+        c = mlist[i]
+        for t in range(trig_ptr[c], trig_ptr[c + 1]):
+            p = trig_prod[t]
+            ok = True
+            for k in range(prod_ptr[p], prod_ptr[p + 1]):
+                if matched[prod_cond[k]] == prod_neg[k]:
+                    ok = False
+                    break
+            if ok:
+                sat[p] = True
+                idx[n_sat] = p
+                n_sat += 1
+    for p in untriggered:
+        ok = True
+        for k in range(prod_ptr[p], prod_ptr[p + 1]):
+            if matched[prod_cond[k]] == prod_neg[k]:
+                ok = False
+                break
+        if ok:
+            sat[p] = True
+            idx[n_sat] = p
+            n_sat += 1
+    return sat, idx[:n_sat].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_hash(rows, i):  # type: ignore[no-untyped-def]
+    h = _Z
+    for j in range(rows.shape[1]):
+        h = (h ^ rows[i, j]) * _HK
+    return h
+
+
+@numba.njit(cache=True, nogil=True)
+def distinct(rows):  # type: ignore[no-untyped-def]
+    """The distinct rows of ``rows`` in order of first occurrence, and their hash slots.
+
+    ``slots`` has a power-of-two size ``2**b`` at least twice the rows; slot ``hash >> (64 - b)``
+    of a row (probing linearly) holds its index in the result; free slots hold -1.
+    """
+    n, n_words = rows.shape
     bits = 4
-    while (1 << bits) < 2 * total:
+    while (1 << bits) < 2 * n:
         bits += 1
     size_mask = (1 << bits) - 1
     shift = np.uint64(64 - bits)
     slots = np.full(1 << bits, -1, dtype=np.int32)
-    out = np.empty((total, n_words), dtype=np.uint64)
+    out = np.empty((n, n_words), dtype=np.uint64)
     n_out = 0
-    if n_words == 1:
-        for src in range(2):
-            rows = ext if src == 0 else action_rows
-            for i in range(rows.shape[0]):
-                if src == 1 and not hit[i]:
-                    continue
-                v = rows[i, 0]
-                slot = np.int64((v * _HK) >> shift)
-                while True:
-                    k = slots[slot]
-                    if k < 0:
-                        slots[slot] = n_out
-                        out[n_out, 0] = v
-                        n_out += 1
-                        break
-                    if out[k, 0] == v:
-                        break
-                    slot = (slot + 1) & size_mask
-        return out[:n_out]
-    for src in range(2):
-        rows = ext if src == 0 else action_rows
-        for i in range(rows.shape[0]):
-            if src == 1 and not hit[i]:
-                continue
-            h = _Z
-            for j in range(n_words):
-                h = (h ^ rows[i, j]) * _HK
-            slot = np.int64(h >> shift)
-            while True:
-                k = slots[slot]
-                if k < 0:
-                    slots[slot] = n_out
-                    out[n_out] = rows[i]
-                    n_out += 1
-                    break
-                same = True
+    for i in range(n):
+        slot = np.int64(_row_hash(rows, i) >> shift)
+        while True:
+            k = slots[slot]
+            if k < 0:
+                slots[slot] = n_out
                 for j in range(n_words):
-                    if out[k, j] != rows[i, j]:
-                        same = False
-                        break
-                if same:
+                    out[n_out, j] = rows[i, j]
+                n_out += 1
+                break
+            same = True
+            for j in range(n_words):
+                if out[k, j] != rows[i, j]:
+                    same = False
                     break
-                slot = (slot + 1) & size_mask
-    return out[:n_out]
+            if same:
+                break
+            slot = (slot + 1) & size_mask
+    return out[:n_out].copy(), slots
+
+
+@numba.njit(cache=True, nogil=True)
+def lookup(rows, table, slots):  # type: ignore[no-untyped-def]
+    """Where the rows of ``rows`` stand in ``table`` (distinct rows with their ``slots``, see :func:`distinct`).
+
+    Rows that ``table`` does not hold are left out.
+    """
+    n_words = rows.shape[1]
+    size_mask = slots.shape[0] - 1
+    bits = 0
+    while (1 << bits) < slots.shape[0]:
+        bits += 1
+    shift = np.uint64(64 - bits)
+    found = np.empty(rows.shape[0], dtype=np.int32)
+    n = 0
+    for i in range(rows.shape[0]):
+        slot = np.int64(_row_hash(rows, i) >> shift)
+        while True:
+            k = slots[slot]
+            if k < 0:
+                break
+            same = True
+            for j in range(n_words):
+                if table[k, j] != rows[i, j]:
+                    same = False
+                    break
+            if same:
+                found[n] = k
+                n += 1
+                break
+            slot = (slot + 1) & size_mask
+    return found[:n].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
+    """The next list: the distinct rows ``ext``, then the distinct actions of the productions ``sat_idx``
+    other than ``ext_acts`` (the actions among ``ext``).
+
+    Returns the rows and the action index of each row after ``ext``.
+    """
+    n_ext, n_words = ext.shape
+    out = np.empty((n_ext + sat_idx.shape[0], n_words), dtype=np.uint64)
+    out[:n_ext] = ext
+    n_out = n_ext
+    seen = np.zeros(action_rows.shape[0], dtype=np.bool_)
+    for a in ext_acts:
+        seen[a] = True
+    act_ids = np.empty(sat_idx.shape[0], dtype=np.int32)
+    n_act = 0
+    for p in sat_idx:
+        a = prod_action[p]
+        if seen[a]:
+            continue
+        seen[a] = True
+        for j in range(n_words):
+            out[n_out, j] = action_rows[a, j]
+        n_out += 1
+        act_ids[n_act] = a
+        n_act += 1
+    return out[:n_out], act_ids[:n_act].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def content_hash(rows):  # type: ignore[no-untyped-def]
+    """A 64-bit hash of all of ``rows`` (a memo key; equality is checked by :func:`same_rows`)."""
+    h = np.uint64(rows.shape[0])
+    for i in range(rows.shape[0]):
+        for j in range(rows.shape[1]):
+            h = (h ^ rows[i, j]) * _HK
+            h ^= h >> _S32
+    return h
+
+
+@numba.njit(cache=True, nogil=True)
+def same_rows(a, b):  # type: ignore[no-untyped-def]
+    """Whether two row arrays are equal."""
+    if a.shape != b.shape:
+        return False
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if a[i, j] != b[i, j]:
+                return False
+    return True

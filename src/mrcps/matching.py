@@ -13,13 +13,16 @@ Three matchers agree on which productions a list satisfies:
     the same idea vectorised over ``uint64`` rows (any width, ``ceil(n/64)`` words):
     one open-addressing table keyed by (mask group, masked value), probed for all
     messages at once with numpy, or by a compiled loop when numba is installed
-    (the ``fast`` extra).
+    (the ``fast`` extra). With numba it also builds the next list (:meth:`ArrayMatcher.union`)
+    and remembers how: a list it built is matched as its external rows plus actions whose
+    matched conditions were found once, when the set was compiled.
 
 All return the indices of the satisfied productions in file order.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
@@ -214,27 +217,57 @@ class ArrayMatcher:
             ptr.append(len(flat))
         self._prod_cond = np.array(flat, dtype=np.int32)
         self._prod_neg = np.array(neg, dtype=np.bool_)
-        self._prod_ptr = np.array(ptr, dtype=np.int64)
+        self._prod_ptr = np.array(ptr, dtype=np.int32)
         self._n_cond = len(compiled.cond_value)
-        kernels = _load_kernels() if use_numba in (None, True) else None
-        if use_numba and kernels is None:
+        # a production can only hold when its first positive condition matched: index them by it
+        first = [pos[0] if pos else -1 for pos in compiled.prod_pos]
+        by_first = sorted((c, p) for p, c in enumerate(first) if c >= 0)
+        self._trig_prod = np.array([p for _, p in by_first], dtype=np.int32)
+        starts = np.searchsorted(np.array([c for c, _ in by_first], dtype=np.int64), np.arange(self._n_cond + 1))
+        self._trig_ptr = starts.astype(np.int32)
+        self._untriggered = np.array([p for p, c in enumerate(first) if c < 0], dtype=np.int32)
+        self._prod_action = np.array(compiled.prod_action, dtype=np.int32)
+        self._action_rows = ints_to_rows(list(compiled.actions), compiled.width)
+        module = _load_kernels() if use_numba in (None, True) else None
+        if use_numba and module is None:
             raise ConfigError("the numba matcher needs the 'fast' extra: pip install 'mrcps[fast]'")
-        self._kernels = kernels
+        self._module = module
+        self._kernels = _Loops(self) if module is not None else None
+        self._forget()
+        if module is not None:
+            # the conditions each distinct action matches, once: a list's actions are then matched by lookup
+            hit_row, hit_cid = module.hits(self._action_rows, *self.tables()[:7])
+            order = np.argsort(hit_row, kind="stable")
+            self._act_cid = hit_cid[order].astype(np.int32)
+            self._act_ptr = np.searchsorted(hit_row[order], np.arange(len(self._action_rows) + 1)).astype(np.int32)
+            self._action_slots = module.distinct(self._action_rows)[1]  # actions are distinct: slot -> action
+
+    def _forget(self) -> None:
+        """Drop what the matcher remembers: the last list it built, the last mask, prepared postings."""
+        self._built: tuple[Rows, npt.NDArray[np.int32], npt.NDArray[np.int32]] | None = None
+        self._last: tuple[npt.NDArray[np.bool_], npt.NDArray[np.int32]] | None = None
+        self._memo: OrderedDict[tuple[int, int], _Prepared] = OrderedDict()
+        self._memo_size = 0
+        self._seen: OrderedDict[tuple[int, int], None] = OrderedDict()
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        state["_kernels"] = state["_kernels"] is not None  # a module does not pickle: remember if it ran
+        state["_module"] = state["_module"] is not None  # a module does not pickle: remember if it ran
+        for key in ("_kernels", "_built", "_last", "_memo", "_memo_size", "_seen"):
+            del state[key]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        use = state.pop("_kernels")
+        use = state.pop("_module")
         self.__dict__.update(state)
-        self._kernels = _load_kernels() if use else None
+        self._module = _load_kernels() if use else None
+        self._kernels = _Loops(self) if self._module is not None else None
+        self._forget()
 
     @property
     def compiled_loop(self) -> bool:
         """Whether the numba kernel runs the match."""
-        return self._kernels is not None
+        return self._module is not None
 
     def tables(self) -> tuple[Any, ...]:
         """The arrays the compiled kernels take, in their order."""
@@ -253,15 +286,106 @@ class ArrayMatcher:
         )
 
     def satisfied_mask(self, rows: Rows) -> npt.NDArray[np.bool_]:
-        """Boolean per production: satisfied by the messages in ``rows`` (shape ``(N, W)``)."""
-        if self._kernels is not None:
-            result: npt.NDArray[np.bool_] = self._kernels.match(np.ascontiguousarray(rows), *self.tables())
-            return result
-        matched = self._matched_numpy(rows)
-        ok = matched[self._prod_cond] != self._prod_neg
-        if not len(ok):
-            return np.zeros(len(self._prod_ptr) - 1, dtype=np.bool_)
-        return np.logical_and.reduceat(ok, self._prod_ptr[:-1])
+        """Boolean per production: satisfied by the messages in ``rows`` (shape ``(N, W)``).
+
+        A list that :meth:`union` built (that very array, still read-only) is not matched again:
+        the conditions its external rows match were found when it was built, and those of its
+        actions when the set was compiled.
+        """
+        module = self._module
+        if module is None:
+            matched = self._matched_numpy(rows)
+            ok = matched[self._prod_cond] != self._prod_neg
+            if not len(ok):
+                return np.zeros(len(self._prod_ptr) - 1, dtype=np.bool_)
+            return np.logical_and.reduceat(ok, self._prod_ptr[:-1])
+        built = self._built
+        if built is not None and rows is built[0] and not rows.flags.writeable:
+            cids, acts = built[1], built[2]
+        else:
+            cids, acts = module.conditions_of(np.ascontiguousarray(rows), *self._probe_tables()), _NO_ACTIONS
+        sat, idx = module.satisfied(
+            cids,
+            acts,
+            self._act_ptr,
+            self._act_cid,
+            self._n_cond,
+            self._prod_ptr,
+            self._prod_cond,
+            self._prod_neg,
+            self._trig_ptr,
+            self._trig_prod,
+            self._untriggered,
+        )
+        self._last = (sat, idx)
+        return sat  # type: ignore[no-any-return]
+
+    def _probe_tables(self) -> tuple[Any, ...]:
+        return (*self.tables()[:7], self._n_cond)
+
+    def union(self, ext: Rows, sat: npt.NDArray[np.bool_]) -> Rows:
+        """The next list: the distinct rows of ``ext``, then the distinct actions of the satisfied productions.
+
+        Each external posting is prepared once: its distinct rows, the conditions they match
+        and the actions among them. A posting seen again (equal content, checked in full) reuses
+        that, within :attr:`memo_bytes`; a new one costs one match of its rows.
+
+        Args:
+            ext: the external messages, shape ``(N, W)``.
+            sat: a mask of satisfied productions (as :meth:`satisfied_mask` returns).
+
+        Returns:
+            Distinct rows, external ones first, read-only; :meth:`satisfied_mask` matches this
+            array without probing its rows again.
+
+        Raises:
+            ConfigError: without numba (the engine's numpy path builds lists itself).
+        """
+        module = self._module
+        if module is None:
+            raise ConfigError("ArrayMatcher.union needs numba: pip install 'mrcps[fast]'")
+        prepared = self._prepare(np.ascontiguousarray(ext, dtype=np.uint64))
+        last = self._last
+        idx = last[1] if last is not None and sat is last[0] else np.flatnonzero(sat).astype(np.int32)
+        rows, acts = module.union_distinct(prepared.rows, prepared.actions, idx, self._prod_action, self._action_rows)
+        rows.flags.writeable = False
+        self._built = (rows, prepared.cids, acts)
+        return rows  # type: ignore[no-any-return]
+
+    #: bytes of prepared external postings kept for reuse; the least recently used go first
+    memo_bytes = 64 << 20
+    #: how many postings seen once are remembered (by hash) so that a second sighting is kept
+    memo_seen = 4096
+
+    def _prepare(self, ext: Rows) -> _Prepared:
+        module = self._module
+        assert module is not None  # union checked it
+        key = (int(module.content_hash(ext)), len(ext))
+        hit = self._memo.get(key)
+        if hit is not None and module.same_rows(hit.rows if hit.source is None else hit.source, ext):
+            self._memo.move_to_end(key)
+            return hit
+        rows = module.distinct(ext)[0]
+        cids = module.conditions_of(rows, *self._probe_tables())
+        actions = module.lookup(rows, self._action_rows, self._action_slots)
+        prepared = _Prepared(None if len(rows) == len(ext) else ext.copy(), rows, cids, actions)
+        if key in self._seen:  # a posting that comes back: keep it
+            del self._seen[key]
+            self._keep(key, prepared)
+        else:
+            self._seen[key] = None
+            if len(self._seen) > self.memo_seen:
+                self._seen.popitem(last=False)
+        return prepared
+
+    def _keep(self, key: tuple[int, int], prepared: _Prepared) -> None:
+        old = self._memo.pop(key, None)
+        if old is not None:
+            self._memo_size -= old.nbytes
+        self._memo[key] = prepared
+        self._memo_size += prepared.nbytes
+        while self._memo_size > self.memo_bytes and self._memo:
+            self._memo_size -= self._memo.popitem(last=False)[1].nbytes
 
     def _matched_numpy(self, rows: Rows) -> npt.NDArray[np.bool_]:
         matched = np.zeros(self._n_cond, dtype=np.bool_)
@@ -298,6 +422,47 @@ class ArrayMatcher:
         """Indices (ascending) of the productions satisfied by ``messages``."""
         rows = ints_to_rows(list(messages), self.width)
         return [int(i) for i in np.flatnonzero(self.satisfied_mask(rows))]
+
+
+_NO_ACTIONS = np.empty(0, dtype=np.int32)
+
+
+@dataclass(frozen=True, slots=True)
+class _Prepared:
+    """An external posting made ready for lists: its distinct rows, the conditions and the actions among them.
+
+    ``source`` is the posting as given when it held duplicates (to recognise it), else ``None``.
+    """
+
+    source: Rows | None
+    rows: Rows
+    cids: npt.NDArray[np.int32]
+    actions: npt.NDArray[np.int32]
+
+    @property
+    def nbytes(self) -> int:
+        """Memory held."""
+        extra = 0 if self.source is None else self.source.nbytes
+        return extra + self.rows.nbytes + self.cids.nbytes + self.actions.nbytes
+
+
+class _Loops:
+    """The compiled loops as :class:`ArrayMatcher`'s users call them, bound to one matcher.
+
+    ``union(ext, sat, prod_action, action_rows)`` has the signature of the plain kernel
+    (the engine's call) and builds the list with :meth:`ArrayMatcher.union`, from the
+    matcher's own copy of the same set's actions.
+    """
+
+    def __init__(self, matcher: ArrayMatcher) -> None:
+        self._matcher = matcher
+
+    def union(self, ext: Rows, sat: npt.NDArray[np.bool_], prod_action: Any, action_rows: Rows) -> Rows:
+        """The next list (see :meth:`ArrayMatcher.union`); ``prod_action``/``action_rows`` must be the set's."""
+        m = self._matcher
+        if prod_action.shape != m._prod_action.shape or action_rows.shape != m._action_rows.shape:
+            raise ConfigError("union: actions of another production set")
+        return m.union(ext, sat)
 
 
 def _load_kernels() -> ModuleType | None:
