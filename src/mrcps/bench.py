@@ -10,28 +10,36 @@
 
 For each workload the engine (``auto`` matcher), the reference matcher and, when
 clipspy is installed, CLIPS (one defrule per production over ordered facts) run the
-same steps; figures are printed, never asserted.
+same steps; figures are printed, never asserted. Speed targets hold on the path a user
+runs, not only on an inner API: each workload is also written to files (the production
+set as ``.prs``, its postings as a feed ``.jsonl``) and timed through the real
+``mrcps run FILE.prs --feed FEED.jsonl --repeat-feed --steps N --quiet`` process, its
+start-up reported apart.
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
+from mrcps.matching import ArrayMatcher
 from mrcps.message_list import Rows
 from mrcps.production import Production, ProductionSet
 from mrcps.resources import example_path
-from mrcps.rulefile import load_rules
+from mrcps.rulefile import format_rules, load_rules
 from mrcps.system import ProductionSystem
 from mrcps.trace import StepRecord
 
-__all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks"]
+__all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks", "write_workload"]
 
 
 class RowsFeed:
@@ -151,6 +159,45 @@ def cover_benchmark(count: int = 10_000, n: int = 64) -> dict[str, Any]:
     }
 
 
+def write_workload(ps: ProductionSet, feed: RowsFeed, directory: str | Path) -> tuple[Path, Path]:
+    """Write a workload as the files a user would run: ``workload.prs`` and ``workload.jsonl``.
+
+    The feed holds one line per posting of ``feed``, so ``--repeat-feed`` replays them as the
+    benchmark does.
+    """
+    directory = Path(directory)
+    prs, jsonl = directory / "workload.prs", directory / "workload.jsonl"
+    prs.write_text(format_rules(ps), encoding="utf-8")
+    with jsonl.open("w", encoding="utf-8") as f:
+        for t, posted in enumerate(feed.postings):
+            values = np.asarray(posted, dtype=np.uint64).reshape(-1)
+            f.write(json.dumps({"step": t, "messages": [format(int(v), f"0{ps.width}b") for v in values]}) + "\n")
+    return prs, jsonl
+
+
+def _cli_seconds(prs: Path, jsonl: Path, steps: int) -> float:
+    """Wall-clock seconds of one ``mrcps run PRS --feed JSONL --repeat-feed --steps N --quiet`` process."""
+    cmd = [sys.executable, "-m", "mrcps.cli", "run", str(prs), "--feed", str(jsonl), "--repeat-feed"]
+    start = time.perf_counter()
+    subprocess.run([*cmd, "--steps", str(steps), "--quiet"], check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def _cli_rate(ps: ProductionSet, feed: RowsFeed, steps: int, repeats: int = 3) -> tuple[float, float, int]:
+    """Steps per second of the ``mrcps run`` process beyond its first step, and its start-up.
+
+    Start-up is a run of one step (interpreter, imports, reading and compiling the files,
+    loading compiled kernels, the first step); the rate divides the further ``steps`` by the
+    extra time of a run of ``steps + 1``. Medians of ``repeats`` runs.
+    """
+    with tempfile.TemporaryDirectory(prefix="mrcps-bench-") as tmp:
+        prs, jsonl = write_workload(ps, feed, tmp)
+        _cli_seconds(prs, jsonl, 1)  # warm the file cache and numba's kernel cache
+        startup = sorted(_cli_seconds(prs, jsonl, 1) for _ in range(repeats))[repeats // 2]
+        full = sorted(_cli_seconds(prs, jsonl, steps + 1) for _ in range(repeats))[repeats // 2]
+    return steps / max(full - startup, 1e-9), startup, steps
+
+
 def _rate(step: Callable[[], object], seconds: float, min_steps: int = 3) -> tuple[float, int]:
     """Steps per second of ``step`` over at least ``seconds`` (and ``min_steps`` calls)."""
     n, start = 0, time.perf_counter()
@@ -248,6 +295,18 @@ def _measure(
     if name == "fleet":
         numpy_rate, _ = _engine_rate(ps, feed, "numpy", seconds)
         result["numpy_steps_per_s"] = round(numpy_rate, 1)
+        # every posting prepared afresh, as for a world that never posts the same thing twice
+        saved, ArrayMatcher.memo_bytes = ArrayMatcher.memo_bytes, 0
+        try:
+            fresh, _ = _engine_rate(ps, feed, "auto", seconds)
+        finally:
+            ArrayMatcher.memo_bytes = saved
+        result["engine_fresh_postings_steps_per_s"] = round(fresh, 1)
+    cli, startup, n_cli = _cli_rate(ps, feed, max(100, int(engine * seconds)))
+    result["cli_run_steps_per_s"] = round(cli, 1)
+    result["cli_run_steps"] = n_cli
+    result["cli_startup_s"] = round(startup, 2)
+    result["engine_over_cli_run"] = round(engine / cli, 2)
     if clips:
         c = _clips_rate(ps, feed, ref_seconds)
         if c is None:
@@ -257,6 +316,7 @@ def _measure(
             result["clips_steps"] = c[1]
             result["clips_build_s"] = round(c[2], 2)
             result["speedup_vs_clips"] = round(engine / c[0], 1)
+            result["cli_run_speedup_vs_clips"] = round(cli / c[0], 1)
     return result
 
 
