@@ -150,3 +150,19 @@ def test_array_matcher_pickles_without_its_memory() -> None:
     copy = pickle.loads(pickle.dumps(m))
     assert copy.compiled_loop == m.compiled_loop
     assert copy.satisfied_mask(rows).tolist() == m.satisfied_mask(rows).tolist() == [True, False]
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_prepared_postings_are_kept_within_their_memory_bound() -> None:
+    ps = parse_rules("1*** / 0001\n*1** / 0010\n")
+    m = ArrayMatcher(CompiledSet.build(ps), use_numba=True)
+    m.memo_bytes = 200
+    rows = ints_to_rows([0b1000], 4)
+    sat = m.satisfied_mask(rows)
+    postings = [ints_to_rows([v, v ^ 0b0100], 4) for v in range(16)]
+    for _ in range(3):
+        for p in postings:
+            built = m.union(p.copy(), sat)  # equal content in a new array is recognised
+            assert set(rows_to_ints(built)) == set(rows_to_ints(p)) | {0b0001}
+            assert m._memo_size <= m.memo_bytes
+    assert 0 < len(m._memo) < len(postings)

@@ -7,7 +7,8 @@ against a whole list; it is kept as the reference of the step's fast path:
 
 * ``distinct``, ``conditions_of`` and ``lookup`` prepare an external posting: its distinct
   rows, the conditions they match, the actions among them;
-* ``union_distinct`` appends the satisfied productions' actions to those rows (the next list);
+* ``union_distinct`` (``union_probing`` for a posting whose actions are not looked up yet)
+  appends the satisfied productions' actions to those rows: the next list;
 * ``satisfied`` evaluates only the productions whose first positive condition matched, from
   the posting's conditions and the actions' conditions (found once by ``hits``).
 
@@ -198,14 +199,29 @@ def conditions_of(rows, gmask, offsets, bits, table_cid, table_val, filters, fbi
 
 @numba.njit(cache=True, nogil=True)
 def satisfied(  # type: ignore[no-untyped-def]
-    cids, act_ids, act_ptr, act_cid, n_cond, prod_ptr, prod_cond, prod_neg, trig_ptr, trig_prod, untriggered
+    cids,
+    act_ids,
+    act_ptr,
+    act_cid,
+    n_cond,
+    trig_ptr,
+    trig_prod,
+    rest_ptr,
+    rest,
+    untriggered,
+    prod_ptr,
+    prod_cond,
+    prod_neg,
 ):
     """Satisfied productions of a list whose rows match ``cids`` and whose actions are ``act_ids``.
 
     Action ``a`` matches the conditions ``act_cid[act_ptr[a]:act_ptr[a + 1]]``, found once
     when the set was compiled. A production can only hold when its first positive condition
-    matched (``trig_prod[trig_ptr[c]:trig_ptr[c + 1]]`` for condition ``c``) or when it has
-    none (``untriggered``); only those are evaluated. Returns the boolean mask and the
+    matched, so only those are evaluated: for condition ``c`` the productions
+    ``trig_prod[t]``, ``t`` in ``trig_ptr[c]:trig_ptr[c + 1]``, each with its other conditions
+    ``rest[rest_ptr[t]:rest_ptr[t + 1]]`` (``c`` positive, ``-1 - c`` negated), laid out in
+    the order they are read. Productions without a positive condition (``untriggered``) are
+    evaluated from ``prod_ptr``/``prod_cond``/``prod_neg``. Returns the boolean mask and the
     satisfied indices (in no particular order).
     """
     matched = np.zeros(n_cond, dtype=np.bool_)
@@ -230,13 +246,14 @@ def satisfied(  # type: ignore[no-untyped-def]
     for i in range(n_m):
         c = mlist[i]
         for t in range(trig_ptr[c], trig_ptr[c + 1]):
-            p = trig_prod[t]
             ok = True
-            for k in range(prod_ptr[p], prod_ptr[p + 1]):
-                if matched[prod_cond[k]] == prod_neg[k]:
+            for k in range(rest_ptr[t], rest_ptr[t + 1]):
+                r = rest[k]
+                if (r >= 0) != matched[r if r >= 0 else -1 - r]:
                     ok = False
                     break
             if ok:
+                p = trig_prod[t]
                 sat[p] = True
                 idx[n_sat] = p
                 n_sat += 1
@@ -357,6 +374,51 @@ def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: i
         n_out += 1
         act_ids[n_act] = a
         n_act += 1
+    return out[:n_out], act_ids[:n_act].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
+    """As :func:`union_distinct` for a posting whose actions are not known: each satisfied action
+    is looked up in ``ext``'s ``slots`` (see :func:`distinct`)."""
+    n_ext, n_words = ext.shape
+    size_mask = slots.shape[0] - 1
+    bits = 0
+    while (1 << bits) < slots.shape[0]:
+        bits += 1
+    shift = np.uint64(64 - bits)
+    out = np.empty((n_ext + sat_idx.shape[0], n_words), dtype=np.uint64)
+    out[:n_ext] = ext
+    n_out = n_ext
+    seen = np.zeros(action_rows.shape[0], dtype=np.bool_)
+    act_ids = np.empty(sat_idx.shape[0], dtype=np.int32)
+    n_act = 0
+    for p in sat_idx:
+        a = prod_action[p]
+        if seen[a]:
+            continue
+        seen[a] = True
+        slot = np.int64(_row_hash(action_rows, a) >> shift)
+        in_ext = False
+        while True:
+            k = slots[slot]
+            if k < 0:
+                break
+            same = True
+            for j in range(n_words):
+                if ext[k, j] != action_rows[a, j]:
+                    same = False
+                    break
+            if same:
+                in_ext = True
+                break
+            slot = (slot + 1) & size_mask
+        if not in_ext:
+            for j in range(n_words):
+                out[n_out, j] = action_rows[a, j]
+            n_out += 1
+            act_ids[n_act] = a
+            n_act += 1
     return out[:n_out], act_ids[:n_act].copy()
 
 

@@ -219,13 +219,7 @@ class ArrayMatcher:
         self._prod_neg = np.array(neg, dtype=np.bool_)
         self._prod_ptr = np.array(ptr, dtype=np.int32)
         self._n_cond = len(compiled.cond_value)
-        # a production can only hold when its first positive condition matched: index them by it
-        first = [pos[0] if pos else -1 for pos in compiled.prod_pos]
-        by_first = sorted((c, p) for p, c in enumerate(first) if c >= 0)
-        self._trig_prod = np.array([p for _, p in by_first], dtype=np.int32)
-        starts = np.searchsorted(np.array([c for c, _ in by_first], dtype=np.int64), np.arange(self._n_cond + 1))
-        self._trig_ptr = starts.astype(np.int32)
-        self._untriggered = np.array([p for p, c in enumerate(first) if c < 0], dtype=np.int32)
+        self._index_triggers(compiled)
         self._prod_action = np.array(compiled.prod_action, dtype=np.int32)
         self._action_rows = ints_to_rows(list(compiled.actions), compiled.width)
         module = _load_kernels() if use_numba in (None, True) else None
@@ -241,6 +235,22 @@ class ArrayMatcher:
             self._act_cid = hit_cid[order].astype(np.int32)
             self._act_ptr = np.searchsorted(hit_row[order], np.arange(len(self._action_rows) + 1)).astype(np.int32)
             self._action_slots = module.distinct(self._action_rows)[1]  # actions are distinct: slot -> action
+
+    def _index_triggers(self, compiled: CompiledSet) -> None:
+        """Index productions by their first positive condition, each with its other conditions beside it."""
+        by_first = sorted((pos[0], p) for p, pos in enumerate(compiled.prod_pos) if pos)
+        starts = np.searchsorted(np.array([c for c, _ in by_first], dtype=np.int64), np.arange(self._n_cond + 1))
+        self._trig_ptr = starts.astype(np.int32)
+        self._trig_prod = np.array([p for _, p in by_first], dtype=np.int32)
+        rest: list[int] = []
+        rest_ptr = [0]
+        for _, p in by_first:
+            rest += compiled.prod_pos[p][1:]
+            rest += [-1 - c for c in compiled.prod_neg[p]]
+            rest_ptr.append(len(rest))
+        self._rest = np.array(rest, dtype=np.int32)
+        self._rest_ptr = np.array(rest_ptr, dtype=np.int32)
+        self._untriggered = np.array([p for p, pos in enumerate(compiled.prod_pos) if not pos], dtype=np.int32)
 
     def _forget(self) -> None:
         """Drop what the matcher remembers: the last list it built, the last mask, prepared postings."""
@@ -310,12 +320,14 @@ class ArrayMatcher:
             self._act_ptr,
             self._act_cid,
             self._n_cond,
+            self._trig_ptr,
+            self._trig_prod,
+            self._rest_ptr,
+            self._rest,
+            self._untriggered,
             self._prod_ptr,
             self._prod_cond,
             self._prod_neg,
-            self._trig_ptr,
-            self._trig_prod,
-            self._untriggered,
         )
         self._last = (sat, idx)
         return sat  # type: ignore[no-any-return]
@@ -347,7 +359,11 @@ class ArrayMatcher:
         prepared = self._prepare(np.ascontiguousarray(ext, dtype=np.uint64))
         last = self._last
         idx = last[1] if last is not None and sat is last[0] else np.flatnonzero(sat).astype(np.int32)
-        rows, acts = module.union_distinct(prepared.rows, prepared.actions, idx, self._prod_action, self._action_rows)
+        if prepared.actions is not None:
+            union = module.union_distinct(prepared.rows, prepared.actions, idx, self._prod_action, self._action_rows)
+        else:
+            union = module.union_probing(prepared.rows, prepared.slots, idx, self._prod_action, self._action_rows)
+        rows, acts = union
         rows.flags.writeable = False
         self._built = (rows, prepared.cids, acts)
         return rows  # type: ignore[no-any-return]
@@ -360,18 +376,24 @@ class ArrayMatcher:
     def _prepare(self, ext: Rows) -> _Prepared:
         module = self._module
         assert module is not None  # union checked it
-        key = (int(module.content_hash(ext)), len(ext))
-        hit = self._memo.get(key)
-        if hit is not None and module.same_rows(hit.rows if hit.source is None else hit.source, ext):
+        key = (int(module.content_hash(ext)), len(ext)) if self.memo_bytes > 0 else None
+        hit = self._memo.get(key) if key is not None else None
+        if (
+            key is not None
+            and hit is not None
+            and module.same_rows(hit.source if hit.source is not None else hit.rows, ext)
+        ):
             self._memo.move_to_end(key)
             return hit
-        rows = module.distinct(ext)[0]
+        rows, slots = module.distinct(ext)
         cids = module.conditions_of(rows, *self._probe_tables())
-        actions = module.lookup(rows, self._action_rows, self._action_slots)
-        prepared = _Prepared(None if len(rows) == len(ext) else ext.copy(), rows, cids, actions)
-        if key in self._seen:  # a posting that comes back: keep it
+        prepared = _Prepared(None if len(rows) == len(ext) else ext.copy(), rows, cids, None, slots)
+        if key is None:
+            return prepared
+        if key in self._seen:  # a posting that comes back: keep it, with the actions among its rows
             del self._seen[key]
-            self._keep(key, prepared)
+            actions = module.lookup(rows, self._action_rows, self._action_slots)
+            self._keep(key, _Prepared(prepared.source, rows, cids, actions, None))
         else:
             self._seen[key] = None
             if len(self._seen) > self.memo_seen:
@@ -429,21 +451,24 @@ _NO_ACTIONS = np.empty(0, dtype=np.int32)
 
 @dataclass(frozen=True, slots=True)
 class _Prepared:
-    """An external posting made ready for lists: its distinct rows, the conditions and the actions among them.
+    """An external posting made ready for lists: its distinct rows and the conditions they match.
 
     ``source`` is the posting as given when it held duplicates (to recognise it), else ``None``.
+    A kept posting also knows the actions among its rows (``actions``); a posting prepared for
+    one step has the rows' hash ``slots`` instead, to look actions up in.
     """
 
     source: Rows | None
     rows: Rows
     cids: npt.NDArray[np.int32]
-    actions: npt.NDArray[np.int32]
+    actions: npt.NDArray[np.int32] | None
+    slots: npt.NDArray[np.int32] | None
 
     @property
     def nbytes(self) -> int:
         """Memory held."""
-        extra = 0 if self.source is None else self.source.nbytes
-        return extra + self.rows.nbytes + self.cids.nbytes + self.actions.nbytes
+        arrays = (self.source, self.rows, self.cids, self.actions, self.slots)
+        return sum(a.nbytes for a in arrays if a is not None)
 
 
 class _Loops:
