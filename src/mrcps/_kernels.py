@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 _HK = np.uint64(0x9E3779B97F4A7C15)
+_HK2 = np.uint64(0xC2B2AE3D27D4EB4F)
 _S32 = np.uint64(32)
 _Z = np.uint64(0)
 _U5 = np.uint32(5)
@@ -424,22 +425,24 @@ def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignor
 
 @numba.njit(cache=True, nogil=True)
 def content_hash(rows):  # type: ignore[no-untyped-def]
-    """A 64-bit hash of all of ``rows`` (a memo key; equality is checked by :func:`same_rows`)."""
-    h = np.uint64(rows.shape[0])
-    for i in range(rows.shape[0]):
-        for j in range(rows.shape[1]):
-            h = (h ^ rows[i, j]) * _HK
-            h ^= h >> _S32
-    return h
+    """A 64-bit hash of all of ``rows``, position-dependent (a memo key; :func:`same_rows` decides equality).
+
+    A sum of independent products, so that the loop vectorises.
+    """
+    flat = rows.reshape(-1)
+    h = np.uint64(flat.shape[0])
+    for i in range(flat.shape[0]):
+        h += (flat[i] ^ (np.uint64(i) * _HK)) * _HK2
+    return h ^ (h >> _S32)
 
 
 @numba.njit(cache=True, nogil=True)
 def same_rows(a, b):  # type: ignore[no-untyped-def]
-    """Whether two row arrays are equal."""
+    """Whether two row arrays are equal (a branch-free pass, so that it vectorises)."""
     if a.shape != b.shape:
         return False
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            if a[i, j] != b[i, j]:
-                return False
-    return True
+    fa, fb = a.reshape(-1), b.reshape(-1)
+    diff = _Z
+    for i in range(fa.shape[0]):
+        diff |= fa[i] ^ fb[i]
+    return diff == _Z
