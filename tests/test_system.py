@@ -173,6 +173,20 @@ def test_encoded_rows_are_accepted_and_checked() -> None:
         system.step(np.array([[512]], dtype=np.uint64))
 
 
+@pytest.mark.parametrize("matcher", ["hash", "numpy", "numba"])
+def test_encoded_rows_are_checked_by_every_backend(matcher: str) -> None:
+    system = ProductionSystem(parse_rules("01 / 10\n"), matcher=matcher)
+    system.reset(np.array([[1]], dtype=np.uint64))
+    assert system.step(np.array([[3], [3]], dtype=np.uint64)).messages == ["10", "11"]
+    with pytest.raises(WidthError, match="above width"):
+        system.step(np.array([[4]], dtype=np.uint64))
+    with pytest.raises(WidthError, match="shape"):
+        system.step(np.array([[1, 2]], dtype=np.uint64))
+    with pytest.raises(WidthError, match="uint64"):
+        system.step(np.array([[1]], dtype=np.int64))
+    assert system.messages.bits() == ["10", "11"]  # a refused posting leaves the list as it was
+
+
 def test_bad_configuration_is_refused() -> None:
     ps = parse_rules("1 / 0\n")
     with pytest.raises(ConfigError, match="policy"):

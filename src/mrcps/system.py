@@ -55,7 +55,11 @@ class _IntBackend:
         self.actions = [compiled.actions[a] for a in compiled.prod_action]
 
     def encode(self, posting: Posting, width: int) -> list[int]:
-        return encode_messages(posting, width)
+        if isinstance(posting, np.ndarray) and posting.dtype == np.uint64 and posting.shape[1:] == (1,) and width < 64:
+            values: list[int] = posting[:, 0].tolist()  # one word: the ints directly (a feed's encoded rows)
+            if not values or max(values) >> width == 0:
+                return values
+        return encode_messages(posting, width)  # checks, and raises with the reason
 
     def from_ints(self, values: Iterable[int]) -> tuple[int, ...]:
         return tuple(sorted(set(values)))
