@@ -166,3 +166,13 @@ def test_prepared_postings_are_kept_within_their_memory_bound() -> None:
             assert set(rows_to_ints(built)) == set(rows_to_ints(p)) | {0b0001}
             assert m._memo_size <= m.memo_bytes
     assert 0 < len(m._memo) < len(postings)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_union_refuses_rows_of_another_width() -> None:
+    from mrcps import WidthError
+
+    m = ArrayMatcher(CompiledSet.build(parse_rules("1 / 0\n")), use_numba=True)
+    sat = m.satisfied_mask(np.zeros((0, 1), dtype=np.uint64))
+    with pytest.raises(WidthError, match="shape"):
+        m.union(np.zeros((1, 2), dtype=np.uint64), sat)

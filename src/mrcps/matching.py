@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from mrcps.errors import ConfigError
+from mrcps.errors import ConfigError, WidthError
 from mrcps.message_list import Rows, ints_to_rows, words_for
 from mrcps.production import ProductionSet
 
@@ -352,11 +352,16 @@ class ArrayMatcher:
 
         Raises:
             ConfigError: without numba (the engine's numpy path builds lists itself).
+            WidthError: ``ext`` is not a ``uint64`` array of this width's words.
         """
         module = self._module
         if module is None:
             raise ConfigError("ArrayMatcher.union needs numba: pip install 'mrcps[fast]'")
-        prepared = self._prepare(np.ascontiguousarray(ext, dtype=np.uint64))
+        if ext.dtype != np.uint64 or ext.ndim != 2 or ext.shape[1] != self.words:
+            raise WidthError(
+                f"encoded messages must be a uint64 array of shape (N, {self.words}), got {ext.dtype} {ext.shape}"
+            )
+        prepared = self._prepare(np.ascontiguousarray(ext))
         last = self._last
         idx = last[1] if last is not None and sat is last[0] else np.flatnonzero(sat).astype(np.int32)
         if prepared.actions is not None:
@@ -383,7 +388,8 @@ class ArrayMatcher:
             and hit is not None
             and module.same_rows(hit.source if hit.source is not None else hit.rows, ext)
         ):
-            self._memo.move_to_end(key)
+            if key in self._memo:  # (another thread sharing the matcher may have dropped it meanwhile)
+                self._memo.move_to_end(key)
             return hit
         rows, slots = module.distinct(ext)
         cids = module.conditions_of(rows, *self._probe_tables())
