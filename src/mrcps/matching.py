@@ -13,13 +13,16 @@ Three matchers agree on which productions a list satisfies:
     the same idea vectorised over ``uint64`` rows (any width, ``ceil(n/64)`` words):
     one open-addressing table keyed by (mask group, masked value), probed for all
     messages at once with numpy, or by a compiled loop when numba is installed
-    (the ``fast`` extra).
+    (the ``fast`` extra). With numba it also builds the next list (:meth:`ArrayMatcher.union`)
+    and remembers how: a list it built is matched as its external rows plus actions whose
+    matched conditions were found once, when the set was compiled.
 
 All return the indices of the satisfied productions in file order.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
@@ -28,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from mrcps.errors import ConfigError
+from mrcps.errors import ConfigError, WidthError
 from mrcps.message_list import Rows, ints_to_rows, words_for
 from mrcps.production import ProductionSet
 
@@ -214,27 +217,65 @@ class ArrayMatcher:
             ptr.append(len(flat))
         self._prod_cond = np.array(flat, dtype=np.int32)
         self._prod_neg = np.array(neg, dtype=np.bool_)
-        self._prod_ptr = np.array(ptr, dtype=np.int64)
+        self._prod_ptr = np.array(ptr, dtype=np.int32)
         self._n_cond = len(compiled.cond_value)
-        kernels = _load_kernels() if use_numba in (None, True) else None
-        if use_numba and kernels is None:
+        self._index_triggers(compiled)
+        self._prod_action = np.array(compiled.prod_action, dtype=np.int32)
+        self._action_rows = ints_to_rows(list(compiled.actions), compiled.width)
+        module = _load_kernels() if use_numba in (None, True) else None
+        if use_numba and module is None:
             raise ConfigError("the numba matcher needs the 'fast' extra: pip install 'mrcps[fast]'")
-        self._kernels = kernels
+        self._module = module
+        self._forget()
+        if module is not None:
+            # the conditions each distinct action matches, once: a list's actions are then matched by lookup
+            hit_row, hit_cid = module.hits(self._action_rows, *self.tables()[:7])
+            order = np.argsort(hit_row, kind="stable")
+            self._act_cid = hit_cid[order].astype(np.int32)
+            self._act_ptr = np.searchsorted(hit_row[order], np.arange(len(self._action_rows) + 1)).astype(np.int32)
+            self._action_slots = module.distinct(self._action_rows)[1]  # actions are distinct: slot -> action
+
+    def _index_triggers(self, compiled: CompiledSet) -> None:
+        """Index productions by their first positive condition, each with its other conditions beside it."""
+        by_first = sorted((pos[0], p) for p, pos in enumerate(compiled.prod_pos) if pos)
+        starts = np.searchsorted(np.array([c for c, _ in by_first], dtype=np.int64), np.arange(self._n_cond + 1))
+        self._trig_ptr = starts.astype(np.int32)
+        self._trig_prod = np.array([p for _, p in by_first], dtype=np.int32)
+        rest: list[int] = []
+        rest_ptr = [0]
+        for _, p in by_first:
+            rest += compiled.prod_pos[p][1:]
+            rest += [-1 - c for c in compiled.prod_neg[p]]
+            rest_ptr.append(len(rest))
+        self._rest = np.array(rest, dtype=np.int32)
+        self._rest_ptr = np.array(rest_ptr, dtype=np.int32)
+        self._untriggered = np.array([p for p, pos in enumerate(compiled.prod_pos) if not pos], dtype=np.int32)
+
+    def _forget(self) -> None:
+        """Drop what the matcher remembers: the last list it built, the last mask, prepared postings."""
+        self._built: tuple[Rows, npt.NDArray[np.int32], npt.NDArray[np.int32]] | None = None
+        self._last: tuple[npt.NDArray[np.bool_], npt.NDArray[np.int32]] | None = None
+        self._memo: OrderedDict[tuple[int, int], _Prepared] = OrderedDict()
+        self._memo_size = 0
+        self._seen: OrderedDict[tuple[int, int], None] = OrderedDict()
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        state["_kernels"] = state["_kernels"] is not None  # a module does not pickle: remember if it ran
+        state["_module"] = state["_module"] is not None  # a module does not pickle: remember if it ran
+        for key in ("_built", "_last", "_memo", "_memo_size", "_seen"):
+            del state[key]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        use = state.pop("_kernels")
+        use = state.pop("_module")
         self.__dict__.update(state)
-        self._kernels = _load_kernels() if use else None
+        self._module = _load_kernels() if use else None
+        self._forget()
 
     @property
     def compiled_loop(self) -> bool:
         """Whether the numba kernel runs the match."""
-        return self._kernels is not None
+        return self._module is not None
 
     def tables(self) -> tuple[Any, ...]:
         """The arrays the compiled kernels take, in their order."""
@@ -253,15 +294,124 @@ class ArrayMatcher:
         )
 
     def satisfied_mask(self, rows: Rows) -> npt.NDArray[np.bool_]:
-        """Boolean per production: satisfied by the messages in ``rows`` (shape ``(N, W)``)."""
-        if self._kernels is not None:
-            result: npt.NDArray[np.bool_] = self._kernels.match(np.ascontiguousarray(rows), *self.tables())
-            return result
-        matched = self._matched_numpy(rows)
-        ok = matched[self._prod_cond] != self._prod_neg
-        if not len(ok):
-            return np.zeros(len(self._prod_ptr) - 1, dtype=np.bool_)
-        return np.logical_and.reduceat(ok, self._prod_ptr[:-1])
+        """Boolean per production: satisfied by the messages in ``rows`` (shape ``(N, W)``).
+
+        A list that :meth:`union` built (that very array, still read-only) is not matched again:
+        the conditions its external rows match were found when it was built, and those of its
+        actions when the set was compiled.
+        """
+        module = self._module
+        if module is None:
+            matched = self._matched_numpy(rows)
+            ok = matched[self._prod_cond] != self._prod_neg
+            if not len(ok):
+                return np.zeros(len(self._prod_ptr) - 1, dtype=np.bool_)
+            return np.logical_and.reduceat(ok, self._prod_ptr[:-1])
+        built = self._built
+        if built is not None and rows is built[0] and not rows.flags.writeable:
+            cids, acts = built[1], built[2]
+        else:
+            cids, acts = module.conditions_of(np.ascontiguousarray(rows), *self._probe_tables()), _NO_ACTIONS
+        sat, idx = module.satisfied(
+            cids,
+            acts,
+            self._act_ptr,
+            self._act_cid,
+            self._n_cond,
+            self._trig_ptr,
+            self._trig_prod,
+            self._rest_ptr,
+            self._rest,
+            self._untriggered,
+            self._prod_ptr,
+            self._prod_cond,
+            self._prod_neg,
+        )
+        self._last = (sat, idx)
+        return sat  # type: ignore[no-any-return]
+
+    def _probe_tables(self) -> tuple[Any, ...]:
+        return (*self.tables()[:7], self._n_cond)
+
+    def union(self, ext: Rows, sat: npt.NDArray[np.bool_]) -> Rows:
+        """The next list: the distinct rows of ``ext``, then the distinct actions of the satisfied productions.
+
+        Each external posting is prepared once: its distinct rows, the conditions they match
+        and the actions among them. A posting seen again (equal content, checked in full) reuses
+        that, within :attr:`memo_bytes`; a new one costs one match of its rows.
+
+        Args:
+            ext: the external messages, shape ``(N, W)``.
+            sat: a mask of satisfied productions (as :meth:`satisfied_mask` returns).
+
+        Returns:
+            Distinct rows, external ones first, read-only; :meth:`satisfied_mask` matches this
+            array without probing its rows again.
+
+        Raises:
+            ConfigError: without numba (the engine's numpy path builds lists itself).
+            WidthError: ``ext`` is not a ``uint64`` array of this width's words.
+        """
+        module = self._module
+        if module is None:
+            raise ConfigError("ArrayMatcher.union needs numba: pip install 'mrcps[fast]'")
+        if ext.dtype != np.uint64 or ext.ndim != 2 or ext.shape[1] != self.words:
+            raise WidthError(
+                f"encoded messages must be a uint64 array of shape (N, {self.words}), got {ext.dtype} {ext.shape}"
+            )
+        prepared = self._prepare(np.ascontiguousarray(ext))
+        last = self._last
+        idx = last[1] if last is not None and sat is last[0] else np.flatnonzero(sat).astype(np.int32)
+        if prepared.actions is not None:
+            union = module.union_distinct(prepared.rows, prepared.actions, idx, self._prod_action, self._action_rows)
+        else:
+            union = module.union_probing(prepared.rows, prepared.slots, idx, self._prod_action, self._action_rows)
+        rows, acts = union
+        rows.flags.writeable = False
+        self._built = (rows, prepared.cids, acts)
+        return rows  # type: ignore[no-any-return]
+
+    #: bytes of prepared external postings kept for reuse; the least recently used go first
+    memo_bytes = 64 << 20
+    #: how many postings seen once are remembered (by hash) so that a second sighting is kept
+    memo_seen = 4096
+
+    def _prepare(self, ext: Rows) -> _Prepared:
+        module = self._module
+        assert module is not None  # union checked it
+        key = (int(module.content_hash(ext)), len(ext)) if self.memo_bytes > 0 else None
+        hit = self._memo.get(key) if key is not None else None
+        if (
+            key is not None
+            and hit is not None
+            and module.same_rows(hit.source if hit.source is not None else hit.rows, ext)
+        ):
+            if key in self._memo:  # (another thread sharing the matcher may have dropped it meanwhile)
+                self._memo.move_to_end(key)
+            return hit
+        rows, slots = module.distinct(ext)
+        cids = module.conditions_of(rows, *self._probe_tables())
+        prepared = _Prepared(None if len(rows) == len(ext) else ext.copy(), rows, cids, None, slots)
+        if key is None:
+            return prepared
+        if key in self._seen:  # a posting that comes back: keep it, with the actions among its rows
+            del self._seen[key]
+            actions = module.lookup(rows, self._action_rows, self._action_slots)
+            self._keep(key, _Prepared(prepared.source, rows, cids, actions, None))
+        else:
+            self._seen[key] = None
+            if len(self._seen) > self.memo_seen:
+                self._seen.popitem(last=False)
+        return prepared
+
+    def _keep(self, key: tuple[int, int], prepared: _Prepared) -> None:
+        old = self._memo.pop(key, None)
+        if old is not None:
+            self._memo_size -= old.nbytes
+        self._memo[key] = prepared
+        self._memo_size += prepared.nbytes
+        while self._memo_size > self.memo_bytes and self._memo:
+            self._memo_size -= self._memo.popitem(last=False)[1].nbytes
 
     def _matched_numpy(self, rows: Rows) -> npt.NDArray[np.bool_]:
         matched = np.zeros(self._n_cond, dtype=np.bool_)
@@ -298,6 +448,31 @@ class ArrayMatcher:
         """Indices (ascending) of the productions satisfied by ``messages``."""
         rows = ints_to_rows(list(messages), self.width)
         return [int(i) for i in np.flatnonzero(self.satisfied_mask(rows))]
+
+
+_NO_ACTIONS = np.empty(0, dtype=np.int32)
+
+
+@dataclass(frozen=True, slots=True)
+class _Prepared:
+    """An external posting made ready for lists: its distinct rows and the conditions they match.
+
+    ``source`` is the posting as given when it held duplicates (to recognise it), else ``None``.
+    A kept posting also knows the actions among its rows (``actions``); a posting prepared for
+    one step has the rows' hash ``slots`` instead, to look actions up in.
+    """
+
+    source: Rows | None
+    rows: Rows
+    cids: npt.NDArray[np.int32]
+    actions: npt.NDArray[np.int32] | None
+    slots: npt.NDArray[np.int32] | None
+
+    @property
+    def nbytes(self) -> int:
+        """Memory held."""
+        arrays = (self.source, self.rows, self.cids, self.actions, self.slots)
+        return sum(a.nbytes for a in arrays if a is not None)
 
 
 def _load_kernels() -> ModuleType | None:

@@ -58,7 +58,11 @@ class _IntBackend:
         self.actions = [compiled.actions[a] for a in compiled.prod_action]
 
     def encode(self, posting: Posting, width: int) -> list[int]:
-        return encode_messages(posting, width)
+        if isinstance(posting, np.ndarray) and posting.dtype == np.uint64 and posting.shape[1:] == (1,) and width < 64:
+            values: list[int] = posting[:, 0].tolist()  # one word: the ints directly (a feed's encoded rows)
+            if not values or max(values) >> width == 0:
+                return values
+        return encode_messages(posting, width)  # checks, and raises with the reason
 
     def from_ints(self, values: Iterable[int]) -> tuple[int, ...]:
         return tuple(sorted(set(values)))
@@ -96,12 +100,16 @@ class _ArrayBackend:
         self.words = words_for(compiled.width)
         self.prod_action = np.array(compiled.prod_action, dtype=np.int64)
         self.action_rows = ints_to_rows(list(compiled.actions), compiled.width)
-        self.actions = [compiled.actions[a] for a in compiled.prod_action]
 
     def encode(self, posting: Posting, width: int) -> Rows | list[int]:
         if isinstance(posting, np.ndarray):
-            encode_messages(posting[:1], width)  # shape and dtype
-            if posting.size and self.words == 1 and width < 64 and int(posting.max()) >> width:
+            top = width - 64 * (self.words - 1)  # bits used in the first word
+            if (
+                posting.dtype != np.uint64
+                or posting.ndim != 2
+                or posting.shape[1] != self.words
+                or (top < 64 and len(posting) and int(posting[:, 0].max()) >> top)
+            ):
                 encode_messages(posting, width)  # raises with the reason
             return posting
         return encode_messages(posting, width)
@@ -125,10 +133,9 @@ class _ArrayBackend:
         return [int(i) for i in np.flatnonzero(sat)]
 
     def fast_union(self, sat: np.ndarray, ext: Rows | list[int], capacity: int | None) -> Rows | None:
-        kernels = self.matcher._kernels
         ext_rows = self._rows(ext)
-        if kernels is not None:
-            new: Rows = kernels.union(np.ascontiguousarray(ext_rows), sat, self.prod_action, self.action_rows)
+        if self.matcher.compiled_loop:  # the matcher builds the list, and next step matches it from memory
+            new: Rows = self.matcher.union(ext_rows, sat)
         else:
             hit = np.zeros(len(self.action_rows), dtype=np.bool_)
             hit[self.prod_action[sat]] = True
