@@ -5,9 +5,8 @@ from __future__ import annotations
 import pytest
 
 from mrcps import ConfigError
-from mrcps.mrc.robot import RobotState
 from mrcps.sim.camera import camera_payload, decode_image, in_cone
-from mrcps.sim.world import FEATURES, Body, Occupant, WorldConfig, angle_diff, bearing
+from mrcps.sim.world import FEATURES, Occupants, WorldConfig, angle_diff, bearing
 
 
 def test_papers_feature_codes() -> None:
@@ -29,18 +28,19 @@ def test_quadrants() -> None:
 
 def test_camera_sees_the_cone_nearest_first_with_range_bit() -> None:
     cfg = WorldConfig(close_distance=20, vision_range=50, cone_half_angle=45)
-    body = Body(1, 45, 50, 2)
-    occ = [
-        Occupant(0, "rat", 60, 50, 0),  # ahead, close
-        Occupant(1, "elephant", 90, 60, 0),  # ahead, far
-        Occupant(2, "duck", 20, 50, 0),  # behind
-        Occupant(3, "human", 50, 95, 0),  # 90 degrees off
-        Occupant(4, "human", 99.9, 50, 0),  # ahead, out of range
-    ]
-    seen = in_cone(body, RobotState(heading=0), occ, cfg)
+    occ = Occupants.from_list(
+        [
+            ("rat", 60, 50, 0),  # ahead, close
+            ("elephant", 90, 60, 0),  # ahead, far
+            ("duck", 20, 50, 0),  # behind
+            ("human", 50, 95, 0),  # 90 degrees off
+            ("human", 99.9, 50, 0),  # ahead, out of range
+        ]
+    )
+    seen = in_cone(45, 50, 0, occ, cfg)
     assert [s.occupant.id for s in seen] == [0, 1]
     assert [camera_payload(s, cfg) for s in seen] == ["110", "011"]
-    assert [s.occupant.id for s in in_cone(body, RobotState(heading=180), occ, cfg)] == [2]
+    assert [s.occupant.id for s in in_cone(45, 50, 180, occ, cfg)] == [2]
 
 
 def test_angles() -> None:

@@ -107,7 +107,7 @@ def apply_advice(scenario: Scenario, args: argparse.Namespace) -> tuple[Scenario
     import dataclasses
     import importlib
 
-    from mrcps.sim.payoff import PayoffFunction
+    from mrcps.sim.metrics import PayoffFunction
 
     if args.payoff:
         table: dict[str, float] = dict(scenario.payoff.weights)

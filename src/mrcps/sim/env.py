@@ -5,8 +5,10 @@ presence vector over the eight camera messages its image processor can post (ind
 the three feature bits size, legs, range read as a binary number), and acts with a
 ``MultiBinary`` vector over its codebook's commands, so that several commands (ALIGN and
 FAST, say) can come together; contradictory ones are resolved as in the production system.
-Rewards: +1 per rat caught or grasped, -0.05 per step near Clyde, -1 per robot collision,
--0.01 per refused command. Episodes are truncated after ``max_steps``.
+Rewards are the scenario's payoff function (:class:`mrcps.sim.metrics.PayoffFunction`, the
+simulation's one reward definition): by default +10 per rat caught or grasped, -0.1 per step
+near Clyde, -5 per contact with Clyde or robot collision, -0.01 per refused command.
+Episodes are truncated after ``max_steps``.
 
 :class:`ProgramPolicy` turns a robot-relative program into a policy for this environment,
 so a learned controller and a production-system controller can be compared on the same world.
@@ -34,14 +36,6 @@ from mrcps.sim.simulation import Simulation
 from mrcps.system import ProductionSystem
 
 __all__ = ["MRCWorldEnv", "ProgramPolicy"]
-
-REWARDS = {
-    "rats_caught": 1.0,
-    "rats_grasped": 1.0,
-    "steps_near_elephant": -0.05,
-    "robot_collisions": -1.0,
-    "commands_refused": -0.01,
-}
 
 
 class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
@@ -103,7 +97,6 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
 
     def step(self, actions: dict[str, Any]) -> tuple[dict[str, Any], ...]:
         """Apply every agent's commands, move the world, and score."""
-        before = [dict(m) for m in self.sim.metrics]
         chosen: dict[int, list[RobotCommand]] = {}
         for agent, bits in actions.items():
             if agent in self._index:
@@ -111,10 +104,8 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
                 chosen[self._index[agent]] = [c for c, b in zip(cmds, np.asarray(bits).reshape(-1), strict=False) if b]
         self.sim.drive(chosen)
         self._t += 1
-        rewards = {}
-        for a in self.agents:
-            j = self._index[a] - 1
-            rewards[a] = float(sum(w * (self.sim.metrics[j][k] - before[j][k]) for k, w in REWARDS.items()))
+        pay = self.sim.last_payoff
+        rewards = {a: float(pay[self._index[a] - 1]) for a in self.agents}
         done = self._t >= self.max_steps
         obs = {a: self._observe(self._index[a]) for a in self.agents}
         terminations = dict.fromkeys(self.agents, False)

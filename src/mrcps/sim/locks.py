@@ -18,7 +18,10 @@ The protocol runs on the shared list: a halted robot is told which quadrants it 
 (supervisor NEED messages, addressed to it in the global segment); its lock productions
 post REQUEST messages in its posted-global segment; the supervisor grants a request
 (GRANT, then HOLD every step while held). Lock messages are *protected*: capacity
-selection never drops them.
+selection never drops them. Only the protocol's own messages are protected
+(:meth:`SupervisorCodec.protected`: the supervisor's NEED, GRANT and HOLD, and robots'
+REQUESTs), not the whole global segment: the motion detector's reports and robots' other
+global postings compete for the list like any message.
 
 * **No deadlock** (all-or-nothing acquisition): a request for several quadrants is granted
   whole or not at all, and a robot never waits while moving: a blocked robot is halted
@@ -29,6 +32,17 @@ selection never drops them.
   wants is reserved for it, so later requests cannot overtake it.
 * **Release.** A robot releases a quadrant as soon as its body no longer overlaps it;
   a granted quadrant it has not entered yet is kept for ``grace`` steps.
+
+**Messages.** Every supervisor message is an addressed global message (:class:`~mrcps.mrc.tags.TagLayout`):
+the ``0…0`` global tag, the addressee's primary tag, then the content: a 2-bit type
+(:data:`MOTION` ``00`` for the motion detector, :data:`NEED` ``01``, :data:`GRANT` ``10``,
+:data:`HOLD` ``11``) and the quadrant number, padded with 0s. A robot's REQUEST is posted in
+its posted-global segment addressed to the supervisor (0), with type :data:`REQUEST` ``11``
+and the quadrant. :class:`SupervisorCodec` encodes and decodes them as ints, vectorised;
+:func:`needed_payload` is the payload these messages need.
+
+The lock table keeps each quadrant's holder in a numpy array, so the per-step release
+(:meth:`LockManager.settle`) and the motion checks cost O(robots), not O(robots · quadrants).
 """
 
 from __future__ import annotations
@@ -36,7 +50,108 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-__all__ = ["LockManager", "Request"]
+import numpy as np
+
+from mrcps.bits import mask_value
+from mrcps.errors import ConfigError
+from mrcps.mrc.tags import TagLayout
+
+__all__ = [
+    "GRANT",
+    "HOLD",
+    "MOTION",
+    "NEED",
+    "REQUEST",
+    "LockManager",
+    "Request",
+    "SupervisorCodec",
+    "needed_payload",
+    "quadrant_bits",
+]
+
+#: content types of the supervisor's addressed global messages
+MOTION, NEED, GRANT, HOLD = 0b00, 0b01, 0b10, 0b11
+#: content type of a robot's lock request
+REQUEST = 0b11
+
+
+def quadrant_bits(quadrants: int) -> int:
+    """Bits that number ``quadrants`` quadrants (at least 1)."""
+    return max(1, (quadrants - 1).bit_length())
+
+
+def needed_payload(quadrants: int, robots: int) -> int:
+    """Payload bits the supervisor's global messages need: addressee tag, type, quadrant."""
+    return max(1, robots.bit_length()) + 2 + quadrant_bits(quadrants)
+
+
+class SupervisorCodec:
+    """The supervisor's addressed global messages and robots' requests, as ints.
+
+    Args:
+        layout: the system's tag layout.
+        quadrants: how many quadrants there are.
+
+    Raises:
+        ConfigError: the payload has no room for addressee, type and quadrant.
+    """
+
+    def __init__(self, layout: TagLayout, quadrants: int) -> None:
+        self.layout = layout
+        self.quadrants = quadrants
+        self.qbits = quadrant_bits(quadrants)
+        c = layout.content_bits
+        if c < 2 + self.qbits:
+            raise ConfigError(
+                f"supervisor messages need a payload of {needed_payload(quadrants, layout.robots)} bits, "
+                f"got {layout.payload}"
+            )
+        self.type_shift = c - 2
+        self.q_shift = c - 2 - self.qbits
+        self.dtype: type = np.int64 if layout.width <= 62 else object
+
+    def content(self, kind: int, quadrant: int) -> str:
+        """The content bits of a message of type ``kind`` about ``quadrant`` (as :meth:`TagLayout.addressed` takes)."""
+        bits = format(kind, "02b") + format(quadrant, f"0{self.qbits}b")
+        return bits.ljust(self.layout.content_bits, "0")
+
+    def _typed(self, head: str, kind: int) -> str:
+        i = self.layout.tag_bits + self.layout.primary_bits
+        return head[:i] + format(kind, "02b") + head[i + 2 :]
+
+    def pattern(self, kind: int) -> str:
+        """The pattern of every supervisor message of type ``kind``."""
+        return self._typed(self.layout.addressed(0, None), kind)
+
+    @property
+    def request_pattern(self) -> str:
+        """The pattern of every robot's lock request."""
+        return self._typed(self.layout.addressed(None, 0), REQUEST)
+
+    def protected(self) -> list[str]:
+        """The lock protocol's own messages, which capacity selection never drops."""
+        return [self.pattern(NEED), self.pattern(GRANT), self.pattern(HOLD), self.request_pattern]
+
+    def encode(self, addressee: np.ndarray, kind: np.ndarray, quadrant: np.ndarray) -> np.ndarray:
+        """Supervisor messages to ``addressee`` of type ``kind`` about ``quadrant`` (elementwise), as ints."""
+        dt = self.dtype
+        return (
+            (np.asarray(addressee).astype(dt) << self.layout.content_bits)
+            | (np.asarray(kind).astype(dt) << self.type_shift)
+            | (np.asarray(quadrant).astype(dt) << self.q_shift)
+        )
+
+    def requests(self, values: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The lock requests among ``values``: ``(senders, quadrants)`` (only real robots and quadrants)."""
+        if not values:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        v: np.ndarray = np.array(values, dtype=self.dtype)
+        mask, value = mask_value(self.request_pattern)
+        v = v[(v & mask) == value]
+        sender = (v >> (self.layout.tag_bits - self.layout.primary_bits + self.layout.payload)).astype(np.int64)
+        q = ((v >> self.q_shift) & ((1 << self.qbits) - 1)).astype(np.int64)
+        ok = (sender >= 1) & (sender <= self.layout.robots) & (q < self.quadrants)
+        return sender[ok], q[ok]
 
 
 @dataclass
@@ -52,22 +167,31 @@ class Request:
 class LockManager:
     """The supervisor's lock table.
 
+    ``holder[q]`` is the robot holding quadrant ``q`` (0: free).
+
     Args:
         quadrants: how many quadrants there are.
         grace: steps a robot keeps a granted quadrant it has not entered.
     """
 
+    ENTERED = -(10**9)
+
     def __init__(self, quadrants: int, grace: int = 8) -> None:
         self.quadrants = quadrants
         self.grace = grace
-        self.holder: dict[int, int] = {}
-        self.granted_at: dict[int, int] = {}
+        self.holder = np.zeros(quadrants, dtype=np.int64)
+        self.granted_at = np.zeros(quadrants, dtype=np.int64)
         self.pending: list[Request] = []
         self.grants = 0
 
     def held(self, robot: int) -> frozenset[int]:
         """The quadrants ``robot`` holds."""
-        return frozenset(q for q, r in self.holder.items() if r == robot)
+        return frozenset(np.flatnonzero(self.holder == robot).tolist())
+
+    def holders(self) -> dict[int, int]:
+        """Quadrant → holder, for every held quadrant."""
+        qs = np.flatnonzero(self.holder)
+        return dict(zip(qs.tolist(), self.holder[qs].tolist(), strict=True))
 
     def take(self, robot: int, quadrants: Iterable[int], step: int = 0) -> None:
         """Give free quadrants to a robot outright (its starting quadrants).
@@ -76,20 +200,19 @@ class LockManager:
             ValueError: a quadrant is held by another robot.
         """
         for q in quadrants:
-            if self.holder.get(q, robot) != robot:
+            if self.holder[q] not in (0, robot):
                 raise ValueError(f"quadrant {q} is already held by robot {self.holder[q]}")
             self.holder[q] = robot
             self.granted_at[q] = step
 
     def request(self, robot: int, quadrants: Iterable[int], step: int) -> None:
         """Record (or renew) ``robot``'s request for ``quadrants`` (those it holds are ignored)."""
-        wanted = frozenset(quadrants) - self.held(robot)
+        wanted = frozenset(q for q in quadrants if self.holder[q] != robot)
         if not wanted:
             return
         for req in self.pending:
             if req.robot == robot:
-                if req.quadrants != wanted:
-                    req.quadrants = wanted  # the robot now needs other quadrants: same place in line
+                req.quadrants = wanted  # the robot may now need other quadrants: same place in line
                 req.renewed = step
                 return
         self.pending.append(Request(robot, wanted, step, step))
@@ -104,11 +227,10 @@ class LockManager:
         granted = []
         keep = []
         for req in sorted(self.pending, key=lambda r: (r.since, r.robot)):
-            free = all(q not in self.holder for q in req.quadrants)
-            if free and not (req.quadrants & reserved):
-                for q in req.quadrants:
-                    self.holder[q] = req.robot
-                    self.granted_at[q] = step
+            qs = sorted(req.quadrants)
+            if not self.holder[qs].any() and not (req.quadrants & reserved):
+                self.holder[qs] = req.robot
+                self.granted_at[qs] = step
                 granted.append((req.robot, req.quadrants))
                 self.grants += 1
             else:
@@ -121,13 +243,30 @@ class LockManager:
         """Release the quadrants ``robot`` holds but no longer overlaps (after the grace period)."""
         released = []
         for q in sorted(self.held(robot) - occupied):
-            if step - self.granted_at.get(q, step) >= self.grace:
-                del self.holder[q]
+            if step - self.granted_at[q] >= self.grace:
+                self.holder[q] = 0
                 released.append(q)
         return released
 
     def entered(self, robot: int, occupied: frozenset[int]) -> None:
         """Mark the held quadrants ``robot`` now overlaps as entered: leaving them releases at once."""
         for q in occupied:
-            if self.holder.get(q) == robot:
-                self.granted_at[q] = -(10**9)
+            if self.holder[q] == robot:
+                self.granted_at[q] = self.ENTERED
+
+    def settle(self, cells: np.ndarray, overlapped: np.ndarray, step: int) -> None:
+        """:meth:`entered` then :meth:`release_unoccupied` for every robot at once.
+
+        Args:
+            cells, overlapped: from :meth:`~mrcps.sim.world.WorldConfig.overlaps` for all robots
+                (row ``j - 1`` is robot ``j``).
+            step: the step number.
+        """
+        robots = np.broadcast_to(np.arange(1, len(cells) + 1)[:, None], cells.shape)
+        q = cells[overlapped]
+        mine = self.holder[q] == robots[overlapped]
+        inside = np.zeros(self.quadrants, dtype=bool)
+        inside[q[mine]] = True
+        self.granted_at[inside] = self.ENTERED
+        free = (self.holder != 0) & ~inside & (step - self.granted_at >= self.grace)
+        self.holder[free] = 0

@@ -48,7 +48,7 @@ def draw_world(sim: Simulation, size: int = 480, *, trails: bool = True) -> Any:
 
     gx, gy = cfg.grid
     if sim.locks is not None:
-        for q, holder in sim.locks.holder.items():
+        for q, holder in sim.locks.holders().items():
             col, row = q % gx, q // gx
             x0, y0 = pt(col * cfg.width / gx, (row + 1) * cfg.height / gy)
             x1, y1 = pt((col + 1) * cfg.width / gx, row * cfg.height / gy)

@@ -13,7 +13,7 @@ A scenario file has the ``[system]`` and ``[[robot]]`` tables of a system file
     rats = 5
     locks = false
 
-    [payoff]              # weights on metric changes (see mrcps.sim.payoff)
+    [payoff]              # weights on metric changes (see mrcps.sim.metrics)
     rats_caught = 10.0
 
 Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
@@ -29,7 +29,8 @@ from typing import Any
 from mrcps.errors import ConfigError
 from mrcps.mrc.config import SystemConfig, parse_system_tables, read_toml
 from mrcps.resources import example_path
-from mrcps.sim.payoff import PayoffFunction
+from mrcps.sim.locks import needed_payload
+from mrcps.sim.metrics import METRICS, PayoffFunction
 from mrcps.sim.world import WorldConfig
 
 __all__ = ["BUILTIN", "Scenario", "load_scenario"]
@@ -81,12 +82,6 @@ def _world(table: Any, path: Path) -> WorldConfig:
         raise ConfigError(f"{path}: {exc}") from None
 
 
-def needed_payload(world: WorldConfig, robots: int) -> int:
-    """Payload bits the supervisor's global messages need: addressee tag, type, quadrant."""
-    i = max(1, robots.bit_length())
-    return i + 2 + max(1, (world.quadrants - 1).bit_length())
-
-
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name, or a scenario file.
 
@@ -114,8 +109,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: scenario.seed: expected an integer, got {seed!r}")
     world = _world(data.get("world", {}), path)
     n_robots = sum(int(r.get("count", 1)) for r in data.get("robot", []) if isinstance(r, dict))
-    system = parse_system_tables(data, path, min_payload=needed_payload(world, max(1, n_robots)))
-    from mrcps.sim.simulation import METRICS
+    system = parse_system_tables(data, path, min_payload=needed_payload(world.quadrants, max(1, n_robots)))
 
     payoff = PayoffFunction.from_table(data.get("payoff", {}), f"{path}: payoff", METRICS)
     return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system, payoff)

@@ -1,12 +1,15 @@
-"""A seeded 2-D arena with the paper's occupants and the robots' bodies (paper §IV).
+"""A seeded 2-D arena with the paper's occupants and the robots' bodies, in arrays (paper §IV).
 
 The arena is a ``width × height`` rectangle divided into a ``grid`` of quadrants
-(numbered row by row from the bottom left). Occupants are humans, ducks, rats and one
-elephant (Clyde), each with the paper's features size and legs; they move by simple
-seeded behaviours: rats flee a nearby robot, Clyde wanders, ducks and humans stroll.
-Robots have a body (position, radius), a vision vector (heading, cone half-angle,
-range), a motion vector that follows their state model, a normal and a fast speed, and
-an arm with a reach. Walls stop a robot.
+(numbered row by row from the bottom left). Occupants are humans, ducks, rats and
+elephants (Clyde), each with the paper's features size and legs; they move by simple
+seeded behaviours (:mod:`mrcps.sim.motion`). Robots have a body (position, radius), a
+vision vector (heading, cone half-angle, range), a motion vector that follows their state
+model, a normal and a fast speed, and an arm with a reach. Walls stop a robot.
+
+Positions live in numpy arrays (:class:`Occupants`, :class:`Bodies`); :class:`Occupant` and
+:class:`Body` are views of one entry, for code that wants one object at a time. Every change
+bumps the arrays' ``version``, which the spatial indexes use to know they are stale.
 
 Angles are degrees, counter-clockwise from the +x axis.
 """
@@ -14,17 +17,36 @@ Angles are degrees, counter-clockwise from the +x axis.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, fields
+from typing import ClassVar
 
 import numpy as np
 
 from mrcps.errors import ConfigError
 
-__all__ = ["FEATURES", "Body", "Occupant", "WorldConfig", "angle_diff", "bearing"]
+__all__ = [
+    "FEATURES",
+    "KINDS",
+    "RADIUS",
+    "Bodies",
+    "Body",
+    "Occupant",
+    "Occupants",
+    "WorldConfig",
+    "angle_diff",
+    "bearing",
+]
 
 #: kind → (size bit, legs bit): size 0 large / 1 small, legs 0 two / 1 four (paper §IV)
 FEATURES = {"human": (0, 0), "duck": (1, 0), "rat": (1, 1), "elephant": (0, 1)}
 RADIUS = {"human": 1.5, "duck": 0.8, "rat": 0.6, "elephant": 4.0}
+#: occupant kinds in code order (an occupant's ``kind`` array holds the index)
+KINDS = ("human", "duck", "rat", "elephant")
+HUMAN, DUCK, RAT, ELEPHANT = range(4)
+#: per kind code: radius, and the three-bit camera feature code without the range bit
+KIND_RADIUS = np.array([RADIUS[k] for k in KINDS])
+KIND_FEATURES = np.array([FEATURES[k][0] * 4 + FEATURES[k][1] * 2 for k in KINDS], dtype=np.int64)
 
 
 def bearing(x0: float, y0: float, x1: float, y1: float) -> float:
@@ -42,6 +64,8 @@ def angle_diff(a: float, b: float) -> float:
 class WorldConfig:
     """Everything that shapes a world; every field has a documented default.
 
+    ``elephant`` switches elephants on; ``elephants`` says how many (one Clyde by default).
+
     Raises:
         ConfigError: from :meth:`check`, for values out of range.
     """
@@ -53,6 +77,7 @@ class WorldConfig:
     ducks: int = 6
     rats: int = 8
     elephant: bool = True
+    elephants: int = 1
     close_distance: float = 20.0
     max_camera_messages: int = 3
     motion_detector: bool = True
@@ -72,27 +97,54 @@ class WorldConfig:
     align_tolerance: float = 5.0
     lock_grace: int = 8
 
+    _POSITIVE: ClassVar[tuple[str, ...]] = (
+        "width", "height", "close_distance", "robot_radius", "robot_speed", "robot_fast_speed", "vision_range", "reach",
+    )  # fmt: skip
+    _COUNTS: ClassVar[tuple[str, ...]] = ("humans", "ducks", "rats", "elephants", "max_camera_messages", "lock_grace")
+    #: more occupants or quadrants than this is surely a typo (and would not fit in memory)
+    LIMIT: ClassVar[int] = 10**7
+
     def check(self) -> WorldConfig:
-        """Validate and return ``self``."""
-        if self.width <= 0 or self.height <= 0:
-            raise ConfigError("world.width and world.height must be > 0")
-        gx, gy = self.grid
-        if gx < 1 or gy < 1:
-            raise ConfigError(f"world.grid must be two integers >= 1, got {list(self.grid)}")
-        for name in ("humans", "ducks", "rats", "max_camera_messages", "lock_grace"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"world.{name} must be >= 0")
-        for name in ("close_distance", "robot_radius", "robot_speed", "robot_fast_speed", "vision_range", "reach"):
+        """Validate and return ``self``.
+
+        Raises:
+            ConfigError: naming the field, for a number that is not finite or out of range.
+        """
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ConfigError(f"world.{f.name} must be a finite number, got {value}")
+        for name in self._POSITIVE:
             if getattr(self, name) <= 0:
-                raise ConfigError(f"world.{name} must be > 0")
+                raise ConfigError(f"world.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("stroll_speed", "rat_speed", "rat_flee_speed", "rat_flee_distance", "elephant_speed"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"world.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0 <= self.turn_sigma <= 360 or not 0 <= self.align_tolerance <= 180:
+            raise ConfigError("world.turn_sigma must be in [0, 360] and world.align_tolerance in [0, 180]")
+        gx, gy = self.grid
+        if gx < 1 or gy < 1 or gx * gy > self.LIMIT:
+            raise ConfigError(
+                f"world.grid must be two integers >= 1 (at most {self.LIMIT} quadrants), got {list(self.grid)}"
+            )
+        for name in self._COUNTS:
+            if not 0 <= getattr(self, name) <= self.LIMIT:
+                raise ConfigError(f"world.{name} must be in 0..{self.LIMIT}, got {getattr(self, name)}")
         if not 0 < self.cone_half_angle <= 180:
             raise ConfigError("world.cone_half_angle must be in (0, 180]")
+        if 2 * max(self.robot_radius, RADIUS["elephant"]) >= min(self.width, self.height):
+            raise ConfigError("world.width and world.height must exceed a robot's and an elephant's diameter")
         return self
 
     @property
     def quadrants(self) -> int:
         """Number of quadrants."""
         return self.grid[0] * self.grid[1]
+
+    @property
+    def n_elephants(self) -> int:
+        """How many elephants there are."""
+        return self.elephants if self.elephant else 0
 
     def quadrant_of(self, x: float, y: float) -> int:
         """The quadrant containing a point."""
@@ -101,29 +153,142 @@ class WorldConfig:
         row = min(gy - 1, max(0, int(y / self.height * gy)))
         return row * gx + col
 
+    def quadrants_of(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """:meth:`quadrant_of` for arrays of points."""
+        gx, gy = self.grid
+        col = np.clip((x / self.width * gx).astype(np.int64), 0, gx - 1)
+        row = np.clip((y / self.height * gy).astype(np.int64), 0, gy - 1)
+        return row * gx + col
+
     def quadrants_overlapped(self, x: float, y: float, r: float) -> frozenset[int]:
         """The quadrants a disc of radius ``r`` at (x, y) overlaps (closed rectangles, open disc)."""
+        cells, valid = self.overlaps(np.array([x]), np.array([y]), r)
+        return frozenset(int(q) for q in cells[0][valid[0]])
+
+    def overlaps(self, x: np.ndarray, y: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """Quadrants overlapped by discs of radius ``r``: ``(cells, valid)``, both of shape ``(m, K)``.
+
+        Only the few quadrants near each disc are tested, with the arithmetic of
+        :func:`overlaps_reference` (which tests every quadrant): ``cells[i][valid[i]]`` are
+        the quadrants disc ``i`` overlaps.
+        """
         gx, gy = self.grid
         qw, qh = self.width / gx, self.height / gy
-        out = set()
-        for row in range(gy):
-            for col in range(gx):
-                nx = min(max(x, col * qw), (col + 1) * qw)
-                ny = min(max(y, row * qh), (row + 1) * qh)
-                if (nx - x) ** 2 + (ny - y) ** 2 < r * r or (nx == x and ny == y):
-                    out.add(row * gx + col)
-        return frozenset(out)
+        cols = _candidates(x, r, qw, gx)
+        rows = _candidates(y, r, qh, gy)
+        col = np.repeat(cols, rows.shape[1], axis=1)
+        row = np.tile(rows, (1, cols.shape[1]))
+        xx, yy = x[:, None], y[:, None]
+        nx = np.minimum(np.maximum(xx, col * qw), (col + 1) * qw)
+        ny = np.minimum(np.maximum(yy, row * qh), (row + 1) * qh)
+        inside = ((nx - xx) ** 2 + (ny - yy) ** 2 < r * r) | ((nx == xx) & (ny == yy))
+        return row * gx + col, inside
 
 
-@dataclass
+def _candidates(v: np.ndarray, r: float, size: float, count: int) -> np.ndarray:
+    """Candidate cell indices along one axis for discs at ``v`` (one spare on each side), all in range."""
+    span = min(count, int(2 * r / size) + 3)
+    lo = np.floor((v - r) / size).astype(np.int64) - 1
+    lo = np.clip(lo, 0, count - span)
+    return lo[:, None] + np.arange(span)[None, :]
+
+
+def overlaps_reference(cfg: WorldConfig, x: float, y: float, r: float) -> frozenset[int]:
+    """The quadrants a disc overlaps, testing every quadrant (the reference for :meth:`WorldConfig.overlaps`)."""
+    gx, gy = cfg.grid
+    qw, qh = cfg.width / gx, cfg.height / gy
+    out = set()
+    for row in range(gy):
+        for col in range(gx):
+            nx = min(max(x, col * qw), (col + 1) * qw)
+            ny = min(max(y, row * qh), (row + 1) * qh)
+            if (nx - x) ** 2 + (ny - y) ** 2 < r * r or (nx == x and ny == y):
+                out.add(row * gx + col)
+    return frozenset(out)
+
+
+class Occupants:
+    """Every occupant's kind, position and heading, in arrays indexed by occupant id.
+
+    Args:
+        kinds: kind codes (indices into :data:`KINDS`).
+        x, y, heading: positions and headings.
+    """
+
+    def __init__(self, kinds: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> None:
+        self.kind = np.asarray(kinds, dtype=np.int8)
+        self.x = np.asarray(x, dtype=np.float64)
+        self.y = np.asarray(y, dtype=np.float64)
+        self.heading = np.asarray(heading, dtype=np.float64)
+        self.radius = KIND_RADIUS[self.kind]
+        self.version = 0
+        self._views = [Occupant(self, i) for i in range(len(self.kind))]
+
+    @classmethod
+    def from_list(cls, rows: Sequence[tuple[str, float, float, float]]) -> Occupants:
+        """From ``(kind, x, y, heading)`` rows (ids are the row numbers)."""
+        return cls(
+            np.array([KINDS.index(k) for k, *_ in rows], dtype=np.int8),
+            np.array([r[1] for r in rows], dtype=np.float64),
+            np.array([r[2] for r in rows], dtype=np.float64),
+            np.array([r[3] for r in rows], dtype=np.float64),
+        )
+
+    def touch(self) -> None:
+        """Mark the positions changed."""
+        self.version += 1
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def __getitem__(self, i: int) -> Occupant:
+        return self._views[i]
+
+    def __iter__(self) -> Iterator[Occupant]:
+        return iter(self._views)
+
+
 class Occupant:
-    """A human, duck, rat or elephant."""
+    """A view of one occupant (a human, duck, rat or elephant) in :class:`Occupants`."""
 
-    id: int
-    kind: str
-    x: float
-    y: float
-    heading: float
+    __slots__ = ("group", "id")
+
+    def __init__(self, group: Occupants, index: int) -> None:
+        self.group = group
+        self.id = index
+
+    def __repr__(self) -> str:
+        return f"Occupant({self.id}, {self.kind!r}, {self.x:.3f}, {self.y:.3f})"
+
+    @property
+    def kind(self) -> str:
+        """``human``, ``duck``, ``rat`` or ``elephant``."""
+        return KINDS[int(self.group.kind[self.id])]
+
+    @property
+    def x(self) -> float:
+        """Position."""
+        return float(self.group.x[self.id])
+
+    @x.setter
+    def x(self, value: float) -> None:
+        self.group.x[self.id] = value
+        self.group.touch()
+
+    @property
+    def y(self) -> float:
+        """Position."""
+        return float(self.group.y[self.id])
+
+    @y.setter
+    def y(self, value: float) -> None:
+        self.group.y[self.id] = value
+        self.group.touch()
+
+    @property
+    def heading(self) -> float:
+        """Direction of travel, degrees."""
+        return float(self.group.heading[self.id])
 
     @property
     def radius(self) -> float:
@@ -146,32 +311,74 @@ class Occupant:
         return self.size_bit == 1
 
 
-@dataclass
+class Bodies:
+    """Every robot's body: positions in arrays (robot ``j`` at index ``j - 1``), one radius, trails.
+
+    A trail is kept as one ``(n, 2)`` snapshot of all positions per recorded step.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, radius: float) -> None:
+        self.x = np.asarray(x, dtype=np.float64)
+        self.y = np.asarray(y, dtype=np.float64)
+        self.radius = float(radius)
+        self.version = 0
+        self.snapshots: list[np.ndarray] = []
+        self._views = [Body(self, j) for j in range(1, len(self.x) + 1)]
+
+    def touch(self) -> None:
+        """Mark the positions changed."""
+        self.version += 1
+
+    def record(self) -> None:
+        """Append every robot's position to the trails."""
+        self.snapshots.append(np.stack([self.x, self.y], axis=1))
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def __getitem__(self, i: int) -> Body:
+        return self._views[i]
+
+    def __iter__(self) -> Iterator[Body]:
+        return iter(self._views)
+
+
 class Body:
-    """A robot's body in the world."""
+    """A view of robot ``index``'s body in :class:`Bodies`."""
 
-    index: int
-    x: float
-    y: float
-    radius: float
-    trail: list[tuple[float, float]] = field(default_factory=list)
+    __slots__ = ("group", "index")
 
+    def __init__(self, group: Bodies, index: int) -> None:
+        self.group = group
+        self.index = index
 
-def wander(o: Occupant, speed: float, sigma: float, rng: np.random.Generator, cfg: WorldConfig) -> None:
-    """Turn a little at random, step forward, bounce off the walls."""
-    o.heading = (o.heading + float(rng.normal(0.0, sigma))) % 360.0
-    step(o, speed, cfg)
+    @property
+    def x(self) -> float:
+        """Position."""
+        return float(self.group.x[self.index - 1])
 
+    @x.setter
+    def x(self, value: float) -> None:
+        self.group.x[self.index - 1] = value
+        self.group.touch()
 
-def step(o: Occupant, speed: float, cfg: WorldConfig) -> None:
-    """Move along the heading; reflect the heading at a wall."""
-    rad = math.radians(o.heading)
-    nx, ny = o.x + speed * math.cos(rad), o.y + speed * math.sin(rad)
-    r = o.radius
-    if not r <= nx <= cfg.width - r:
-        o.heading = (180.0 - o.heading) % 360.0
-        nx = min(max(nx, r), cfg.width - r)
-    if not r <= ny <= cfg.height - r:
-        o.heading = (-o.heading) % 360.0
-        ny = min(max(ny, r), cfg.height - r)
-    o.x, o.y = nx, ny
+    @property
+    def y(self) -> float:
+        """Position."""
+        return float(self.group.y[self.index - 1])
+
+    @y.setter
+    def y(self, value: float) -> None:
+        self.group.y[self.index - 1] = value
+        self.group.touch()
+
+    @property
+    def radius(self) -> float:
+        """Body radius."""
+        return self.group.radius
+
+    @property
+    def trail(self) -> list[tuple[float, float]]:
+        """Every recorded position, oldest first."""
+        i = self.index - 1
+        return [(float(s[i, 0]), float(s[i, 1])) for s in self.group.snapshots]

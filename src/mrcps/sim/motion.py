@@ -1,0 +1,299 @@
+"""Motion and physics: placing bodies, moving robots and occupants, catches, collisions (paper §III–IV).
+
+:class:`Physics` owns the arena's bodies (:class:`~mrcps.sim.world.Occupants`,
+:class:`~mrcps.sim.world.Bodies`) and the seeded generator that moves them, and answers
+the neighbourhood questions through two :class:`~mrcps.sim.spatial.Grid` indexes, rebuilt
+only when positions changed: one over the occupants (cell = vision range, for cameras) and
+one over the robots (cell = the largest short-range distance: rat flight, catching,
+collisions). Every step is a handful of numpy passes over all bodies:
+
+* **Robots** move along their course in sub-steps of at most half their radius; a wall stops
+  a robot (its bumper turns it back into the arena), and with locks a sub-step that would put
+  its disc over a quadrant it does not hold is not taken (:meth:`Physics.move_robots`).
+* **Catches**: a robot that moved catches every rat within its radius + reach + the rat's
+  radius; a rat within reach of several robots is caught by the nearest (:meth:`Physics.catches`).
+  Caught and grasped rats run off: they reappear at a random point at least 25 from every robot.
+* **Occupants**: a rat flees the nearest robot closer than ``rat_flee_distance``, otherwise it
+  wanders, as Clyde does (slower, straighter); ducks and humans stroll (:meth:`Physics.move_occupants`).
+* **Collisions**: two robots collide when their centres are closer than the sum of their radii.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mrcps.sim.spatial import Grid
+from mrcps.sim.world import ELEPHANT, KINDS, RADIUS, RAT, Bodies, Occupants, WorldConfig
+
+__all__ = ["RESPAWN_DISTANCE", "Moved", "Physics"]
+
+#: a caught rat reappears at least this far from every robot
+RESPAWN_DISTANCE = 25.0
+#: robots start at least this far from every elephant
+ELEPHANT_CLEARANCE = 15.0
+#: rejection-sampling rounds before a point is taken anyway
+ROUNDS = 1000
+
+
+@dataclass
+class Moved:
+    """What happened to the robots that moved (arrays aligned with the robots asked to move)."""
+
+    robots: np.ndarray
+    wall_x: np.ndarray
+    wall_y: np.ndarray
+    lock_wait: np.ndarray
+    blocked: dict[int, frozenset[int]]
+
+
+class Physics:
+    """The bodies in the arena and the physics that moves them.
+
+    Args:
+        cfg: the world.
+        robots: how many robots.
+        rng: the world's generator (placement, wandering, respawning).
+    """
+
+    def __init__(self, cfg: WorldConfig, robots: int, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self.rng = rng
+        self.occupants = self._place_occupants()
+        self.elephants = np.flatnonzero(self.occupants.kind == ELEPHANT)
+        self.rats = np.flatnonzero(self.occupants.kind == RAT)
+        self.bodies = Bodies(*self._place_robots(robots), cfg.robot_radius)
+        catch = cfg.robot_radius + cfg.reach + RADIUS["rat"]
+        self.catch_distance = catch
+        self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
+        self.rat_reach = max(cfg.rat_flee_distance, catch)
+        self._grids: dict[str, tuple[int, Grid]] = {}
+        self._pairs: tuple[tuple[int, int], np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    # --- indexes -----------------------------------------------------------------------------
+
+    def occupant_grid(self) -> Grid:
+        """The occupants' index (rebuilt when they moved)."""
+        o = self.occupants
+        return self._grid("occupants", o.version, o.x, o.y, self.cfg.vision_range / 2)
+
+    def robot_grid(self) -> Grid:
+        """The robots' index (rebuilt when they moved)."""
+        b = self.bodies
+        return self._grid("robots", b.version, b.x, b.y, self.robot_cell)
+
+    def rat_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every (robot, rat) pair within the rats' flight distance or the robots' catching distance.
+
+        ``(robot, rat, d2)``: robot indices from 0, rats as occupant ids, squared distances; grouped
+        by robot. Computed once per change of positions from an index over the rats.
+        """
+        b, o = self.bodies, self.occupants
+        key = (b.version, o.version)
+        if self._pairs is None or self._pairs[0] != key:
+            rats = self.rats
+            grid = self._grid("rats", o.version, o.x[rats], o.y[rats], self.rat_reach)
+            qi, pi, d2 = grid.within(b.x, b.y, self.rat_reach)
+            self._pairs = (key, qi, rats[pi], d2)
+        return self._pairs[1], self._pairs[2], self._pairs[3]
+
+    def _grid(self, name: str, version: int, x: np.ndarray, y: np.ndarray, cell: float) -> Grid:
+        cached = self._grids.get(name)
+        if cached is None or cached[0] != version:
+            cached = (version, Grid(x, y, cell, self.cfg.width, self.cfg.height))
+            self._grids[name] = cached
+        return cached[1]
+
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        state["_grids"] = {}  # indexes are rebuilt on demand
+        state["_pairs"] = None
+        return state
+
+    # --- placement ---------------------------------------------------------------------------
+
+    def _place_occupants(self) -> Occupants:
+        cfg = self.cfg
+        counts = {"human": cfg.humans, "duck": cfg.ducks, "rat": cfg.rats, "elephant": cfg.n_elephants}
+        kinds = np.concatenate(
+            [np.full(counts[k], KINDS.index(k), dtype=np.int8) for k in ("elephant", "human", "duck", "rat")]
+        )
+        n, r = len(kinds), 4.0
+        x = self.rng.uniform(r, cfg.width - r, n)
+        y = self.rng.uniform(r, cfg.height - r, n)
+        return Occupants(kinds, x, y, self.rng.uniform(0, 360, n))
+
+    def _place_robots(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot in a quadrant of its own (while there are enough), clear of the elephants."""
+        cfg, r = self.cfg, self.cfg.robot_radius
+        gx, gy = cfg.grid
+        qw, qh = cfg.width / gx, cfg.height / gy
+        distinct = min(n, cfg.quadrants)
+        quads = self.rng.choice(cfg.quadrants, size=distinct, replace=False)
+        col, row = quads % gx, quads // gx
+        x0, x1 = self._span(col * qw, (col + 1) * qw, r, cfg.width)
+        y0, y1 = self._span(row * qh, (row + 1) * qh, r, cfg.height)
+        rest = n - distinct
+        x0 = np.concatenate([x0, np.full(rest, r)])
+        x1 = np.concatenate([x1, np.full(rest, cfg.width - r)])
+        y0 = np.concatenate([y0, np.full(rest, r)])
+        y1 = np.concatenate([y1, np.full(rest, cfg.height - r)])
+        x, y = self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)
+        if len(self.elephants):
+            ex, ey = self.occupants.x[self.elephants], self.occupants.y[self.elephants]
+            for _ in range(ROUNDS):
+                qi, _pi, _d2 = Grid(ex, ey, ELEPHANT_CLEARANCE, cfg.width, cfg.height).within(
+                    x, y, ELEPHANT_CLEARANCE, strict=True
+                )
+                bad = np.unique(qi)
+                if not len(bad):
+                    break
+                x[bad], y[bad] = self.rng.uniform(x0[bad], x1[bad]), self.rng.uniform(y0[bad], y1[bad])
+        return x, y
+
+    @staticmethod
+    def _span(lo: np.ndarray, hi: np.ndarray, r: float, limit: float) -> tuple[np.ndarray, np.ndarray]:
+        """Where a disc's centre may go to lie inside [lo, hi] (with a hair to spare), or the middle."""
+        eps = 1e-9 * limit
+        a, b = np.maximum(lo + r + eps, r), np.minimum(hi - r - eps, limit - r)
+        mid = np.clip((lo + hi) / 2, r, limit - r)
+        return np.where(a <= b, a, mid), np.where(a <= b, b, mid)
+
+    def respawn(self, ids: np.ndarray) -> None:
+        """Put occupants ``ids`` at random points at least :data:`RESPAWN_DISTANCE` from every robot."""
+        if not len(ids):
+            return
+        o, cfg = self.occupants, self.cfg
+        r = o.radius[ids]
+        todo = np.arange(len(ids))
+        x, y = np.empty(len(ids)), np.empty(len(ids))
+        grid = self.robot_grid() if len(self.bodies) else None
+        pairs_fresh = self._pairs is not None and self._pairs[0] == (self.bodies.version, o.version)
+        for _ in range(ROUNDS):
+            x[todo] = self.rng.uniform(r[todo], cfg.width - r[todo])
+            y[todo] = self.rng.uniform(r[todo], cfg.height - r[todo])
+            if grid is None:
+                break
+            qi, _pi, _d2 = grid.within(x[todo], y[todo], RESPAWN_DISTANCE, strict=True)
+            todo = todo[np.unique(qi)]
+            if not len(todo):
+                break
+        o.x[ids], o.y[ids] = x, y
+        o.heading[ids] = self.rng.uniform(0, 360, len(ids))
+        o.touch()
+        if pairs_fresh and not len(todo) and self.rat_reach <= RESPAWN_DISTANCE and self._pairs is not None:
+            # the respawned rats are beyond every robot's reach: drop their pairs, keep the rest
+            _key, qi, rat, d2 = self._pairs
+            keep = ~np.isin(rat, ids)
+            self._pairs = ((self.bodies.version, o.version), qi[keep], rat[keep], d2[keep])
+
+    # --- moving ------------------------------------------------------------------------------
+
+    def move_robots(
+        self, robots: np.ndarray, course: np.ndarray, speed: np.ndarray, holder: np.ndarray | None
+    ) -> Moved:
+        """Move ``robots`` (indices from 1) along ``course`` at ``speed``; walls and unheld quadrants stop them."""
+        b, cfg, r = self.bodies, self.cfg, self.bodies.radius
+        m = len(robots)
+        nsub = np.maximum(1, np.ceil(speed / (r / 2))).astype(np.int64)
+        rad = np.radians(course)
+        dx, dy = speed / nsub * np.cos(rad), speed / nsub * np.sin(rad)
+        x, y = b.x[robots - 1].copy(), b.y[robots - 1].copy()
+        alive = np.ones(m, dtype=bool)
+        wall_x, wall_y, lock_wait = np.zeros(m, bool), np.zeros(m, bool), np.zeros(m, bool)
+        blocked: dict[int, frozenset[int]] = {}
+        for s in range(int(nsub.max(initial=0))):
+            a = np.flatnonzero(alive & (nsub > s))
+            nx, ny = x[a] + dx[a], y[a] + dy[a]
+            outx = ~((r <= nx) & (nx <= cfg.width - r))
+            outy = ~((r <= ny) & (ny <= cfg.height - r))
+            out = outx | outy
+            wall_x[a[out]], wall_y[a[out]], alive[a[out]] = outx[out], outy[out], False
+            a, nx, ny = a[~out], nx[~out], ny[~out]
+            if holder is not None and len(a):
+                cells, over = cfg.overlaps(nx, ny, r)
+                need = over & (holder[cells] != robots[a][:, None])
+                bad = need.any(axis=1)
+                for row in np.flatnonzero(bad).tolist():
+                    blocked[int(robots[a[row]])] = frozenset(cells[row][need[row]].tolist())
+                lock_wait[a[bad]], alive[a[bad]] = True, False
+                a, nx, ny = a[~bad], nx[~bad], ny[~bad]
+            x[a], y[a] = nx, ny
+        b.x[robots - 1], b.y[robots - 1] = x, y
+        b.touch()
+        return Moved(robots, wall_x, wall_y, lock_wait, blocked)
+
+    def catches(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rats within reach of ``robots`` (indices from 1): ``(catcher, rat)``, the nearest robot per rat."""
+        mover = np.zeros(len(self.bodies), dtype=bool)
+        mover[robots - 1] = True
+        qi, rat, d2 = self.rat_pairs()
+        keep = mover[qi] & (d2 <= self.catch_distance * self.catch_distance)
+        robot, rat = _nearest(qi[keep], rat[keep], d2[keep])
+        return robot + 1, rat
+
+    def move_occupants(self) -> None:
+        """Rats flee the nearest robot or wander; elephants wander; ducks and humans stroll."""
+        o, cfg = self.occupants, self.cfg
+        n = len(o)
+        sigma = np.where(o.kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
+        speed = np.select(
+            [o.kind == RAT, o.kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], default=cfg.stroll_speed
+        )
+        fleeing, away = np.zeros(0, np.int64), np.zeros(0)
+        if len(self.rats) and len(self.bodies):
+            qi, rat, d2 = self.rat_pairs()
+            keep = d2 < cfg.rat_flee_distance * cfg.rat_flee_distance
+            near, fleeing = _nearest(qi[keep], rat[keep], d2[keep])
+            b = self.bodies
+            away = np.degrees(np.arctan2(o.y[fleeing] - b.y[near], o.x[fleeing] - b.x[near])) % 360.0
+            sigma[fleeing], speed[fleeing] = 20.0, cfg.rat_flee_speed
+        noise = self.rng.normal(0.0, 1.0, n) * sigma
+        base = o.heading.copy()
+        base[fleeing] = away
+        o.heading[:] = (base + noise) % 360.0
+        self._step(speed)
+
+    def _step(self, speed: np.ndarray) -> None:
+        """Every occupant moves along its heading; a wall reflects the heading."""
+        o, cfg = self.occupants, self.cfg
+        rad = np.radians(o.heading)
+        nx, ny, r = o.x + speed * np.cos(rad), o.y + speed * np.sin(rad), o.radius
+        outx = ~((r <= nx) & (nx <= cfg.width - r))
+        outy = ~((r <= ny) & (ny <= cfg.height - r))
+        o.heading[outx] = (180.0 - o.heading[outx]) % 360.0
+        o.heading[outy] = (-o.heading[outy]) % 360.0
+        o.x[:] = np.minimum(np.maximum(nx, r), cfg.width - r)
+        o.y[:] = np.minimum(np.maximum(ny, r), cfg.height - r)
+        o.touch()
+
+    # --- counting ----------------------------------------------------------------------------
+
+    def colliding_pairs(self) -> np.ndarray:
+        """Keys ``a · n + b`` (a < b, indices from 0) of the robot pairs now closer than two radii, sorted."""
+        b = self.bodies
+        qi, pi, _d2 = self.robot_grid().within(b.x, b.y, 2 * b.radius, strict=True)
+        keep = qi < pi
+        return np.unique(qi[keep] * len(b) + pi[keep])
+
+    def near_elephants(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per robot: within ``close_distance`` of an elephant, and touching one."""
+        b, cfg = self.bodies, self.cfg
+        near, touching = np.zeros(len(b), dtype=bool), np.zeros(len(b), dtype=bool)
+        if len(self.elephants) and len(b):
+            ex, ey = self.occupants.x[self.elephants], self.occupants.y[self.elephants]
+            _qi, pi, d2 = self.robot_grid().within(ex, ey, max(cfg.close_distance, b.radius + RADIUS["elephant"]))
+            d = np.sqrt(d2)
+            near[pi[d <= cfg.close_distance]] = True
+            touching[pi[d < b.radius + RADIUS["elephant"]]] = True
+        return near, touching
+
+
+def _nearest(robot: np.ndarray, rat: np.ndarray, d2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each rat among the pairs, its nearest robot (ties: the lowest index): ``(robot, rat)``, by rat."""
+    order = np.lexsort((robot, d2, rat))
+    robot, rat = robot[order], rat[order]
+    first = np.ones(len(rat), dtype=bool)
+    first[1:] = rat[1:] != rat[:-1]
+    return robot[first], rat[first]
