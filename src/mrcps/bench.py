@@ -7,6 +7,10 @@
     255 robots × 64 productions over 26-bit messages (8-bit robot tag, 2-bit segment,
     16-bit payload) with 16 distinct condition shapes (care masks); 4,096 external
     messages per step, half of them instances of some condition.
+``scale``
+    the Clyde program on 16, 64, 256 and 1,024 robots at constant density through the
+    simulation (:mod:`mrcps.sim.scale`): robot-steps/s, set-up time, peak memory, and the
+    world's and the production system's shares of a robot-step.
 
 For each workload the engine (``auto`` matcher), the reference matcher and, when
 clipspy is installed, CLIPS (one defrule per production over ordered facts) run the
@@ -277,6 +281,12 @@ def run_benchmarks(
         w = fleet_workload()
         results.append(_measure("fleet", w.productions, w.feed, seconds, clips, seconds))
         _emit(results[-1], as_json, out)
+    if workload in ("scale", "all"):
+        from mrcps.sim.scale import ROBOTS, measure_scale
+
+        for r in ROBOTS:
+            results.append(measure_scale(r, seconds=seconds))
+            _emit(results[-1], as_json, out)
     return results
 
 

@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     xcs_cli.add_parser(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
-    bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "all"), default="all")
+    bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "scale", "all"), default="all")
     bench.add_argument("--seconds", type=float, default=2.0, help="time budget per measurement (default 2)")
     bench.add_argument("--no-clips", action="store_true", help="skip the CLIPS comparison")
     bench.add_argument("--json", action="store_true")

@@ -3,14 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from mrcps.errors import ConfigError
 from mrcps.mrc.commands import Command, RobotCommand
-from mrcps.sim.scenario import load_scenario
+from mrcps.resources import example_path
+from mrcps.sim.camera import camera_payload
+from mrcps.sim.scale import scale_scenario_text
+from mrcps.sim.scenario import Scenario, load_scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.sim.world import ELEPHANT
 
 
 def run(name: str, seed: int, steps: int, **world: object) -> Simulation:
@@ -21,6 +29,15 @@ def run(name: str, seed: int, steps: int, **world: object) -> Simulation:
     for _ in sim.run(steps):
         pass
     return sim
+
+
+def load_scenario_text(text: str) -> Scenario:
+    if "[[robot]]" not in text:
+        text += f'[[robot]]\nname = "bot"\nprogram = "{example_path("clyde.prs").resolve().as_posix()}"\n'
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.toml"
+        path.write_text(text)
+        return load_scenario(path)
 
 
 def test_same_seed_same_run_other_seed_other_run() -> None:
@@ -123,12 +140,61 @@ def test_fleet_without_locks_collides() -> None:
 
 def test_lock_messages_are_never_dropped() -> None:
     sc = load_scenario("fleet")
-    sim = Simulation(sc, seed=2, capacity=6)
-    L = sim.layout
+    sim = Simulation(sc, seed=2, capacity=12)  # tight: camera and motion messages are dropped
+    patterns = sim.codec.protected()
+
+    def lock_message(m: str) -> bool:
+        return any(all(p in ("*", c) for p, c in zip(pat, m, strict=True)) for pat in patterns)
+
+    requests = dropped = 0
     for rec in sim.run(300):
-        posted = [m for m in rec.external if L.decode(m).kind == "global"]
-        assert set(posted) <= set(rec.messages)
-        assert not any(L.decode(m).kind == "global" for m in rec.dropped)
+        dropped += len(rec.dropped)
+        posted = [m for m in rec.external if lock_message(m)]
+        assert posted and set(posted) <= set(rec.messages)  # the supervisor's NEED, GRANT and HOLD
+        assert not any(lock_message(m) for m in rec.dropped)  # nor robots' REQUESTs
+        requests += sum(lock_message(m) and sim.layout.decode(m).kind == "posted-global" for m in rec.messages)
+    assert requests > 0 and dropped > 0
+
+
+def test_same_seed_same_trace_byte_for_byte() -> None:
+    def trace(name: str) -> list[str]:
+        sim = Simulation(load_scenario(name), seed=7)
+        return [json.dumps(sim.trace_line(rec), sort_keys=True) for rec in sim.run(150)]
+
+    for name in ("clyde", "fleet", "relay"):
+        assert trace(name) == trace(name)
+
+
+def test_camera_messages_are_the_papers_codes_padded_in_the_external_segment() -> None:
+    sim = Simulation(load_scenario("fleet"), seed=1)
+    for _ in sim.run(20):
+        pass
+    ints = sim.post(21)
+    want = []
+    for j in range(1, sim.n + 1):
+        seen = sim.sightings(j)[: sim.cfg.max_camera_messages]
+        want += [int(sim.layout.encode_padded(j, "external", camera_payload(s, sim.cfg)), 2) for s in seen]
+        assert [m for m, _ in sim.camera_log[j]] == [format(v, f"0{sim.layout.width}b") for v in want[-len(seen) :]][
+            : len(seen)
+        ]
+    assert ints[: len(want)] == want and want
+
+
+def test_world_numbers_are_checked() -> None:
+    for bad in ("vision_range = nan", "robot_speed = inf", "rat_flee_speed = -1.0", "elephants = -1", "width = 3.0"):
+        with pytest.raises(ConfigError, match="world"):
+            load_scenario_text(f"[world]\n{bad}\n")
+
+
+def test_scale_scenario_has_the_clyde_density() -> None:
+    sc = load_scenario_text(scale_scenario_text(4))
+    sim = Simulation(sc, seed=0)
+    assert sim.n == 4 and sim.cfg.width == 200.0 and sim.cfg.grid == (4, 4)
+    assert int((sim.occupants.kind == ELEPHANT).sum()) == 4 and len(sim.occupants) == 4 * 21
+    cells, over = sim.cfg.overlaps(sim.bodies.x, sim.bodies.y, sim.bodies.radius)
+    assert (over.sum(axis=1) == 1).all() and len({int(c[o][0]) for c, o in zip(cells, over, strict=True)}) == 4
+    for _ in sim.run(30):
+        pass
 
 
 def test_relay_spotters_post_and_chasers_act_on_it() -> None:

@@ -88,7 +88,7 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
     Returns:
         ``robots``, ``setup_s``, ``steps``, ``robot_steps_per_s``, ``us_per_robot_step``,
         ``world_us_per_robot_step``, ``system_us_per_robot_step`` and ``peak_mb`` (traced
-        Python allocations during set-up and 5 steps, measured in a second run).
+        Python allocations during set-up and 2 steps, measured in a second run).
     """
     from mrcps.sim.scenario import load_scenario
     from mrcps.sim.simulation import Simulation
@@ -110,7 +110,7 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         elapsed = time.perf_counter() - t0
         tracemalloc.start()
         mem = Simulation(load_scenario(path), seed=seed)
-        for _ in mem.run(5):
+        for _ in mem.run(2):
             pass
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()

@@ -78,7 +78,7 @@ class Grid:
         lo = self.start[cell]
         counts = self.start[cell + 1] - lo
         counts[~ok] = 0
-        per_query = counts.reshape(nq, -1).sum(axis=1)
+        per_query = counts.reshape(nq, (2 * k + 1) ** 2).sum(axis=1)
         qi = np.repeat(np.arange(nq), per_query)
         nz = np.flatnonzero(counts)
         counts, lo = counts[nz], lo[nz]
