@@ -29,15 +29,18 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its table."""
     args = build_parser().parse_args(argv)
     if not args.json:
-        print("| robots | robot-steps/s | µs / robot-step | world µs | system µs | set-up s | peak MB | steps |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print(
+            "| robots | robot-steps/s | µs / robot-step | CPU µs | world µs | system µs | set-up s | peak MB | steps |"
+        )
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in args.robots:
         m = measure_scale(r, seconds=args.seconds, max_steps=args.steps)
         if args.json:
             print(json.dumps(m), flush=True)
         else:
             print(
-                f"| {r:,} | {m['robot_steps_per_s']:,.0f} | {m['us_per_robot_step']} | {m['world_us_per_robot_step']} "
+                f"| {r:,} | {m['robot_steps_per_s']:,.0f} | {m['us_per_robot_step']} | {m['cpu_us_per_robot_step']} "
+                f"| {m['world_us_per_robot_step']} "
                 f"| {m['system_us_per_robot_step']} | {m['setup_s']} | {m['peak_mb']} | {m['steps']} |",
                 flush=True,
             )

@@ -68,6 +68,10 @@ class Physics:
         self.catch_distance = catch
         self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
         self.rat_reach = max(cfg.rat_flee_distance, catch)
+        kind = self.occupants.kind
+        #: each occupant's turning noise and speed when it does not flee
+        self._sigma = np.where(kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
+        self._speed = np.select([kind == RAT, kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], cfg.stroll_speed)
         self._grids: dict[str, tuple[int, Grid]] = {}
         self._pairs: tuple[tuple[int, int], np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -237,10 +241,7 @@ class Physics:
         """Rats flee the nearest robot or wander; elephants wander; ducks and humans stroll."""
         o, cfg = self.occupants, self.cfg
         n = len(o)
-        sigma = np.where(o.kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
-        speed = np.select(
-            [o.kind == RAT, o.kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], default=cfg.stroll_speed
-        )
+        sigma, speed = self._sigma.copy(), self._speed.copy()
         fleeing, away = np.zeros(0, np.int64), np.zeros(0)
         if len(self.rats) and len(self.bodies):
             qi, rat, d2 = self.rat_pairs()

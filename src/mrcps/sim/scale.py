@@ -86,7 +86,8 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
     a step is the multi-robot production system.
 
     Returns:
-        ``robots``, ``setup_s``, ``steps``, ``robot_steps_per_s``, ``us_per_robot_step``,
+        ``robots``, ``setup_s``, ``steps``, ``robot_steps_per_s``, ``us_per_robot_step`` (wall clock),
+        ``cpu_us_per_robot_step`` (this process's CPU time, less sensitive to a busy machine),
         ``world_us_per_robot_step``, ``system_us_per_robot_step`` and ``peak_mb`` (traced
         Python allocations during set-up and 2 steps, measured in a second run).
     """
@@ -102,12 +103,12 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         spent = {"world": 0.0}
         for name in ("post", "read", "nearest_in_cone", "graspable", "motion_blocked"):
             _timed(sim, name, spent)
-        steps, t0 = 0, time.perf_counter()
+        steps, t0, c0 = 0, time.perf_counter(), time.process_time()
         for record in sim.run(max_steps):
             steps = record.step
             if steps >= 3 and time.perf_counter() - t0 >= seconds:
                 break
-        elapsed = time.perf_counter() - t0
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
         tracemalloc.start()
         mem = Simulation(load_scenario(path), seed=seed)
         for _ in mem.run(2):
@@ -122,6 +123,7 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         "steps": steps,
         "robot_steps_per_s": round(rs / elapsed, 1),
         "us_per_robot_step": round(1e6 * elapsed / rs, 2),
+        "cpu_us_per_robot_step": round(1e6 * cpu / rs, 2),
         "world_us_per_robot_step": round(1e6 * spent["world"] / rs, 2),
         "system_us_per_robot_step": round(1e6 * (elapsed - spent["world"]) / rs, 2),
         "peak_mb": round(peak / 2**20, 1),

@@ -26,7 +26,7 @@ number of steps.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -96,6 +96,7 @@ class Simulation:
         self._image: CameraImage | None = None
         self._single: tuple[int, float, tuple[int, int], CameraImage] | None = None
         self._log: CameraImage | None = None
+        self._random_robots = [j for j, spec in enumerate(self.mrc.specs, 1) if spec.controller == "random"]
         self.step_index = 0
         self.observers: list[Callable[[Simulation, StepRecord], None]] = []
         #: extra judgements: ``judge(sim, record) -> {robot index: payoff}`` (a person or a script)
@@ -125,20 +126,21 @@ class Simulation:
         return np.fromiter((r.state.heading for r in self.mrc.robots), dtype=np.float64, count=self.n)
 
     def _versions(self) -> tuple[int, int]:
-        return self.bodies.version, self.occupants.version
+        ph = self.physics
+        return ph.bodies.version, ph.occupants.version
 
     def camera(self) -> CameraImage:
         """Every robot's camera image now (computed once per change of the world)."""
-        img = self._image
-        if img is None or img.versions != self._versions() or not np.array_equal(img.heading, self._headings()):
-            img = look(self.bodies, self._headings(), self.occupants, self.physics.occupant_grid(), self.cfg)
+        img, headings = self._image, self._headings()
+        if img is None or img.versions != self._versions() or not np.array_equal(img.heading, headings):
+            img = look(self.bodies, headings, self.occupants, self.physics.occupant_grid(), self.cfg)
             self._image = img
         return img
 
     def _image_for(self, robot: int, state: RobotState) -> CameraImage:
         """An image holding robot ``robot``'s view with ``state``'s heading (the step's image when it matches)."""
         img = self._image
-        if img is not None and img.versions == self._versions() and img.heading[robot - 1] == state.heading:
+        if img is not None and img.heading[robot - 1] == state.heading and img.versions == self._versions():
             return img
         s = self._single
         if s is not None and s[0] == robot and s[1] == state.heading and s[2] == self._versions():
@@ -225,12 +227,13 @@ class Simulation:
         self.step_index = record.step
         before = self.metrics.snapshot()
         if record.step > 0:
-            for j, spec in enumerate(self.mrc.specs):
-                outs = list(record.robots[j].outcomes)
-                if spec.controller == "random":
-                    outs.append(self._random_command(j + 1))
-                self.metrics.counts[j, METRICS.index("conflicts")] += len(record.robots[j].conflicts)
-                self._apply_outcomes(j, outs)
+            outcomes: list[Sequence[Outcome]] = [r.outcomes for r in record.robots]
+            for j in self._random_robots:
+                outcomes[j - 1] = [*outcomes[j - 1], self._random_command(j)]
+            self.metrics.column("conflicts")[:] += np.fromiter(
+                (len(r.conflicts) for r in record.robots), dtype=np.int64, count=self.n
+            )
+            self._count_outcomes(outcomes)
             self._move_world()
         if self.locks is not None:
             senders, quadrants = self.codec.requests(record.values)
@@ -270,8 +273,7 @@ class Simulation:
             kept, conflicts = resolve(commands.get(j, []), self.mrc.conflicts)
             outcomes.append([robot.apply(c, self) for c in kept])
             self.metrics.counts[j - 1, METRICS.index("conflicts")] += len(conflicts)
-        for j, outs in enumerate(outcomes):
-            self._apply_outcomes(j, outs)
+        self._count_outcomes(outcomes)
         self._move_world()
         if self.locks is not None:
             for j, need in sorted(self._blocked.items()):
@@ -288,19 +290,27 @@ class Simulation:
         legal = robot.legal(commands, self) or [RobotCommand(Command.HALT)]
         return robot.apply(legal[int(self.ctrl_rng.integers(len(legal)))], self)
 
-    def _apply_outcomes(self, j: int, outs: list[Outcome]) -> None:
-        """Count refusals and take grasped rats out of robot ``j + 1``'s arm (they run off elsewhere)."""
-        refused = sum(not o.applied for o in outs)
-        if refused:
-            self.metrics.counts[j, METRICS.index("commands_refused")] += refused
-        for o in outs:
-            if o.applied and o.command is not None and o.command.kind is Command.GRASP:
-                robot = self.mrc.robots[j]
-                held = robot.state.holding
-                if isinstance(held, Occupant) and held.kind == "rat":
-                    self.metrics.add("rats_grasped", [j + 1])
-                    self.physics.respawn(np.array([held.id]))
-                robot.state = replace(robot.state, holding=None)
+    def _apply_outcomes(self, j: int, outs: Sequence[Outcome]) -> None:
+        """Count robot ``j + 1``'s refusals and take grasped rats out of its arm."""
+        self._count_outcomes([[] for _ in range(j)] + [outs])
+
+    def _count_outcomes(self, outcomes: Sequence[Sequence[Outcome]]) -> None:
+        """Count refusals and take grasped rats out of the robots' arms (they run off elsewhere)."""
+        refused, grasped = [], []
+        for j, outs in enumerate(outcomes, 1):
+            for o in outs:
+                if not o.applied:
+                    refused.append(j)
+                elif o.command is not None and o.command.kind is Command.GRASP:
+                    grasped.append(j)
+        self.metrics.add("commands_refused", refused)
+        for j in grasped:
+            robot = self.mrc.robots[j - 1]
+            held = robot.state.holding
+            if isinstance(held, Occupant) and held.kind == "rat":
+                self.metrics.add("rats_grasped", [j])
+                self.physics.respawn(np.array([held.id]))
+            robot.state = replace(robot.state, holding=None)
 
     # --- the world moves ----------------------------------------------------------------------
 
