@@ -15,7 +15,7 @@ from mrcps.errors import ConfigError
 from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.resources import example_path
 from mrcps.sim.camera import camera_payload
-from mrcps.sim.scale import scale_scenario_text
+from mrcps.sim.scale import measure_scale, scale_scenario_text
 from mrcps.sim.scenario import Scenario, load_scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.sim.world import ELEPHANT
@@ -219,3 +219,9 @@ def test_papers_program_clearly_beats_the_random_baseline() -> None:
     rats_r, near_r = means("clyde-random")
     assert rats_p > 2 * rats_r
     assert near_p < 0.75 * near_r
+
+
+def test_scale_benchmark_reports_its_figures() -> None:
+    m = measure_scale(4, seconds=0.0, max_steps=4)
+    assert m["robots"] == 4 and m["steps"] >= 3 and m["robot_steps_per_s"] > 0
+    assert m["world_us_per_robot_step"] > 0 and m["system_us_per_robot_step"] > 0 and m["peak_mb"] > 0

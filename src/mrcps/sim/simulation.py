@@ -26,6 +26,7 @@ number of steps.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
@@ -170,9 +171,9 @@ class Simulation:
         if self.locks is None:
             return None
         b, cfg = self.bodies, self.cfg
-        r, rad = b.radius, np.radians(state.course)
-        x = np.clip(b.x[robot - 1] + r / 2 * np.cos(rad), r, cfg.width - r)
-        y = np.clip(b.y[robot - 1] + r / 2 * np.sin(rad), r, cfg.height - r)
+        r, rad = b.radius, math.radians(state.course)
+        x = min(max(float(b.x[robot - 1]) + r / 2 * math.cos(rad), r), cfg.width - r)
+        y = min(max(float(b.y[robot - 1]) + r / 2 * math.sin(rad), r), cfg.height - r)
         cells, over = cfg.overlaps(np.array([x]), np.array([y]), r)
         need = cells[0][over[0] & (self.locks.holder[cells[0]] != robot)]
         if not len(need):

@@ -71,8 +71,8 @@ class Grid:
         cx = self._cx(qx)[:, None] + offs[None, :]
         cy = self._cy(qy)[:, None] + offs[None, :]
         okx, oky = (cx >= 0) & (cx < self.nx), (cy >= 0) & (cy < self.ny)
-        np.clip(cx, 0, self.nx - 1, out=cx)
-        np.clip(cy, 0, self.ny - 1, out=cy)
+        np.minimum(np.maximum(cx, 0, out=cx), self.nx - 1, out=cx)
+        np.minimum(np.maximum(cy, 0, out=cy), self.ny - 1, out=cy)
         cell = ((cy * self.nx)[:, :, None] + cx[:, None, :]).reshape(-1)
         ok = (oky[:, :, None] & okx[:, None, :]).reshape(-1)
         lo = self.start[cell]

@@ -156,8 +156,8 @@ class WorldConfig:
     def quadrants_of(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """:meth:`quadrant_of` for arrays of points."""
         gx, gy = self.grid
-        col = np.clip((x / self.width * gx).astype(np.int64), 0, gx - 1)
-        row = np.clip((y / self.height * gy).astype(np.int64), 0, gy - 1)
+        col = np.minimum(np.maximum((x / self.width * gx).astype(np.int64), 0), gx - 1)
+        row = np.minimum(np.maximum((y / self.height * gy).astype(np.int64), 0), gy - 1)
         return row * gx + col
 
     def quadrants_overlapped(self, x: float, y: float, r: float) -> frozenset[int]:
@@ -189,7 +189,7 @@ def _candidates(v: np.ndarray, r: float, size: float, count: int) -> np.ndarray:
     """Candidate cell indices along one axis for discs at ``v`` (one spare on each side), all in range."""
     span = min(count, int(2 * r / size) + 3)
     lo = np.floor((v - r) / size).astype(np.int64) - 1
-    lo = np.clip(lo, 0, count - span)
+    lo = np.minimum(np.maximum(lo, 0), count - span)
     return lo[:, None] + np.arange(span)[None, :]
 
 
