@@ -225,3 +225,10 @@ def test_scale_benchmark_reports_its_figures() -> None:
     m = measure_scale(4, seconds=0.0, max_steps=4)
     assert m["robots"] == 4 and m["steps"] >= 3 and m["robot_steps_per_s"] > 0
     assert m["world_us_per_robot_step"] > 0 and m["system_us_per_robot_step"] > 0 and m["peak_mb"] > 0
+
+
+def test_locks_need_a_quadrant_per_robot() -> None:
+    sc = load_scenario("fleet")
+    sc.world = dataclasses.replace(sc.world, grid=(1, 2))
+    with pytest.raises(ConfigError, match="quadrant of its own"):
+        Simulation(sc, seed=0)

@@ -70,24 +70,21 @@ class Simulation:
         self.ctrl_rng = np.random.default_rng(ctrl_seq)
         options = {"seed": int(sys_seq.generate_state(1)[0]), **system_overrides}
         system = scenario.system
+        if self.cfg.locks and self.cfg.quadrants < len(system.robots):
+            raise ConfigError(
+                f"with locks every robot needs a quadrant of its own: "
+                f"{self.cfg.quadrants} quadrants, {len(system.robots)} robots"
+            )
         layout = TagLayout(len(system.robots), int(system.options["payload"]))
         self.codec = SupervisorCodec(layout, self.cfg.quadrants)
         protect = self.codec.protected() if self.cfg.locks else []
         self.mrc: MRCSystem = system.build(surroundings=self, protect=protect, **options)
         self.layout = self.mrc.layout
         self.n = len(self.mrc.specs)
-        if self.cfg.locks and self.cfg.quadrants < self.n:
-            raise ConfigError(
-                f"with locks every robot needs a quadrant of its own: {self.cfg.quadrants} quadrants, {self.n} robots"
-            )
         self.physics = Physics(self.cfg, self.n, self.rng)
         for robot, heading in zip(self.mrc.robots, self.rng.uniform(0, 360, self.n).tolist(), strict=True):
             robot.state = replace(robot.state, heading=heading, course=heading)
-        self.locks = LockManager(self.cfg.quadrants, self.cfg.lock_grace) if self.cfg.locks else None
-        if self.locks is not None:
-            cells, over = self.cfg.overlaps(self.bodies.x, self.bodies.y, self.bodies.radius)
-            for j in range(1, self.n + 1):
-                self.locks.take(j, cells[j - 1][over[j - 1]].tolist())
+        self.locks = self._start_locks()
         self.metrics = Metrics(self.n)
         self.collisions_total = 0
         self._colliding = np.zeros(0, dtype=np.int64)
@@ -104,6 +101,16 @@ class Simulation:
         self.judges: list[Callable[[Simulation, StepRecord], dict[int, float]]] = []
         self.payoff = np.zeros(self.n)
         self.last_payoff = np.zeros(self.n)
+
+    def _start_locks(self) -> LockManager | None:
+        """With locks, the lock table, each robot holding the quadrants it starts in."""
+        if not self.cfg.locks:
+            return None
+        locks = LockManager(self.cfg.quadrants, self.cfg.lock_grace)
+        cells, over = self.cfg.overlaps(self.bodies.x, self.bodies.y, self.bodies.radius)
+        for j in range(1, self.n + 1):
+            locks.take(j, cells[j - 1][over[j - 1]].tolist())
+        return locks
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
