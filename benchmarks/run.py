@@ -1,4 +1,4 @@
-"""Run the mrcps benchmarks as a script: ``python benchmarks/run.py [paper|cover|fleet|all] [--json]``.
+"""Run the mrcps benchmarks as a script: ``python benchmarks/run.py [paper|cover|fleet|scale|all] [--json]``.
 
 The same as ``mrcps bench``; figures are printed, never asserted. See README.md beside this file.
 """
