@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -24,13 +25,13 @@ def arrays(pts: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
     return np.array([p[0] for p in pts], dtype=float), np.array([p[1] for p in pts], dtype=float)
 
 
-@given(points, points, st.floats(0.5, 60), st.floats(0.0, 70), st.booleans())
+@given(points, points, st.floats(0.5, 60), st.floats(0.0, 70), st.booleans(), st.sampled_from([0, 10**6]))
 def test_grid_finds_exactly_the_pairs_within_the_radius(
-    ps: list[tuple[float, float]], qs: list[tuple[float, float]], cell: float, radius: float, strict: bool
+    ps: list[tuple[float, float]], qs: list[tuple[float, float]], cell: float, radius: float, strict: bool, small: int
 ) -> None:
     px, py = arrays(ps)
     qx, qy = arrays(qs)
-    qi, pi, d2 = Grid(px, py, cell, 100.0, 100.0).within(qx, qy, radius, strict=strict)
+    qi, pi, d2 = Grid(px, py, cell, 100.0, 100.0, small=small).within(qx, qy, radius, strict=strict)
     assert set(zip(qi.tolist(), pi.tolist(), strict=True)) == within_reference(px, py, qx, qy, radius, strict=strict)
     assert len(qi) == len(set(zip(qi.tolist(), pi.tolist(), strict=True)))  # no pair twice
     assert np.allclose(d2, (px[pi] - qx[qi]) ** 2 + (py[pi] - qy[qi]) ** 2)
@@ -38,7 +39,7 @@ def test_grid_finds_exactly_the_pairs_within_the_radius(
 
 def test_grid_finds_points_outside_the_arena() -> None:
     px, py = np.array([-5.0, 105.0]), np.array([50.0, 50.0])
-    qi, pi, _ = Grid(px, py, 10.0, 100.0, 100.0).within(np.array([1.0, 99.0]), np.array([50.0, 50.0]), 6.5)
+    qi, pi, _ = Grid(px, py, 10.0, 100.0, 100.0, small=0).within(np.array([1.0, 99.0]), np.array([50.0, 50.0]), 6.5)
     assert sorted(zip(qi.tolist(), pi.tolist(), strict=True)) == [(0, 0), (1, 1)]
 
 
@@ -59,7 +60,7 @@ def test_every_camera_at_once_sees_what_each_camera_alone_sees(
     occupants = Occupants.from_list(occ) if occ else Occupants(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
     bodies = Bodies(np.array([r[0] for r in robots]), np.array([r[1] for r in robots]), 2.0)
     heading = np.array([r[2] for r in robots])
-    grid = Grid(occupants.x, occupants.y, vision / 2, cfg.width, cfg.height)
+    grid = Grid(occupants.x, occupants.y, vision / 2, cfg.width, cfg.height, small=0)
     image = look(bodies, heading, occupants, grid, cfg)
     for j, (x, y, h) in enumerate(robots, 1):
         want = in_cone(x, y, h, occupants, cfg)
@@ -84,9 +85,10 @@ def test_quadrant_boundaries() -> None:
     assert cfg.quadrants_overlapped(27.0, 12.0, 2.0) == {1}  # touching the line is not overlapping
 
 
-def world_with(positions: list[tuple[float, float]], rats: list[tuple[float, float]]) -> Physics:
+def world_with(positions: list[tuple[float, float]], rats: list[tuple[float, float]], small: int = 0) -> Physics:
     cfg = WorldConfig(humans=0, ducks=0, rats=len(rats), elephant=False, grid=(4, 4))
     ph = Physics(cfg, len(positions), np.random.default_rng(0))
+    ph.small = small  # 0: every query goes through the grid
     ph.bodies.x[:], ph.bodies.y[:] = arrays(positions)
     ph.occupants.x[:], ph.occupants.y[:] = arrays(rats)
     ph.bodies.touch()
@@ -98,9 +100,9 @@ body_points = st.lists(st.tuples(st.floats(2, 98), st.floats(2, 98)), min_size=1
 rat_points = st.lists(st.tuples(st.floats(0.6, 99.4), st.floats(0.6, 99.4)), min_size=0, max_size=25)
 
 
-@given(body_points)
-def test_colliding_pairs_are_every_pair_closer_than_two_radii(positions: list[tuple[float, float]]) -> None:
-    ph = world_with(positions, [])
+@given(body_points, st.sampled_from([0, 10**6]))
+def test_colliding_pairs_are_every_pair_closer_than_two_radii(positions: list[tuple[float, float]], small: int) -> None:
+    ph = world_with(positions, [], small)
     n = len(positions)
     want = {
         a * n + b
@@ -122,11 +124,11 @@ def nearest_robot(ph: Physics, rat: int, limit: float, strict: bool, movers: set
     return None if best is None else best[1]
 
 
-@given(body_points, rat_points, st.data())
+@given(body_points, rat_points, st.data(), st.sampled_from([0, 10**6]))
 def test_catches_and_flight_go_to_the_nearest_robot(
-    positions: list[tuple[float, float]], rats: list[tuple[float, float]], data: st.DataObject
+    positions: list[tuple[float, float]], rats: list[tuple[float, float]], data: st.DataObject, small: int
 ) -> None:
-    ph = world_with(positions, rats)
+    ph = world_with(positions, rats, small)
     movers = sorted(data.draw(st.sets(st.integers(1, len(positions)))))
     catcher, caught = ph.catches(np.array(movers, dtype=np.int64))
     want = {}
@@ -165,3 +167,13 @@ def test_the_simulation_answers_surroundings_from_its_index() -> None:
         want = in_cone(sim.bodies[j - 1].x, sim.bodies[j - 1].y, turned.heading, sim.occupants, sim.cfg)
         assert sim.nearest_in_cone(j, turned) == (want[0].bearing if want else None)
     assert int((sim.occupants.kind == RAT).sum()) == sim.cfg.rats
+
+
+def test_the_index_and_all_pairs_give_the_same_run() -> None:
+    def trace(small: int) -> list[str]:
+        sim = Simulation(load_scenario("relay"), seed=3)
+        sim.physics.small = small
+        lines = [json.dumps(sim.trace_line(rec), sort_keys=True) for rec in sim.run(200)]
+        return [*lines, json.dumps(sim.metrics_json(), sort_keys=True)]
+
+    assert trace(0) == trace(10**9)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -87,7 +88,8 @@ class Metrics:
 
     def add(self, name: str, robots: Sequence[int] | np.ndarray, amount: int | np.ndarray = 1) -> None:
         """Count ``amount`` events of ``name`` for each of ``robots`` (indices from 1; repeats add up)."""
-        np.add.at(self.counts[:, _COLUMN[name]], np.asarray(robots, dtype=np.int64) - 1, amount)
+        if len(robots):
+            np.add.at(self.counts[:, _COLUMN[name]], np.asarray(robots, dtype=np.int64) - 1, amount)
 
     def snapshot(self) -> np.ndarray:
         """A copy of the counts."""
@@ -122,13 +124,14 @@ class PayoffFunction:
             weights[key] = float(value)
         return cls(weights)
 
+    @cached_property
     def vector(self) -> np.ndarray:
         """The weights as a vector over :data:`METRICS` (0 for unweighted metrics)."""
         return np.array([float(self.weights.get(k, 0.0)) for k in METRICS])
 
     def step(self, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """Every robot's payoff of going from counts ``before`` to ``after`` (rows of :class:`Metrics`)."""
-        pay: np.ndarray = (after - before).astype(np.float64) @ self.vector()
+        pay: np.ndarray = (after - before).astype(np.float64) @ self.vector
         return pay
 
     def __call__(self, before: Mapping[str, int], after: Mapping[str, int]) -> float:

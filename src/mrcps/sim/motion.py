@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrcps.sim.spatial import Grid
+from mrcps.sim.spatial import SMALL, Grid
 from mrcps.sim.world import ELEPHANT, KINDS, RADIUS, RAT, Bodies, Occupants, WorldConfig
 
 __all__ = ["RESPAWN_DISTANCE", "Moved", "Physics"]
@@ -73,6 +73,8 @@ class Physics:
         self._sigma = np.where(kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
         self._speed = np.select([kind == RAT, kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], cfg.stroll_speed)
         self._grids: dict[str, tuple[int, Grid]] = {}
+        #: queries with at most this many pairs skip the index (tests set 0 to exercise it)
+        self.small = SMALL
         self._pairs: tuple[tuple[int, int], np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # --- indexes -----------------------------------------------------------------------------
@@ -105,7 +107,7 @@ class Physics:
     def _grid(self, name: str, version: int, x: np.ndarray, y: np.ndarray, cell: float) -> Grid:
         cached = self._grids.get(name)
         if cached is None or cached[0] != version:
-            cached = (version, Grid(x, y, cell, self.cfg.width, self.cfg.height))
+            cached = (version, Grid(x, y, cell, self.cfg.width, self.cfg.height, small=self.small))
             self._grids[name] = cached
         return cached[1]
 
@@ -274,6 +276,8 @@ class Physics:
     def colliding_pairs(self) -> np.ndarray:
         """Keys ``a · n + b`` (a < b, indices from 0) of the robot pairs now closer than two radii, sorted."""
         b = self.bodies
+        if len(b) < 2:
+            return np.zeros(0, dtype=np.int64)
         qi, pi, _d2 = self.robot_grid().within(b.x, b.y, 2 * b.radius, strict=True)
         keep = qi < pi
         return np.unique(qi[keep] * len(b) + pi[keep])

@@ -202,10 +202,10 @@ class Simulation:
         img = self.camera()
         self._log = img
         parts = [img.messages(self.layout, self.cfg)[1]]
-        if self.cfg.motion_detector:
-            moving = np.array([j for j, r in enumerate(self.mrc.robots, 1) if r.state.motion is not None], np.int64)
-            b = self.bodies
-            parts.append(motion_messages(self.codec, moving, self.cfg.quadrants_of(b.x[moving - 1], b.y[moving - 1])))
+        moving = [j for j, r in enumerate(self.mrc.robots, 1) if r.state.motion is not None]
+        if self.cfg.motion_detector and moving:
+            idx, b = np.array(moving, dtype=np.int64), self.bodies
+            parts.append(motion_messages(self.codec, idx, self.cfg.quadrants_of(b.x[idx - 1], b.y[idx - 1])))
         if self.locks is not None:
             parts += self._lock_messages()
         return [v for p in parts for v in p.tolist()]
@@ -363,9 +363,10 @@ class Simulation:
         self.metrics.column("elephant_contacts")[touching & ~self._contact] += 1
         self._contact = touching
         pairs = self.physics.colliding_pairs()
-        new = np.setdiff1d(pairs, self._colliding, assume_unique=True)
-        self.collisions_total += len(new)
-        self.metrics.add("robot_collisions", np.concatenate([new // self.n, new % self.n]) + 1)
+        if len(pairs):
+            new = np.setdiff1d(pairs, self._colliding, assume_unique=True)
+            self.collisions_total += len(new)
+            self.metrics.add("robot_collisions", np.concatenate([new // self.n, new % self.n]) + 1)
         self._colliding = pairs
 
     # --- locks ---------------------------------------------------------------------------------

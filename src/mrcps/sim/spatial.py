@@ -32,17 +32,23 @@ __all__ = ["Grid", "within_reference"]
 
 #: the most cells a grid uses (keys then fit in int16, which numpy sorts by radix)
 MAX_CELLS = 32767
+#: up to this many (query, point) pairs, every pair is a candidate: cheaper than the index
+SMALL = 4096
 
 
 class Grid:
     """Points ``(x, y)`` bucketed into square cells of at least ``cell`` over a ``width × height`` arena.
 
     Points outside the arena go to the nearest border cell, which keeps queries exact.
-    The cell grows when the arena would need more than ``max(256, 4·len(x))`` cells.
+    The cell grows when the arena would need more than ``max(256, 4·len(x))`` cells. A query
+    with at most ``small`` (query, point) pairs in all tests every pair instead.
     """
 
-    def __init__(self, x: np.ndarray, y: np.ndarray, cell: float, width: float, height: float) -> None:
+    def __init__(
+        self, x: np.ndarray, y: np.ndarray, cell: float, width: float, height: float, *, small: int = SMALL
+    ) -> None:
         n = len(x)
+        self.small = small
         budget = min(MAX_CELLS, max(256, 4 * n))
         # a hair over the asked size, so that a query of exactly that radius needs one ring of cells
         cell = max(float(cell) * (1 + 1e-9), math.sqrt(width * height / budget), 1e-9)
@@ -52,10 +58,16 @@ class Grid:
             nx, ny = max(1, math.ceil(width / cell)), max(1, math.ceil(height / cell))
         self.cell, self.nx, self.ny = cell, nx, ny
         self.x, self.y = x, y
-        key = (self._cy(y) * nx + self._cx(x)).astype(np.int16)
-        self.order = np.argsort(key, kind="stable")
-        self.start = np.zeros(nx * ny + 1, dtype=np.int64)
-        np.cumsum(np.bincount(key, minlength=nx * ny), out=self.start[1:])
+        self._index: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _built(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(order, start)``: the points sorted by cell, and where each cell's points start (built once)."""
+        if self._index is None:
+            key = (self._cy(self.y) * self.nx + self._cx(self.x)).astype(np.int16)
+            start = np.zeros(self.nx * self.ny + 1, dtype=np.int64)
+            np.cumsum(np.bincount(key, minlength=self.nx * self.ny), out=start[1:])
+            self._index = (np.argsort(key, kind="stable"), start)
+        return self._index
 
     def _cx(self, x: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(x / self.cell, 0.0), self.nx - 1).astype(np.int64)
@@ -64,8 +76,14 @@ class Grid:
         return np.minimum(np.maximum(y / self.cell, 0.0), self.ny - 1).astype(np.int64)
 
     def candidates(self, qx: np.ndarray, qy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """Every (query, point) pair whose cells are near enough: ``(qi, pi)``, a superset of :meth:`within`."""
-        nq = len(qx)
+        """Every (query, point) pair whose cells are near enough: ``(qi, pi)``, a superset of :meth:`within`.
+
+        Few pairs in all (at most :data:`SMALL`): every pair, without building the index.
+        """
+        nq, n = len(qx), len(self.x)
+        if nq * n <= self.small:
+            return np.repeat(np.arange(nq), n), np.tile(np.arange(n), nq)
+        order, start = self._built()
         k = max(0, math.ceil(radius / self.cell))
         offs = np.arange(-k, k + 1)
         cx = self._cx(qx)[:, None] + offs[None, :]
@@ -75,8 +93,8 @@ class Grid:
         np.minimum(np.maximum(cy, 0, out=cy), self.ny - 1, out=cy)
         cell = ((cy * self.nx)[:, :, None] + cx[:, None, :]).reshape(-1)
         ok = (oky[:, :, None] & okx[:, None, :]).reshape(-1)
-        lo = self.start[cell]
-        counts = self.start[cell + 1] - lo
+        lo = start[cell]
+        counts = start[cell + 1] - lo
         counts[~ok] = 0
         per_query = counts.reshape(nq, (2 * k + 1) ** 2).sum(axis=1)
         qi = np.repeat(np.arange(nq), per_query)
@@ -84,7 +102,7 @@ class Grid:
         counts, lo = counts[nz], lo[nz]
         first = np.cumsum(counts) - counts
         pos = np.arange(len(qi)) + np.repeat(lo - first, counts)
-        return qi, self.order[pos]
+        return qi, order[pos]
 
     def within(
         self, qx: np.ndarray, qy: np.ndarray, radius: float, *, strict: bool = False
