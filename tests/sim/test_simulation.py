@@ -232,3 +232,29 @@ def test_locks_need_a_quadrant_per_robot() -> None:
     sc.world = dataclasses.replace(sc.world, grid=(1, 2))
     with pytest.raises(ConfigError, match="quadrant of its own"):
         Simulation(sc, seed=0)
+
+
+def test_a_bigger_locked_fleet_keeps_the_invariant() -> None:
+    # 16 robots on 8 x 8 quadrants: lock productions for 64 quadrants (6-bit quadrant numbers)
+    with tempfile.TemporaryDirectory() as tmp:
+        locks = Path(tmp) / "locks.prs"
+        rules = [f"request_q{q:02d}: @0>self:01_{q:06b} / @self>0:11_{q:06b}" for q in range(64)]
+        locks.write_text("\n".join(["width 5", *rules, "resume: @0>self:10_****** / 10011"]) + "\n")
+        clyde = example_path("clyde.prs").resolve().as_posix()
+        sc = load_scenario_text(
+            "[world]\nwidth = 400.0\nheight = 400.0\ngrid = [8, 8]\nhumans = 96\nducks = 96\nrats = 128\n"
+            "elephants = 16\nlocks = true\n[system]\ncapacity = 512\nfairness = true\n"
+            f'[[robot]]\nname = "bot"\nprogram = ["{clyde}", "{locks.as_posix()}"]\ncount = 16\n'
+        )
+        sim = Simulation(sc, seed=1)
+        assert sim.locks is not None
+        for _ in sim.run(200):
+            for body in sim.bodies:
+                assert sim.cfg.quadrants_overlapped(body.x, body.y, body.radius) <= sim.locks.held(body.index)
+            d2 = (sim.bodies.x[:, None] - sim.bodies.x[None, :]) ** 2 + (
+                sim.bodies.y[:, None] - sim.bodies.y[None, :]
+            ) ** 2
+            np.fill_diagonal(d2, np.inf)
+            assert d2.min() >= (2 * sim.bodies.radius) ** 2
+    m = sim.metrics_json()
+    assert m["robot_collisions"] == 0 and m["lock_grants"] > 0

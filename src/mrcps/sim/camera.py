@@ -33,6 +33,7 @@ __all__ = [
     "camera_payload",
     "cone_filter",
     "decode_image",
+    "graspable_in",
     "in_cone",
     "look",
     "motion_messages",
