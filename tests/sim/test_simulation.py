@@ -258,3 +258,8 @@ def test_a_bigger_locked_fleet_keeps_the_invariant() -> None:
             assert d2.min() >= (2 * sim.bodies.radius) ** 2
     m = sim.metrics_json()
     assert m["robot_collisions"] == 0 and m["lock_grants"] > 0
+
+
+def test_payoffs_are_plain_floats() -> None:
+    sim = run("clyde", 0, 50)
+    assert all(type(p) is float for p in sim.payoff + sim.last_payoff)  # they end up in rule files

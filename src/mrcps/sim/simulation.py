@@ -99,8 +99,10 @@ class Simulation:
         self.observers: list[Callable[[Simulation, StepRecord], None]] = []
         #: extra judgements: ``judge(sim, record) -> {robot index: payoff}`` (a person or a script)
         self.judges: list[Callable[[Simulation, StepRecord], dict[int, float]]] = []
-        self.payoff = np.zeros(self.n)
-        self.last_payoff = np.zeros(self.n)
+        self._total = np.zeros(self.n)
+        #: each robot's payoff so far and in the last step (plain floats, robot ``j`` at ``j - 1``)
+        self.payoff: list[float] = [0.0] * self.n
+        self.last_payoff: list[float] = [0.0] * self.n
 
     def _start_locks(self) -> LockManager | None:
         """With locks, the lock table, each robot holding the quadrants it starts in."""
@@ -259,8 +261,8 @@ class Simulation:
             for judge in self.judges:
                 for j, extra in judge(self, record).items():
                     pay[j - 1] += float(extra)
-        self.last_payoff = pay
-        self.payoff = self.payoff + pay
+        self._total = self._total + pay
+        self.last_payoff, self.payoff = pay.tolist(), self._total.tolist()
 
     def drive(self, commands: dict[int, list[RobotCommand]]) -> list[list[Outcome]]:
         """Run one step for controllers outside the production system (the PettingZoo adapter).
@@ -411,8 +413,8 @@ class Simulation:
         totals: dict[str, Any] = self.metrics.totals()
         totals["robot_collisions"] = self.collisions_total
         totals["lock_grants"] = self.locks.grants if self.locks is not None else 0
-        totals["payoff"] = round(float(self.payoff.sum()), 6)
-        pay = self.payoff.tolist()
+        totals["payoff"] = round(sum(self.payoff), 6)
+        pay = self.payoff
         totals["robots"] = {
             str(j): {"name": spec.name, **self.metrics[j - 1], "payoff": round(pay[j - 1], 6)}
             for j, spec in enumerate(self.mrc.specs, 1)
