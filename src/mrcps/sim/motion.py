@@ -243,19 +243,20 @@ class Physics:
         """Rats flee the nearest robot or wander; elephants wander; ducks and humans stroll."""
         o, cfg = self.occupants, self.cfg
         n = len(o)
-        sigma, speed = self._sigma.copy(), self._speed.copy()
-        fleeing, away = np.zeros(0, np.int64), np.zeros(0)
+        sigma, speed = self._sigma, self._speed
+        if len(self.rats):
+            sigma, speed = sigma.copy(), speed.copy()
+        base = o.heading
         if len(self.rats) and len(self.bodies):
             qi, rat, d2 = self.rat_pairs()
             keep = d2 < cfg.rat_flee_distance * cfg.rat_flee_distance
-            near, fleeing = _nearest(qi[keep], rat[keep], d2[keep])
-            b = self.bodies
-            away = np.degrees(np.arctan2(o.y[fleeing] - b.y[near], o.x[fleeing] - b.x[near])) % 360.0
-            sigma[fleeing], speed[fleeing] = 20.0, cfg.rat_flee_speed
-        noise = self.rng.normal(0.0, 1.0, n) * sigma
-        base = o.heading.copy()
-        base[fleeing] = away
-        o.heading[:] = (base + noise) % 360.0
+            if keep.any():
+                near, fleeing = _nearest(qi[keep], rat[keep], d2[keep])
+                b = self.bodies
+                base = o.heading.copy()
+                base[fleeing] = np.degrees(np.arctan2(o.y[fleeing] - b.y[near], o.x[fleeing] - b.x[near])) % 360.0
+                sigma[fleeing], speed[fleeing] = 20.0, cfg.rat_flee_speed
+        o.heading[:] = (base + self.rng.normal(0.0, 1.0, n) * sigma) % 360.0
         self._step(speed)
 
     def _step(self, speed: np.ndarray) -> None:
@@ -289,9 +290,10 @@ class Physics:
         if len(self.elephants) and len(b):
             ex, ey = self.occupants.x[self.elephants], self.occupants.y[self.elephants]
             _qi, pi, d2 = self.robot_grid().within(ex, ey, max(cfg.close_distance, b.radius + RADIUS["elephant"]))
-            d = np.sqrt(d2)
-            near[pi[d <= cfg.close_distance]] = True
-            touching[pi[d < b.radius + RADIUS["elephant"]]] = True
+            if len(pi):
+                d = np.sqrt(d2)
+                near[pi[d <= cfg.close_distance]] = True
+                touching[pi[d < b.radius + RADIUS["elephant"]]] = True
         return near, touching
 
 
