@@ -227,3 +227,14 @@ def test_trace_is_lazy_and_serialisable() -> None:
     assert "messages" not in rec.__dict__
     assert rec.count == 1 and not rec.empty
     assert rec.to_json() == {"step": 0, "messages": ["00011"], "fired": [], "dropped": [], "external": ["00011"]}
+
+
+@pytest.mark.parametrize("matcher", ["hash", "numpy", "numba"])
+def test_int_postings_are_checked_on_every_backend(matcher: str) -> None:
+    system = ProductionSystem(parse_rules("a: 1** / 011\n"), matcher=matcher)
+    system.reset([4, 5])
+    assert system.step([1, 2]).messages == ["001", "010", "011"]
+    for bad in ([8], [1, -1]):
+        with pytest.raises(WidthError):
+            system.step(bad)
+    assert list(system.messages) == ["001", "010", "011"]  # a refused posting leaves the list as it was

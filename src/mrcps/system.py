@@ -112,6 +112,11 @@ class _ArrayBackend:
             ):
                 encode_messages(posting, width)  # raises with the reason
             return posting
+        if self.words == 1 and isinstance(posting, list) and posting and all(type(m) is int for m in posting):
+            # a list of plain ints (the simulation's camera messages): checked and converted at once
+            if min(posting) < 0 or max(posting) >> width:
+                encode_messages(posting, width)  # raises with the reason
+            return np.array(posting, dtype=np.uint64).reshape(-1, 1)
         return encode_messages(posting, width)
 
     def _rows(self, values: Rows | Sequence[int]) -> Rows:

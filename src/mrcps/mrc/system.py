@@ -37,6 +37,7 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -438,10 +439,12 @@ class MRCSystem(ProductionSystem):
         record.acted = self._interpret(state, sat, cands)
 
     def _fired_by_robot(self, fired: Any) -> list[list[str]]:
-        idx = np.asarray(list(fired), dtype=np.int64)
+        idx = [int(i) for i in fired]
         labels = self._labels
-        cuts = np.searchsorted(idx, self.offsets[1:-1])
-        return [[labels[i] for i in part.tolist()] for part in np.split(idx, cuts)]
+        names = [labels[i] for i in idx]
+        cuts = np.searchsorted(np.array(idx, dtype=np.int64), self.offsets[1:-1]).tolist()
+        bounds = [0, *cuts, len(names)]
+        return [names[a:b] for a, b in itertools.pairwise(bounds)]
 
     def _controls(self, state: Any) -> list[tuple[int, tuple[int, ...]]]:
         """Control payloads on the list, by robot (0-based, ascending), read from the tag bits of all
