@@ -76,7 +76,20 @@ def test_every_camera_at_once_sees_what_each_camera_alone_sees(
 )  # fmt: skip
 def test_overlapped_quadrants_agree_with_testing_every_quadrant(gx: int, gy: int, x: float, y: float, r: float) -> None:
     cfg = WorldConfig(grid=(gx, gy))
-    assert cfg.quadrants_overlapped(x, y, r) == overlaps_reference(cfg, x, y, r)
+    want = overlaps_reference(cfg, x, y, r)
+    assert cfg.quadrants_overlapped(x, y, r) == want
+    cells, over = cfg.overlaps(np.array([x, 50.0]), np.array([y, 50.0]), r)
+    assert set(cells[0][over[0]].tolist()) == want and len(cells[0][over[0]]) == len(want)
+
+
+@given(st.integers(1, 8), st.integers(0, 8), st.integers(0, 8), st.sampled_from([0.5, 1.0, 2.0, 12.5, 25.0]))
+def test_overlapped_quadrants_on_grid_lines(g: int, i: int, j: int, r: float) -> None:
+    cfg = WorldConfig(grid=(g, g))
+    x, y = i * 100.0 / g, j * 100.0 / g + r  # on a vertical line; a radius above a horizontal one
+    want = overlaps_reference(cfg, x, y, r)
+    assert cfg.quadrants_overlapped(x, y, r) == want
+    cells, over = cfg.overlaps(np.array([x]), np.array([y]), r)
+    assert set(cells[0][over[0]].tolist()) == want
 
 
 def test_quadrant_boundaries() -> None:

@@ -218,17 +218,32 @@ class Physics:
             wall_x[a[out]], wall_y[a[out]], alive[a[out]] = outx[out], outy[out], False
             a, nx, ny = a[~out], nx[~out], ny[~out]
             if holder is not None and len(a):
-                cells, over = cfg.overlaps(nx, ny, r)
-                need = over & (holder[cells] != robots[a][:, None])
-                bad = need.any(axis=1)
-                for row in np.flatnonzero(bad).tolist():
-                    blocked[int(robots[a[row]])] = frozenset(cells[row][need[row]].tolist())
+                bad = self._unheld(nx, ny, robots[a], holder, blocked)
                 lock_wait[a[bad]], alive[a[bad]] = True, False
                 a, nx, ny = a[~bad], nx[~bad], ny[~bad]
             x[a], y[a] = nx, ny
         b.x[robots - 1], b.y[robots - 1] = x, y
         b.touch()
         return Moved(robots, wall_x, wall_y, lock_wait, blocked)
+
+    def _unheld(
+        self, x: np.ndarray, y: np.ndarray, robots: np.ndarray, holder: np.ndarray, blocked: dict[int, frozenset[int]]
+    ) -> np.ndarray:
+        """Which discs at (x, y) would overlap a quadrant their robot does not hold; records what each needs."""
+        r, cfg = self.bodies.radius, self.cfg
+        if len(x) <= 8:  # a few discs: plain Python is cheaper than a dozen numpy calls
+            bad = np.zeros(len(x), dtype=bool)
+            for k, (xx, yy, j) in enumerate(zip(x.tolist(), y.tolist(), robots.tolist(), strict=True)):
+                need = frozenset(q for q in cfg.quadrants_overlapped(xx, yy, r) if holder[q] != j)
+                if need:
+                    bad[k], blocked[j] = True, need
+            return bad
+        cells, over = cfg.overlaps(x, y, r)
+        need = over & (holder[cells] != robots[:, None])
+        bad: np.ndarray = need.any(axis=1)
+        for row in np.flatnonzero(bad).tolist():
+            blocked[int(robots[row])] = frozenset(cells[row][need[row]].tolist())
+        return bad
 
     def catches(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rats within reach of ``robots`` (indices from 1): ``(catcher, rat)``, the nearest robot per rat."""

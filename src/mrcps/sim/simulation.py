@@ -183,14 +183,14 @@ class Simulation:
         r, rad = b.radius, math.radians(state.course)
         x = min(max(float(b.x[robot - 1]) + r / 2 * math.cos(rad), r), cfg.width - r)
         y = min(max(float(b.y[robot - 1]) + r / 2 * math.sin(rad), r), cfg.height - r)
-        cells, over = cfg.overlaps(np.array([x]), np.array([y]), r)
-        need = cells[0][over[0] & (self.locks.holder[cells[0]] != robot)]
-        if not len(need):
+        holder = self.locks.holder
+        need = sorted(q for q in cfg.quadrants_overlapped(x, y, r) if holder[q] != robot)
+        if not need:
             return None
-        self._blocked[robot] = frozenset(need.tolist())
-        holders = sorted(set(self.locks.holder[need].tolist()) - {0})
+        self._blocked[robot] = frozenset(need)
+        holders = sorted({int(holder[q]) for q in need} - {0})
         by = f" (held by robot {', '.join(map(str, holders))})" if holders else ""
-        return f"quadrant {', '.join(map(str, sorted(need.tolist())))} is not held by this robot{by}"
+        return f"quadrant {', '.join(map(str, need))} is not held by this robot{by}"
 
     # --- the outside world --------------------------------------------------------------------
 
@@ -386,8 +386,14 @@ class Simulation:
     def _release_and_grant(self, step: int) -> None:
         assert self.locks is not None
         b = self.bodies
-        cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
-        self.locks.settle(cells, over, step)
+        if self.n <= 8:  # a few robots: plain Python is cheaper than a dozen numpy calls
+            for j, (x, y) in enumerate(zip(b.x.tolist(), b.y.tolist(), strict=True), 1):
+                occupied = self.cfg.quadrants_overlapped(x, y, b.radius)
+                self.locks.entered(j, occupied)
+                self.locks.release_unoccupied(j, occupied, step)
+        else:
+            cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
+            self.locks.settle(cells, over, step)
         self.locks.expire(step)
         for _robot, qs in self.locks.grant(step):
             self._fresh[sorted(qs)] = True

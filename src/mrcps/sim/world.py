@@ -161,9 +161,22 @@ class WorldConfig:
         return row * gx + col
 
     def quadrants_overlapped(self, x: float, y: float, r: float) -> frozenset[int]:
-        """The quadrants a disc of radius ``r`` at (x, y) overlaps (closed rectangles, open disc)."""
-        cells, valid = self.overlaps(np.array([x]), np.array([y]), r)
-        return frozenset(int(q) for q in cells[0][valid[0]])
+        """The quadrants a disc of radius ``r`` at (x, y) overlaps (closed rectangles, open disc).
+
+        One disc, in plain Python: the candidate quadrants are fewer than :meth:`overlaps`
+        tests, but include every overlapped one, and the test is the same float arithmetic,
+        so the answer is the same.
+        """
+        gx, gy = self.grid
+        qw, qh = self.width / gx, self.height / gy
+        out = []
+        for row in _candidates_one(y, r, qh, gy):
+            ny = min(max(y, row * qh), (row + 1) * qh)
+            for col in _candidates_one(x, r, qw, gx):
+                nx = min(max(x, col * qw), (col + 1) * qw)
+                if (nx - x) ** 2 + (ny - y) ** 2 < r * r or (nx == x and ny == y):
+                    out.append(row * gx + col)
+        return frozenset(out)
 
     def overlaps(self, x: np.ndarray, y: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
         """Quadrants overlapped by discs of radius ``r``: ``(cells, valid)``, both of shape ``(m, K)``.
@@ -174,15 +187,14 @@ class WorldConfig:
         """
         gx, gy = self.grid
         qw, qh = self.width / gx, self.height / gy
-        cols = _candidates(x, r, qw, gx)
-        rows = _candidates(y, r, qh, gy)
-        col = np.repeat(cols, rows.shape[1], axis=1)
-        row = np.tile(rows, (1, cols.shape[1]))
-        xx, yy = x[:, None], y[:, None]
-        nx = np.minimum(np.maximum(xx, col * qw), (col + 1) * qw)
-        ny = np.minimum(np.maximum(yy, row * qh), (row + 1) * qh)
+        cols = _candidates(x, r, qw, gx)[:, None, :]  # (m, 1, kx)
+        rows = _candidates(y, r, qh, gy)[:, :, None]  # (m, ky, 1)
+        xx, yy = x[:, None, None], y[:, None, None]
+        nx = np.minimum(np.maximum(xx, cols * qw), (cols + 1) * qw)
+        ny = np.minimum(np.maximum(yy, rows * qh), (rows + 1) * qh)
         inside = ((nx - xx) ** 2 + (ny - yy) ** 2 < r * r) | ((nx == xx) & (ny == yy))
-        return row * gx + col, inside
+        m = len(x)
+        return (rows * gx + cols).reshape(m, -1), inside.reshape(m, -1)
 
 
 def _candidates(v: np.ndarray, r: float, size: float, count: int) -> np.ndarray:
@@ -191,6 +203,13 @@ def _candidates(v: np.ndarray, r: float, size: float, count: int) -> np.ndarray:
     lo = np.floor((v - r) / size).astype(np.int64) - 1
     lo = np.minimum(np.maximum(lo, 0), count - span)
     return lo[:, None] + np.arange(span)[None, :]
+
+
+def _candidates_one(v: float, r: float, size: float, count: int) -> range:
+    """The cells along one axis that a disc at ``v`` may overlap (a hair to spare for rounding)."""
+    lo = max(math.floor((v - r) / size - 1e-9), 0)
+    hi = min(math.floor((v + r) / size + 1e-9), count - 1)
+    return range(lo, hi + 1)
 
 
 def overlaps_reference(cfg: WorldConfig, x: float, y: float, r: float) -> frozenset[int]:
