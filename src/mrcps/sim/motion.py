@@ -240,10 +240,10 @@ class Physics:
             return bad
         cells, over = cfg.overlaps(x, y, r)
         need = over & (holder[cells] != robots[:, None])
-        bad: np.ndarray = need.any(axis=1)
-        for row in np.flatnonzero(bad).tolist():
+        unheld: np.ndarray = need.any(axis=1)
+        for row in np.flatnonzero(unheld).tolist():
             blocked[int(robots[row])] = frozenset(cells[row][need[row]].tolist())
-        return bad
+        return unheld
 
     def catches(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rats within reach of ``robots`` (indices from 1): ``(catcher, rat)``, the nearest robot per rat."""
