@@ -142,7 +142,7 @@ class Simulation:
     def camera(self) -> CameraImage:
         """Every robot's camera image now (computed once per change of the world)."""
         img, headings = self._image, self._headings()
-        if img is None or img.versions != self._versions() or not np.array_equal(img.heading, headings):
+        if img is None or img.versions != self._versions() or not (img.heading == headings).all():
             img = look(self.bodies, headings, self.occupants, self.physics.occupant_grid(), self.cfg)
             self._image = img
         return img

@@ -82,7 +82,8 @@ class Grid:
         """
         nq, n = len(qx), len(self.x)
         if nq * n <= self.small:
-            return np.repeat(np.arange(nq), n), np.tile(np.arange(n), nq)
+            qi, pi = np.divmod(np.arange(nq * n), n)
+            return qi, pi
         order, start = self._built()
         k = max(0, math.ceil(radius / self.cell))
         offs = np.arange(-k, k + 1)
