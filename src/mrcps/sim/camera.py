@@ -104,13 +104,23 @@ class CameraImage:
 
     def __init__(
         self, occupants: Occupants, robot: np.ndarray, occupant: np.ndarray, distance: np.ndarray,
-        bearing: np.ndarray, heading: np.ndarray, n: int, versions: tuple[int, int],
+        bearing: np.ndarray, heading: np.ndarray, n: int, versions: tuple[int, int], full: bool = True,
     ) -> None:  # fmt: skip
         self.occupants = occupants
         self.robot, self.occupant, self.distance, self.bearing = robot, occupant, distance, bearing
         self.heading = heading
         self.versions = versions
+        #: every robot looked (``heading[j - 1]`` is robot ``j``'s); else ``heading`` is per robot asked
+        self.full = full
         self.start = np.searchsorted(robot, np.arange(1, n + 2))
+        self._headings: list[float] | None = None
+        self._nearest: list[float | None] | None = None
+
+    def heading_of(self, j: int) -> float:
+        """Robot ``j``'s heading when it looked."""
+        if self._headings is None:
+            self._headings = self.heading.tolist()
+        return self._headings[j - 1]
 
     def sightings(self, j: int) -> list[Sighting]:
         """Robot ``j``'s sightings."""
@@ -120,8 +130,14 @@ class CameraImage:
 
     def nearest_bearing(self, j: int) -> float | None:
         """Bearing of robot ``j``'s nearest sighting, or ``None``."""
-        a = int(self.start[j - 1])
-        return float(self.bearing[a]) if a < int(self.start[j]) else None
+        if not self.full:  # one robot's view: no table for all robots
+            a = int(self.start[j - 1])
+            return float(self.bearing[a]) if a < int(self.start[j]) else None
+        if self._nearest is None:
+            first, has = self.start[:-1], self.start[:-1] < self.start[1:]
+            b = self.bearing[np.minimum(first, max(0, len(self.bearing) - 1))] if len(self.bearing) else first * 0.0
+            self._nearest = [float(v) if h else None for v, h in zip(b.tolist(), has.tolist(), strict=True)]
+        return self._nearest[j - 1]
 
     def messages(self, layout: TagLayout, cfg: WorldConfig) -> tuple[np.ndarray, np.ndarray]:
         """The camera messages, up to ``max_camera_messages`` per robot: ``(robots, values)`` (ints)."""
@@ -149,7 +165,7 @@ def look(
     order = np.lexsort((occ, d, robot))
     return CameraImage(
         occupants, robot[order], occ[order], d[order], b[order], headings, len(bodies),
-        (bodies.version, occupants.version),
+        (bodies.version, occupants.version), robots is None,
     )  # fmt: skip
 
 

@@ -150,7 +150,7 @@ class Simulation:
     def _image_for(self, robot: int, state: RobotState) -> CameraImage:
         """An image holding robot ``robot``'s view with ``state``'s heading (the step's image when it matches)."""
         img = self._image
-        if img is not None and img.heading[robot - 1] == state.heading and img.versions == self._versions():
+        if img is not None and img.heading_of(robot) == state.heading and img.versions == self._versions():
             return img
         s = self._single
         if s is not None and s[0] == robot and s[1] == state.heading and s[2] == self._versions():
