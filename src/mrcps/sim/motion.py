@@ -69,6 +69,8 @@ class Physics:
         self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
         self.rat_reach = max(cfg.rat_flee_distance, catch)
         kind = self.occupants.kind
+        #: the largest x and y each occupant's centre may take
+        self._xmax, self._ymax = cfg.width - self.occupants.radius, cfg.height - self.occupants.radius
         #: each occupant's turning noise and speed when it does not flee
         self._sigma = np.where(kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
         self._speed = np.select([kind == RAT, kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], cfg.stroll_speed)
@@ -276,15 +278,18 @@ class Physics:
 
     def _step(self, speed: np.ndarray) -> None:
         """Every occupant moves along its heading; a wall reflects the heading."""
-        o, cfg = self.occupants, self.cfg
+        o = self.occupants
+        r, hx, hy = o.radius, self._xmax, self._ymax
         rad = np.radians(o.heading)
-        nx, ny, r = o.x + speed * np.cos(rad), o.y + speed * np.sin(rad), o.radius
-        outx = ~((r <= nx) & (nx <= cfg.width - r))
-        outy = ~((r <= ny) & (ny <= cfg.height - r))
-        o.heading[outx] = (180.0 - o.heading[outx]) % 360.0
-        o.heading[outy] = (-o.heading[outy]) % 360.0
-        o.x[:] = np.minimum(np.maximum(nx, r), cfg.width - r)
-        o.y[:] = np.minimum(np.maximum(ny, r), cfg.height - r)
+        nx, ny = o.x + speed * np.cos(rad), o.y + speed * np.sin(rad)
+        outx, outy = (nx < r) | (nx > hx), (ny < r) | (ny > hy)
+        if outx.any():
+            o.heading[outx] = (180.0 - o.heading[outx]) % 360.0
+            np.minimum(np.maximum(nx, r, out=nx), hx, out=nx)
+        if outy.any():
+            o.heading[outy] = (-o.heading[outy]) % 360.0
+            np.minimum(np.maximum(ny, r, out=ny), hy, out=ny)
+        o.x[:], o.y[:] = nx, ny
         o.touch()
 
     # --- counting ----------------------------------------------------------------------------
