@@ -69,6 +69,8 @@ class Physics:
         self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
         self.rat_reach = max(cfg.rat_flee_distance, catch)
         kind = self.occupants.kind
+        #: the largest x and y each occupant's centre may take
+        self._xmax, self._ymax = cfg.width - self.occupants.radius, cfg.height - self.occupants.radius
         #: each occupant's turning noise and speed when it does not flee
         self._sigma = np.where(kind == ELEPHANT, cfg.turn_sigma / 2, cfg.turn_sigma)
         self._speed = np.select([kind == RAT, kind == ELEPHANT], [cfg.rat_speed, cfg.elephant_speed], cfg.stroll_speed)
@@ -218,17 +220,32 @@ class Physics:
             wall_x[a[out]], wall_y[a[out]], alive[a[out]] = outx[out], outy[out], False
             a, nx, ny = a[~out], nx[~out], ny[~out]
             if holder is not None and len(a):
-                cells, over = cfg.overlaps(nx, ny, r)
-                need = over & (holder[cells] != robots[a][:, None])
-                bad = need.any(axis=1)
-                for row in np.flatnonzero(bad).tolist():
-                    blocked[int(robots[a[row]])] = frozenset(cells[row][need[row]].tolist())
+                bad = self._unheld(nx, ny, robots[a], holder, blocked)
                 lock_wait[a[bad]], alive[a[bad]] = True, False
                 a, nx, ny = a[~bad], nx[~bad], ny[~bad]
             x[a], y[a] = nx, ny
         b.x[robots - 1], b.y[robots - 1] = x, y
         b.touch()
         return Moved(robots, wall_x, wall_y, lock_wait, blocked)
+
+    def _unheld(
+        self, x: np.ndarray, y: np.ndarray, robots: np.ndarray, holder: np.ndarray, blocked: dict[int, frozenset[int]]
+    ) -> np.ndarray:
+        """Which discs at (x, y) would overlap a quadrant their robot does not hold; records what each needs."""
+        r, cfg = self.bodies.radius, self.cfg
+        if len(x) <= 8:  # a few discs: plain Python is cheaper than a dozen numpy calls
+            bad = np.zeros(len(x), dtype=bool)
+            for k, (xx, yy, j) in enumerate(zip(x.tolist(), y.tolist(), robots.tolist(), strict=True)):
+                need = frozenset(q for q in cfg.quadrants_overlapped(xx, yy, r) if holder[q] != j)
+                if need:
+                    bad[k], blocked[j] = True, need
+            return bad
+        cells, over = cfg.overlaps(x, y, r)
+        need = over & (holder[cells] != robots[:, None])
+        unheld: np.ndarray = need.any(axis=1)
+        for row in np.flatnonzero(unheld).tolist():
+            blocked[int(robots[row])] = frozenset(cells[row][need[row]].tolist())
+        return unheld
 
     def catches(self, robots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rats within reach of ``robots`` (indices from 1): ``(catcher, rat)``, the nearest robot per rat."""
@@ -261,15 +278,18 @@ class Physics:
 
     def _step(self, speed: np.ndarray) -> None:
         """Every occupant moves along its heading; a wall reflects the heading."""
-        o, cfg = self.occupants, self.cfg
+        o = self.occupants
+        r, hx, hy = o.radius, self._xmax, self._ymax
         rad = np.radians(o.heading)
-        nx, ny, r = o.x + speed * np.cos(rad), o.y + speed * np.sin(rad), o.radius
-        outx = ~((r <= nx) & (nx <= cfg.width - r))
-        outy = ~((r <= ny) & (ny <= cfg.height - r))
-        o.heading[outx] = (180.0 - o.heading[outx]) % 360.0
-        o.heading[outy] = (-o.heading[outy]) % 360.0
-        o.x[:] = np.minimum(np.maximum(nx, r), cfg.width - r)
-        o.y[:] = np.minimum(np.maximum(ny, r), cfg.height - r)
+        nx, ny = o.x + speed * np.cos(rad), o.y + speed * np.sin(rad)
+        outx, outy = (nx < r) | (nx > hx), (ny < r) | (ny > hy)
+        if outx.any():
+            o.heading[outx] = (180.0 - o.heading[outx]) % 360.0
+            np.minimum(np.maximum(nx, r, out=nx), hx, out=nx)
+        if outy.any():
+            o.heading[outy] = (-o.heading[outy]) % 360.0
+            np.minimum(np.maximum(ny, r, out=ny), hy, out=ny)
+        o.x[:], o.y[:] = nx, ny
         o.touch()
 
     # --- counting ----------------------------------------------------------------------------

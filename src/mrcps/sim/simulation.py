@@ -142,7 +142,7 @@ class Simulation:
     def camera(self) -> CameraImage:
         """Every robot's camera image now (computed once per change of the world)."""
         img, headings = self._image, self._headings()
-        if img is None or img.versions != self._versions() or not np.array_equal(img.heading, headings):
+        if img is None or img.versions != self._versions() or not (img.heading == headings).all():
             img = look(self.bodies, headings, self.occupants, self.physics.occupant_grid(), self.cfg)
             self._image = img
         return img
@@ -150,7 +150,7 @@ class Simulation:
     def _image_for(self, robot: int, state: RobotState) -> CameraImage:
         """An image holding robot ``robot``'s view with ``state``'s heading (the step's image when it matches)."""
         img = self._image
-        if img is not None and img.heading[robot - 1] == state.heading and img.versions == self._versions():
+        if img is not None and img.heading_of(robot) == state.heading and img.versions == self._versions():
             return img
         s = self._single
         if s is not None and s[0] == robot and s[1] == state.heading and s[2] == self._versions():
@@ -183,14 +183,14 @@ class Simulation:
         r, rad = b.radius, math.radians(state.course)
         x = min(max(float(b.x[robot - 1]) + r / 2 * math.cos(rad), r), cfg.width - r)
         y = min(max(float(b.y[robot - 1]) + r / 2 * math.sin(rad), r), cfg.height - r)
-        cells, over = cfg.overlaps(np.array([x]), np.array([y]), r)
-        need = cells[0][over[0] & (self.locks.holder[cells[0]] != robot)]
-        if not len(need):
+        holder = self.locks.holder
+        need = sorted(q for q in cfg.quadrants_overlapped(x, y, r) if holder[q] != robot)
+        if not need:
             return None
-        self._blocked[robot] = frozenset(need.tolist())
-        holders = sorted(set(self.locks.holder[need].tolist()) - {0})
+        self._blocked[robot] = frozenset(need)
+        holders = sorted({int(holder[q]) for q in need} - {0})
         by = f" (held by robot {', '.join(map(str, holders))})" if holders else ""
-        return f"quadrant {', '.join(map(str, sorted(need.tolist())))} is not held by this robot{by}"
+        return f"quadrant {', '.join(map(str, need))} is not held by this robot{by}"
 
     # --- the outside world --------------------------------------------------------------------
 
@@ -386,8 +386,14 @@ class Simulation:
     def _release_and_grant(self, step: int) -> None:
         assert self.locks is not None
         b = self.bodies
-        cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
-        self.locks.settle(cells, over, step)
+        if self.n <= 8:  # a few robots: plain Python is cheaper than a dozen numpy calls
+            for j, (x, y) in enumerate(zip(b.x.tolist(), b.y.tolist(), strict=True), 1):
+                occupied = self.cfg.quadrants_overlapped(x, y, b.radius)
+                self.locks.entered(j, occupied)
+                self.locks.release_unoccupied(j, occupied, step)
+        else:
+            cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
+            self.locks.settle(cells, over, step)
         self.locks.expire(step)
         for _robot, qs in self.locks.grant(step):
             self._fresh[sorted(qs)] = True
