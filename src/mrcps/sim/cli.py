@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 from contextlib import ExitStack
 from pathlib import Path
@@ -144,6 +145,9 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
             raise ConfigError(f"--program: {exc}") from None
     scenario, judges = apply_advice(scenario, args)
     sim = Simulation(scenario, seed=args.seed)
+    # the compiled set and the world are built: take them out of the garbage collector's way, or
+    # with a thousand robots every full collection walks them again while a step allocates
+    gc.freeze()
     sim.judges += judges
     steps = scenario.steps if args.steps is None else args.steps
     for robot, _ in [*args.show, *args.image]:

@@ -27,7 +27,7 @@ number of steps.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -237,13 +237,15 @@ class Simulation:
         self.step_index = record.step
         before = self.metrics.snapshot()
         if record.step > 0:
-            outcomes: list[Sequence[Outcome]] = [r.outcomes for r in record.robots]
+            # only the robots that had control messages did anything (record.acted): O(those), not O(r)
+            outcomes: dict[int, Sequence[Outcome]] = {j + 1: r.outcomes for j, r in record.acted.items()}
             for j in self._random_robots:
-                outcomes[j - 1] = [*outcomes[j - 1], self._random_command(j)]
-            self.metrics.column("conflicts")[:] += np.fromiter(
-                (len(r.conflicts) for r in record.robots), dtype=np.int64, count=self.n
-            )
-            self._count_outcomes(outcomes)
+                outcomes[j] = [*outcomes.get(j, ()), self._random_command(j)]
+            conflicts = self.metrics.column("conflicts")
+            for j, r in record.acted.items():
+                if r.conflicts:
+                    conflicts[j] += len(r.conflicts)
+            self._count_outcomes(sorted(outcomes.items()))
             self._move_world()
         if self.locks is not None:
             senders, quadrants = self.codec.requests(record.values)
@@ -283,7 +285,7 @@ class Simulation:
             kept, conflicts = resolve(commands.get(j, []), self.mrc.conflicts)
             outcomes.append([robot.apply(c, self) for c in kept])
             self.metrics.counts[j - 1, METRICS.index("conflicts")] += len(conflicts)
-        self._count_outcomes(outcomes)
+        self._count_outcomes(enumerate(outcomes, 1))
         self._move_world()
         if self.locks is not None:
             for j, need in sorted(self._blocked.items()):
@@ -302,12 +304,16 @@ class Simulation:
 
     def _apply_outcomes(self, j: int, outs: Sequence[Outcome]) -> None:
         """Count robot ``j + 1``'s refusals and take grasped rats out of its arm."""
-        self._count_outcomes([[] for _ in range(j)] + [outs])
+        self._count_outcomes([(j + 1, outs)])
 
-    def _count_outcomes(self, outcomes: Sequence[Sequence[Outcome]]) -> None:
-        """Count refusals and take grasped rats out of the robots' arms (they run off elsewhere)."""
+    def _count_outcomes(self, outcomes: Iterable[tuple[int, Sequence[Outcome]]]) -> None:
+        """Count refusals and take grasped rats out of the robots' arms (they run off elsewhere).
+
+        Args:
+            outcomes: (robot index, its outcomes) pairs, in robot order.
+        """
         refused, grasped = [], []
-        for j, outs in enumerate(outcomes, 1):
+        for j, outs in outcomes:
             for o in outs:
                 if not o.applied:
                     refused.append(j)
