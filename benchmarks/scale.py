@@ -30,9 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if not args.json:
         print(
-            "| robots | robot-steps/s | µs / robot-step | CPU µs | world µs | system µs | set-up s | peak MB | steps |"
+            "| robots | robot-steps/s | µs / robot-step | CPU µs | world µs | system µs | set-up s | peak MB | steps "
+            "| `mrcps sim` robot-steps/s | `mrcps sim` start-up s |"
         )
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in args.robots:
         m = measure_scale(r, seconds=args.seconds, max_steps=args.steps)
         if args.json:
@@ -41,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"| {r:,} | {m['robot_steps_per_s']:,.0f} | {m['us_per_robot_step']} | {m['cpu_us_per_robot_step']} "
                 f"| {m['world_us_per_robot_step']} "
-                f"| {m['system_us_per_robot_step']} | {m['setup_s']} | {m['peak_mb']} | {m['steps']} |",
+                f"| {m['system_us_per_robot_step']} | {m['setup_s']} | {m['peak_mb']} | {m['steps']} "
+                f"| {m['cli_robot_steps_per_s']:,.0f} | {m['cli_startup_s']} |",
                 flush=True,
             )
     return 0

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import gc
 import math
+import subprocess
+import sys
 import tempfile
 import time
 import tracemalloc
@@ -117,6 +119,7 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
             pass
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
+        cli_rate, startup = _cli_rate(path, robots, max(1, steps))
     rs = max(1, steps) * robots
     return {
         "workload": "scale",
@@ -129,4 +132,25 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         "world_us_per_robot_step": round(1e6 * spent["world"] / rs, 2),
         "system_us_per_robot_step": round(1e6 * (elapsed - spent["world"]) / rs, 2),
         "peak_mb": round(peak / 2**20, 1),
+        "cli_robot_steps_per_s": round(cli_rate, 1),
+        "cli_startup_s": round(startup, 3),
     }
+
+
+def _cli_rate(path: Path, robots: int, steps: int) -> tuple[float, float]:
+    """Robot-steps/s of the real ``mrcps sim FILE.toml --steps N`` process, its start-up (the same
+    command with ``--steps 0``: imports, parsing, set-up) subtracted and reported apart."""
+
+    def wall(n: int) -> float:
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "mrcps.cli", "sim", str(path), "--steps", str(n), "--json"],
+            check=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        return time.perf_counter() - t0
+
+    startup = min(wall(0) for _ in range(2))
+    run = wall(steps)
+    return robots * steps / max(1e-9, run - startup), startup
