@@ -127,3 +127,34 @@ def test_compare_json(capsys) -> None:  # type: ignore[no-untyped-def]
     rows = [json.loads(x) for x in out.splitlines()]
     assert code == 0 and [r["scenario"] for r in rows] == ["clyde", "clyde-random"]
     assert rows[0]["seeds"] == 2 and "rats_caught" in rows[0]["mean"] and "rats_caught" in rows[0]["std"]
+
+
+def test_image_reports_what_reached_the_list_and_apart_what_was_dropped() -> None:
+    from mrcps.sim.cli import image_report
+    from mrcps.sim.scenario import load_scenario
+    from mrcps.sim.simulation import Simulation
+
+    sim = Simulation(load_scenario("fleet"), seed=2, capacity=12)  # camera messages are dropped
+    dropped_seen = 0
+    for record in sim.run(60):
+        for robot in range(1, sim.n + 1):
+            report = image_report(sim, record, robot)
+            posted = {m for m, _ in sim.camera_log[robot]}
+            assert {m["message"] for m in report["messages"]} == posted & set(record.messages)
+            assert {m["message"] for m in report["dropped"]} == posted & set(record.dropped)
+            assert sum(m["objects"] for m in report["messages"] + report["dropped"]) == len(sim.camera_log[robot])
+            dropped_seen += len(report["dropped"])
+    assert dropped_seen > 0
+
+
+def test_the_papers_robot_sees_the_papers_five_bits_behind_a_one_bit_tag(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, _ = cli(capsys, "sim", "clyde", "--steps", "30", "--json", *[f"--image=1@{t}" for t in range(31)])
+    images = [json.loads(x) for x in out.splitlines() if '"image"' in x]
+    messages = {m["message"] for x in images for m in x["messages"]}
+    assert code == 0 and messages
+    # the robot tag 1, then the paper's 00 (external) and size, legs, range: no dummy payload bits
+    assert all(len(m) == 6 and m.startswith("100") for m in messages)
+    paper = {"human": "0000", "duck": "0010", "rat": "0011", "elephant": "0001"}
+    for x in images:
+        for m in x["messages"]:
+            assert m["message"][1:5] == paper[m["object"]]

@@ -263,3 +263,29 @@ def test_a_bigger_locked_fleet_keeps_the_invariant() -> None:
 def test_payoffs_are_plain_floats() -> None:
     sim = run("clyde", 0, 50)
     assert all(type(p) is float for p in sim.payoff + sim.last_payoff)  # they end up in rule files
+
+
+def test_scan_reports_the_nearest_objects_all_around_and_leaves_the_vision_vector() -> None:
+    import math
+
+    from mrcps.mrc.commands import Command, RobotCommand
+
+    checked = 0
+    for seed in range(10):
+        sim = Simulation(load_scenario("clyde"), seed=seed)
+        next(iter(sim.run(0)))
+        robot, body, cfg = sim.mrc.robots[0], sim.bodies[0], sim.cfg
+        occ = sim.occupants
+        heading = robot.state.heading
+        [outcome] = sim.drive({1: [RobotCommand(Command.SCAN)]})[0]
+        assert outcome.applied and robot.state.heading == heading  # the sweep ends where it began
+        sim.post(1)  # the image processor's report after the SCAN, with the world as it now is
+        dist = [math.hypot(occ.x[i] - body.x, occ.y[i] - body.y) for i in range(len(occ.x))]
+        near = sorted((d, i) for i, d in enumerate(dist) if d <= cfg.vision_range)[: cfg.max_camera_messages]
+        seen = [s.occupant.id for _, s in sim.camera_log[1]]
+        assert seen == [i for _, i in near]
+        cone = {s.occupant.id for s in sim.sightings(1)}
+        checked += any(i not in cone for _, i in near)  # an object outside the cone was reported
+        sim.post(2)  # the step after: the cone again
+        assert {s.occupant.id for _, s in sim.camera_log[1]} <= cone
+    assert checked > 0

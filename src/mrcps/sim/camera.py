@@ -11,6 +11,12 @@ on those pairs (:func:`cone_filter`), one sort orders every robot's sightings ne
 first, and the messages are built with integer arithmetic. :func:`in_cone` is the
 brute-force reference for one robot (every occupant tested), with the same geometry.
 
+**SCAN** ("vision vector performs 360 scan", Table 1; legal only when halted): in the step after
+a robot's SCAN is applied its image processor reports the nearest objects *all around* it,
+within the vision range and nearest first, up to the same per-step limit, instead of its cone.
+The sweep turns the camera through a full circle, so the vision vector ends where it started
+(and with it, while coupled, the course).
+
 The motion detector ("a motion detection device which could identify all robot's that
 were in motion") posts, each step, one global message per moving robot, addressed to it,
 whose content is type ``00`` and the robot's quadrant (:func:`motion_messages`).
@@ -50,13 +56,14 @@ class Sighting:
 
 
 def cone_filter(
-    dx: np.ndarray, dy: np.ndarray, heading: np.ndarray, cfg: WorldConfig
+    dx: np.ndarray, dy: np.ndarray, heading: np.ndarray, cfg: WorldConfig, half_angle: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Which offsets ``(dx, dy)`` from a robot lie in its vision cone: ``(kept, distance, bearing)``.
 
     In the cone means within ``vision_range`` and within ``cone_half_angle`` of the heading
     (an occupant exactly at the robot's centre is always seen). ``kept`` indexes the offsets
-    in the cone; ``distance`` and ``bearing`` are theirs.
+    in the cone; ``distance`` and ``bearing`` are theirs. ``half_angle`` overrides the cone's
+    (180: all around, a SCAN).
     """
     d2 = dx * dx + dy * dy
     near = np.flatnonzero(d2 <= cfg.vision_range * cfg.vision_range)
@@ -65,7 +72,8 @@ def cone_filter(
     b = np.degrees(np.arctan2(dy, dx)) % 360.0
     diff = np.abs(b - heading) % 360.0
     diff = np.minimum(diff, 360.0 - diff)
-    keep = (d <= cfg.vision_range) & ((diff <= cfg.cone_half_angle) | (d == 0))
+    half = cfg.cone_half_angle if half_angle is None else half_angle
+    keep = (d <= cfg.vision_range) & ((diff <= half) | (d == 0))
     return near[keep], d[keep], b[keep]
 
 
@@ -154,13 +162,14 @@ class CameraImage:
 
 def look(
     bodies: Bodies, headings: np.ndarray, occupants: Occupants, grid: Grid, cfg: WorldConfig,
-    robots: np.ndarray | None = None,
+    robots: np.ndarray | None = None, half_angle: float | None = None,
 ) -> CameraImage:  # fmt: skip
-    """What the cameras of ``robots`` (indices from 1; default all) see, with the given headings."""
+    """What the cameras of ``robots`` (indices from 1; default all) see, with the given headings
+    (``half_angle=180``: all around them, as a SCAN sweeps)."""
     idx = np.arange(1, len(bodies) + 1) if robots is None else robots
     rx, ry = bodies.x[idx - 1], bodies.y[idx - 1]
     qi, pi = grid.candidates(rx, ry, cfg.vision_range)
-    keep, d, b = cone_filter(occupants.x[pi] - rx[qi], occupants.y[pi] - ry[qi], headings[qi], cfg)
+    keep, d, b = cone_filter(occupants.x[pi] - rx[qi], occupants.y[pi] - ry[qi], headings[qi], cfg, half_angle)
     robot, occ = idx[qi[keep]], pi[keep]
     order = np.lexsort((occ, d, robot))
     return CameraImage(

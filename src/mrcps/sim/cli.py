@@ -22,6 +22,7 @@ from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
 from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
 from mrcps.sim.simulation import METRICS, Simulation
+from mrcps.trace import StepRecord
 
 __all__ = ["add_parser", "run_compare", "run_sim"]
 
@@ -167,7 +168,7 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
             t = record.step
             for robot, at in sorted(images):
                 if at == t:
-                    _emit_image(sim, robot, t, args.json, out)
+                    _emit_image(sim, record, robot, args.json, out)
             for robot, at in sorted(shows):
                 if at == t:
                     _emit_show(sim, robot, t, Path(args.out_dir), args.json, out)
@@ -190,14 +191,40 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
-def _emit_image(sim: Simulation, robot: int, step: int, as_json: bool, out: TextIO) -> None:
+def image_report(sim: Simulation, record: StepRecord, robot: int) -> dict[str, Any]:
+    """IMAGE R (Table 1, expert users): the image messages robot R's image processor posted into the
+    list of ``record``: ``messages``, those that reached the list (distinct, nearest object first, with
+    how many objects gave each), and ``dropped``, those that capacity selection left out."""
     k = sim.layout.tag_bits
-    messages = [{"message": m, **decode_image(m[k : k + 3])} for m, _ in sim.camera_log.get(robot, [])]
+    on_list, dropped = set(record.messages), set(record.dropped)
+    seen: dict[str, int] = {}
+    for m, _ in sim.camera_log.get(robot, []):
+        seen[m] = seen.get(m, 0) + 1
+
+    def decoded(m: str) -> dict[str, Any]:
+        return {"message": m, **decode_image(m[k : k + 3]), "objects": seen[m]}
+
+    return {
+        "image": robot,
+        "step": record.step,
+        "messages": [decoded(m) for m in seen if m in on_list],
+        "dropped": [decoded(m) for m in seen if m in dropped],
+    }
+
+
+def _emit_image(sim: Simulation, record: StepRecord, robot: int, as_json: bool, out: TextIO) -> None:
+    report = image_report(sim, record, robot)
     if as_json:
-        out.write(json.dumps({"image": robot, "step": step, "messages": messages}) + "\n")
+        out.write(json.dumps(report) + "\n")
         return
-    seen = ", ".join(f"{m['message']} {m['object']} ({m['range']})" for m in messages) or "nothing"
-    out.write(f"IMAGE {robot} at step {step}: {seen}\n")
+
+    def words(items: list[dict[str, Any]]) -> str:
+        return ", ".join(f"{m['message']} {m['object']} ({m['range']})" for m in items) or "nothing"
+
+    text = f"IMAGE {robot} at step {record.step}: {words(report['messages'])}"
+    if report["dropped"]:
+        text += f"; dropped by capacity selection: {words(report['dropped'])}"
+    out.write(text + "\n")
 
 
 def _emit_show(sim: Simulation, robot: int, step: int, out_dir: Path, as_json: bool, out: TextIO) -> None:

@@ -134,7 +134,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: scenario.seed: expected an integer, got {seed!r}")
     world = _world(data.get("world", {}), path)
     n_robots = sum(int(r.get("count", 1)) for r in data.get("robot", []) if isinstance(r, dict))
-    system = parse_system_tables(data, path, min_payload=needed_payload(world.quadrants, max(1, n_robots)))
+    # payload bits are reserved only for what the scenario turns on: the supervisor's messages need
+    # room for an addressee, a type and a quadrant; the paper's one robot (no locks, no motion
+    # detector) keeps its 3-bit payload, so its camera messages are the paper's
+    supervisor = world.locks or world.motion_detector
+    min_payload = needed_payload(world.quadrants, max(1, n_robots)) if supervisor else 1
+    system = parse_system_tables(data, path, min_payload=min_payload)
 
     payoff = PayoffFunction.from_table(data.get("payoff", {}), f"{path}: payoff", METRICS)
     return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system, payoff)

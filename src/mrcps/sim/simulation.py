@@ -76,7 +76,9 @@ class Simulation:
                 f"{self.cfg.quadrants} quadrants, {len(system.robots)} robots"
             )
         layout = TagLayout(len(system.robots), int(system.options["payload"]))
-        self.codec = SupervisorCodec(layout, self.cfg.quadrants)
+        # the supervisor's messages (locks, motion reports) exist only when the scenario turns them on
+        supervisor = self.cfg.locks or self.cfg.motion_detector
+        self._codec = SupervisorCodec(layout, self.cfg.quadrants) if supervisor else None
         protect = self.codec.protected() if self.cfg.locks else []
         self.mrc: MRCSystem = system.build(surroundings=self, protect=protect, **options)
         self.layout = self.mrc.layout
@@ -94,6 +96,8 @@ class Simulation:
         self._image: CameraImage | None = None
         self._single: tuple[int, float, tuple[int, int], CameraImage] | None = None
         self._log: CameraImage | None = None
+        self._scanned: list[int] = []  # robots whose SCAN was applied: the next image is all around them
+        self._panorama: tuple[CameraImage, set[int]] | None = None
         self._random_robots = [j for j, spec in enumerate(self.mrc.specs, 1) if spec.controller == "random"]
         self.step_index = 0
         self.observers: list[Callable[[Simulation, StepRecord], None]] = []
@@ -197,13 +201,35 @@ class Simulation:
     @property
     def camera_log(self) -> Mapping[int, list[tuple[str, Sighting]]]:
         """The camera messages of the last list posted, per robot, with what they show."""
-        return _CameraLog(self._log, self.layout, self.cfg) if self._log is not None else {}
+        if self._log is None:
+            return {}
+        return _CameraLog(self._log, self.layout, self.cfg, self._panorama)
+
+    @property
+    def codec(self) -> SupervisorCodec:
+        """The supervisor's message codec (locks, motion reports).
+
+        Raises:
+            ConfigError: the scenario has neither locks nor the motion detector.
+        """
+        if self._codec is None:
+            raise ConfigError("this scenario posts no supervisor messages (no locks, no motion detector)")
+        return self._codec
 
     def post(self, step: int) -> list[int]:
         """Camera messages, motion reports and lock messages for list ``step`` (as ints)."""
         img = self.camera()
         self._log = img
-        parts = [img.messages(self.layout, self.cfg)[1]]
+        robots, values = img.messages(self.layout, self.cfg)
+        self._panorama = None
+        if self._scanned:  # SCAN: these robots' image processors report all around them this step
+            idx = np.array(sorted(set(self._scanned)), dtype=np.int64)
+            pano = look(
+                self.bodies, self._headings(), self.occupants, self.physics.occupant_grid(), self.cfg, idx, 180.0
+            )
+            values = np.concatenate([values[~np.isin(robots, idx)], pano.messages(self.layout, self.cfg)[1]])
+            self._panorama, self._scanned = (pano, set(idx.tolist())), []
+        parts = [values]
         moving = [j for j, r in enumerate(self.mrc.robots, 1) if r.state.motion is not None]
         if self.cfg.motion_detector and moving:
             idx, b = np.array(moving, dtype=np.int64), self.bodies
@@ -319,6 +345,8 @@ class Simulation:
                     refused.append(j)
                 elif o.command is not None and o.command.kind is Command.GRASP:
                     grasped.append(j)
+                elif o.command is not None and o.command.kind is Command.SCAN:
+                    self._scanned.append(j)
         self.metrics.add("commands_refused", refused)
         for j in grasped:
             robot = self.mrc.robots[j - 1]
@@ -435,16 +463,26 @@ class Simulation:
 
 
 class _CameraLog(Mapping[int, list[tuple[str, Sighting]]]):
-    """Robot → its camera messages (bit strings) with their sightings, built on demand."""
+    """Robot → its camera messages (bit strings) with their sightings, built on demand (a robot that
+    scanned: its all-around image)."""
 
-    def __init__(self, image: CameraImage, layout: TagLayout, cfg: WorldConfig) -> None:
-        self.image, self.layout, self.cfg = image, layout, cfg
+    def __init__(
+        self,
+        image: CameraImage,
+        layout: TagLayout,
+        cfg: WorldConfig,
+        panorama: tuple[CameraImage, set[int]] | None = None,
+    ) -> None:
+        self.image, self.layout, self.cfg, self.panorama = image, layout, cfg, panorama
 
     def __getitem__(self, robot: int) -> list[tuple[str, Sighting]]:
         if not 1 <= robot <= len(self.image.start) - 1:
             raise KeyError(robot)
-        seen = self.image.sightings(robot)[: self.cfg.max_camera_messages]
-        robots, values = self.image.messages(self.layout, self.cfg)
+        image = self.image
+        if self.panorama is not None and robot in self.panorama[1]:
+            image = self.panorama[0]
+        seen = image.sightings(robot)[: self.cfg.max_camera_messages]
+        robots, values = image.messages(self.layout, self.cfg)
         mine = values[robots == robot].tolist()
         return [(format(v, f"0{self.layout.width}b"), s) for v, s in zip(mine, seen, strict=True)]
 

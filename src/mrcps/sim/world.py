@@ -80,7 +80,7 @@ class WorldConfig:
     elephants: int = 1
     close_distance: float = 20.0
     max_camera_messages: int = 3
-    motion_detector: bool = True
+    motion_detector: bool = False
     locks: bool = False
     stroll_speed: float = 0.4
     rat_speed: float = 0.6
