@@ -289,3 +289,11 @@ def test_scan_reports_the_nearest_objects_all_around_and_leaves_the_vision_vecto
         sim.post(2)  # the step after: the cone again
         assert {s.occupant.id for _, s in sim.camera_log[1]} <= cone
     assert checked > 0
+
+
+def test_relay_spotters_keep_sweeping_because_the_shared_list_is_never_empty() -> None:
+    sim = Simulation(load_scenario("relay"), seed=4)
+    records = list(sim.run(300))
+    assert not any(r.empty for r in records)
+    sweeps = sum(1 for r in records for label in r.fired if label.endswith(".sweep"))
+    assert sweeps > 0
