@@ -111,16 +111,7 @@ class ReferenceMRC:
         cands = [c for c in cands if c.message not in protected]
         room = capacity - len(protected)
         if not s.fairness:
-            best: dict[int, Candidate] = {}
-            for c in cands:  # merge the robots' candidates: per message the best, by the policy's key
-                key = (
-                    (lambda c: (-c.strength, c.order))
-                    if s.policy == "bid"
-                    else (lambda c: (-c.priority, -c.strength, c.order))
-                )
-                if c.message not in best or key(c) < key(best[c.message]):
-                    best[c.message] = c
-            cands = sorted(best.values(), key=lambda c: c.order)
+            cands = merge(cands, s.policy)  # per message the best of the robots' candidates
         if room == 0:
             return Selection(protected, [*ext, *dict.fromkeys(c.message for c in cands)], False)
         if s.fairness:
@@ -138,15 +129,7 @@ class ReferenceMRC:
     def _interpret(self, messages: list[int], per_robot: list[list[Candidate]]) -> list[list[str]]:
         s, k = self.system, self.system.layout.payload
         out = []
-        best: dict[int, Candidate] = {}
-        for c in sorted((c for cs in per_robot for c in cs), key=lambda c: c.order):
-            key = (
-                (lambda c: (-c.strength, c.order))
-                if s.policy == "bid"
-                else (lambda c: (-c.priority, -c.strength, c.order))
-            )
-            if c.message not in best or key(c) < key(best[c.message]):
-                best[c.message] = c
+        best = {c.message: c for c in merge([c for cs in per_robot for c in cs], s.policy)}
         for j, robot in enumerate(self.robots):
             seg = s.layout.segment(j + 1, "control")
             commands, priorities = [], {}
