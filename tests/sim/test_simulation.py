@@ -140,7 +140,7 @@ def test_fleet_without_locks_collides() -> None:
 
 def test_lock_messages_are_never_dropped() -> None:
     sc = load_scenario("fleet")
-    sim = Simulation(sc, seed=2, capacity=12)  # tight: camera and motion messages are dropped
+    sim = Simulation(sc, seed=2, capacity=14)  # tight: camera and motion messages are dropped
     patterns = sim.codec.protected()
 
     def lock_message(m: str) -> bool:

@@ -153,12 +153,17 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     for robot, _ in [*args.show, *args.image]:
         if robot > sim.n:
             raise ConfigError(f"robot {robot} does not exist: the scenario has robots 1..{sim.n}")
-    animator = None
+    animator = plot = None
     if args.render:
         from mrcps.sim.render import Animator
 
-        animator = Animator(every=max(1, steps // 200))
+        animator = Animator(every=max(1, steps // 200), steps=steps)
         sim.observers.append(animator)
+    if args.plot:
+        from mrcps.sim.render import TrajectoryPlot
+
+        plot = TrajectoryPlot()
+        sim.observers.append(plot)
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
         trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
@@ -178,10 +183,8 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
                 bar.update(1)
     if animator is not None:
         animator.save(args.render)
-    if args.plot:
-        from mrcps.sim.render import save_trajectories
-
-        save_trajectories(sim, args.plot)
+    if plot is not None:
+        plot.save(sim, args.plot)
     metrics = sim.metrics_json()
     if args.json:
         out.write(json.dumps({"scenario": scenario.name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")

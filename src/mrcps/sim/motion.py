@@ -35,6 +35,8 @@ RESPAWN_DISTANCE = 25.0
 ELEPHANT_CLEARANCE = 15.0
 #: rejection-sampling rounds before a point is taken anyway
 ROUNDS = 1000
+#: a robot starts facing the arena's centre, give or take up to this many degrees (seeded)
+START_JITTER = 15.0
 
 
 @dataclass
@@ -64,6 +66,8 @@ class Physics:
         self.elephants = np.flatnonzero(self.occupants.kind == ELEPHANT)
         self.rats = np.flatnonzero(self.occupants.kind == RAT)
         self.bodies = Bodies(*self._place_robots(robots), cfg.robot_radius)
+        #: each robot's heading at the start: toward the arena's centre (:meth:`_face_centre`)
+        self.start_heading = self._face_centre(self.bodies.x, self.bodies.y)
         catch = cfg.robot_radius + cfg.reach + RADIUS["rat"]
         self.catch_distance = catch
         self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
@@ -159,6 +163,22 @@ class Physics:
                     break
                 x[bad], y[bad] = self.rng.uniform(x0[bad], x1[bad]), self.rng.uniform(y0[bad], y1[bad])
         return x, y
+
+    def _face_centre(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Headings toward the arena's centre, each turned by a seeded jitter of up to :data:`START_JITTER`°.
+
+        A robot looking at the centre has the most of the arena in its vision cone, so the
+        camera sees occupants and the program acts from its first steps; a robot exactly at
+        the centre faces a seeded random direction.
+        """
+        cx, cy = self.cfg.width / 2, self.cfg.height / 2
+        jitter = self.rng.uniform(-START_JITTER, START_JITTER, len(x))
+        centre = np.degrees(np.arctan2(cy - y, cx - x))
+        at_centre = (x == cx) & (y == cy)
+        if at_centre.any():
+            centre[at_centre] = self.rng.uniform(0.0, 360.0, int(at_centre.sum()))
+        heading: np.ndarray = (centre + jitter) % 360.0
+        return heading
 
     @staticmethod
     def _span(lo: np.ndarray, hi: np.ndarray, r: float, limit: float) -> tuple[np.ndarray, np.ndarray]:

@@ -82,7 +82,7 @@ class Simulation:
         self.layout = self.mrc.layout
         self.n = len(self.mrc.specs)
         self.physics = Physics(self.cfg, self.n, self.rng)
-        for robot, heading in zip(self.mrc.robots, self.rng.uniform(0, 360, self.n).tolist(), strict=True):
+        for robot, heading in zip(self.mrc.robots, self.physics.start_heading.tolist(), strict=True):
             robot.state = replace(robot.state, heading=heading, course=heading)
         self.locks = self._start_locks()
         self.metrics = Metrics(self.n)
