@@ -446,7 +446,7 @@ class Animator:
         height = max(c.h, 380 if self.panel else 0)
         img = image_mod.new("RGB", (c.w + self.panel, height), (255, 255, 255))
         d = draw_mod.Draw(img, "RGBA")
-        _draw_arena(d, sim, c, 60, self.log.events, 8 * self.every)
+        _draw_arena(d, sim, c, 60, self.log.events, 6 * self.every)
         if self.panel:
             d.rectangle([c.w, 0, c.w + self.panel, height], fill=(250, 250, 248))
             d.line([(c.w, 0), (c.w, height)], fill=(0, 0, 0))
