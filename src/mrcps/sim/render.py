@@ -64,6 +64,13 @@ EVENTS = {
     "elephant_contacts": ("contact with Clyde", (200, 0, 0)),
     "robot_collisions": ("collision", (255, 90, 0)),
 }
+#: what the arena says beside a fresh event
+EVENT_LABELS = {
+    "rats_caught": "rat!",
+    "rats_grasped": "rat!",
+    "elephant_contacts": "Clyde!",
+    "robot_collisions": "bump!",
+}
 _EVENT_COLUMNS = [METRICS.index(k) for k in EVENTS]
 _EVENT_NAMES = list(EVENTS)
 #: the trajectory plot records the occupants' paths only up to this many occupants
@@ -301,7 +308,11 @@ def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: 
             r = 8 + 10 * age / max(1, recent)
             fade = int(255 * (1 - 0.7 * age / max(1, recent)))
             d.ellipse([x - r, y - r, x + r, y + r], outline=(*colour, fade), width=3)
-            d.text((x + r + 2, y - 7), e.name, fill=(*colour, fade), font=_font(11))
+            label, font = EVENT_LABELS[e.kind], _font(11)
+            width = d.textlength(label, font=font)
+            tx = min(max(x - width / 2, c.ox + 2), c.ox + c.w - 2 - width)
+            ty = y - r - 15 if y - r - 15 >= c.oy + 2 else y + r + 2  # above the ring, or below at the top
+            d.text((tx, ty), label, fill=(*colour, fade), font=font)
         else:
             _mark(d, e.kind, x, y, 3.5, (*colour, 200))
 
@@ -340,14 +351,12 @@ class _Panel:
     def __init__(self, d: Any, x: int, y: int, width: int, bottom: int) -> None:
         self.d, self.x, self.y, self.width, self.bottom = d, x, y, width, bottom
         self.font, self.bold = _font(11), _font(12)
-        self.full = False
 
     def room(self, lines: int = 1) -> bool:
         return self.y + lines * _LINE <= self.bottom
 
     def line(self, text: str, fill: tuple[int, int, int] = _INK, indent: int = 0, *, bold: bool = False) -> bool:
         if not self.room():
-            self.full = True
             return False
         chars = max(4, (self.width - indent) // 7)
         text = text if len(text) <= chars else text[: chars - 1] + "…"
@@ -381,28 +390,46 @@ def _draw_hud(
     p.rule()
     messages = record.messages
     p.line(f"message list ({len(messages)})", bold=True)
-    keep_for_events = 4 * _LINE + 9 + 20
-    bottom, p.bottom = p.bottom, p.bottom - keep_for_events
-    for segment, rows in decode_list(sim, messages):
-        if not p.line(segment, _GREY):
-            break
-        for k, (message, meaning) in enumerate(rows):
-            if k == 3 and len(rows) > 4:
-                p.line(f"+{len(rows) - 3} more", _GREY, 14)
-                break
-            if not p.line(f"{message}  {meaning}", _INK, 14):
-                break
-    if not messages:
-        p.line("(empty: nothing fires)", _GREY, 14)
-    if p.full:
-        p.full, p.y = False, min(p.y, p.bottom)
-    p.bottom = bottom
+    budget = (p.bottom - p.y - 4 * _LINE - 9) // _LINE  # leave room for the events
+    for text, colour, indent in _list_lines(sim, messages, budget, compact=len(record.robots) > 1):
+        p.line(text, colour, indent)
     p.rule()
     p.line("events", bold=True)
     for e in events[-3:][::-1]:
         p.line(f"step {e.step}: {e.name} (robot {e.robot})", EVENTS[e.kind][1], 14)
     if not events:
         p.line("none yet", _GREY, 14)
+
+
+def _list_lines(
+    sim: Simulation, messages: Sequence[str], budget: int, *, compact: bool
+) -> list[tuple[str, tuple[int, int, int], int]]:
+    """The decoded list as at most ``budget`` lines: a heading per segment and its messages (or, ``compact``, one line
+    per segment), ending with how many messages did not fit."""
+    if not messages:
+        return [("(empty: nothing fires)", _GREY, 14)]
+    lines: list[tuple[str, tuple[int, int, int], int]] = []
+    shown = 0
+    for segment, rows in decode_list(sim, messages):
+        if compact:
+            block = [(f"{segment} ({len(rows)}): " + "; ".join(m for _, m in rows), _INK, 0)]
+        else:
+            keep = rows if len(rows) <= 4 else rows[:3]
+            block = [(segment, _GREY, 0)] + [(f"{bits}  {meaning}", _INK, 14) for bits, meaning in keep]
+            if len(keep) < len(rows):
+                block.append((f"+{len(rows) - len(keep)} more", _GREY, 14))
+        last = shown + len(rows) == len(messages)
+        room = budget - len(lines) - (0 if last else 1)  # keep a line to say what did not fit
+        if len(block) > room:
+            if room >= 2 and not compact:  # the segment's first messages
+                lines += block[:room]
+                shown += room - 1
+            break
+        lines += block
+        shown += len(rows)
+    if shown < len(messages):
+        lines.append((f"… {len(messages) - shown} more messages", _GREY, 0))
+    return lines
 
 
 class Animator:
@@ -451,7 +478,7 @@ class Animator:
             d.rectangle([c.w, 0, c.w + self.panel, height], fill=(250, 250, 248))
             d.line([(c.w, 0), (c.w, height)], fill=(0, 0, 0))
             if isinstance(record, MRCStepRecord):
-                panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 6)
+                panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 24)  # the key below
                 _draw_hud(d, sim, record, panel, self.log.events, self.steps)
             _draw_key(d, c.w + 10, height - 20)
         return img
