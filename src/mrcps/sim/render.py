@@ -421,6 +421,7 @@ def _list_lines(
         last = shown + len(rows) == len(messages)
         room = budget - len(lines) - (0 if last else 1)  # keep a line to say what did not fit
         if len(block) > room:
+            room = budget - len(lines) - 1
             if room >= 2 and not compact:  # the segment's first messages
                 lines += block[:room]
                 shown += room - 1
