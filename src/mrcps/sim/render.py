@@ -278,7 +278,9 @@ def _draw_arena(d: Any, sim: Simulation, c: _Canvas, trails: bool | int, events:
         r = max(2.0, o.radius * c.scale)
         d.ellipse([x - r, y - r, x + r, y + r], fill=COLOURS[o.kind])
         if o.kind == "elephant" and len(sim.physics.elephants) == 1:
-            d.text((x - 14, y + r + 1), "Clyde", fill=_GREY, font=_font(10))
+            tx = min(max(x - 14, c.ox + 2), c.ox + c.w - 32)
+            ty = y + r + 1 if y + r + 14 <= c.oy + c.h else y - r - 13
+            d.text((tx, ty), "Clyde", fill=_GREY, font=_font(10))
     log = sim.camera_log
     for body, _robot in robots:
         colour = robot_colour(body.index)
@@ -383,7 +385,7 @@ def _draw_hud(
     for step in shown:
         st = sim.mrc.robots[step.index - 1].state
         state = "halted" if st.motion is None else st.motion
-        p.line(f"robot {step.index} {step.name} · {state}", robot_colour(step.index))
+        p.line(f"robot {step.index} {step.name} · {state} · heading {st.heading:.0f}°", robot_colour(step.index))
         p.line("commands: " + (", ".join(step.commands) or "—"), _INK, 14)
     if len(record.robots) > len(shown):
         p.line(f"(+{len(record.robots) - len(shown)} more robots)", _GREY)
