@@ -2,12 +2,29 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from mrcps.bits import mask_value
 from mrcps.errors import ConfigError
 from mrcps.mrc.tags import TagLayout
-from mrcps.sim.locks import GRANT, HOLD, MOTION, NEED, REQUEST, LockManager, SupervisorCodec, needed_payload
+from mrcps.sim.locks import (
+    GRANT,
+    LEFT,
+    MOTION,
+    NEED,
+    REQUEST,
+    UNLOCK,
+    LockManager,
+    SupervisorCodec,
+    lock_productions,
+    needed_payload,
+)
+from mrcps.sim.scenario import load_scenario
+from mrcps.sim.simulation import Simulation
+from mrcps.sim.world import WorldConfig
 
 
 def test_take_and_mutual_exclusion() -> None:
@@ -81,7 +98,7 @@ def test_requests_are_decoded_from_robots_posted_global_messages() -> None:
     noise = [
         layout.addressed(2, 3, codec.content(REQUEST, 1)),  # addressed to a robot, not the supervisor
         layout.addressed(2, 0, codec.content(NEED, 1)),  # another content type
-        layout.addressed(0, 2, codec.content(HOLD, 1)),  # the supervisor's own message
+        layout.addressed(0, 2, codec.content(LEFT, 1)),  # the supervisor's own message
     ]
     senders, quadrants = codec.requests([int(m, 2) for m in request + noise])
     assert list(zip(senders.tolist(), quadrants.tolist(), strict=True)) == [(2, 9), (4, 0)]
@@ -97,7 +114,7 @@ def test_only_the_lock_protocols_messages_are_protected() -> None:
 
     assert protected(layout.addressed(0, 2, codec.content(NEED, 3)))
     assert protected(layout.addressed(0, 2, codec.content(GRANT, 3)))
-    assert protected(layout.addressed(0, 2, codec.content(HOLD, 3)))
+    assert protected(layout.addressed(0, 2, codec.content(LEFT, 3)))
     assert protected(layout.addressed(3, 0, codec.content(REQUEST, 3)))
     assert not protected(layout.addressed(0, 2, codec.content(MOTION, 3)))  # the motion detector's report
     assert not protected(layout.addressed(3, 0, codec.content(NEED, 3)))  # a robot's other global posting
@@ -121,3 +138,110 @@ def test_settle_releases_what_no_robot_is_in_after_entering_or_the_grace() -> No
     lm.settle(cells, np.array([[True, False], [True, False]]), step=8)
     assert lm.held(2) == {2}  # the grace ran out
     assert lm.holders() == {0: 1, 2: 2}
+
+
+# --- the protocol on the list: fleet runs ---------------------------------------------------
+
+
+def _fleet(seed: int, mode: str = "occupancy") -> Simulation:
+    sc = load_scenario("fleet")
+    sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, lock_mode=mode))
+    return Simulation(sc, seed=seed)
+
+
+def _lock_messages(sim: Simulation, values: list[int]) -> dict[str, set[tuple[int, int]]]:
+    """``request``/``unlock``/``grant`` → {(robot, quadrant)}: the robots' Lock and Unlock, the supervisor's GRANT."""
+    codec = sim.codec
+    out: dict[str, set[tuple[int, int]]] = {}
+    for name, kind in (("request", REQUEST), ("unlock", UNLOCK)):
+        s, q = codec.requests(values, kind)
+        out[name] = set(zip(s.tolist(), q.tolist(), strict=True))
+    mask, value = mask_value(codec.pattern(GRANT))
+    c = sim.layout.content_bits
+    out["grant"] = {
+        (v >> c & ((1 << sim.layout.primary_bits) - 1), v >> codec.q_shift & ((1 << codec.qbits) - 1))
+        for v in values
+        if v & mask == value
+    }
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_change_of_holder_is_a_lock_or_unlock_on_the_list(seed: int) -> None:
+    sim = _fleet(seed)
+    assert sim.locks is not None
+    before = sim.locks.holder.copy()
+    granted: set[tuple[int, int]] = set()
+    for rec in sim.run(1000):
+        seen = _lock_messages(sim, rec.values)
+        assert granted <= seen["grant"]  # last step's grants are on this list
+        after = sim.locks.holder
+        granted = set()
+        for q in np.flatnonzero(after != before).tolist():
+            old, new = int(before[q]), int(after[q])
+            if old:
+                assert (old, q) in seen["unlock"]  # released only on its holder's Unlock
+            if new:
+                assert (new, q) in seen["request"]  # granted only on a Lock request
+                granted.add((new, q))
+        before = after.copy()
+        for body in sim.bodies:  # the invariant: every disc inside quadrants its robot holds
+            assert sim.cfg.quadrants_overlapped(body.x, body.y, body.radius) <= sim.locks.held(body.index)
+    m = sim.metrics_json()
+    assert m["robot_collisions"] == 0 and m["lock_grants"] > 0
+
+
+def test_the_productions_coordinate_the_fleet_and_the_interlock_is_rarely_needed() -> None:
+    runs = [_fleet(seed) for seed in range(4)]
+    for sim in runs:
+        for _ in sim.run(1000):
+            pass
+    totals = [sim.metrics_json() for sim in runs]
+    assert all(t["robot_collisions"] == 0 for t in totals)
+    assert sum(t["lock_grants"] for t in totals) > 100
+    # the world's interlock stops or refuses a robot on well under 1% of robot-steps (README: 20 seeds)
+    assert sum(t["interlock_refusals"] for t in totals) < 0.01 * 4 * 4 * 1000
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_motion_mode_lets_only_one_moving_robot_into_a_quadrant(seed: int) -> None:
+    sim = _fleet(seed, "motion")
+    assert sim.locks is not None
+    for _ in sim.run(600):
+        moving = [j for j, r in enumerate(sim.mrc.robots, 1) if r.state.motion is not None]
+        seen: dict[int, int] = {}
+        for j in moving:
+            body = sim.bodies[j - 1]
+            occupied = sim.cfg.quadrants_overlapped(body.x, body.y, body.radius)
+            assert occupied <= sim.locks.held(j)  # a moving robot holds every quadrant it is in
+            for q in occupied:
+                assert seen.setdefault(q, j) == j  # so no two moving robots share a quadrant
+    assert sim.metrics_json()["lock_grants"] > 0
+
+
+def test_a_fixed_seed_gives_the_same_lock_trace() -> None:
+    def trace(sim: Simulation) -> list[tuple[list[int], list[int]]]:
+        assert sim.locks is not None
+        return [(rec.values, sim.locks.holder.tolist()) for rec in sim.run(300)]
+
+    assert trace(_fleet(3)) == trace(_fleet(3))
+
+
+def test_an_unlock_of_a_quadrant_the_disc_is_in_is_ignored_in_occupancy_mode() -> None:
+    sim = _fleet(0)
+    assert sim.locks is not None
+    held = sorted(sim.locks.held(1))
+    sim._unlock(np.array([1] * len(held)), np.array(held))
+    assert sorted(sim.locks.held(1)) == held
+    assert not sim.locks.unlock(2, held[0])  # nor can another robot unlock it
+
+
+def test_lock_mode_must_be_occupancy_or_motion() -> None:
+    with pytest.raises(ConfigError, match="lock_mode"):
+        WorldConfig(lock_mode="quadrant").check()
+
+
+def test_lock_productions_cover_every_quadrant() -> None:
+    text = lock_productions(16)
+    assert text.count("/ @self>0:11_") == 16 and text.count("/ @self>0:10_") == 16
+    assert "halt_on_need: @0>self:01_**** / 10000" in text

@@ -15,6 +15,7 @@ from mrcps.errors import ConfigError
 from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.resources import example_path
 from mrcps.sim.camera import camera_payload
+from mrcps.sim.locks import lock_productions
 from mrcps.sim.scale import measure_scale, scale_scenario_text
 from mrcps.sim.scenario import Scenario, load_scenario
 from mrcps.sim.simulation import Simulation
@@ -146,14 +147,15 @@ def test_lock_messages_are_never_dropped() -> None:
     def lock_message(m: str) -> bool:
         return any(all(p in ("*", c) for p, c in zip(pat, m, strict=True)) for pat in patterns)
 
-    requests = dropped = 0
+    requests = dropped = notices = 0
     for rec in sim.run(300):
         dropped += len(rec.dropped)
         posted = [m for m in rec.external if lock_message(m)]
-        assert posted and set(posted) <= set(rec.messages)  # the supervisor's NEED, GRANT and HOLD
-        assert not any(lock_message(m) for m in rec.dropped)  # nor robots' REQUESTs
+        assert set(posted) <= set(rec.messages)  # the supervisor's NEED, GRANT and LEFT
+        assert not any(lock_message(m) for m in rec.dropped)  # nor robots' REQUESTs and UNLOCKs
+        notices += len(posted)
         requests += sum(lock_message(m) and sim.layout.decode(m).kind == "posted-global" for m in rec.messages)
-    assert requests > 0 and dropped > 0
+    assert requests > 0 and dropped > 0 and notices > 0
 
 
 def test_same_seed_same_trace_byte_for_byte() -> None:
@@ -238,8 +240,7 @@ def test_a_bigger_locked_fleet_keeps_the_invariant() -> None:
     # 16 robots on 8 x 8 quadrants: lock productions for 64 quadrants (6-bit quadrant numbers)
     with tempfile.TemporaryDirectory() as tmp:
         locks = Path(tmp) / "locks.prs"
-        rules = [f"request_q{q:02d}: @0>self:01_{q:06b} / @self>0:11_{q:06b}" for q in range(64)]
-        locks.write_text("\n".join(["width 5", *rules, "resume: @0>self:10_****** / 10011"]) + "\n")
+        locks.write_text(lock_productions(64))
         clyde = example_path("clyde.prs").resolve().as_posix()
         sc = load_scenario_text(
             "[world]\nwidth = 400.0\nheight = 400.0\ngrid = [8, 8]\nhumans = 96\nducks = 96\nrats = 128\n"

@@ -58,21 +58,26 @@ from mrcps.mrc.tags import TagLayout
 
 __all__ = [
     "GRANT",
-    "HOLD",
+    "LEFT",
+    "LOCK_MODES",
     "MOTION",
     "NEED",
     "REQUEST",
+    "UNLOCK",
     "LockManager",
     "Request",
     "SupervisorCodec",
+    "lock_productions",
     "needed_payload",
     "quadrant_bits",
 ]
 
 #: content types of the supervisor's addressed global messages
-MOTION, NEED, GRANT, HOLD = 0b00, 0b01, 0b10, 0b11
-#: content type of a robot's lock request
-REQUEST = 0b11
+MOTION, NEED, GRANT, LEFT = 0b00, 0b01, 0b10, 0b11
+#: content types of a robot's lock messages to the supervisor: Lock (request) and Unlock
+REQUEST, UNLOCK = 0b11, 0b10
+#: what a quadrant's lock guards: every robot in it (``occupancy``) or only a moving one (``motion``)
+LOCK_MODES = ("occupancy", "motion")
 
 
 def quadrant_bits(quadrants: int) -> int:
@@ -83,6 +88,23 @@ def quadrant_bits(quadrants: int) -> int:
 def needed_payload(quadrants: int, robots: int) -> int:
     """Payload bits the supervisor's global messages need: addressee tag, type, quadrant."""
     return max(1, robots.bit_length()) + 2 + quadrant_bits(quadrants)
+
+
+def lock_productions(quadrants: int) -> str:
+    """The lock productions for ``quadrants`` quadrants, as rule-file text (``examples/locks-4x4.prs`` for 16).
+
+    On NEED halt and Lock (REQUEST) the quadrant; on GRANT move fast again; on LEFT Unlock it.
+
+    Example:
+        >>> print(lock_productions(2).splitlines()[3])
+        lock_q00: @0>self:01_0 / @self>0:11_0
+    """
+    b = quadrant_bits(quadrants)
+    stars = "*" * b
+    lines = ["width 5", f"halt_on_need: @0>self:01_{stars} / 10000", f"resume: @0>self:10_{stars} / 10011"]
+    lines += [f"lock_q{q:02d}: @0>self:01_{q:0{b}b} / @self>0:11_{q:0{b}b}" for q in range(quadrants)]
+    lines += [f"unlock_q{q:02d}: @0>self:11_{q:0{b}b} / @self>0:10_{q:0{b}b}" for q in range(quadrants)]
+    return "\n".join(lines) + "\n"
 
 
 class SupervisorCodec:
@@ -123,14 +145,19 @@ class SupervisorCodec:
         """The pattern of every supervisor message of type ``kind``."""
         return self._typed(self.layout.addressed(0, None), kind)
 
+    def robot_pattern(self, kind: int) -> str:
+        """The pattern of every robot's message of type ``kind`` to the supervisor."""
+        return self._typed(self.layout.addressed(None, 0), kind)
+
     @property
     def request_pattern(self) -> str:
         """The pattern of every robot's lock request."""
-        return self._typed(self.layout.addressed(None, 0), REQUEST)
+        return self.robot_pattern(REQUEST)
 
     def protected(self) -> list[str]:
         """The lock protocol's own messages, which capacity selection never drops."""
-        return [self.pattern(NEED), self.pattern(GRANT), self.pattern(HOLD), self.request_pattern]
+        sup = [self.pattern(k) for k in (NEED, GRANT, LEFT)]
+        return [*sup, self.robot_pattern(REQUEST), self.robot_pattern(UNLOCK)]
 
     def encode(self, addressee: np.ndarray, kind: np.ndarray, quadrant: np.ndarray) -> np.ndarray:
         """Supervisor messages to ``addressee`` of type ``kind`` about ``quadrant`` (elementwise), as ints."""
@@ -141,12 +168,15 @@ class SupervisorCodec:
             | (np.asarray(quadrant).astype(dt) << self.q_shift)
         )
 
-    def requests(self, values: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        """The lock requests among ``values``: ``(senders, quadrants)`` (only real robots and quadrants)."""
+    def requests(self, values: list[int], kind: int = REQUEST) -> tuple[np.ndarray, np.ndarray]:
+        """The robots' lock messages of type ``kind`` among ``values``: ``(senders, quadrants)``.
+
+        Only real robots and quadrants; ``kind`` is :data:`REQUEST` (Lock) or :data:`UNLOCK`.
+        """
         if not values:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         v: np.ndarray = np.array(values, dtype=self.dtype)
-        mask, value = mask_value(self.request_pattern)
+        mask, value = mask_value(self.robot_pattern(kind))
         v = v[(v & mask) == value]
         sender = (v >> (self.layout.tag_bits - self.layout.primary_bits + self.layout.payload)).astype(np.int64)
         q = ((v >> self.q_shift) & ((1 << self.qbits) - 1)).astype(np.int64)
@@ -238,6 +268,17 @@ class LockManager:
                 keep.append(req)
         self.pending = keep
         return granted
+
+    def unlock(self, robot: int, quadrant: int) -> bool:
+        """Release ``quadrant`` on ``robot``'s Unlock; whether it held it (another's Unlock changes nothing)."""
+        if not 0 <= quadrant < self.quadrants or self.holder[quadrant] != robot:
+            return False
+        self.holder[quadrant] = 0
+        return True
+
+    def waiting(self) -> list[int]:
+        """The robots with a pending request, in robot order."""
+        return sorted({r.robot for r in self.pending})
 
     def release_unoccupied(self, robot: int, occupied: frozenset[int], step: int) -> list[int]:
         """Release the quadrants ``robot`` holds but no longer overlaps (after the grace period)."""

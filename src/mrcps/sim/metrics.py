@@ -6,6 +6,10 @@ array, robot ``j`` in row ``j - 1``.
 A :class:`PayoffFunction` is the one reward definition of the package: a weighted sum of the
 per-step changes of a robot's metrics. The simulation scores every step with its scenario's
 payoff function (plus any judges), and the PettingZoo adapter's rewards are the same numbers.
+``lock_waits`` counts the steps a robot waited with a pending lock request;
+``interlock_refusals`` every time the world's safety interlock, not the lock productions,
+stopped a robot at a quadrant it did not hold or refused its MOVE or FAST into one.
+
 A scenario names its weights in a ``[payoff]`` table; the defaults reward rats and punish
 Clyde, collisions and refused commands:
 
@@ -54,6 +58,7 @@ METRICS = (
     "conflicts",
     "lock_waits",
     "wall_stops",
+    "interlock_refusals",
 )
 _COLUMN = {name: i for i, name in enumerate(METRICS)}
 

@@ -36,7 +36,7 @@ from mrcps.sim.world import WorldConfig
 
 __all__ = ["BUILTIN", "Scenario", "load_scenario"]
 
-BUILTIN = ("clyde", "clyde-random", "fleet", "fleet-nolock", "relay")
+BUILTIN = ("clyde", "clyde-random", "fleet", "fleet-motion", "fleet-nolock", "relay")
 
 
 @dataclass

@@ -39,14 +39,19 @@ from mrcps.mrc.robot import Outcome, RobotState
 from mrcps.mrc.system import MRCStepRecord, MRCSystem
 from mrcps.mrc.tags import TagLayout
 from mrcps.sim.camera import CameraImage, Sighting, graspable_in, look, motion_messages
-from mrcps.sim.locks import GRANT, HOLD, NEED, LockManager, SupervisorCodec
+from mrcps.sim.locks import GRANT, LEFT, NEED, REQUEST, UNLOCK, LockManager, SupervisorCodec
 from mrcps.sim.metrics import METRICS, Metrics
 from mrcps.sim.motion import Physics
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.world import Bodies, Occupant, Occupants, WorldConfig
 from mrcps.trace import StepRecord
 
-__all__ = ["METRICS", "Simulation"]
+__all__ = ["INTERLOCK", "METRICS", "Simulation"]
+
+#: rays of the supervisor's look-ahead fan on each side of a robot's course
+FAN = 3
+#: the mark that ends the reason of a MOVE or FAST the safety interlock refused
+INTERLOCK = "interlock"
 
 
 class Simulation:
@@ -91,6 +96,9 @@ class Simulation:
         self._contact = np.zeros(self.n, dtype=bool)
         self._blocked: dict[int, frozenset[int]] = {}
         self._fresh = np.zeros(self.cfg.quadrants if self.cfg.locks else 0, dtype=bool)
+        #: the supervisor's next NEED and LEFT notices, as (robot, quadrant) rows
+        self._need = np.zeros((0, 2), dtype=np.int64)
+        self._left = np.zeros((0, 2), dtype=np.int64)
         self._image: CameraImage | None = None
         self._single: tuple[int, float, tuple[int, int], CameraImage] | None = None
         self._log: CameraImage | None = None
@@ -176,21 +184,30 @@ class Simulation:
         return None if i is None else self.occupants[i]
 
     def motion_blocked(self, robot: int, state: RobotState) -> str | None:
-        """With locks, moving along the course into a quadrant the robot does not hold is refused."""
+        """The safety interlock: with locks, moving along the course into a quadrant the robot does not hold is refused.
+
+        With correct lock productions this never happens (the robot halts and requests first);
+        each refusal counts as an ``interlock_refusals``. In ``motion`` mode the quadrants the
+        disc is in now must be held too (a halted robot may have yielded them).
+        """
         if self.locks is None:
             return None
         b, cfg = self.bodies, self.cfg
         r, rad = b.radius, math.radians(state.course)
-        x = min(max(float(b.x[robot - 1]) + r / 2 * math.cos(rad), r), cfg.width - r)
-        y = min(max(float(b.y[robot - 1]) + r / 2 * math.sin(rad), r), cfg.height - r)
+        x0, y0 = float(b.x[robot - 1]), float(b.y[robot - 1])
+        x = min(max(x0 + r / 2 * math.cos(rad), r), cfg.width - r)
+        y = min(max(y0 + r / 2 * math.sin(rad), r), cfg.height - r)
         holder = self.locks.holder
-        need = sorted(q for q in cfg.quadrants_overlapped(x, y, r) if holder[q] != robot)
+        over = cfg.quadrants_overlapped(x, y, r)
+        if cfg.lock_mode == "motion":
+            over |= cfg.quadrants_overlapped(x0, y0, r)
+        need = sorted(q for q in over if holder[q] != robot)
         if not need:
             return None
         self._blocked[robot] = frozenset(need)
         holders = sorted({int(holder[q]) for q in need} - {0})
         by = f" (held by robot {', '.join(map(str, holders))})" if holders else ""
-        return f"quadrant {', '.join(map(str, need))} is not held by this robot{by}"
+        return f"quadrant {', '.join(map(str, need))} is not held by this robot{by} ({INTERLOCK})"
 
     # --- the outside world --------------------------------------------------------------------
 
@@ -213,17 +230,15 @@ class Simulation:
         return [v for p in parts for v in p.tolist()]
 
     def _lock_messages(self) -> list[np.ndarray]:
-        """NEED to every blocked robot (by robot, quadrant), then GRANT or HOLD for every held quadrant."""
+        """NEED (by robot, quadrant), GRANT for every fresh grant, then LEFT (by robot, quadrant)."""
         assert self.locks is not None
-        pairs = [(j, q) for j, need in sorted(self._blocked.items()) for q in sorted(need)]
-        need = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-        held = np.flatnonzero(self.locks.holder)
-        kinds = np.where(self._fresh[held], GRANT, HOLD)
-        self._blocked = {}
+        need, left = self._need, self._left
+        fresh = np.flatnonzero(self._fresh)
         self._fresh[:] = False
         return [
             self.codec.encode(need[:, 0], np.full(len(need), NEED), need[:, 1]),
-            self.codec.encode(self.locks.holder[held], kinds, held),
+            self.codec.encode(self.locks.holder[fresh], np.full(len(fresh), GRANT), fresh),
+            self.codec.encode(left[:, 0], np.full(len(left), LEFT), left[:, 1]),
         ]
 
     def has_more(self, step: int) -> bool:
@@ -248,9 +263,7 @@ class Simulation:
             self._count_outcomes(sorted(outcomes.items()))
             self._move_world()
         if self.locks is not None:
-            senders, quadrants = self.codec.requests(record.values)
-            self._request(senders, quadrants, record.step)
-            self._release_and_grant(record.step)
+            self._supervise(record.values, record.step)
         self.bodies.record()
         self._score(before, record)
         for observe in self.observers:
@@ -287,7 +300,7 @@ class Simulation:
             self.metrics.counts[j - 1, METRICS.index("conflicts")] += len(conflicts)
         self._count_outcomes(enumerate(outcomes, 1))
         self._move_world()
-        if self.locks is not None:
+        if self.locks is not None:  # no productions to post REQUEST and UNLOCK: the supervisor acts for them
             for j, need in sorted(self._blocked.items()):
                 self.locks.request(j, need, self.step_index)
             self._blocked = {}
@@ -312,14 +325,17 @@ class Simulation:
         Args:
             outcomes: (robot index, its outcomes) pairs, in robot order.
         """
-        refused, grasped = [], []
+        refused, interlocked, grasped = [], [], []
         for j, outs in outcomes:
             for o in outs:
                 if not o.applied:
                     refused.append(j)
+                    if o.reason is not None and o.reason.endswith(f"({INTERLOCK})"):
+                        interlocked.append(j)
                 elif o.command is not None and o.command.kind is Command.GRASP:
                     grasped.append(j)
         self.metrics.add("commands_refused", refused)
+        self.metrics.add("interlock_refusals", interlocked)
         for j in grasped:
             robot = self.mrc.robots[j - 1]
             held = robot.state.holding
@@ -360,7 +376,7 @@ class Simulation:
             robots[idx[k] - 1].state = replace(moving[k][1], motion=None)
         self._blocked.update(moved.blocked)
         self.metrics.add("wall_stops", idx[moved.wall_x | moved.wall_y])
-        self.metrics.add("lock_waits", idx[moved.lock_wait])
+        self.metrics.add("interlock_refusals", idx[moved.lock_wait])
         catcher, rats = self.physics.catches(idx)
         self.metrics.add("rats_caught", catcher)
         self.physics.respawn(rats)
@@ -379,6 +395,96 @@ class Simulation:
 
     # --- locks ---------------------------------------------------------------------------------
 
+    def _supervise(self, values: list[int], step: int) -> None:
+        """The supervisor reads the robots' Unlocks and Locks on list ``step`` and prepares its next notices.
+
+        Unlocks first (a quadrant is released only on its holder's UNLOCK, and in ``occupancy``
+        mode only once the holder's disc has left it), then requests and grants; then, for the
+        next list, NEED for the unheld quadrants each robot's course look-ahead reaches (or the
+        interlock stopped it at), and LEFT for the held quadrants it no longer needs.
+        """
+        assert self.locks is not None
+        senders, quadrants = self.codec.requests(values, UNLOCK)
+        if len(senders):
+            self._unlock(senders, quadrants)
+        senders, quadrants = self.codec.requests(values, REQUEST)
+        self._request(senders, quadrants, step)
+        self.locks.expire(step)
+        for _robot, qs in self.locks.grant(step):
+            self._fresh[sorted(qs)] = True
+        self._notices(step)
+        self.metrics.add("lock_waits", self.locks.waiting())
+
+    def _unlock(self, senders: np.ndarray, quadrants: np.ndarray) -> None:
+        """Release each quadrant its holder unlocked, unless its disc is in it (``motion`` mode: and it moves)."""
+        assert self.locks is not None
+        b, cfg, robots = self.bodies, self.cfg, self.mrc.robots
+        for j, q in zip(senders.tolist(), quadrants.tolist(), strict=True):
+            halted = cfg.lock_mode == "motion" and robots[j - 1].state.motion is None
+            if halted or q not in cfg.quadrants_overlapped(float(b.x[j - 1]), float(b.y[j - 1]), b.radius):
+                self.locks.unlock(j, q)
+
+    def _claims(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Every robot's claim: the quadrants its disc overlaps now and ahead of it.
+
+        Ahead is the fan of courses within the vision cone (``cone_half_angle`` either side
+        of the course, every 15°: where an ALIGN on what the camera sees can turn it), out to
+        :attr:`~mrcps.sim.world.WorldConfig.lock_lookahead` steps at the fast speed, in
+        sub-steps of half a radius: what the robot could cover before a HALT posted in answer
+        to a NEED reaches it. Returns ``(robot, cells, valid, k)``, the first three of shape
+        ``(n, K)`` (robot indices from 1); the first ``k`` columns are the disc where it is.
+        """
+        b, cfg, r = self.bodies, self.cfg, self.bodies.radius
+        ahead = cfg.lock_lookahead * cfg.robot_fast_speed + r / 2
+        d = np.arange(1, math.ceil(ahead / (r / 2)) + 1) * (r / 2)
+        fan = np.radians(np.linspace(-cfg.cone_half_angle, cfg.cone_half_angle, 2 * FAN + 1))
+        course = np.radians(np.fromiter((s.state.course for s in self.mrc.robots), np.float64, self.n))
+        rays = (course[:, None] + fan[None, :])[:, :, None]  # (n, rays, 1)
+        x = np.clip(b.x[:, None, None] + d * np.cos(rays), r, cfg.width - r).reshape(self.n, -1)
+        y = np.clip(b.y[:, None, None] + d * np.sin(rays), r, cfg.height - r).reshape(self.n, -1)
+        x, y = np.concatenate([b.x[:, None], x], axis=1), np.concatenate([b.y[:, None], y], axis=1)
+        cells, valid = cfg.overlaps(x.ravel(), y.ravel(), r)
+        k = cells.shape[1]
+        cells, valid = cells.reshape(self.n, -1), valid.reshape(self.n, -1)
+        robot = np.broadcast_to(np.arange(1, self.n + 1)[:, None], cells.shape)
+        return robot, cells, valid, k
+
+    def _notices(self, step: int) -> None:
+        """NEED and LEFT for the next list, from the robots' claims and the lock table."""
+        assert self.locks is not None
+        locks, cfg = self.locks, self.cfg
+        robot, cells, valid, k = self._claims()
+        here = valid.copy()
+        here[:, k:] = False  # the disc where it is now
+        mine = locks.holder[cells] == robot
+        locks.granted_at[cells[here & mine]] = locks.ENTERED
+        want = valid & ~mine
+        pairs = np.stack([robot[want], cells[want]], axis=1)
+        blocked = [(j, q) for j, qs in sorted(self._blocked.items()) for q in sorted(qs)]
+        self._blocked = {}
+        pairs = np.concatenate([pairs, np.array(blocked, dtype=np.int64).reshape(-1, 2)])
+        self._need = np.unique(pairs, axis=0)
+        kept = np.zeros(locks.quadrants, dtype=bool)
+        kept[cells[valid & mine]] = True  # a held quadrant its holder still claims
+        held = locks.holder != 0
+        done = (locks.granted_at == locks.ENTERED) | (step - locks.granted_at >= locks.grace)
+        left = np.flatnonzero(held & ~kept & done)
+        if cfg.lock_mode == "motion":
+            left = np.union1d(left, self._yields())
+        self._left = np.stack([locks.holder[left], left], axis=1).astype(np.int64)
+
+    def _yields(self) -> np.ndarray:
+        """``motion`` mode: the quadrants a pending request wants that a halted robot holds (it is asked to yield)."""
+        assert self.locks is not None
+        holder, robots = self.locks.holder, self.mrc.robots
+        out = {
+            q
+            for req in self.locks.pending
+            for q in req.quadrants
+            if holder[q] not in (0, req.robot) and robots[holder[q] - 1].state.motion is None
+        }
+        return np.array(sorted(out), dtype=np.int64)
+
     def _request(self, senders: np.ndarray, quadrants: np.ndarray, step: int) -> None:
         assert self.locks is not None
         if not len(senders):
@@ -390,16 +496,11 @@ class Simulation:
             self.locks.request(int(s[0]), qs.tolist(), step)
 
     def _release_and_grant(self, step: int) -> None:
+        """Without productions (:meth:`drive`): release what a robot's disc left, then grant."""
         assert self.locks is not None
         b = self.bodies
-        if self.n <= 8:  # a few robots: plain Python is cheaper than a dozen numpy calls
-            for j, (x, y) in enumerate(zip(b.x.tolist(), b.y.tolist(), strict=True), 1):
-                occupied = self.cfg.quadrants_overlapped(x, y, b.radius)
-                self.locks.entered(j, occupied)
-                self.locks.release_unoccupied(j, occupied, step)
-        else:
-            cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
-            self.locks.settle(cells, over, step)
+        cells, over = self.cfg.overlaps(b.x, b.y, b.radius)
+        self.locks.settle(cells, over, step)
         self.locks.expire(step)
         for _robot, qs in self.locks.grant(step):
             self._fresh[sorted(qs)] = True

@@ -64,10 +64,15 @@ def angle_diff(a: float, b: float) -> float:
 class WorldConfig:
     """Everything that shapes a world; every field has a documented default.
 
-    ``elephant`` switches elephants on; ``elephants`` says how many (one Clyde by default).
+        ``elephant`` switches elephants on; ``elephants`` says how many (one Clyde by default).
+    With ``locks``, ``lock_mode`` says what a quadrant's lock guards (:mod:`mrcps.sim.locks`):
+    ``"occupancy"`` (the default) every robot whose disc is in it, ``"motion"`` (the paper's rule)
+    only a robot moving in it; ``lock_lookahead`` is how many steps ahead, at the fast speed, the
+    supervisor looks along a robot's course for quadrants it will need; ``lock_grace`` how long a
+    granted quadrant not entered yet is kept before the supervisor asks for its Unlock.
 
-    Raises:
-        ConfigError: from :meth:`check`, for values out of range.
+        Raises:
+            ConfigError: from :meth:`check`, for values out of range.
     """
 
     width: float = 100.0
@@ -96,11 +101,21 @@ class WorldConfig:
     vision_range: float = 50.0
     align_tolerance: float = 5.0
     lock_grace: int = 8
+    lock_mode: str = "occupancy"
+    lock_lookahead: int = 2
 
     _POSITIVE: ClassVar[tuple[str, ...]] = (
         "width", "height", "close_distance", "robot_radius", "robot_speed", "robot_fast_speed", "vision_range", "reach",
     )  # fmt: skip
-    _COUNTS: ClassVar[tuple[str, ...]] = ("humans", "ducks", "rats", "elephants", "max_camera_messages", "lock_grace")
+    _COUNTS: ClassVar[tuple[str, ...]] = (
+        "humans",
+        "ducks",
+        "rats",
+        "elephants",
+        "max_camera_messages",
+        "lock_grace",
+        "lock_lookahead",
+    )
     #: more occupants or quadrants than this is surely a typo (and would not fit in memory)
     LIMIT: ClassVar[int] = 10**7
 
@@ -130,6 +145,8 @@ class WorldConfig:
         for name in self._COUNTS:
             if not 0 <= getattr(self, name) <= self.LIMIT:
                 raise ConfigError(f"world.{name} must be in 0..{self.LIMIT}, got {getattr(self, name)}")
+        if self.lock_mode not in ("occupancy", "motion"):
+            raise ConfigError(f'world.lock_mode must be "occupancy" or "motion", got {self.lock_mode!r}')
         if not 0 < self.cone_half_angle <= 180:
             raise ConfigError("world.cone_half_angle must be in (0, 180]")
         if 2 * max(self.robot_radius, RADIUS["elephant"]) >= min(self.width, self.height):
