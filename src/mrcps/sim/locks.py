@@ -1,48 +1,76 @@
-"""Quadrant locks arbitrated by the system supervisor (paper §V, future item 1).
+"""Quadrant Lock and Unlock on the global message list (paper §V, future item 1; tags §3.2).
 
 "Divide the environment into quadrants, and use the global message list to Lock and
 Unlock these quadrants so that only one robot would be permitted to be in motion in any
-quadrant." Here a robot must hold the lock of *every* quadrant its body overlaps, which
-is stronger, and is what makes collisions impossible:
+quadrant." The system supervisor keeps the lock table; every request, grant and release is a
+message on the shared list, posted by the supervisor or by a robot's lock productions
+(``examples/locks-4x4.prs``, :func:`lock_productions`), so a trace shows the whole protocol.
 
-* **Invariant.** A robot's disc lies inside the union of the (closed) quadrants it holds.
-  It holds the quadrants it starts in; the world moves a robot only in sub-steps of at
-  most half its radius and only while the disc stays inside held quadrants: otherwise the
-  robot is halted at the boundary, and MOVE or FAST into an unheld quadrant is refused.
-* **Mutual exclusion.** Each quadrant has at most one holder.
-* **No collision.** Two robots' discs lie in unions of *different* closed quadrants, whose
-  interiors are disjoint, so their centres are at least the sum of their radii apart:
-  never closer, which is what a collision is.
+**Messages.** The supervisor's are addressed global messages (:class:`~mrcps.mrc.tags.TagLayout`):
+the ``0…0`` global tag, the addressee's primary tag, then the content: a 2-bit type and the
+quadrant number, padded with 0s. A robot's are posted in its posted-global segment addressed
+to the supervisor (0), with the same content layout.
 
-The protocol runs on the shared list: a halted robot is told which quadrants it needs
-(supervisor NEED messages, addressed to it in the global segment); its lock productions
-post REQUEST messages in its posted-global segment; the supervisor grants a request
-(GRANT, then HOLD every step while held). Lock messages are *protected*: capacity
-selection never drops them. Only the protocol's own messages are protected
-(:meth:`SupervisorCodec.protected`: the supervisor's NEED, GRANT and HOLD, and robots'
-REQUESTs), not the whole global segment: the motion detector's reports and robots' other
-global postings compete for the list like any message.
+==========  =====  ==========  ===========================================================
+message     type   posted by   when
+==========  =====  ==========  ===========================================================
+MOTION      ``00``  supervisor  the motion detector: "you are moving in quadrant q"
+NEED        ``01``  supervisor  q lies ahead of the robot (look-ahead) and it does not hold q
+GRANT       ``10``  supervisor  the step after q was granted to the robot
+LEFT        ``11``  supervisor  the robot holds q but no longer needs it (or must yield it)
+REQUEST     ``11``  robot       Lock: on NEED q (renewed every step while NEED is posted)
+UNLOCK      ``10``  robot       Unlock: on LEFT q
+==========  =====  ==========  ===========================================================
+
+The robot's productions: on any NEED, HALT (``10000``); on NEED q, REQUEST q; on any GRANT,
+move fast again (``10011``); on LEFT q, UNLOCK q. The supervisor releases a quadrant *only* on
+its holder's UNLOCK, never by itself. :class:`SupervisorCodec` encodes and decodes these
+messages as ints, vectorised; :func:`needed_payload` is the payload they need. Lock messages,
+and only they, are *protected* (:meth:`SupervisorCodec.protected`): capacity selection never
+drops them, while the motion detector's reports and robots' other global postings compete for
+the list like any message.
+
+**Look-ahead.** After the world moved, the supervisor looks ahead of every robot: its disc
+where it is and along every course in its vision cone (where an ALIGN can turn it), out to
+``lock_lookahead`` steps at the fast speed. A quadrant in that claim that the robot does not
+hold is posted as NEED, so the robot halts and asks *before* it gets there; a held quadrant
+outside the claim, that the robot's disc has left (or never entered within ``lock_grace``
+steps of the grant), is posted as LEFT.
+
+**Two modes** (``[world] lock_mode``):
+
+* ``"occupancy"`` (the default): a robot must hold every quadrant its disc overlaps. The
+  supervisor ignores an UNLOCK of a quadrant the disc is in.
+
+  - *Invariant.* A robot's disc lies inside the union of the (closed) quadrants it holds: it
+    holds the quadrants it starts in, and the world's **safety interlock** moves a robot only
+    in sub-steps of at most half its radius while the disc stays inside held quadrants,
+    halting it at the boundary otherwise, and refuses MOVE or FAST into an unheld quadrant.
+  - *Mutual exclusion.* Each quadrant has at most one holder.
+  - *No collision.* Two discs lie in unions of different closed quadrants, whose interiors
+    are disjoint: their centres are never closer than the sum of their radii.
+
+* ``"motion"`` (the paper's rule): only a *moving* robot must hold the quadrants its disc
+  overlaps. When a waiting request wants a quadrant held by a halted robot, the supervisor
+  posts LEFT to that robot, whose productions UNLOCK it (accepted although its disc is there).
+  Only one moving robot is ever in a quadrant, but a moving robot can run into a halted one.
+
+The interlock stays as a safety net; each use is counted (``interlock_refusals``). With the
+lock productions it is rarely needed (README, "Quadrant locks"): the remaining uses are the
+Clyde program's flight from a close elephant, a TURN of 180° followed by FAST on the very next
+list, which is as fast as the supervisor's NEED → HALT.
 
 * **No deadlock** (all-or-nothing acquisition): a request for several quadrants is granted
-  whole or not at all, and a robot never waits while moving: a blocked robot is halted
-  and keeps only the quadrants its body overlaps, so a robot waiting for a quadrant
-  holds nothing that the quadrant's holder needs in order to leave it.
+  whole or not at all, and requests not renewed expire; a halted robot keeps turning (Clyde's
+  ``turn_after_halt``), so its look-ahead, and with it its request, moves on.
 * **No starvation** (FIFO with ageing): requests are served in the order they were first
   made (a request renewed every step keeps its place); a quadrant that an older request
   wants is reserved for it, so later requests cannot overtake it.
-* **Release.** A robot releases a quadrant as soon as its body no longer overlaps it;
-  a granted quadrant it has not entered yet is kept for ``grace`` steps.
 
-**Messages.** Every supervisor message is an addressed global message (:class:`~mrcps.mrc.tags.TagLayout`):
-the ``0…0`` global tag, the addressee's primary tag, then the content: a 2-bit type
-(:data:`MOTION` ``00`` for the motion detector, :data:`NEED` ``01``, :data:`GRANT` ``10``,
-:data:`HOLD` ``11``) and the quadrant number, padded with 0s. A robot's REQUEST is posted in
-its posted-global segment addressed to the supervisor (0), with type :data:`REQUEST` ``11``
-and the quadrant. :class:`SupervisorCodec` encodes and decodes them as ints, vectorised;
-:func:`needed_payload` is the payload these messages need.
-
-The lock table keeps each quadrant's holder in a numpy array, so the per-step release
-(:meth:`LockManager.settle`) and the motion checks cost O(robots), not O(robots · quadrants).
+The lock table keeps each quadrant's holder in a numpy array. For controllers outside the
+production system (:meth:`~mrcps.sim.simulation.Simulation.drive`, the PettingZoo adapter),
+which cannot post REQUEST and UNLOCK, the supervisor acts for them: it requests what the
+interlock stopped them at and releases what their disc left (:meth:`LockManager.settle`).
 """
 
 from __future__ import annotations
