@@ -12,9 +12,10 @@ and the metrics and payoff (:mod:`mrcps.sim.metrics`). One step:
 2. every robot's production set is matched against list ``t-1`` (in the MRC system);
 3. control messages on list ``t`` become commands, conflicts are resolved, and the
    robots' state models apply them (``random`` robots draw one legal command instead);
-4. the world moves: robots along their course (walls and locks stop them), rats flee,
-   Clyde wanders, ducks and humans stroll; metrics are counted; locks are released,
-   requested and granted.
+4. the world moves: robots along their course (walls and the locks' safety interlock stop
+   them), rats flee, Clyde wanders, ducks and humans stroll; metrics are counted; the
+   supervisor reads the robots' UNLOCK and REQUEST messages on the list, releases and grants,
+   and prepares the next list's NEED, GRANT and LEFT notices (:meth:`Simulation._supervise`).
 
 Every part works on arrays of all robots and occupants with a spatial index
 (:mod:`mrcps.sim.spatial`): a step costs O(robots + occupants). Python touches one robot at
