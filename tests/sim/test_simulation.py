@@ -84,14 +84,16 @@ def test_motion_detector_posts_moving_robots_in_the_global_segment() -> None:
     assert reports > 0
 
 
-def test_walls_stop_a_robot_and_turn_it_back() -> None:
+def test_walls_stop_a_robot_and_turn_it_to_the_centre() -> None:
     sim = Simulation(load_scenario("clyde-random"), seed=0)
     robot, body = sim.mrc.robots[0], sim.bodies[0]
-    body.x, body.y = 97.5, 50.0
+    body.x, body.y = 97.5, 20.0
     robot.state = dataclasses.replace(robot.state, heading=10.0, course=10.0, motion="fast")
     sim._move_robots()
-    assert robot.state.motion is None and math.isclose(robot.state.heading, 170.0)
-    assert body.x <= 100 - body.radius
+    toward_centre = math.degrees(math.atan2(50.0 - body.y, 50.0 - body.x)) % 360.0
+    assert robot.state.motion is None and math.isclose(robot.state.heading, toward_centre)
+    assert math.isclose(robot.state.course, toward_centre)  # coupled: the course follows
+    assert 90.0 < toward_centre < 180.0 and body.x <= 100 - body.radius
 
 
 def test_a_moving_robot_catches_a_rat_which_runs_off() -> None:

@@ -8,7 +8,7 @@ one over the robots (cell = the largest short-range distance: rat flight, catchi
 collisions). Every step is a handful of numpy passes over all bodies:
 
 * **Robots** move along their course in sub-steps of at most half their radius; a wall stops
-  a robot (its bumper turns it back into the arena), and with locks a sub-step that would put
+  a robot (its bumper turns it to face the arena's centre), and with locks a sub-step that would put
   its disc over a quadrant it does not hold is not taken (:meth:`Physics.move_robots`).
 * **Catches**: a robot that moved catches every rat within its radius + reach + the rat's
   radius; a rat within reach of several robots is caught by the nearest (:meth:`Physics.catches`).

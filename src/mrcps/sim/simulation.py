@@ -44,7 +44,7 @@ from mrcps.sim.locks import GRANT, LEFT, NEED, REQUEST, UNLOCK, LockManager, Sup
 from mrcps.sim.metrics import METRICS, Metrics
 from mrcps.sim.motion import Physics
 from mrcps.sim.scenario import Scenario
-from mrcps.sim.world import Bodies, Occupant, Occupants, WorldConfig
+from mrcps.sim.world import Bodies, Occupant, Occupants, WorldConfig, bearing
 from mrcps.trace import StepRecord
 
 __all__ = ["INTERLOCK", "METRICS", "Simulation"]
@@ -391,14 +391,12 @@ class Simulation:
         speed = np.array([cfg.robot_fast_speed if s.motion == "fast" else cfg.robot_speed for _, s in moving])
         holder = self.locks.holder if self.locks is not None else None
         moved = self.physics.move_robots(idx, course, speed, holder)
+        cx, cy = cfg.width / 2, cfg.height / 2
         for k in np.flatnonzero(moved.wall_x | moved.wall_y).tolist():
-            st = moving[k][1]
-            heading = st.heading
-            if moved.wall_x[k]:
-                heading = 180.0 - heading
-            if moved.wall_y[k]:
-                heading = -heading
-            heading %= 360.0
+            # the bumper turns a robot stopped by a wall to face the arena's centre, where its camera
+            # finds something to react to (the paper's program does nothing while it sees nothing)
+            st, j = moving[k][1], int(idx[k])
+            heading = bearing(float(self.bodies.x[j - 1]), float(self.bodies.y[j - 1]), cx, cy)
             course_k = heading if st.coupled else st.course
             robots[idx[k] - 1].state = replace(st, motion=None, heading=heading, course=course_k)
         for k in np.flatnonzero(moved.lock_wait).tolist():
