@@ -8,7 +8,8 @@ import json
 import pytest
 
 from mrcps.runtime.processor import RobotProcessor
-from mrcps.runtime.protocol import Keys, encode
+from mrcps.runtime.protocol import Keys, decode, encode
+from mrcps.runtime.session import open_supervisor_frame, robot_frame
 from mrcps.runtime.supervisor import Supervisor
 from mrcps.runtime.transport import InProcessBus, InProcessTransport, key_matches
 from mrcps.sim.scenario import load_scenario
@@ -97,13 +98,15 @@ def test_second_process_claiming_a_live_id_is_refused() -> None:
     [
         (lambda f: f.update(step=f["step"] - 1), "stale step"),
         (lambda f: f.update(step=f["step"] + 5), "future step"),
-        (lambda f: f.update(nonce="forged"), "unknown nonce"),
+        (lambda f: f.update(nonce="forged"), "unknown session"),
         (lambda f: f.update(candidates=[["0101", 0, 1.0, 0]]), "is not a 14-bit message"),
         (lambda f: f.update(candidates=[["01x10000000000", 0, 1.0, 0]]), "is not a 14-bit message"),
         (lambda f: f.update(candidates=[["01000000000000", 0, 1.0, 0]]), "only its own segments"),
         (lambda f: f.update(candidates=[["00100000000111", 0, 1.0, 0]]), "in its external segment"),
         (lambda f: f.update(extra=1), "exactly step, robot, nonce"),
         (lambda f: f.update(robot=3), "claims to come from robot 3"),
+        (lambda f: f.update(candidates=[["00000000000001", 0, 1.0, 2 << 32]]), "not one of robot 1's productions"),
+        (lambda f: f.update(candidates=[["00000000000001", 10**30, 1.0, 0]]), "priority must be an integer"),
     ],
 )
 def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: str) -> None:  # type: ignore[no-untyped-def]
@@ -115,15 +118,15 @@ def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: st
     def forge(key: str, payload: bytes) -> None:  # replace robot 1's posts by a tampered copy
         if key.endswith("/list") and "done" not in sent:
             frame = {
-                "step": json.loads(payload)["step"] + 1,
+                "step": decode(open_supervisor_frame(1, procs[1].key, key, payload))["step"] + 1,
                 "robot": 1,
                 "nonce": procs[1].nonce,
                 "fired": [],
                 "candidates": [],
             }
             mutate(frame)
-            sent["done"] = True
-            transport.put(KEYS.robot(1, "post"), encode(frame))
+            sent["done"] = True  # signed with robot 1's own session key: these are a joined robot's mistakes
+            transport.put(KEYS.robot(1, "post"), robot_frame(procs[1].key, KEYS.robot(1, "post"), encode(frame)))
 
     transport.subscribe(KEYS.list, forge)
     records = list(sup.run(3))

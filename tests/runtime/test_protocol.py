@@ -18,7 +18,7 @@ def post(*candidates: str) -> dict[str, Any]:
         "robot": 2,
         "nonce": "n",
         "fired": [],
-        "candidates": [[c, 0, 1.0, i] for i, c in enumerate(candidates)],
+        "candidates": [[c, 0, 1.0, 1 << 32 | i] for i, c in enumerate(candidates)],
     }
 
 

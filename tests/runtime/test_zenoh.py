@@ -80,7 +80,9 @@ def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
     assert trace.read_text().splitlines() == expected
     metrics = sim.metrics_json()
-    assert {k: v for k, v in result["metrics"].items() if k not in ("absent", "refused_frames")} == metrics
+    assert {
+        k: v for k, v in result["metrics"].items() if k not in ("absent", "refused_frames", "dropped_events")
+    } == metrics
     assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] == 0
 
 

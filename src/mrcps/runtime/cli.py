@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 from contextlib import ExitStack
@@ -12,7 +13,7 @@ from typing import Any, TextIO
 
 from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
-from mrcps.runtime.protocol import Keys
+from mrcps.runtime.protocol import Keys, canonical_id
 from mrcps.sim.scenario import BUILTIN, load_scenario
 
 __all__ = ["add_parsers", "run_robot", "run_supervisor"]
@@ -23,9 +24,19 @@ def _ms(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected milliseconds, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError("expected a positive number of milliseconds")
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of milliseconds, got {text!r}")
     return value / 1000.0
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds, got {text!r}")
+    return value
 
 
 def add_parsers(sub: Any) -> None:
@@ -43,7 +54,7 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--steps", type=int, metavar="N", help="steps to run (default: the scenario's)")
     s.add_argument("--seed", type=int, metavar="S")
     s.add_argument("--step-timeout", type=_ms, default=2.0, metavar="MS", help="wait per step (default 2000)")
-    s.add_argument("--join-timeout", type=float, default=30.0, metavar="S", help="wait for the robots (default 30)")
+    s.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S", help="wait for the robots (default 30)")
     s.add_argument("--json", action="store_true", help="the same --json lines as mrcps sim")
     s.add_argument("--trace", metavar="OUT.jsonl")
     s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
@@ -51,8 +62,8 @@ def add_parsers(sub: Any) -> None:
     s.add_argument(
         "--users",
         metavar="FILE",
-        help="user:password lines; switches on authentication and access "
-        "control (robot k's keys accept only user robot<k>)",
+        help="user:password lines (Zenoh's dictionary file, read in place, never copied); switches on "
+        "authentication and access control (robot k's keys accept only user robot<k>)",
     )
     r = sub.add_parser("robot", help="run one robot processor")
     r.add_argument("--id", type=int, required=True, metavar="K", help="the robot's index")
@@ -60,7 +71,14 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--listen", action="append", metavar="ENDPOINT", help="default tcp/127.0.0.1:0")
     r.add_argument("--system", default="default")
     r.add_argument("--program", metavar="FILE", help="a robot-relative program instead of the scenario's")
-    r.add_argument("--join-timeout", type=float, default=30.0, metavar="S")
+    r.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S")
+    r.add_argument(
+        "--rejoin-timeout",
+        type=_seconds,
+        default=30.0,
+        metavar="S",
+        help="when the supervisor is gone, how long to try joining a new (--resume'd) one (default 30)",
+    )
     r.add_argument("--user", metavar="NAME", help="Zenoh user (with --password-file)")
     r.add_argument("--password-file", metavar="FILE")
 
@@ -72,13 +90,23 @@ def _users(path: str) -> dict[str, str]:
     except OSError as exc:
         raise ConfigError(f"--users: cannot read {path}: {exc.strerror}") from None
     for n, line in enumerate(lines, 1):
-        if not line.strip() or line.startswith("#"):
-            continue
         user, sep, pw = line.partition(":")
-        if not sep or not user:
-            raise ConfigError(f"{path}:{n}: expected user:password")
+        if not sep or not user or not user.isprintable() or user != user.strip():
+            raise ConfigError(
+                f"{path}:{n}: expected user:password (no blank or comment lines: Zenoh reads the file too)"
+            )
         out[user] = pw
     return out
+
+
+def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
+    """Each user ``robot<k>`` (``k`` canonical, as key parsing reads it) owns robot k's keys."""
+    acl = {}
+    for user in users:
+        k = canonical_id(user[5:]) if user.startswith("robot") else None
+        if k is not None:
+            acl[user] = [keys.key("robot", k, "**"), keys.key("alive", k, "**"), keys.list, keys.end]
+    return acl
 
 
 def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
@@ -91,14 +119,9 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     auth = None
     if args.users:
         users = _users(args.users)
-        acl = {
-            u: [keys.key("robot", u[5:], "**"), keys.key("alive", u[5:], "**"), keys.list, keys.end]
-            for u in users
-            if u.startswith("robot") and u[5:].isdigit()
-        }
-        auth = ZenohAuth(dictionary=users, acl=acl)
+        auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
-        transport = ZenohTransport(args.listen, (), auth, workdir=Path(args.checkpoint or ".").resolve().parent)
+        transport = ZenohTransport(args.listen, (), auth)
         stack.callback(transport.close)
         sup = Supervisor(
             scenario,
@@ -109,6 +132,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             checkpoint=args.checkpoint,
             resume=args.resume,
         )
+        stack.callback(sup.close)
         steps = scenario.steps if args.steps is None else args.steps
         print(
             f"supervisor of system {keys.system!r} ({scenario.name}) listening on {', '.join(args.listen)}; "
@@ -125,6 +149,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         metrics = sup.sim.metrics_json()
         metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]
         metrics["refused_frames"] = sup.refused_frames
+        metrics["dropped_events"] = sup.dropped_events
         result = {"scenario": scenario.name, "steps": steps, "seed": sup.sim.seed, "metrics": metrics}
         out.write((json.dumps(result) if args.json else _summary(result)) + "\n")
     return 0
@@ -164,9 +189,14 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     signal.signal(signal.SIGTERM, stop)
     try:
         proc = RobotProcessor(transport, Keys(args.system), args.id, program=args.program)
+        proc.rejoin_timeout = args.rejoin_timeout
         proc.start(args.join_timeout)
-        while not proc.ended.wait(0.2) and not stopping["flag"]:
+        while not proc.ended.wait(0.2) and not stopping["flag"] and not proc.lost.is_set():
             pass
+        if proc.lost.is_set():
+            raise ConfigError(
+                f"robot {args.id}: the supervisor is gone and none answered within {args.rejoin_timeout:g} s"
+            )
         print(f"robot {args.id}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         pass

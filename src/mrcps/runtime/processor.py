@@ -7,8 +7,10 @@ against it, and posts its candidate messages for the next step on ``robot/<k>/po
 
 from __future__ import annotations
 
+import struct
 import sys
 import threading
+import time
 import uuid
 from pathlib import Path
 from typing import Any, TextIO
@@ -20,7 +22,8 @@ from mrcps.mrc.program import RobotProgram, parse_program
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import read_rule_text
-from mrcps.runtime.protocol import FrameError, Keys, decode, encode
+from mrcps.runtime.protocol import FrameError, Keys, decode, encode, short
+from mrcps.runtime.session import KeyPair, open_supervisor_frame, robot_frame
 from mrcps.runtime.transport import Transport
 from mrcps.selection import Producers, candidates, check_policy
 from mrcps.system import AUTO_ARRAY_THRESHOLD
@@ -50,6 +53,18 @@ class RobotProcessor:
     ) -> None:
         self.transport, self.keys, self.robot, self.log = transport, keys, robot, log
         self.nonce = uuid.uuid4().hex[:16]
+        self._keypair = KeyPair()
+        self.key: bytes | None = None  # the session key, from the welcome
+        self.supervisor: str | None = None  # the supervisor's liveliness token id, from the welcome
+        self._previous: tuple[str, bytes] | None = None  # the session a rejoin replaces
+        self._token: Any = None
+        self._subscribed = False
+        self.lost = threading.Event()  # set when the supervisor is gone and none answered a rejoin
+        self.rejoin_timeout = 30.0
+        self.refused_lists = 0
+        self._configuring = False
+        self.step_timeout = 2.0  # the supervisor's, from the welcome
+        self._last_signed = 0.0  # when the last signed list arrived
         self.own_program = parse_program(read_rule_text(program), path=program) if program else None
         self.production_set: ProductionSet | None = None
         self.layout: TagLayout | None = None
@@ -62,6 +77,9 @@ class RobotProcessor:
         self._producers: Producers | None = None
         self.policy = "priority"
         self.bid_params = BidParams()
+
+    END_GRACE = 2.0
+    """Seconds (plus two step timeouts) to wait for a signed frame after the supervisor's token went away."""
 
     def start(self, timeout: float = 30.0) -> None:
         """Join the supervisor and start answering lists.
@@ -88,31 +106,127 @@ class RobotProcessor:
     def begin(self) -> None:
         """Subscribe, declare the liveliness token and send one join (without waiting for the answer)."""
         t, k = self.transport, self.robot
-        t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
-        t.subscribe(self.keys.list, self._on_list)
-        t.subscribe(self.keys.end, lambda key, payload: self.ended.set())
-        t.declare_token(self.keys.alive(k, self.nonce))
+        if not self._subscribed:
+            self._subscribed = True
+            t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
+            t.subscribe(self.keys.robot(k, "notice"), self._on_notice)
+            t.subscribe(self.keys.list, self._on_list)
+            t.subscribe(self.keys.end, self._on_end)
+            t.watch_liveliness(self.keys.key("supervisor", "*"), self._on_supervisor)
+        self._token = t.declare_token(self.keys.alive(k, self.nonce))
         t.put(self.keys.robot(k, "join"), self._join_frame())
 
     def _join_frame(self) -> bytes:
-        return encode({"robot": self.robot, "nonce": self.nonce, "program": self.own_program is not None})
+        body = {
+            "robot": self.robot,
+            "nonce": self.nonce,
+            "program": self.own_program is not None,
+            "dh": self._keypair.public_hex,
+            "previous": self._previous[0] if self._previous else None,
+        }
+        # a rejoin is signed with the session it replaces (the proof that it is the same processor)
+        key = self._previous[1] if self._previous else b""
+        return robot_frame(key, self.keys.robot(self.robot, "join"), encode(body))
+
+    def _open(self, where: str, payload: bytes) -> dict[str, Any] | None:
+        """A supervisor-only frame's object, if signed with this session's key (else ``None``)."""
+        try:
+            return decode(open_supervisor_frame(self.robot, self.key, where, payload))
+        except FrameError:
+            return None
 
     def _on_welcome(self, key: str, payload: bytes) -> None:
         try:
-            obj = decode(payload)
-        except FrameError:
+            (count,) = struct.unpack_from(">I", payload)
+            obj = decode(payload[4 + 20 * count :])
+        except (FrameError, struct.error):
             return
         if obj.get("nonce") != self.nonce or self.welcomed.is_set():
             return
         if not obj.get("accepted"):
-            self.refusal = str(obj.get("reason", "refused"))
+            self.refusal = str(obj.get("reason", "refused"))[:200]
             self.welcomed.set()
             return
+        self._configuring = True
         try:
+            session_key = self._keypair.session_key(obj.get("dh"), f"{self.keys.system}/{self.robot}/{self.nonce}")
+            open_supervisor_frame(self.robot, session_key, key, payload)
             self._configure(obj)
+        except FrameError:
+            self._configuring = False
+            return  # not from the supervisor that answered this join
         except (MrcpsError, KeyError, TypeError, ValueError) as exc:
             self.refusal = f"bad welcome: {exc}"
+        else:
+            self.key, self.supervisor = session_key, str(obj.get("supervisor"))
+            if self._previous is not None:
+                print(f"robot {self.robot}: joined again", file=self.log, flush=True)
+            self._previous = None
         self.welcomed.set()
+
+    def _on_end(self, key: str, payload: bytes) -> None:
+        if self._open(key, payload) is not None:
+            self.ended.set()
+
+    def _on_notice(self, key: str, payload: bytes) -> None:
+        obj = self._open(key, payload)
+        if obj is None or obj.get("nonce") != self.nonce or self._previous is not None:
+            return
+        print(
+            f"robot {self.robot}: the supervisor ended its session ({short(obj.get('reason'), 200)}); joining again",
+            file=self.log,
+            flush=True,
+        )
+        self.rejoin(replace=False)
+
+    def _on_supervisor(self, key: str, alive: bool) -> None:
+        if alive or self.supervisor is None or key != self.keys.key("supervisor", self.supervisor):
+            return
+        threading.Thread(target=self._supervisor_gone, args=(self.supervisor,), daemon=True).start()
+
+    def _supervisor_gone(self, supervisor: str) -> None:
+        # the end of a run can arrive after the token's withdrawal (it may travel through other peers),
+        # and a signed list after it shows the supervisor alive (the withdrawal was forged or transient)
+        lost_at = time.monotonic()
+        if self.ended.wait(self.END_GRACE + 2 * self.step_timeout) or self._last_signed > lost_at:
+            return
+        if self._previous is not None or self.supervisor != supervisor:
+            return
+        print(f"robot {self.robot}: the supervisor is gone; joining again", file=self.log, flush=True)
+        self.rejoin(replace=True)
+
+    def rejoin(self, *, replace: bool) -> None:
+        """Start a new session (a fresh nonce and key) and join until a supervisor answers.
+
+        With ``replace`` the join is signed with the current session, so a live supervisor that
+        still holds it hands the slot over (the supervisor's death may have been a forged signal).
+        Gives up after :attr:`rejoin_timeout` seconds and sets :attr:`lost`.
+        """
+        self._previous = (self.nonce, self.key or b"") if replace else ("", b"")
+        old = self._token
+        self.nonce, self._keypair, self.key = uuid.uuid4().hex[:16], KeyPair(), None
+        self.welcomed.clear()
+        self.refusal, self._configuring = None, False
+        if old is not None:
+            old.undeclare()
+        self.begin()
+        threading.Thread(target=self._retry_join, args=(self.nonce,), daemon=True).start()
+
+    def _retry_join(self, nonce: str) -> None:
+        deadline = time.monotonic() + self.rejoin_timeout
+        while not self.welcomed.wait(0.25):
+            if self.nonce != nonce or self.ended.is_set():
+                return
+            if time.monotonic() > deadline:
+                print(
+                    f"robot {self.robot}: no supervisor of system {self.keys.system!r} answered "
+                    f"within {self.rejoin_timeout:g} s",
+                    file=self.log,
+                    flush=True,
+                )
+                self.lost.set()
+                return
+            self.transport.put(self.keys.robot(self.robot, "join"), self._join_frame())
 
     def _configure(self, obj: dict[str, Any]) -> None:
         self.layout = TagLayout(int(obj["robots"]), int(obj["payload"]))
@@ -128,6 +242,9 @@ class RobotProcessor:
         # the candidates' order is ``robot << 32 | index``, as in the in-process system's one compiled set
         self._producers = Producers.of(ps, group=self.robot - 1)
         self.policy = check_policy(str(obj.get("policy", "priority")))
+        timeout = obj.get("step_timeout", 2.0)
+        if isinstance(timeout, int | float) and 0 < timeout < 3600:
+            self.step_timeout = float(timeout)
         bid = obj.get("bid") or {}
         self.bid_params = BidParams(**{k: float(v) for k, v in bid.items() if k in BidParams.__dataclass_fields__})
         print(
@@ -139,10 +256,18 @@ class RobotProcessor:
 
     def _on_list(self, key: str, payload: bytes) -> None:
         # a list can overtake the welcome's handling (Zenoh runs callbacks on several threads)
-        if not self.welcomed.wait(10) or self.production_set is None or self.layout is None:
+        if not self.welcomed.is_set() and not (self._configuring and self.welcomed.wait(10)):
+            return  # not joined (yet); a welcome being handled on another thread is waited for
+        if self._previous is not None or self.production_set is None:
+            return  # rejoining, or not configured
+        if self.layout is None:
             return
+        obj = self._open(key, payload)
+        if obj is None:
+            self.refused_lists += 1  # not signed for this session: never answered, never echoed
+            return
+        self._last_signed = time.monotonic()
         try:
-            obj = decode(payload)
             step, messages = obj["step"], obj["messages"]
             if type(step) is not int or not isinstance(messages, list):
                 raise FrameError("a list frame needs an integer step and a list of messages")
@@ -153,7 +278,7 @@ class RobotProcessor:
                     raise FrameError(f"list message {m!r} is not a {width}-bit message")
                 values.append(int(m, 2))
         except (FrameError, KeyError) as exc:
-            print(f"robot {self.robot}: refused a list frame: {exc}", file=self.log, flush=True)
+            print(f"robot {self.robot}: refused a list frame: {short(exc, 200)}", file=self.log, flush=True)
             return
         assert self._producers is not None  # set with the production set
         sat = self._matcher.satisfied_ints(values) if values else []  # nothing fires on an empty list
@@ -165,5 +290,9 @@ class RobotProcessor:
             "fired": [self.production_set[i].label for i in sat],
             "candidates": [[format(c.message, f"0{width}b"), c.priority, c.strength, c.order] for c in cands],
         }
-        self.transport.put(self.keys.robot(self.robot, "post"), encode(post))
+        session_key = self.key
+        if session_key is None:
+            return
+        where = self.keys.robot(self.robot, "post")
+        self.transport.put(where, robot_frame(session_key, where, encode(post)))
         self.steps += 1

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +32,11 @@ from mrcps.mrc.system import RobotPosting
 from mrcps.mrc.tags import TagLayout
 from mrcps.selection import Candidate
 
-__all__ = ["FrameError", "Keys", "decode", "encode", "parse_post"]
+__all__ = ["MAX_FRAME", "FrameError", "Keys", "canonical_id", "decode", "encode", "parse_post", "short"]
+
+MAX_FRAME = 16 << 20
+"""The largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)."""
+_CANONICAL = re.compile(r"[1-9][0-9]{0,8}")
 
 
 class FrameError(MrcpsError, ValueError):
@@ -76,24 +81,49 @@ def encode(obj: dict[str, Any]) -> bytes:
     return json.dumps(obj, separators=(",", ":")).encode("utf-8")
 
 
+def canonical_id(text: str) -> int | None:
+    """The robot id a key chunk names, if it is written canonically (``2``, never ``02`` or ``+2``).
+
+    Key parsing and the access-control rules both go through this, so they always agree.
+
+    Example:
+        >>> canonical_id("2"), canonical_id("02"), canonical_id("2 "), canonical_id("0")
+        (2, None, None, None)
+    """
+    return int(text) if _CANONICAL.fullmatch(text) else None
+
+
+def short(text: object, limit: int = 80) -> str:
+    """``repr(text)`` cut to ``limit`` characters (refusal lines never echo a whole frame)."""
+    r = repr(text)
+    return r if len(r) <= limit else f"{r[: limit - 1]}…({len(r)} chars)"
+
+
 def decode(payload: bytes) -> dict[str, Any]:
-    """A frame's object.
+    """A frame's object. Total: any bytes give an object or a :class:`FrameError`, never another
+    exception (integers of thousands of digits, deep nesting and oversized frames are refused).
 
     Raises:
-        FrameError: not UTF-8 JSON of an object.
+        FrameError: not UTF-8 JSON of an object, or too large.
     """
+    if not isinstance(payload, bytes | bytearray | memoryview):
+        raise FrameError("a frame must be bytes")
+    if len(payload) > MAX_FRAME:
+        raise FrameError(f"a frame of {len(payload)} bytes is over the {MAX_FRAME}-byte limit")
     try:
-        obj = json.loads(payload.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        obj = json.loads(bytes(payload).decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:  # JSONDecodeError, and ints over Python's digit limit
         raise FrameError(f"not a UTF-8 JSON frame ({exc.__class__.__name__})") from None
+    except RecursionError:
+        raise FrameError("not a frame: nested too deeply") from None
     if not isinstance(obj, dict):
         raise FrameError("a frame must be a JSON object")
     return obj
 
 
-def _int(v: Any, what: str) -> int:
-    if type(v) is not int:
-        raise FrameError(f"{what} must be an integer, got {v!r}")
+def _int(v: Any, what: str, lo: int = -(1 << 62), hi: int = 1 << 62) -> int:
+    if type(v) is not int or not lo <= v < hi:
+        raise FrameError(f"{what} must be an integer in [{lo}, {hi}), got {short(v)}")
     return v
 
 
@@ -115,16 +145,16 @@ def parse_post(
     if robot != key_robot:
         raise FrameError(f"a post on robot {key_robot}'s key claims to come from robot {robot}")
     if nonce is None or obj["nonce"] != nonce:
-        raise FrameError(f"not from the live processor of robot {robot} (unknown nonce)")
+        raise FrameError(f"not from the live processor of robot {robot} (unknown session {short(obj['nonce'], 40)})")
     step = _int(obj["step"], "step")
     if step != expected_step:
         raise FrameError(f"{'stale' if step < expected_step else 'future'} step {step} (expected {expected_step})")
     fired = obj["fired"]
-    if not isinstance(fired, list) or not all(isinstance(x, str) for x in fired):
+    if not isinstance(fired, list) or not all(isinstance(x, str) and len(x) <= 256 for x in fired):
         raise FrameError("fired must be a list of labels")
     cands = obj["candidates"]
-    if not isinstance(cands, list):
-        raise FrameError("candidates must be a list")
+    if not isinstance(cands, list) or len(cands) > 1 << 16:
+        raise FrameError("candidates must be a list (of at most 65,536)")
     out = []
     own = (layout.segment(robot), layout.segment())
     external = layout.segment(robot, "external")
@@ -133,7 +163,7 @@ def parse_post(
             raise FrameError("a candidate is [bits, priority, strength, order]")
         bits, priority, strength, order = c
         if not isinstance(bits, str) or len(bits) != layout.width or set(bits) - {"0", "1"}:
-            raise FrameError(f"candidate {bits!r} is not a {layout.width}-bit message")
+            raise FrameError(f"candidate {short(bits)} is not a {layout.width}-bit message")
         if not any(s.contains(bits) for s in own):
             raise FrameError(f"robot {robot} may not post {bits}: only its own segments and the global one")
         if external.contains(bits):
@@ -143,5 +173,8 @@ def parse_post(
             )
         if isinstance(strength, bool) or not isinstance(strength, int | float) or not math.isfinite(strength):
             raise FrameError(f"strength of {bits} must be a finite number")
-        out.append(Candidate(int(bits, 2), _int(priority, "priority"), float(strength), _int(order, "order")))
+        order = _int(order, "order", 0, 1 << 63)
+        if order >> 32 != robot - 1:
+            raise FrameError(f"candidate {bits} has order {order}, not one of robot {robot}'s productions")
+        out.append(Candidate(int(bits, 2), _int(priority, "priority"), float(strength), order))
     return RobotPosting(tuple(out), tuple(fired))

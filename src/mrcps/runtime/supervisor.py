@@ -14,11 +14,15 @@ may join again. Each event is one line on stderr naming the robot. Frames are va
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import pickle
 import queue
 import sys
+import threading
 import time
+import uuid
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -27,14 +31,31 @@ from typing import Any, TextIO
 from mrcps.errors import ConfigError
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
-from mrcps.runtime.protocol import FrameError, Keys, decode, encode, parse_post
+from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, parse_post, short
+from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.trace import StepRecord
 from mrcps.world import Posting
 
-__all__ = ["Supervisor"]
+__all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Supervisor"]
+
+MAX_QUEUED_EVENTS = 1 << 16
+"""Events (frames, liveliness changes) waiting for the supervisor; past it new ones are dropped."""
+MAX_QUEUED_BYTES = 256 << 20
+"""Bytes of frames waiting for the supervisor; past it new ones are dropped."""
+_LOG_LINES_PER_SECOND = 10
+
+
+@dataclasses.dataclass
+class _Session:
+    """A robot processor's accepted session: its public id (the nonce), its key, its welcome."""
+
+    nonce: str
+    key: bytes
+    welcome: bytes
+    suspect: int | None = None  # the gather during which its liveliness token went away
 
 
 class Supervisor:
@@ -63,8 +84,10 @@ class Supervisor:
         checkpoint: str | Path | None = None,
         resume: str | Path | None = None,
     ) -> None:
+        if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
+            raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
         self.transport, self.keys, self.log = transport, keys, log
-        self.step_timeout = step_timeout
+        self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
         self.last: list[str] = []
@@ -74,118 +97,205 @@ class Supervisor:
             self.sim = Simulation(scenario, seed=seed)
         self.scenario = scenario
         self.n = self.sim.n
-        self.accepted: dict[int, str] = {}
-        self.alive: set[tuple[int, str]] = set()
+        self._programs = [_program_files(spec) for spec in self.sim.mrc.specs]
+        self.sessions: dict[int, _Session] = {}
+        self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
         self.live: set[int] = set()
         self.absent_log: list[tuple[int, int, str]] = []
         self.refused_frames = 0
-        self._events: queue.Queue[tuple[str, str, Any]] = queue.Queue()
-        transport.subscribe(keys.key("robot", "*", "join"), lambda k, p: self._events.put(("join", k, p)))
-        transport.subscribe(keys.key("robot", "*", "post"), lambda k, p: self._events.put(("post", k, p)))
-        transport.watch_liveliness(keys.key("alive", "**"), lambda k, a: self._events.put(("alive", k, a)))
+        self.dropped_events = 0
+        self._log_window, self._log_count, self._log_suppressed = 0, 0, 0
+        self._events: queue.Queue[tuple[str, str, Any]] = queue.Queue(MAX_QUEUED_EVENTS)
+        self._queued_bytes = 0
+        self._bytes_lock = threading.Lock()
+        self._gathering = 0
+        self.id = uuid.uuid4().hex[:16]
+        transport.subscribe(keys.key("robot", "*", "join"), lambda k, p: self._enqueue("join", k, p))
+        transport.subscribe(keys.key("robot", "*", "post"), lambda k, p: self._enqueue("post", k, p))
+        transport.watch_liveliness(keys.key("alive", "**"), lambda k, a: self._enqueue("alive", k, a))
+        self._token = transport.declare_token(keys.key("supervisor", self.id))
         self._pending_posts: dict[int, RobotPosting] = {}
         self._expected = 0
+
+    @property
+    def accepted(self) -> dict[int, str]:
+        """Each joined robot's session id (its nonce)."""
+        return {k: s.nonce for k, s in self.sessions.items()}
 
     # --- events -----------------------------------------------------------------------------
 
     def _say(self, text: str) -> None:
         print(text, file=self.log, flush=True)
 
-    def _robot_of(self, key: str) -> int | None:
-        parts = key.split("/")
+    def _refuse(self, text: str) -> None:
+        """Count a refused frame and log it, at most a few lines a second (the rest are counted)."""
+        self.refused_frames += 1
+        now = int(time.monotonic())
+        if now != self._log_window:
+            if self._log_suppressed:
+                self._say(f"... {self._log_suppressed} more refusals not shown")
+            self._log_window, self._log_count, self._log_suppressed = now, 0, 0
+        if self._log_count < _LOG_LINES_PER_SECOND:
+            self._log_count += 1
+            self._say(text[:300])
+        else:
+            self._log_suppressed += 1
+
+    def _enqueue(self, kind: str, key: str, data: Any) -> None:
+        """Queue an event from a transport thread, within the count and byte bounds."""
+        size = len(data) if isinstance(data, bytes | bytearray) else 0
+        with self._bytes_lock:
+            if size > MAX_FRAME or self._queued_bytes + size > MAX_QUEUED_BYTES:
+                self.dropped_events += 1
+                return
+            self._queued_bytes += size
         try:
-            return int(parts[3])
-        except (IndexError, ValueError):
+            self._events.put_nowait((kind, key, data))
+        except queue.Full:
+            with self._bytes_lock:
+                self._queued_bytes -= size
+                self.dropped_events += 1
+
+    def _robot_of(self, key: str, what: str) -> int | None:
+        """The robot a key ``mrcps/<system>/<what>/<k>/…`` names, if ``k`` is canonical and in range."""
+        parts = key.split("/")
+        if len(parts) != 5 or parts[2] != what:
             return None
+        k = canonical_id(parts[3])
+        return k if k is not None and k <= self.n else None
 
     def _handle(self, kind: str, key: str, data: Any) -> None:
-        k = self._robot_of(key)
+        if isinstance(data, bytes | bytearray):
+            with self._bytes_lock:
+                self._queued_bytes -= len(data)
         if kind == "alive":
-            nonce = key.split("/")[-1]
-            if k is None:
-                return
-            if data:
-                self.alive.add((k, nonce))
-            else:
-                self.alive.discard((k, nonce))
-                if self.accepted.get(k) == nonce:
-                    del self.accepted[k]
-                    self._mark_absent(k, "its processor died (liveliness lost)")
+            k = self._robot_of(key, "alive")
+            session = self.sessions.get(k) if k is not None else None
+            # only the withdrawal of the live session's own token counts, and only as a suspicion:
+            # the session ends if no signed post follows (a forged withdrawal changes nothing)
+            if session is not None and not data and key.split("/")[4] == session.nonce and session.suspect is None:
+                session.suspect = self._gathering
             return
-        if k is None or not 1 <= k <= self.n:
-            self.refused_frames += 1
-            self._say(f"refused a {kind} frame on {key}: unknown robot id (the system has robots 1..{self.n})")
-            return
-        if kind == "join":
+        k = self._robot_of(key, "robot")
+        if k is None:
+            self._refuse(
+                f"refused a {kind} frame on {short(key)}: unknown robot id (the system has robots 1..{self.n})"
+            )
+        elif kind == "join":
             self._join(k, data)
         else:
             self._post(k, data)
 
     def _join(self, k: int, payload: bytes) -> None:
+        where = self.keys.robot(k, "join")
         try:
-            obj = decode(payload)
-            nonce = obj.get("nonce")
-            if obj.get("robot") != k or not isinstance(nonce, str) or not nonce:
+            obj = decode(payload[ROBOT_TAG:])
+            nonce, previous = obj.get("nonce"), obj.get("previous")
+            if obj.get("robot") != k or not isinstance(nonce, str) or not 1 <= len(nonce) <= 64:
                 raise FrameError("a join needs the robot's id and a nonce")
+            keypair = KeyPair()
+            key = keypair.session_key(obj.get("dh"), f"{self.keys.system}/{k}/{nonce}")
         except FrameError as exc:
-            self.refused_frames += 1
-            self._say(f"refused a join frame for robot {k}: {exc}")
+            self._refuse(f"refused a join frame for robot {k}: {exc}")
             return
-        current = self.accepted.get(k)
-        if current == nonce:  # a repeated join: answer again
-            self._welcome(k, nonce, obj)
+        current = self.sessions.get(k)
+        if current is not None and current.nonce == nonce:  # a repeated join: answer again
+            self.transport.put(self.keys.robot(k, "welcome"), current.welcome)
             return
-        if current is not None and (k, current) in self.alive:
-            self.refused_frames += 1
-            self._say(f"refused a second process claiming robot {k}: robot {k} is already live")
-            self.transport.put(
-                self.keys.robot(k, "welcome"),
-                encode({"robot": k, "nonce": nonce, "accepted": False, "reason": f"robot {k} is already live"}),
-            )
+        if current is not None and not (previous == current.nonce and self._proves(current, where, payload)):
+            self._refuse(f"refused a second process claiming robot {k}: robot {k} is already live")
+            refusal = {"robot": k, "nonce": nonce, "accepted": False, "reason": f"robot {k} is already live"}
+            self.transport.put(self.keys.robot(k, "welcome"), supervisor_frame({}, "", encode(refusal)))
             return
-        self.accepted[k] = nonce
+        welcome = self._welcome_frame(k, nonce, keypair, key)
+        self.sessions[k] = _Session(nonce, key, welcome)
         self.live.add(k)
-        self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) joined")
-        self._welcome(k, nonce, obj)
+        again = " again" if current is not None else ""
+        self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) joined{again}")
+        self.transport.put(self.keys.robot(k, "welcome"), welcome)
 
-    def _welcome(self, k: int, nonce: str, obj: dict[str, Any]) -> None:
+    @staticmethod
+    def _proves(session: _Session, where: str, payload: bytes) -> bool:
+        """Whether a join is signed by ``session``'s key (the same processor starting a new session)."""
+        try:
+            open_robot_frame(session.key, where, payload)
+        except FrameError:
+            return False
+        return True
+
+    def _welcome_frame(self, k: int, nonce: str, keypair: KeyPair, key: bytes) -> bytes:
         spec = self.sim.mrc.specs[k - 1]
-        texts = [read_rule_text(p) for p in spec.program.path.split("+") if Path(p).is_file()]
-        self.transport.put(
-            self.keys.robot(k, "welcome"),
-            encode(
-                {
-                    "robot": k,
-                    "nonce": nonce,
-                    "accepted": True,
-                    "reason": None,
-                    "name": spec.name,
-                    "robots": self.n,
-                    "payload": self.sim.layout.payload,
-                    "programs": texts,
-                    "policy": self.sim.mrc.policy,
-                    "bid": dataclasses.asdict(self.sim.mrc.bid_params),
-                }
-            ),
-        )
+        body = {
+            "robot": k,
+            "nonce": nonce,
+            "accepted": True,
+            "reason": None,
+            "dh": keypair.public_hex,
+            "supervisor": self.id,
+            "name": spec.name,
+            "robots": self.n,
+            "payload": self.sim.layout.payload,
+            "programs": [read_rule_text(p) for p in self._programs[k - 1]],
+            "policy": self.sim.mrc.policy,
+            "bid": dataclasses.asdict(self.sim.mrc.bid_params),
+            "step_timeout": self.step_timeout,
+        }
+        return supervisor_frame({k: key}, self.keys.robot(k, "welcome"), encode(body))
 
     def _post(self, k: int, payload: bytes) -> None:
+        where = self.keys.robot(k, "post")
+        session = self.sessions.get(k)
         try:
+            body = open_robot_frame(session.key if session else None, where, payload)
             posting = parse_post(
-                decode(payload),
+                decode(body),
                 key_robot=k,
                 expected_step=self._expected,
-                nonce=self.accepted.get(k),
+                nonce=session.nonce if session else None,
                 layout=self.sim.layout,
             )
         except FrameError as exc:
-            self.refused_frames += 1
-            self._say(f"refused a post from robot {k}: {exc}")
+            if not self._notify_expired(k, payload):
+                self._refuse(f"refused a post from robot {k}: {exc}")
             return
+        assert session is not None  # a post opens only under a session's key
+        if session.suspect is not None and session.suspect < self._gathering:
+            session.suspect = None  # it posted after its token went away: alive
         if k not in self.live:
             self.live.add(k)
             self._say(f"robot {k} is back at step {self._expected}")
         self._pending_posts[k] = posting
+
+    def _notify_expired(self, k: int, payload: bytes) -> bool:
+        """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
+        try:
+            nonce = decode(payload[ROBOT_TAG:]).get("nonce")
+        except FrameError:
+            return False
+        if not isinstance(nonce, str) or (k, nonce) not in self._expired:
+            return False
+        entry = self._expired[(k, nonce)]
+        key, reason, last = entry
+        try:
+            open_robot_frame(key, self.keys.robot(k, "post"), payload)
+        except FrameError:
+            return False
+        self.refused_frames += 1
+        now = time.monotonic()
+        if now - last >= 0.5:  # at most twice a second per session
+            self._expired[(k, nonce)] = (key, reason, now)
+            self._say(f"refused a post from robot {k}'s ended session: {reason}; told it to join again")
+            notice = encode({"robot": k, "nonce": nonce, "reason": reason})
+            where = self.keys.robot(k, "notice")
+            self.transport.put(where, supervisor_frame({k: key}, where, notice))
+        return True
+
+    def _end_session(self, k: int, why: str) -> None:
+        session = self.sessions.pop(k)
+        self._expired[(k, session.nonce)] = (session.key, f"marked absent at step {self.step}: {why}", 0.0)
+        while len(self._expired) > 4 * self.n + 16:
+            self._expired.popitem(last=False)
+        self._mark_absent(k, why)
 
     def _mark_absent(self, k: int, why: str) -> None:
         if k in self.live:
@@ -195,6 +305,13 @@ class Supervisor:
                 f"robot {k} ({self.sim.mrc.specs[k - 1].name}) marked absent at step {self.step}: {why}; "
                 "its segment stays empty and its robot halts"
             )
+
+    def _signed(self, where: str, body: bytes) -> bytes:
+        """A frame every joined robot processor can verify, and the last ended session of each free
+        slot too (a stalled processor answers with its old key and is told why it is refused)."""
+        keys = {k: key for (k, _), (key, _, _) in self._expired.items() if k not in self.sessions}
+        keys.update({k: s.key for k, s in self.sessions.items()})
+        return supervisor_frame(keys, where, body)
 
     def _drain(self, timeout: float) -> None:
         try:
@@ -221,6 +338,7 @@ class Supervisor:
             raise ConfigError(f"robots {', '.join(map(str, missing))} did not join within {timeout:g} s")
 
     def _gather(self, step: int) -> list[RobotPosting | None]:
+        self._gathering += 1
         self._expected = step
         self._pending_posts = {}
         start = time.monotonic()
@@ -237,6 +355,8 @@ class Supervisor:
             )
         while not self._events.empty():  # handle what already arrived (deaths, late joins)
             self._drain(0)
+        for k in sorted(k for k, s in self.sessions.items() if s.suspect is not None and k not in self._pending_posts):
+            self._end_session(k, "its processor died (liveliness lost)")
         for k in sorted(self.live - set(self._pending_posts)):
             self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout * 1000:g} ms")
         return [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
@@ -256,26 +376,38 @@ class Supervisor:
             self.last = record.messages
             if record.step > 0:
                 for r in record.robots:
+                    session = self.sessions.get(r.index)
+                    if session is None:
+                        continue
+                    where = self.keys.robot(r.index, "cmd")
                     self.transport.put(
-                        self.keys.robot(r.index, "cmd"),
-                        encode(
-                            {
-                                "step": self.step,
-                                "commands": r.commands,
-                                "refused": [
-                                    {"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied
-                                ],
-                            }
+                        where,
+                        supervisor_frame(
+                            {r.index: session.key},
+                            where,
+                            encode(
+                                {
+                                    "step": self.step,
+                                    "commands": r.commands,
+                                    "refused": [
+                                        {"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied
+                                    ],
+                                }
+                            ),
                         ),
                     )
             self._save()
             yield record
-        self.transport.put(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
+        end = encode({"step": self.step, "metrics": sim.metrics_json()})
+        self.transport.put(self.keys.end, self._signed(self.keys.end, end))
+
+    def close(self) -> None:
+        """Withdraw the supervisor's liveliness token."""
+        self._token.undeclare()
 
     def _publish_list(self) -> None:
-        self.transport.put(
-            self.keys.list, encode({"step": self.step, "width": self.sim.layout.width, "messages": self.last})
-        )
+        body = encode({"step": self.step, "width": self.sim.layout.width, "messages": self.last})
+        self.transport.put(self.keys.list, self._signed(self.keys.list, body))
 
     def _save(self) -> None:
         if self.checkpoint is None:
@@ -319,6 +451,25 @@ class _GatheringWorld:
     def step(self, external: Posting) -> MRCStepRecord:
         """One step made by the robot processors: merge the posts gathered for it."""
         return self.sim.mrc.step_with(external, self._postings)
+
+
+def _program_files(spec: Any) -> list[str]:
+    """The files a robot's program was read from (combined programs join their paths with ``+``).
+
+    Raises:
+        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination).
+    """
+    program = getattr(spec, "program", None)
+    if program is None or str(program.path).startswith("<"):
+        return []
+    parts = str(program.path).split("+")
+    for part in parts:
+        if not Path(part).is_file():
+            raise ConfigError(
+                f"robot {spec.name}: program path {program.path!r}: {part!r} is not a file "
+                "(a '+' joins combined programs and cannot appear in a program file's name)"
+            )
+    return parts
 
 
 def _load_checkpoint(path: Path) -> tuple[Simulation, int, list[str]]:

@@ -40,6 +40,8 @@ class ZenohAuth:
     Attributes:
         user, password: this participant's credentials (robots).
         dictionary: ``user -> password`` the listening side accepts (the supervisor).
+        dictionary_file: the file of ``user:password`` lines it came from; Zenoh reads it in
+            place (credentials are never written anywhere else).
         acl: for the supervisor: ``user -> the key expressions that belong to that user``; every
             other user is denied publishing on them (and, with ``dictionary``, nobody without
             valid credentials can connect at all).
@@ -48,6 +50,7 @@ class ZenohAuth:
     user: str | None = None
     password: str | None = None
     dictionary: dict[str, str] = field(default_factory=dict)
+    dictionary_file: Path | None = None
     acl: dict[str, list[str]] = field(default_factory=dict)
 
 
@@ -55,13 +58,13 @@ def zenoh_config(
     listen: Sequence[str],
     connect: Sequence[str] = (),
     auth: ZenohAuth | None = None,
-    workdir: Path | None = None,
     extra: dict[str, Any] | None = None,
 ) -> Any:
     """A peer-mode Zenoh config with multicast scouting off and explicit endpoints.
 
     Raises:
-        ConfigError: no listen endpoint, or an endpoint without a protocol.
+        ConfigError: no listen endpoint, an endpoint without a protocol, or a dictionary without
+            the file it came from.
     """
     zenoh = _zenoh()
     if not listen:
@@ -79,10 +82,9 @@ def zenoh_config(
             c.insert_json5("transport/auth/usrpwd/user", json.dumps(auth.user))
             c.insert_json5("transport/auth/usrpwd/password", json.dumps(auth.password or ""))
         if auth.dictionary:
-            path = (workdir or Path(".")) / "mrcps-zenoh-users.txt"
-            path.write_text("".join(f"{u}:{p}\n" for u, p in auth.dictionary.items()), encoding="utf-8")
-            path.chmod(0o600)
-            c.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(path)))
+            if auth.dictionary_file is None:
+                raise ConfigError("a user dictionary needs the user:password file it came from (it is never copied)")
+            c.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(auth.dictionary_file.resolve())))
         if auth.acl:
             c.insert_json5("access_control", json.dumps(_acl(auth.acl)))
     for key, value in (extra or {}).items():
@@ -119,12 +121,11 @@ class ZenohTransport:
         listen: Sequence[str],
         connect: Sequence[str] = (),
         auth: ZenohAuth | None = None,
-        workdir: Path | None = None,
         extra_config: dict[str, Any] | None = None,
     ) -> None:
         zenoh = _zenoh()
         try:
-            self.session = zenoh.open(zenoh_config(listen, connect, auth, workdir, extra_config))
+            self.session = zenoh.open(zenoh_config(listen, connect, auth, extra_config))
         except ConfigError:
             raise
         except Exception as exc:  # zenoh raises its own ZError

@@ -1,0 +1,132 @@
+"""Session keys and signed frames of the distributed runtime (README, "Distributed runtime").
+
+A robot processor and the supervisor agree on a per-session key at join with a Diffie-Hellman
+exchange over the 2048-bit MODP group of RFC 3526 (group 14): each side sends only its public
+value, so no secret ever crosses the network. Every frame of a session then carries an
+HMAC-SHA256 tag under that key, bound to the key expression it is published on:
+
+* a robot's frame (``post``, a rejoin): ``tag (32 bytes) || body``;
+* a supervisor's frame (``list``, ``end``, ``cmd``, ``welcome``, ``notice``): ``count (u32, big
+  endian) || count x (robot u32 || tag, 16 bytes) || body``, one truncated tag per live robot,
+  sorted by robot, so a robot processor verifies its own entry with a binary search and no
+  robot can forge a frame another robot accepts.
+
+``tag = HMAC-SHA256(key, key_expression || 0x00 || body)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+import struct
+from collections.abc import Mapping
+
+from mrcps.runtime.protocol import FrameError
+
+__all__ = ["DH_PRIME", "KeyPair", "open_robot_frame", "open_supervisor_frame", "robot_frame", "supervisor_frame"]
+
+DH_PRIME = int(
+    "FFFFFFFFFFFFFFFFC90FDAA22168C234C4C6628B80DC1CD129024E088A67CC74020BBEA63B139B22514A08798E3404DD"
+    "EF9519B3CD3A431B302B0A6DF25F14374FE1356D6D51C245E485B576625E7EC6F44C42E9A637ED6B0BFF5CB6F406B7ED"
+    "EE386BFB5A899FA5AE9F24117C4B1FE649286651ECE45B3DC2007CB8A163BF0598DA48361C55D39A69163FA8FD24CF5F"
+    "83655D23DCA3AD961C62F356208552BB9ED529077096966D670C354E4ABC9804F1746C08CA18217C32905E462E36CE3B"
+    "E39E772C180E86039B2783A2EC07A28FB5C55DF06F4C52C9DE2BCBF6955817183995497CEA956AE515D2261898FA0510"
+    "15728E5A8AACAA68FFFFFFFFFFFFFFFF",
+    16,
+)
+_GENERATOR = 2
+_PUBLIC_HEX = 512  # hex digits of a public value
+ROBOT_TAG = 32
+SUPERVISOR_TAG = 16
+_ENTRY = struct.Struct(">I16s")
+
+
+class KeyPair:
+    """One side's Diffie-Hellman secret and public value (a fresh one per session)."""
+
+    def __init__(self) -> None:
+        self._secret = secrets.randbits(256) | (1 << 255)
+        self.public = pow(_GENERATOR, self._secret, DH_PRIME)
+
+    @property
+    def public_hex(self) -> str:
+        """The public value as fixed-width hex (what goes on the wire)."""
+        return format(self.public, f"0{_PUBLIC_HEX}x")
+
+    def session_key(self, other_hex: object, context: str) -> bytes:
+        """The shared key with the side whose public value is ``other_hex``, bound to ``context``.
+
+        Raises:
+            FrameError: ``other_hex`` is not a valid public value of the group.
+        """
+        if not isinstance(other_hex, str) or len(other_hex) != _PUBLIC_HEX:
+            raise FrameError("a key exchange needs a 512-digit hex public value")
+        try:
+            other = int(other_hex, 16)
+        except ValueError:
+            raise FrameError("a key exchange needs a 512-digit hex public value") from None
+        if not 2 <= other <= DH_PRIME - 2:
+            raise FrameError("a key exchange public value outside the group")
+        shared = pow(other, self._secret, DH_PRIME).to_bytes(256, "big")
+        return hashlib.sha256(b"mrcps-session\0" + context.encode() + b"\0" + shared).digest()
+
+
+def _tag(key: bytes, where: str, body: bytes) -> bytes:
+    return hmac.new(key, where.encode() + b"\0" + body, hashlib.sha256).digest()
+
+
+def robot_frame(key: bytes, where: str, body: bytes) -> bytes:
+    """A robot processor's frame for key expression ``where``."""
+    return _tag(key, where, body) + body
+
+
+def open_robot_frame(key: bytes | None, where: str, payload: bytes) -> bytes:
+    """The body of a robot's frame, checked against the session ``key``.
+
+    Raises:
+        FrameError: too short or a wrong tag (not from the live session).
+    """
+    if len(payload) < ROBOT_TAG:
+        raise FrameError(f"a frame of {len(payload)} bytes is shorter than its {ROBOT_TAG}-byte tag")
+    body = payload[ROBOT_TAG:]
+    if key is None or not hmac.compare_digest(payload[:ROBOT_TAG], _tag(key, where, body)):
+        raise FrameError("bad tag: not signed by the live session")
+    return body
+
+
+def supervisor_frame(keys: Mapping[int, bytes], where: str, body: bytes) -> bytes:
+    """A supervisor's frame for key expression ``where``, tagged for each robot of ``keys``."""
+    parts = [struct.pack(">I", len(keys))]
+    parts += [_ENTRY.pack(k, _tag(keys[k], where, body)[:SUPERVISOR_TAG]) for k in sorted(keys)]
+    parts.append(body)
+    return b"".join(parts)
+
+
+def open_supervisor_frame(robot: int, key: bytes | None, where: str, payload: bytes) -> bytes:
+    """The body of a supervisor's frame, if it carries a good tag for ``robot`` under ``key``.
+
+    Raises:
+        FrameError: malformed, no entry for ``robot``, or a wrong tag.
+    """
+    if len(payload) < 4:
+        raise FrameError("a supervisor frame needs its tag count")
+    (count,) = struct.unpack_from(">I", payload)
+    start = 4 + count * _ENTRY.size
+    if start > len(payload):
+        raise FrameError(f"a supervisor frame announces {count} tags but has {len(payload)} bytes")
+    lo, hi = 0, count
+    while lo < hi:  # the entries are sorted by robot
+        mid = (lo + hi) // 2
+        k, _ = _ENTRY.unpack_from(payload, 4 + mid * _ENTRY.size)
+        if k < robot:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo == count or _ENTRY.unpack_from(payload, 4 + lo * _ENTRY.size)[0] != robot:
+        raise FrameError(f"a supervisor frame without a tag for robot {robot}")
+    tag = _ENTRY.unpack_from(payload, 4 + lo * _ENTRY.size)[1]
+    body = payload[start:]
+    if key is None or not hmac.compare_digest(tag, _tag(key, where, body)[:SUPERVISOR_TAG]):
+        raise FrameError("bad tag: not signed by the supervisor of this session")
+    return body
