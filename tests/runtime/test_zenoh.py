@@ -29,10 +29,10 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def spawn(*args: str, log: Path) -> subprocess.Popen[bytes]:
+def spawn(*args: str, log: Path, cwd: Path = ROOT) -> subprocess.Popen[bytes]:
     with log.open("wb") as err:  # the child keeps its own copy of the descriptor
         out = subprocess.PIPE if args[0] == "supervisor" else subprocess.DEVNULL
-        return subprocess.Popen([*MRCPS, *args], cwd=ROOT, stdout=out, stderr=err)
+        return subprocess.Popen([*MRCPS, *args], cwd=cwd, stdout=out, stderr=err)
 
 
 def wait_lines(path: Path, n: int, timeout: float = 60) -> None:
@@ -176,6 +176,7 @@ def test_killing_a_robot_processor_mid_run(tmp_path: Path) -> None:
 
 
 def test_authentication_and_access_control(tmp_path: Path) -> None:
+    (tmp_path / "run").mkdir()  # the supervisor's working directory (it once wrote the passwords to its parent)
     users = tmp_path / "users.txt"
     users.write_text("".join(f"robot{k}:secret{k}\n" for k in range(1, 5)))
     for k in range(1, 5):
@@ -200,6 +201,7 @@ def test_authentication_and_access_control(tmp_path: Path) -> None:
         "--join-timeout",
         "40",
         log=tmp_path / "sup.err",
+        cwd=tmp_path / "run",
     )
     # robot 3's credentials cannot claim robot 2's keys (Zenoh access control drops the join)
     impostor = spawn(
@@ -258,6 +260,11 @@ def test_authentication_and_access_control(tmp_path: Path) -> None:
     assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
     result = json.loads(out.decode().splitlines()[-1])
     assert result["steps"] == 20 and result["metrics"]["absent"] == []
+    secrets = sorted(
+        str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file() and "secret" in p.read_text()
+    )
+    assert secrets == ["pw1", "pw2", "pw3", "pw4", "users.txt"]  # read in place, never copied
+    assert sorted(p.name for p in tmp_path.iterdir() if "users" in p.name) == ["users.txt"]  # never copied
     for r in robots:
         assert r.wait(timeout=30) == 0
 
@@ -277,3 +284,81 @@ def test_a_busy_port_is_one_clear_line(tmp_path: Path) -> None:
         )
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "Address already in use" in proc.stderr and ".rs:" not in proc.stderr
+
+
+def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Path) -> None:
+    """Issue 12's probes, from a plain Zenoh peer on loopback during a run: frames that once killed
+    the supervisor, posts and joins under an alias id, forged and aliased liveliness withdrawals,
+    posts with the public nonce, a takeover join, forged lists and a 1-byte end."""
+    from mrcps.runtime.protocol import Keys, encode
+    from mrcps.runtime.session import KeyPair, robot_frame, supervisor_frame
+    from mrcps.runtime.zenoh_transport import ZenohTransport
+
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    trace = tmp_path / "sup.jsonl"
+    sup = spawn(
+        "supervisor", "fleet", "--listen", ep, "--steps", "80", "--step-timeout", "15000", "--seed", "7",
+        "--json", "--trace", str(trace), "--system", "atk", log=tmp_path / "sup.err",
+    )  # fmt: skip
+    robots = [
+        spawn("robot", "--id", str(k), "--connect", ep, "--system", "atk", log=tmp_path / f"r{k}.err")
+        for k in range(1, 5)
+    ]
+    keys = Keys("atk")
+    attacker = ZenohTransport([f"tcp/127.0.0.1:{free_port()}"], [ep])
+    tokens: dict[int, str] = {}
+    steps = {"last": 0}
+
+    def on_token(key: str, alive: bool) -> None:
+        parts = key.split("/")
+        if alive and parts[3].isdigit():
+            tokens[int(parts[3])] = parts[4]  # the public session ids
+
+    def on_list(key: str, payload: bytes) -> None:
+        count = int.from_bytes(payload[:4], "big")
+        steps["last"] = json.loads(payload[4 + 20 * count :])["step"]
+
+    try:
+        attacker.watch_liveliness(keys.key("alive", "**"), on_token)
+        attacker.subscribe(keys.list, on_list)
+        attacked = 0
+        while sup.poll() is None and attacked < 400:
+            time.sleep(0.01)
+            if len(tokens) < 4 or steps["last"] == 0:
+                continue
+            attacked += 1
+            step = steps["last"] + 1
+            body = {
+                "step": step,
+                "robot": 2,
+                "nonce": tokens[2],
+                "fired": [],
+                "candidates": [["0" * 13 + "1", 0, 1.0, 1 << 32]],
+            }
+            attacker.put(keys.robot(1, "post"), b"1" * 5000)
+            attacker.put(keys.robot(1, "join"), b"[" * 100000)
+            attacker.put(keys.robot(2, "post"), b"\0" * 32 + encode(body))
+            attacker.put(keys.robot(2, "post"), robot_frame(os.urandom(32), keys.robot(2, "post"), encode(body)))
+            attacker.put(keys.robot("02", "post"), b"\0" * 32 + encode(body))
+            join = {"robot": 2, "nonce": "evil", "dh": KeyPair().public_hex}
+            attacker.put(keys.robot(2, "join"), b"\0" * 32 + encode(join))
+            attacker.put(keys.robot("02", "join"), b"\0" * 32 + encode(join))
+            attacker.put(keys.end, b"x")
+            attacker.put(keys.list, supervisor_frame({2: b"g"}, keys.list, encode({"step": step, "messages": []})))
+            if attacked % 50 == 1:
+                for alias in ("2", "02"):
+                    attacker.declare_token(keys.alive(alias, tokens[2])).undeclare()
+        out, _ = sup.communicate(timeout=120)
+    finally:
+        attacker.close()
+    err = (tmp_path / "sup.err").read_text()
+    assert sup.returncode == 0, err
+    assert attacked > 20 and "Traceback" not in err
+    for r in robots:
+        assert r.wait(timeout=30) == 0
+    result = json.loads(out.decode().splitlines()[-1])
+    sim = Simulation(load_scenario("fleet"), seed=7)
+    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(80)]
+    assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] > 0
+    assert "refused a second process claiming robot 2" in err and "bad tag" in err
