@@ -1,19 +1,25 @@
 """Keys and frames of the distributed runtime (documented in README, "Distributed runtime").
 
-All keys live under ``mrcps/<system>/``; payloads are UTF-8 JSON objects:
+All keys live under ``mrcps/<system>/``; bodies are UTF-8 JSON objects inside signed frames
+(:mod:`mrcps.runtime.session`); ``<k>`` is always canonical (:func:`canonical_id`):
 
 ================================  ==========  ==================================================
-key                               from        payload
+key                               from        body
 ================================  ==========  ==================================================
 ``list``                          supervisor  ``{"step": t, "width": W, "messages": [bits…]}``
-``robot/<k>/join``                robot k     ``{"robot": k, "nonce": N, "program": bool}``
+``robot/<k>/join``                robot k     ``{"robot": k, "nonce": N, "program": bool, "dh": PUB,
+                                              "previous": N0 | null}``
 ``robot/<k>/welcome``             supervisor  ``{"robot": k, "nonce": N, "accepted": bool, "reason": …,
-                                              "name", "robots", "payload", "programs": [text…]}``
+                                              "dh": PUB, "supervisor": ID, "name", "robots",
+                                              "payload", "programs": [text…], "policy", "bid",
+                                              "step_timeout"}``
 ``robot/<k>/post``                robot k     ``{"step": t, "robot": k, "nonce": N, "fired": [labels],
                                               "candidates": [[bits, priority, strength, order]…]}``
 ``robot/<k>/cmd``                 supervisor  ``{"step": t, "commands": [...], "refused": [...]}``
+``robot/<k>/notice``              supervisor  ``{"robot": k, "nonce": N, "reason": …}`` (session ended)
 ``end``                           supervisor  ``{"step": t, "metrics": {...}}``
 ``alive/<k>/<N>``                 robot k     liveliness token while the processor lives
+``supervisor/<ID>``               supervisor  liveliness token while the supervisor lives
 ================================  ==========  ==================================================
 
 A post for step ``t`` answers list ``t - 1``.
