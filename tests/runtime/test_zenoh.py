@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -298,17 +299,13 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
     ep = f"tcp/127.0.0.1:{port}"
     trace = tmp_path / "sup.jsonl"
     sup = spawn(
-        "supervisor", "fleet", "--listen", ep, "--steps", "80", "--step-timeout", "15000", "--seed", "7",
+        "supervisor", "fleet", "--listen", ep, "--steps", "300", "--step-timeout", "15000", "--seed", "7",
         "--json", "--trace", str(trace), "--system", "atk", log=tmp_path / "sup.err",
     )  # fmt: skip
-    robots = [
-        spawn("robot", "--id", str(k), "--connect", ep, "--system", "atk", log=tmp_path / f"r{k}.err")
-        for k in range(1, 5)
-    ]
     keys = Keys("atk")
-    attacker = ZenohTransport([f"tcp/127.0.0.1:{free_port()}"], [ep])
     tokens: dict[int, str] = {}
     steps = {"last": 0}
+    seen_supervisor = threading.Event()
 
     def on_token(key: str, alive: bool) -> None:
         parts = key.split("/")
@@ -319,12 +316,27 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
         count = int.from_bytes(payload[:4], "big")
         steps["last"] = json.loads(payload[4 + 20 * count :])["step"]
 
+    robots: list[subprocess.Popen[bytes]] = []
+    attacker = None
     try:
+        deadline = time.monotonic() + 30
+        while attacker is None and time.monotonic() < deadline:
+            try:  # the supervisor's endpoint may not be listening yet
+                attacker = ZenohTransport([f"tcp/127.0.0.1:{free_port()}"], [ep])
+            except Exception:
+                time.sleep(0.2)
+        assert attacker is not None
+        attacker.watch_liveliness(keys.key("supervisor", "*"), lambda k, a: seen_supervisor.set() if a else None)
         attacker.watch_liveliness(keys.key("alive", "**"), on_token)
         attacker.subscribe(keys.list, on_list)
+        assert seen_supervisor.wait(30)  # connected before the robots join: it sees the whole run
+        robots = [
+            spawn("robot", "--id", str(k), "--connect", ep, "--system", "atk", log=tmp_path / f"r{k}.err")
+            for k in range(1, 5)
+        ]
         attacked = 0
         while sup.poll() is None and attacked < 400:
-            time.sleep(0.01)
+            time.sleep(0.005)
             if len(tokens) < 4 or steps["last"] == 0:
                 continue
             attacked += 1
@@ -350,15 +362,20 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
                 for alias in ("2", "02"):
                     attacker.declare_token(keys.alive(alias, tokens[2])).undeclare()
         out, _ = sup.communicate(timeout=120)
+        codes = [r.wait(timeout=30) for r in robots]  # the robots end cleanly with the run
     finally:
-        attacker.close()
+        if attacker is not None:
+            attacker.close()
+        for proc in [sup, *robots]:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     err = (tmp_path / "sup.err").read_text()
     assert sup.returncode == 0, err
     assert attacked > 20 and "Traceback" not in err
-    for r in robots:
-        assert r.wait(timeout=30) == 0
+    assert codes == [0, 0, 0, 0]
     result = json.loads(out.decode().splitlines()[-1])
     sim = Simulation(load_scenario("fleet"), seed=7)
-    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(80)]
+    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(300)]
     assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] > 0
     assert "refused a second process claiming robot 2" in err and "bad tag" in err

@@ -141,11 +141,9 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             flush=True,
         )
         sup.wait_for_robots(args.join_timeout)
-        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
-        for record in sup.run(steps):
-            if trace is not None:
-                line = sup.sim.trace_line(record)
-                trace.write(json.dumps(line) + "\n")
+        sup.trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
+        for _ in sup.run(steps):
+            pass
         metrics = sup.sim.metrics_json()
         metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]
         metrics["refused_frames"] = sup.refused_frames

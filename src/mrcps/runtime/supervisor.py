@@ -14,9 +14,8 @@ may join again. Each event is one line on stderr naming the robot. Frames are va
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-import os
-import pickle
 import queue
 import sys
 import threading
@@ -31,6 +30,7 @@ from typing import Any, TextIO
 from mrcps.errors import ConfigError
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
+from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, parse_post, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
@@ -68,8 +68,10 @@ class Supervisor:
         seed: overrides the scenario's seed.
         step_timeout: seconds to wait for the posts of one step.
         log: where events go.
-        checkpoint: a file written after every step (step, list, world, random state).
-        resume: a checkpoint to continue from.
+        checkpoint: a file written after every step, once its record has been handed on
+            (:mod:`mrcps.runtime.checkpoint`).
+        resume: a checkpoint to continue from (its seed and absences too).
+        trace: where each step's trace line is written and flushed, before its checkpoint.
     """
 
     def __init__(
@@ -83,16 +85,18 @@ class Supervisor:
         log: TextIO = sys.stderr,
         checkpoint: str | Path | None = None,
         resume: str | Path | None = None,
+        trace: TextIO | None = None,
     ) -> None:
         if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
             raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
-        self.transport, self.keys, self.log = transport, keys, log
+        self.transport, self.keys, self.log, self.trace = transport, keys, log, trace
         self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
         self.last: list[str] = []
+        self.absent_log: list[tuple[int, int, str]] = []
         if resume is not None:
-            self.sim, self.step, self.last = _load_checkpoint(Path(resume))
+            self.sim, self.step, self.last, self.absent_log = read_checkpoint(Path(resume), scenario)
         else:
             self.sim = Simulation(scenario, seed=seed)
         self.scenario = scenario
@@ -101,7 +105,6 @@ class Supervisor:
         self.sessions: dict[int, _Session] = {}
         self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
         self.live: set[int] = set()
-        self.absent_log: list[tuple[int, int, str]] = []
         self.refused_frames = 0
         self.dropped_events = 0
         self._log_window, self._log_count, self._log_suppressed = 0, 0, 0
@@ -396,6 +399,9 @@ class Supervisor:
                             ),
                         ),
                     )
+            if self.trace is not None:  # the trace line is out before the checkpoint that follows it
+                self.trace.write(json.dumps(sim.trace_line(record)) + "\n")
+                self.trace.flush()
             self._save()
             yield record
         end = encode({"step": self.step, "metrics": sim.metrics_json()})
@@ -410,12 +416,8 @@ class Supervisor:
         self.transport.put(self.keys.list, self._signed(self.keys.list, body))
 
     def _save(self) -> None:
-        if self.checkpoint is None:
-            return
-        tmp = self.checkpoint.with_suffix(self.checkpoint.suffix + ".tmp")
-        with tmp.open("wb") as f:
-            pickle.dump({"format": "mrcps-checkpoint-2", "step": self.step, "list": self.last, "sim": self.sim}, f)
-        os.replace(tmp, self.checkpoint)
+        if self.checkpoint is not None:
+            write_checkpoint(self.checkpoint, sim=self.sim, step=self.step, messages=self.last, absent=self.absent_log)
 
 
 class _GatheringWorld:
@@ -470,16 +472,3 @@ def _program_files(spec: Any) -> list[str]:
                 "(a '+' joins combined programs and cannot appear in a program file's name)"
             )
     return parts
-
-
-def _load_checkpoint(path: Path) -> tuple[Simulation, int, list[str]]:
-    try:
-        with path.open("rb") as f:
-            data = pickle.load(f)
-    except (OSError, pickle.UnpicklingError, EOFError) as exc:
-        raise ConfigError(f"--resume: cannot read checkpoint {path}: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != "mrcps-checkpoint-2":
-        raise ConfigError(f"--resume: {path} is not an mrcps checkpoint")
-    sim = data["sim"]
-    sim.mrc.surroundings = sim
-    return sim, int(data["step"]), list(data["list"])
