@@ -369,7 +369,7 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
         for proc in [sup, *robots]:
             if proc.poll() is None:
                 proc.kill()
-                proc.wait()
+            proc.communicate()
     err = (tmp_path / "sup.err").read_text()
     assert sup.returncode == 0, err
     assert attacked > 20 and "Traceback" not in err
@@ -379,3 +379,65 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
     assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(300)]
     assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] > 0
     assert "refused a second process claiming robot 2" in err and "bad tag" in err
+
+
+def test_robots_rejoin_a_resumed_supervisor_after_it_is_killed(tmp_path: Path) -> None:
+    """SIGKILL the supervisor mid-run; a supervisor resumed from its checkpoint on the same
+    endpoint gets the same robot processors back, and the two traces join into the run's."""
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    ck, t1, t2 = tmp_path / "ck.json", tmp_path / "t1.jsonl", tmp_path / "t2.jsonl"
+    common = ["--listen", ep, "--steps", "200", "--step-timeout", "1000", "--system", "rs", "--checkpoint", str(ck)]
+    first = spawn("supervisor", "fleet", *common, "--seed", "7", "--trace", str(t1), log=tmp_path / "s1.err")
+    robots = [
+        spawn("robot", "--id", str(k), "--connect", ep, "--system", "rs", "--rejoin-timeout", "60",
+              log=tmp_path / f"r{k}.err")
+        for k in range(1, 5)
+    ]  # fmt: skip
+    second = None
+    try:
+        wait_lines(t1, 40)
+        first.send_signal(signal.SIGKILL)
+        first.communicate(timeout=30)
+        step = json.loads(ck.read_text())["body"]["step"]
+        written = t1.read_text().splitlines()
+        assert len(written) >= step + 1  # every line up to the checkpoint was on disk
+        second = spawn("supervisor", "fleet", *common, "--resume", str(ck), "--trace", str(t2), "--json",
+                       log=tmp_path / "s2.err")  # fmt: skip
+        out, _ = second.communicate(timeout=120)
+        codes = [r.wait(timeout=30) for r in robots]
+    finally:
+        for proc in [first, *robots, *([second] if second else [])]:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+    assert second.returncode == 0, (tmp_path / "s2.err").read_text()
+    assert codes == [0, 0, 0, 0]
+    assert all("the supervisor is gone; joining again" in (tmp_path / f"r{k}.err").read_text() for k in range(1, 5))
+    sim = Simulation(load_scenario("fleet"), seed=7)
+    expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(200)]
+    assert written[: step + 1] + t2.read_text().splitlines() == expected
+    assert json.loads(out.decode().splitlines()[-1])["metrics"]["absent"] == []
+
+
+def test_a_robot_exits_cleanly_when_its_supervisor_dies_for_good(tmp_path: Path) -> None:
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    trace = tmp_path / "t.jsonl"
+    sup = spawn("supervisor", "clyde", "--listen", ep, "--steps", "100000", "--step-timeout", "500",
+                "--system", "die", "--trace", str(trace), log=tmp_path / "s.err")  # fmt: skip
+    robot = spawn("robot", "--id", "1", "--connect", ep, "--system", "die", "--rejoin-timeout", "1",
+                  log=tmp_path / "r.err")  # fmt: skip
+    try:
+        wait_lines(trace, 20)
+        sup.send_signal(signal.SIGKILL)
+        sup.communicate(timeout=30)
+        assert robot.wait(timeout=60) == 2
+    finally:
+        for proc in (sup, robot):
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+    err = (tmp_path / "r.err").read_text()
+    assert "the supervisor is gone; joining again" in err and "Traceback" not in err
+    assert err.splitlines()[-1] == "mrcps: error: robot 1: the supervisor is gone and none answered within 1 s"
