@@ -7,11 +7,13 @@ import json
 
 import pytest
 
+from mrcps.runtime.frames import decode_list, encode_post
 from mrcps.runtime.processor import RobotProcessor
-from mrcps.runtime.protocol import Keys, decode, encode
+from mrcps.runtime.protocol import Keys, encode
 from mrcps.runtime.session import open_supervisor_frame, robot_frame
 from mrcps.runtime.supervisor import Supervisor
 from mrcps.runtime.transport import InProcessBus, InProcessTransport, key_matches
+from mrcps.selection import Candidate
 from mrcps.sim.scenario import load_scenario
 from mrcps.sim.simulation import Simulation
 
@@ -98,15 +100,16 @@ def test_second_process_claiming_a_live_id_is_refused() -> None:
     [
         (lambda f: f.update(step=f["step"] - 1), "stale step"),
         (lambda f: f.update(step=f["step"] + 5), "future step"),
-        (lambda f: f.update(nonce="forged"), "unknown session"),
-        (lambda f: f.update(candidates=[["0101", 0, 1.0, 0]]), "is not a 14-bit message"),
-        (lambda f: f.update(candidates=[["01x10000000000", 0, 1.0, 0]]), "is not a 14-bit message"),
-        (lambda f: f.update(candidates=[["01000000000000", 0, 1.0, 0]]), "only its own segments"),
-        (lambda f: f.update(candidates=[["00100000000111", 0, 1.0, 0]]), "in its external segment"),
-        (lambda f: f.update(extra=1), "exactly step, robot, nonce"),
+        (lambda f: f.update(nonce="00000000000000ff"), "unknown session"),
+        (lambda f: f.update(candidates=[(1 << 14, 0, 1.0, 0)]), "is not a 14-bit message"),
+        (lambda f: f.update(width=13), "messages of 13 bits, the system's are 14"),
+        (lambda f: f.update(candidates=[(int("01000000000000", 2), 0, 1.0, 0)]), "only its own segments"),
+        (lambda f: f.update(candidates=[(int("00100000000111", 2), 0, 1.0, 0)]), "in its external segment"),
+        (lambda f: f.update(system="other"), "another system"),
         (lambda f: f.update(robot=3), "claims to come from robot 3"),
-        (lambda f: f.update(candidates=[["00000000000001", 0, 1.0, 2 << 32]]), "not one of robot 1's productions"),
-        (lambda f: f.update(candidates=[["00000000000001", 10**30, 1.0, 0]]), "priority must be an integer"),
+        (lambda f: f.update(candidates=[(1, 0, 1.0, 2 << 32)]), "not one of robot 1's productions"),
+        (lambda f: f.update(candidates=[(1, 1 << 62, 1.0, 0)]), "priority of"),
+        (lambda f: f.update(candidates=[(1, 0, float("nan"), 0)]), "must be a finite number"),
     ],
 )
 def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: str) -> None:  # type: ignore[no-untyped-def]
@@ -117,16 +120,22 @@ def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: st
 
     def forge(key: str, payload: bytes) -> None:  # replace robot 1's posts by a tampered copy
         if key.endswith("/list") and "done" not in sent:
+            step, _ = decode_list(open_supervisor_frame(1, procs[1].key, key, payload), "t", 14)
             frame = {
-                "step": decode(open_supervisor_frame(1, procs[1].key, key, payload))["step"] + 1,
+                "system": "t",
+                "step": step + 1,
                 "robot": 1,
                 "nonce": procs[1].nonce,
-                "fired": [],
+                "width": 14,
                 "candidates": [],
             }
             mutate(frame)
             sent["done"] = True  # signed with robot 1's own session key: these are a joined robot's mistakes
-            transport.put(KEYS.robot(1, "post"), robot_frame(procs[1].key, KEYS.robot(1, "post"), encode(frame)))
+            cands = [Candidate(*c) for c in frame["candidates"]]  # type: ignore[attr-defined]
+            body = encode_post(
+                frame["system"], frame["step"], frame["robot"], frame["nonce"], frame["width"], cands, []
+            )  # type: ignore[arg-type]
+            transport.put(KEYS.robot(1, "post"), robot_frame(procs[1].key, KEYS.robot(1, "post"), body))
 
     transport.subscribe(KEYS.list, forge)
     records = list(sup.run(3))

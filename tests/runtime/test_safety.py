@@ -7,7 +7,6 @@ forged liveliness tokens, joins for live slots, unsigned supervisor frames.
 from __future__ import annotations
 
 import io
-import json
 import math
 import time
 
@@ -137,7 +136,7 @@ def test_a_post_with_the_public_nonce_but_without_the_session_key_is_refused() -
     attacker = InProcessTransport(bus)
 
     def forge(key: str, payload: bytes) -> None:  # races every list with a forged post for robot 2
-        step = json.loads(payload[4 + 20 * 4 :])["step"] + 1
+        step = int.from_bytes(payload[4 + 20 * 4 + 12 : 4 + 20 * 4 + 20], "little") + 1  # the header's step
         body = {"step": step, "robot": 2, "nonce": procs[2].nonce, "fired": [], "candidates": []}
         where = KEYS.robot(2, "post")
         attacker.put(where, robot_frame(b"guessed", where, encode(body)))

@@ -314,7 +314,7 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
 
     def on_list(key: str, payload: bytes) -> None:
         count = int.from_bytes(payload[:4], "big")
-        steps["last"] = json.loads(payload[4 + 20 * count :])["step"]
+        steps["last"] = int.from_bytes(payload[4 + 20 * count + 12 : 4 + 20 * count + 20], "little")  # header step
 
     robots: list[subprocess.Popen[bytes]] = []
     attacker = None

@@ -22,6 +22,7 @@ from mrcps.mrc.program import RobotProgram, parse_program
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import read_rule_text
+from mrcps.runtime.frames import decode_list, encode_post
 from mrcps.runtime.protocol import FrameError, Keys, decode, encode, short
 from mrcps.runtime.session import KeyPair, open_supervisor_frame, robot_frame
 from mrcps.runtime.transport import Transport
@@ -262,37 +263,26 @@ class RobotProcessor:
             return  # rejoining, or not configured
         if self.layout is None:
             return
-        obj = self._open(key, payload)
-        if obj is None:
+        try:
+            body = open_supervisor_frame(self.robot, self.key, key, payload)
+        except FrameError:
             self.refused_lists += 1  # not signed for this session: never answered, never echoed
             return
         self._last_signed = time.monotonic()
+        width = self.layout.width
         try:
-            step, messages = obj["step"], obj["messages"]
-            if type(step) is not int or not isinstance(messages, list):
-                raise FrameError("a list frame needs an integer step and a list of messages")
-            width = self.layout.width
-            values = []
-            for m in messages:
-                if not isinstance(m, str) or len(m) != width or set(m) - {"0", "1"}:
-                    raise FrameError(f"list message {m!r} is not a {width}-bit message")
-                values.append(int(m, 2))
-        except (FrameError, KeyError) as exc:
+            step, values = decode_list(body, self.keys.system, width)
+        except FrameError as exc:
             print(f"robot {self.robot}: refused a list frame: {short(exc, 200)}", file=self.log, flush=True)
             return
         assert self._producers is not None  # set with the production set
         sat = self._matcher.satisfied_ints(values) if values else []  # nothing fires on an empty list
         cands = candidates(self._producers, sat, self.policy, bid_params=self.bid_params)
-        post = {
-            "step": step + 1,
-            "robot": self.robot,
-            "nonce": self.nonce,
-            "fired": [self.production_set[i].label for i in sat],
-            "candidates": [[format(c.message, f"0{width}b"), c.priority, c.strength, c.order] for c in cands],
-        }
+        fired = [self.production_set[i].label for i in sat]
+        post = encode_post(self.keys.system, step + 1, self.robot, self.nonce, width, cands, fired)
         session_key = self.key
         if session_key is None:
             return
         where = self.keys.robot(self.robot, "post")
-        self.transport.put(where, robot_frame(session_key, where, encode(post)))
+        self.transport.put(where, robot_frame(session_key, where, post))
         self.steps += 1

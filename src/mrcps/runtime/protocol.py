@@ -6,15 +6,14 @@ All keys live under ``mrcps/<system>/``; bodies are UTF-8 JSON objects inside si
 ================================  ==========  ==================================================
 key                               from        body
 ================================  ==========  ==================================================
-``list``                          supervisor  ``{"step": t, "width": W, "messages": [bits…]}``
+``list``                          supervisor  a binary list frame (:mod:`mrcps.runtime.frames`)
 ``robot/<k>/join``                robot k     ``{"robot": k, "nonce": N, "program": bool, "dh": PUB,
                                               "previous": N0 | null}``
 ``robot/<k>/welcome``             supervisor  ``{"robot": k, "nonce": N, "accepted": bool, "reason": …,
                                               "dh": PUB, "supervisor": ID, "name", "robots",
                                               "payload", "programs": [text…], "policy", "bid",
                                               "step_timeout"}``
-``robot/<k>/post``                robot k     ``{"step": t, "robot": k, "nonce": N, "fired": [labels],
-                                              "candidates": [[bits, priority, strength, order]…]}``
+``robot/<k>/post``                robot k     a binary post frame (:mod:`mrcps.runtime.frames`)
 ``robot/<k>/cmd``                 supervisor  ``{"step": t, "commands": [...], "refused": [...]}``
 ``robot/<k>/notice``              supervisor  ``{"robot": k, "nonce": N, "reason": …}`` (session ended)
 ``end``                           supervisor  ``{"step": t, "metrics": {...}}``
@@ -28,17 +27,13 @@ A post for step ``t`` answers list ``t - 1``.
 from __future__ import annotations
 
 import json
-import math
 import re
 from dataclasses import dataclass
 from typing import Any
 
 from mrcps.errors import MrcpsError
-from mrcps.mrc.system import RobotPosting
-from mrcps.mrc.tags import TagLayout
-from mrcps.selection import Candidate
 
-__all__ = ["MAX_FRAME", "FrameError", "Keys", "canonical_id", "decode", "encode", "parse_post", "short"]
+__all__ = ["MAX_FRAME", "FrameError", "Keys", "canonical_id", "decode", "encode", "short"]
 
 MAX_FRAME = 16 << 20
 """The largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)."""
@@ -125,62 +120,3 @@ def decode(payload: bytes) -> dict[str, Any]:
     if not isinstance(obj, dict):
         raise FrameError("a frame must be a JSON object")
     return obj
-
-
-def _int(v: Any, what: str, lo: int = -(1 << 62), hi: int = 1 << 62) -> int:
-    if type(v) is not int or not lo <= v < hi:
-        raise FrameError(f"{what} must be an integer in [{lo}, {hi}), got {short(v)}")
-    return v
-
-
-def parse_post(
-    obj: dict[str, Any], *, key_robot: int, expected_step: int, nonce: str | None, layout: TagLayout
-) -> RobotPosting:
-    """Validate robot ``key_robot``'s post for ``expected_step`` and return it.
-
-    Every candidate must be a message of the system's width over {0,1} inside the robot's own
-    segments or the global segment (tag ownership), and not in the robot's external segment,
-    which only its camera's image processor writes (paper §3.2).
-
-    Raises:
-        FrameError: naming what is wrong.
-    """
-    if set(obj) != {"step", "robot", "nonce", "fired", "candidates"}:
-        raise FrameError("a post needs exactly step, robot, nonce, fired and candidates")
-    robot = _int(obj["robot"], "robot")
-    if robot != key_robot:
-        raise FrameError(f"a post on robot {key_robot}'s key claims to come from robot {robot}")
-    if nonce is None or obj["nonce"] != nonce:
-        raise FrameError(f"not from the live processor of robot {robot} (unknown session {short(obj['nonce'], 40)})")
-    step = _int(obj["step"], "step")
-    if step != expected_step:
-        raise FrameError(f"{'stale' if step < expected_step else 'future'} step {step} (expected {expected_step})")
-    fired = obj["fired"]
-    if not isinstance(fired, list) or not all(isinstance(x, str) and len(x) <= 256 for x in fired):
-        raise FrameError("fired must be a list of labels")
-    cands = obj["candidates"]
-    if not isinstance(cands, list) or len(cands) > 1 << 16:
-        raise FrameError("candidates must be a list (of at most 65,536)")
-    out = []
-    own = (layout.segment(robot), layout.segment())
-    external = layout.segment(robot, "external")
-    for c in cands:
-        if not (isinstance(c, list) and len(c) == 4):
-            raise FrameError("a candidate is [bits, priority, strength, order]")
-        bits, priority, strength, order = c
-        if not isinstance(bits, str) or len(bits) != layout.width or set(bits) - {"0", "1"}:
-            raise FrameError(f"candidate {short(bits)} is not a {layout.width}-bit message")
-        if not any(s.contains(bits) for s in own):
-            raise FrameError(f"robot {robot} may not post {bits}: only its own segments and the global one")
-        if external.contains(bits):
-            raise FrameError(
-                f"robot {robot} may not post {bits} in its external segment: "
-                "only the camera's image processor writes there (paper §3.2)"
-            )
-        if isinstance(strength, bool) or not isinstance(strength, int | float) or not math.isfinite(strength):
-            raise FrameError(f"strength of {bits} must be a finite number")
-        order = _int(order, "order", 0, 1 << 63)
-        if order >> 32 != robot - 1:
-            raise FrameError(f"candidate {bits} has order {order}, not one of robot {robot}'s productions")
-        out.append(Candidate(int(bits, 2), _int(priority, "priority"), float(strength), order))
-    return RobotPosting(tuple(out), tuple(fired))

@@ -31,7 +31,8 @@ from mrcps.errors import ConfigError
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
-from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, parse_post, short
+from mrcps.runtime.frames import HEADER, encode_list, parse_post
+from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
 from mrcps.sim.scenario import Scenario
@@ -251,7 +252,8 @@ class Supervisor:
         try:
             body = open_robot_frame(session.key if session else None, where, payload)
             posting = parse_post(
-                decode(body),
+                body,
+                system=self.keys.system,
                 key_robot=k,
                 expected_step=self._expected,
                 nonce=session.nonce if session else None,
@@ -271,10 +273,10 @@ class Supervisor:
 
     def _notify_expired(self, k: int, payload: bytes) -> bool:
         """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
-        try:
-            nonce = decode(payload[ROBOT_TAG:]).get("nonce")
-        except FrameError:
+        body = payload[ROBOT_TAG:]
+        if len(body) < HEADER.size:
             return False
+        nonce = HEADER.unpack_from(body)[7].hex()
         if not isinstance(nonce, str) or (k, nonce) not in self._expired:
             return False
         entry = self._expired[(k, nonce)]
@@ -412,7 +414,7 @@ class Supervisor:
         self._token.undeclare()
 
     def _publish_list(self) -> None:
-        body = encode({"step": self.step, "width": self.sim.layout.width, "messages": self.last})
+        body = encode_list(self.keys.system, self.step, self.sim.layout.width, [int(m, 2) for m in self.last])
         self.transport.put(self.keys.list, self._signed(self.keys.list, body))
 
     def _save(self) -> None:
