@@ -38,19 +38,13 @@ def worker(ids: list[int], endpoint: str, system: str) -> None:
     from mrcps.runtime.protocol import Keys
     from mrcps.runtime.zenoh_transport import ZenohTransport
 
-    transports, procs = [], []
-    for k in ids:
-        t = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])
-        p = RobotProcessor(t, Keys(system), k, log=io.StringIO())
-        p.begin()
-        transports.append(t)
-        procs.append(p)
+    t = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])  # one session for all the worker's robots
+    procs = [RobotProcessor(t, Keys(system), k, log=io.StringIO()) for k in ids]
     for p in procs:
         p.start(60)
     while not all(p.ended.is_set() for p in procs):
         time.sleep(0.05)
-    for t in transports:
-        t.close()
+    t.close()
 
 
 def free_port() -> int:

@@ -441,3 +441,30 @@ def test_a_robot_exits_cleanly_when_its_supervisor_dies_for_good(tmp_path: Path)
     err = (tmp_path / "r.err").read_text()
     assert "the supervisor is gone; joining again" in err and "Traceback" not in err
     assert err.splitlines()[-1] == "mrcps: error: robot 1: the supervisor is gone and none answered within 1 s"
+
+
+def test_many_robots_in_one_process_over_one_session_equal_in_process(tmp_path: Path) -> None:
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    trace = tmp_path / "t.jsonl"
+    sup = spawn("supervisor", "fleet", "--listen", ep, "--steps", "60", "--step-timeout", "15000", "--seed", "5",
+                "--json", "--trace", str(trace), "--system", "many", log=tmp_path / "sup.err")  # fmt: skip
+    workers = [
+        spawn("robot", "--id", ids, "--connect", ep, "--system", "many", log=tmp_path / f"w{i}.err")
+        for i, ids in enumerate(("1-2", "3,4"))
+    ]
+    sup.communicate(timeout=120)
+    assert [w.wait(timeout=30) for w in workers] == [0, 0]
+    assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
+    sim = Simulation(load_scenario("fleet"), seed=5)
+    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
+    assert "robot 3: run ended after 60 steps" in (tmp_path / "w1.err").read_text()
+
+
+@pytest.mark.parametrize("ids", ["0", "02", "3-1", "1,1", "x", "1-5000"])
+def test_bad_robot_id_lists_are_one_clear_line(ids: str) -> None:
+    proc = subprocess.run(
+        [*MRCPS, "robot", "--id", ids, "--connect", "tcp/127.0.0.1:9"],
+        cwd=ROOT, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2 and proc.stdout == "" and "--id" in proc.stderr and "Traceback" not in proc.stderr

@@ -7,6 +7,7 @@ import json
 import math
 import signal
 import sys
+import time
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
@@ -39,6 +40,22 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _ids(text: str) -> list[int]:
+    """Robot ids: ``K``, ``A-B`` or a comma-separated mix, canonical, at most 4,096."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, sep, hi = part.partition("-")
+        a, b = canonical_id(lo), canonical_id(hi) if sep else canonical_id(lo)
+        if a is None or b is None or b < a:
+            raise argparse.ArgumentTypeError(f"expected robot ids like 3, 1-64 or 1,3,5-8, got {text!r}")
+        out += range(a, b + 1)
+        if len(out) > 4096:
+            raise argparse.ArgumentTypeError("at most 4,096 robots in one process")
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"robot ids repeat in {text!r}")
+    return out
+
+
 def add_parsers(sub: Any) -> None:
     """Add ``supervisor`` and ``robot`` to an ``argparse`` subparsers object."""
     s = sub.add_parser("supervisor", help="run a scenario's world and message list for remote robot processors")
@@ -65,8 +82,14 @@ def add_parsers(sub: Any) -> None:
         help="user:password lines (Zenoh's dictionary file, read in place, never copied); switches on "
         "authentication and access control (robot k's keys accept only user robot<k>)",
     )
-    r = sub.add_parser("robot", help="run one robot processor")
-    r.add_argument("--id", type=int, required=True, metavar="K", help="the robot's index")
+    r = sub.add_parser("robot", help="run robot processors (one or many over one Zenoh session)")
+    r.add_argument(
+        "--id",
+        type=_ids,
+        required=True,
+        metavar="K",
+        help="the robot's index, or several: 1-64, 1,3,5-8 (one process, one Zenoh session)",
+    )
     r.add_argument("--connect", action="append", required=True, metavar="ENDPOINT", help="the supervisor's endpoint")
     r.add_argument("--listen", action="append", metavar="ENDPOINT", help="default tcp/127.0.0.1:0")
     r.add_argument("--system", default="default")
@@ -186,16 +209,20 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     try:
-        proc = RobotProcessor(transport, Keys(args.system), args.id, program=args.program)
-        proc.rejoin_timeout = args.rejoin_timeout
-        proc.start(args.join_timeout)
-        while not proc.ended.wait(0.2) and not stopping["flag"] and not proc.lost.is_set():
-            pass
-        if proc.lost.is_set():
-            raise ConfigError(
-                f"robot {args.id}: the supervisor is gone and none answered within {args.rejoin_timeout:g} s"
-            )
-        print(f"robot {args.id}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
+        procs = [RobotProcessor(transport, Keys(args.system), k, program=args.program) for k in args.id]
+        for proc in procs:
+            proc.rejoin_timeout = args.rejoin_timeout
+            proc.start(args.join_timeout)
+        while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
+            lost = [p.robot for p in procs if p.lost.is_set()]
+            if lost:
+                raise ConfigError(
+                    f"robot {', '.join(map(str, lost))}: the supervisor is gone and none answered "
+                    f"within {args.rejoin_timeout:g} s"
+                )
+            time.sleep(0.2)
+        for proc in procs:
+            print(f"robot {proc.robot}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         pass
     finally:
