@@ -225,3 +225,22 @@ def test_a_distributed_record_names_the_satisfied_productions_of_the_whole_set(t
         assert got.satisfied == want.satisfied
         owners |= {sup.sim.mrc.robot_of(i)[0] for i in got.satisfied}
     assert owners == {0, 1}  # both robots' productions fired, and are named by their index in the whole set
+
+
+def test_every_absence_is_recorded_in_the_trace_with_its_reason() -> None:
+    trace = io.StringIO()
+    bus, sup, procs, _ = start("fleet-nolock", seed=3, trace=trace)
+    sup.wait_for_robots(1)
+    run = sup.run(30)
+    for _ in range(11):
+        next(run)
+    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[3]]  # 3 stops answering
+    list(run)
+    got = [json.loads(x) for x in trace.getvalue().splitlines()]
+    sim = Simulation(load_scenario("fleet-nolock"), seed=3)
+    want = [sim.trace_line(r) for r in sim.run(30)]
+    assert len(got) == 31 and got[:11] == want[:11]  # before the absence: the in-process run, byte for byte
+    assert all("absent" not in line for line in got[:11])
+    for line in got[11:]:  # from then on every step says who was absent and why
+        assert line["absent"] == [{"robot": 3, "reason": "stalled: no post for step 11 within 50 ms"}]
+    assert sup.absent_log == [(10, 3, "stalled: no post for step 11 within 50 ms")]

@@ -106,6 +106,7 @@ class Supervisor:
         self.sessions: dict[int, _Session] = {}
         self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
         self.live: set[int] = set()
+        self._why: dict[int, str] = {}  # each robot's last reason for being absent
         self.refused_frames = 0
         self.dropped_events = 0
         self._log_window, self._log_count, self._log_suppressed = 0, 0, 0
@@ -303,6 +304,7 @@ class Supervisor:
         self._mark_absent(k, why)
 
     def _mark_absent(self, k: int, why: str) -> None:
+        self._why[k] = why
         if k in self.live:
             self.live.discard(k)
             self.absent_log.append((self.step, k, why))
@@ -402,12 +404,22 @@ class Supervisor:
                         ),
                     )
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
-                self.trace.write(json.dumps(sim.trace_line(record)) + "\n")
+                self.trace.write(json.dumps(self.trace_line(record, world)) + "\n")
                 self.trace.flush()
             self._save()
             yield record
         end = encode({"step": self.step, "metrics": sim.metrics_json()})
         self.transport.put(self.keys.end, self._signed(self.keys.end, end))
+
+    def trace_line(self, record: MRCStepRecord, world: _GatheringWorld | None = None) -> dict[str, Any]:
+        """The simulation's trace line of ``record``, with ``"absent"`` (robot, reason) for the robots
+        whose processors posted nothing for it (a line without absences is the in-process run's)."""
+        line = self.sim.trace_line(record)
+        postings = world._postings if world is not None and record.step > 0 else []
+        missing = [k for k, p in enumerate(postings, 1) if p is None]
+        if missing:
+            line["absent"] = [{"robot": k, "reason": self._why.get(k, "absent")} for k in missing]
+        return line
 
     def close(self) -> None:
         """Withdraw the supervisor's liveliness token."""
