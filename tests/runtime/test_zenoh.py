@@ -468,3 +468,42 @@ def test_bad_robot_id_lists_are_one_clear_line(ids: str) -> None:
         cwd=ROOT, capture_output=True, text=True, timeout=60, check=False,
     )  # fmt: skip
     assert proc.returncode == 2 and proc.stdout == "" and "--id" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.slow
+def test_a_robot_stalled_past_the_lease_is_told_why_and_rejoins(tmp_path: Path) -> None:
+    """SIGSTOP a robot processor past Zenoh's lease (10 s): its session ends; when it wakes up its
+    posts are refused with a signed notice saying why, and it joins again."""
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    trace = tmp_path / "t.jsonl"
+    sup = spawn("supervisor", "fleet-nolock", "--listen", ep, "--steps", "1000000", "--step-timeout", "500",
+                "--system", "stall", "--trace", str(trace), log=tmp_path / "sup.err")  # fmt: skip
+    robots = {
+        k: spawn("robot", "--id", str(k), "--connect", ep, "--system", "stall", log=tmp_path / f"r{k}.err")
+        for k in (1, 2)
+    }
+    for k in (3, 4):
+        robots[k] = spawn("robot", "--id", str(k), "--connect", ep, "--system", "stall", log=tmp_path / f"r{k}.err")
+    err = tmp_path / "sup.err"
+    try:
+        wait_lines(trace, 20)
+        os.kill(robots[2].pid, signal.SIGSTOP)
+        deadline = time.monotonic() + 40
+        while "liveliness lost" not in err.read_text():
+            assert time.monotonic() < deadline, err.read_text()[-2000:]
+            time.sleep(0.2)
+        os.kill(robots[2].pid, signal.SIGCONT)
+        while err.read_text().count("robot 2 (bot2) joined") < 2:
+            assert time.monotonic() < deadline + 30, err.read_text()[-2000:]
+            time.sleep(0.2)
+        text = err.read_text()
+        assert "refused a post from robot 2's ended session: marked absent at step" in text
+        assert "told it to join again" in text
+        r2 = (tmp_path / "r2.err").read_text()
+        assert "the supervisor ended its session (marked absent at step" in r2 and "joining again" in r2
+    finally:
+        for proc in [sup, *robots.values()]:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()

@@ -174,7 +174,7 @@ class RobotProcessor:
         if obj is None or obj.get("nonce") != self.nonce or self._previous is not None:
             return
         print(
-            f"robot {self.robot}: the supervisor ended its session ({short(obj.get('reason'), 200)}); joining again",
+            f"robot {self.robot}: the supervisor ended its session ({str(obj.get('reason'))[:200]}); joining again",
             file=self.log,
             flush=True,
         )

@@ -301,7 +301,11 @@ class Supervisor:
         self._expired[(k, session.nonce)] = (session.key, f"marked absent at step {self.step}: {why}", 0.0)
         while len(self._expired) > 4 * self.n + 16:
             self._expired.popitem(last=False)
-        self._mark_absent(k, why)
+        if k in self.live:
+            self._mark_absent(k, why)
+        else:  # already absent (stalled): say that its session is over too
+            self._why[k] = why
+            self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}): its session ended at step {self.step}: {why}")
 
     def _mark_absent(self, k: int, why: str) -> None:
         self._why[k] = why
