@@ -18,7 +18,14 @@ from hypothesis import strategies as st
 from mrcps.errors import ConfigError
 from mrcps.runtime.processor import RobotProcessor
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, canonical_id, decode, encode
-from mrcps.runtime.session import KeyPair, open_robot_frame, open_supervisor_frame, robot_frame, supervisor_frame
+from mrcps.runtime.session import (
+    KeyPair,
+    open_robot_frame,
+    open_supervisor_frame,
+    read_public,
+    robot_frame,
+    supervisor_frame,
+)
 from mrcps.runtime.supervisor import MAX_QUEUED_EVENTS, Supervisor
 from mrcps.runtime.transport import InProcessBus, InProcessTransport
 from mrcps.sim.scenario import load_scenario
@@ -339,3 +346,38 @@ def test_ten_thousand_hostile_frames_during_a_run_leave_the_trace_unchanged() ->
     assert got == expected("fleet", 8, 130)
     assert sup.absent_log == [] and sup.refused_frames >= 5_000
     assert all(not p.ended.is_set() or p.steps == 130 for p in procs.values())
+
+
+def test_a_robot_pinned_to_the_supervisor_key_joins_no_other_supervisor(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    key = KeyPair.load_or_create(tmp_path / "sup.key")
+    assert (tmp_path / "sup.key").stat().st_mode & 0o777 == 0o600
+    public = read_public(tmp_path / "sup.key.pub")
+    bus = InProcessBus()
+    impostor = Supervisor(
+        load_scenario("fleet"), InProcessTransport(bus), KEYS, seed=4, log=io.StringIO(), step_timeout=0.05
+    )
+    real = Supervisor(
+        load_scenario("fleet"), InProcessTransport(bus), KEYS, seed=4, log=io.StringIO(), step_timeout=0.05, key=key
+    )
+    procs = [
+        RobotProcessor(InProcessTransport(bus), KEYS, k, log=io.StringIO(), supervisor_key=public) for k in range(1, 5)
+    ]
+    for p in procs:
+        p.begin()
+    # the impostor answers first (it is drained first)
+    while not impostor._events.empty():
+        impostor._drain(0)
+    assert not any(p.welcomed.is_set() for p in procs)  # its welcomes are ignored
+    real.wait_for_robots(1)
+    assert all(p.welcomed.is_set() and p.refusal is None for p in procs)
+    assert lines(real.run(20)) == expected("fleet", 4, 20)
+    again = KeyPair.load_or_create(tmp_path / "sup.key")
+    assert again.public_hex == public
+
+
+def test_a_bad_supervisor_key_file_is_one_clear_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    (tmp_path / "k").write_text("not a key\n")
+    with pytest.raises(ConfigError, match="is not a supervisor key"):
+        KeyPair.load_or_create(tmp_path / "k")
+    with pytest.raises(ConfigError, match="is not a supervisor public key"):
+        read_public(tmp_path / "k")

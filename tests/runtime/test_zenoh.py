@@ -507,3 +507,34 @@ def test_a_robot_stalled_past_the_lease_is_told_why_and_rejoins(tmp_path: Path) 
             if proc.poll() is None:
                 proc.kill()
             proc.communicate()
+
+
+def test_robots_pinned_with_supervisor_key_join_only_that_supervisor(tmp_path: Path) -> None:
+    """An impostor supervisor (same system, its own key) answers a pinned robot's joins in vain."""
+    eps = [f"tcp/127.0.0.1:{free_port()}" for _ in range(2)]
+    common = ["clyde", "--steps", "30", "--step-timeout", "15000", "--json", "--system", "pin"]
+    sup = spawn("supervisor", *common, "--listen", eps[0], "--key", str(tmp_path / "sup.key"),
+                log=tmp_path / "sup.err")  # fmt: skip
+    impostor = spawn("supervisor", *common, "--listen", eps[1], "--key", str(tmp_path / "imp.key"),
+                     "--join-timeout", "60", log=tmp_path / "imp.err")  # fmt: skip
+    robots = []
+    try:
+        deadline = time.monotonic() + 30
+        while not (tmp_path / "sup.key.pub").exists():
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        assert (tmp_path / "sup.key").stat().st_mode & 0o777 == 0o600
+        pinned = ["--system", "pin", "--supervisor-key", str(tmp_path / "sup.key.pub")]
+        robots.append(spawn("robot", "--id", "1", "--connect", eps[1], *pinned, "--join-timeout", "3",
+                            log=tmp_path / "w.err"))  # fmt: skip
+        assert robots[0].wait(timeout=30) == 2 and "no answer" in (tmp_path / "w.err").read_text()
+        robots.append(spawn("robot", "--id", "1", "--connect", eps[0], *pinned, log=tmp_path / "r.err"))
+        out, _ = sup.communicate(timeout=120)
+        code = robots[1].wait(timeout=30)
+    finally:
+        for proc in [sup, impostor, *robots]:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+    assert sup.returncode == 0 and code == 0, (tmp_path / "sup.err").read_text()
+    assert json.loads(out.decode().splitlines()[-1])["steps"] == 30

@@ -82,6 +82,12 @@ def add_parsers(sub: Any) -> None:
         help="user:password lines (Zenoh's dictionary file, read in place, never copied); switches on "
         "authentication and access control (robot k's keys accept only user robot<k>)",
     )
+    s.add_argument(
+        "--key",
+        metavar="FILE",
+        help="the supervisor's long-term key (created, mode 0600, with FILE.pub beside it, when missing); "
+        "robots pin FILE.pub with --supervisor-key",
+    )
     r = sub.add_parser("robot", help="run robot processors (one or many over one Zenoh session)")
     r.add_argument(
         "--id",
@@ -104,6 +110,11 @@ def add_parsers(sub: Any) -> None:
     )
     r.add_argument("--user", metavar="NAME", help="Zenoh user (with --password-file)")
     r.add_argument("--password-file", metavar="FILE")
+    r.add_argument(
+        "--supervisor-key",
+        metavar="FILE",
+        help="the supervisor's public key (the FILE.pub its --key wrote): join no other supervisor",
+    )
 
 
 def _users(path: str) -> dict[str, str]:
@@ -134,6 +145,7 @@ def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
 
 def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps supervisor``."""
+    from mrcps.runtime.session import KeyPair
     from mrcps.runtime.supervisor import Supervisor
     from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
 
@@ -154,6 +166,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             step_timeout=args.step_timeout,
             checkpoint=args.checkpoint,
             resume=args.resume,
+            key=KeyPair.load_or_create(Path(args.key)) if args.key else None,
         )
         stack.callback(sup.close)
         steps = scenario.steps if args.steps is None else args.steps
@@ -190,6 +203,7 @@ def _summary(result: dict[str, Any]) -> str:
 def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
     from mrcps.runtime.processor import RobotProcessor
+    from mrcps.runtime.session import read_public
     from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
 
     auth = None
@@ -209,7 +223,11 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     try:
-        procs = [RobotProcessor(transport, Keys(args.system), k, program=args.program) for k in args.id]
+        pinned = read_public(Path(args.supervisor_key)) if args.supervisor_key else None
+        procs = [
+            RobotProcessor(transport, Keys(args.system), k, program=args.program, supervisor_key=pinned)
+            for k in args.id
+        ]
         for proc in procs:
             proc.rejoin_timeout = args.rejoin_timeout
             proc.start(args.join_timeout)

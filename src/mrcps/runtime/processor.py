@@ -41,6 +41,8 @@ class RobotProcessor:
         robot: its index k.
         program: a program file to run instead of the one the scenario names.
         log: where events go (one line each).
+        supervisor_key: the supervisor's pinned public value (``--supervisor-key``): welcomes
+            from any other supervisor are ignored.
     """
 
     def __init__(
@@ -51,10 +53,12 @@ class RobotProcessor:
         *,
         program: str | Path | None = None,
         log: TextIO = sys.stderr,
+        supervisor_key: str | None = None,
     ) -> None:
         self.transport, self.keys, self.robot, self.log = transport, keys, robot, log
         self.nonce = uuid.uuid4().hex[:16]
         self._keypair = KeyPair()
+        self.supervisor_key = supervisor_key
         self.key: bytes | None = None  # the session key, from the welcome
         self.supervisor: str | None = None  # the supervisor's liveliness token id, from the welcome
         self._previous: tuple[str, bytes] | None = None  # the session a rejoin replaces
@@ -144,18 +148,22 @@ class RobotProcessor:
             return
         if obj.get("nonce") != self.nonce or self.welcomed.is_set():
             return
-        if not obj.get("accepted"):
-            self.refusal = str(obj.get("reason", "refused"))[:200]
-            self.welcomed.set()
-            return
+        if self.supervisor_key is not None and obj.get("dh") != self.supervisor_key:
+            return  # not the pinned supervisor
         self._configuring = True
         try:
             session_key = self._keypair.session_key(obj.get("dh"), f"{self.keys.system}/{self.robot}/{self.nonce}")
             open_supervisor_frame(self.robot, session_key, key, payload)
-            self._configure(obj)
         except FrameError:
-            self._configuring = False
-            return  # not from the supervisor that answered this join
+            if obj.get("accepted") or self.supervisor_key is not None:
+                self._configuring = False
+                return  # not from the supervisor that answered this join
+        if not obj.get("accepted"):
+            self.refusal = str(obj.get("reason", "refused"))[:200]
+            self.welcomed.set()
+            return
+        try:
+            self._configure(obj)
         except (MrcpsError, KeyError, TypeError, ValueError) as exc:
             self.refusal = f"bad welcome: {exc}"
         else:

@@ -18,13 +18,25 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import os
+import re
 import secrets
 import struct
 from collections.abc import Mapping
+from pathlib import Path
 
+from mrcps.errors import ConfigError
 from mrcps.runtime.protocol import FrameError
 
-__all__ = ["DH_PRIME", "KeyPair", "open_robot_frame", "open_supervisor_frame", "robot_frame", "supervisor_frame"]
+__all__ = [
+    "DH_PRIME",
+    "KeyPair",
+    "open_robot_frame",
+    "open_supervisor_frame",
+    "read_public",
+    "robot_frame",
+    "supervisor_frame",
+]
 
 DH_PRIME = int(
     "FFFFFFFFFFFFFFFFC90FDAA22168C234C4C6628B80DC1CD129024E088A67CC74020BBEA63B139B22514A08798E3404DD"
@@ -43,11 +55,35 @@ _ENTRY = struct.Struct(">I16s")
 
 
 class KeyPair:
-    """One side's Diffie-Hellman secret and public value (a fresh one per session)."""
+    """One side's Diffie-Hellman secret and public value (a fresh one per session, or the
+    supervisor's long-term one that robots pin with ``--supervisor-key``)."""
 
-    def __init__(self) -> None:
-        self._secret = secrets.randbits(256) | (1 << 255)
+    def __init__(self, secret: int | None = None) -> None:
+        self._secret = secrets.randbits(256) | (1 << 255) if secret is None else secret
         self.public = pow(_GENERATOR, self._secret, DH_PRIME)
+
+    @classmethod
+    def load_or_create(cls, path: Path) -> KeyPair:
+        """The key pair whose secret is in ``path`` (created, mode 0600, with ``path.pub`` beside it,
+        when missing): the supervisor's long-term key.
+
+        Raises:
+            ConfigError: unreadable, or not a secret of this format.
+        """
+        if not path.exists():
+            pair = cls()
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(f"{pair._secret:064x}\n")
+            path.with_name(path.name + ".pub").write_text(pair.public_hex + "\n", encoding="utf-8")
+            return pair
+        try:
+            text = path.read_text(encoding="utf-8").strip()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"--key: cannot read {path}: {exc}") from None
+        if not re.fullmatch(r"[0-9a-f]{64}", text) or int(text, 16) < 2:
+            raise ConfigError(f"--key: {path} is not a supervisor key (64 hex digits)")
+        return cls(int(text, 16))
 
     @property
     def public_hex(self) -> str:
@@ -130,3 +166,18 @@ def open_supervisor_frame(robot: int, key: bytes | None, where: str, payload: by
     if key is None or not hmac.compare_digest(tag, _tag(key, where, body)[:SUPERVISOR_TAG]):
         raise FrameError("bad tag: not signed by the supervisor of this session")
     return body
+
+
+def read_public(path: Path) -> str:
+    """A pinned supervisor public value (the ``.pub`` file ``--key`` writes).
+
+    Raises:
+        ConfigError: unreadable or malformed.
+    """
+    try:
+        text = path.read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--supervisor-key: cannot read {path}: {exc}") from None
+    if not re.fullmatch(r"[0-9a-f]{512}", text):
+        raise ConfigError(f"--supervisor-key: {path} is not a supervisor public key (512 hex digits)")
+    return text

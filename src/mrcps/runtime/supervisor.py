@@ -73,6 +73,8 @@ class Supervisor:
             (:mod:`mrcps.runtime.checkpoint`).
         resume: a checkpoint to continue from (its seed and absences too).
         trace: where each step's trace line is written and flushed, before its checkpoint.
+        key: a long-term key pair, for robots that pin its public value (``--supervisor-key``);
+            by default a fresh one per join.
     """
 
     def __init__(
@@ -87,10 +89,12 @@ class Supervisor:
         checkpoint: str | Path | None = None,
         resume: str | Path | None = None,
         trace: TextIO | None = None,
+        key: KeyPair | None = None,
     ) -> None:
         if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
             raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
         self.transport, self.keys, self.log, self.trace = transport, keys, log, trace
+        self._key = key
         self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
@@ -198,7 +202,7 @@ class Supervisor:
             nonce, previous = obj.get("nonce"), obj.get("previous")
             if obj.get("robot") != k or not isinstance(nonce, str) or not 1 <= len(nonce) <= 64:
                 raise FrameError("a join needs the robot's id and a nonce")
-            keypair = KeyPair()
+            keypair = self._key or KeyPair()
             key = keypair.session_key(obj.get("dh"), f"{self.keys.system}/{k}/{nonce}")
         except FrameError as exc:
             self._refuse(f"refused a join frame for robot {k}: {exc}")
@@ -209,8 +213,15 @@ class Supervisor:
             return
         if current is not None and not (previous == current.nonce and self._proves(current, where, payload)):
             self._refuse(f"refused a second process claiming robot {k}: robot {k} is already live")
-            refusal = {"robot": k, "nonce": nonce, "accepted": False, "reason": f"robot {k} is already live"}
-            self.transport.put(self.keys.robot(k, "welcome"), supervisor_frame({}, "", encode(refusal)))
+            refusal = {
+                "robot": k,
+                "nonce": nonce,
+                "accepted": False,
+                "reason": f"robot {k} is already live",
+                "dh": keypair.public_hex,
+            }
+            where = self.keys.robot(k, "welcome")
+            self.transport.put(where, supervisor_frame({k: key}, where, encode(refusal)))
             return
         welcome = self._welcome_frame(k, nonce, keypair, key)
         self.sessions[k] = _Session(nonce, key, welcome)
