@@ -172,3 +172,16 @@ def test_resume_from_a_bad_checkpoint_is_one_line_and_exit_2(tmp_path: Path, cap
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1
     assert f"--resume {bad}: not a JSON checkpoint" in captured.err
+
+
+def test_a_checkpoint_every_n_steps_resumes_to_the_same_trace(tmp_path: Path) -> None:
+    ck = tmp_path / "ck.json"
+    _, first, _, _ = start("fleet", seed=6, checkpoint=ck, checkpoint_every=7)
+    first.wait_for_robots(1)
+    run = first.run(40)
+    part1 = [lines([next(run)])[0] for _ in range(17)]  # steps 0..16: the last checkpoint is step 14
+    assert json.loads(ck.read_text())["body"]["step"] == 14
+    _, second, _, _ = start("fleet", seed=1, resume=ck)
+    second.wait_for_robots(1)
+    sim = Simulation(load_scenario("fleet"), seed=6)
+    assert part1[:15] + lines(second.run(40)) == lines(sim.run(40))

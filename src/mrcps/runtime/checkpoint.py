@@ -300,7 +300,7 @@ def scenario_digest(scenario: Scenario) -> str:
 def write_checkpoint(
     path: Path, *, sim: Simulation, step: int, messages: list[str], absent: list[tuple[int, int, str]]
 ) -> None:
-    """Write a checkpoint atomically (a temporary file, flushed and synced, then renamed)."""
+    """Write a checkpoint atomically (a temporary file, then renamed over the old one)."""
     body = {
         "scenario": sim.scenario.name,
         "scenario_sha256": scenario_digest(sim.scenario),
@@ -312,10 +312,9 @@ def write_checkpoint(
     }
     data = {"format": FORMAT, "version": VERSION, "sha256": hashlib.sha256(_canonical(body)).hexdigest(), "body": body}
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as f:
-        f.write(_canonical(data))
-        f.flush()
-        os.fsync(f.fileno())
+    # no fsync: the rename is atomic against a crash of the process, which is what a resume is
+    # for; syncing every step would cost more than the step (milliseconds on a shared disk)
+    tmp.write_bytes(_canonical(data))
     os.replace(tmp, path)
 
 

@@ -30,6 +30,16 @@ def _ms(text: str) -> float:
     return value / 1000.0
 
 
+def _steps(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of steps, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number of steps, got {text!r}")
+    return value
+
+
 def _seconds(text: str) -> float:
     try:
         value = float(text)
@@ -76,6 +86,13 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--trace", metavar="OUT.jsonl")
     s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
     s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
+    s.add_argument(
+        "--checkpoint-every",
+        type=_steps,
+        default=1,
+        metavar="N",
+        help="write the checkpoint every N steps (default 1: every step)",
+    )
     s.add_argument(
         "--users",
         metavar="FILE",
@@ -167,6 +184,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             checkpoint=args.checkpoint,
             resume=args.resume,
             key=KeyPair.load_or_create(Path(args.key)) if args.key else None,
+            checkpoint_every=args.checkpoint_every,
         )
         stack.callback(sup.close)
         steps = scenario.steps if args.steps is None else args.steps

@@ -75,6 +75,7 @@ class Supervisor:
         trace: where each step's trace line is written and flushed, before its checkpoint.
         key: a long-term key pair, for robots that pin its public value (``--supervisor-key``);
             by default a fresh one per join.
+        checkpoint_every: write the checkpoint every this many steps (and at the last one).
     """
 
     def __init__(
@@ -90,11 +91,15 @@ class Supervisor:
         resume: str | Path | None = None,
         trace: TextIO | None = None,
         key: KeyPair | None = None,
+        checkpoint_every: int = 1,
     ) -> None:
         if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
             raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
         self.transport, self.keys, self.log, self.trace = transport, keys, log, trace
         self._key = key
+        if type(checkpoint_every) is not int or checkpoint_every < 1:
+            raise ConfigError(f"checkpoint interval must be a positive number of steps, got {checkpoint_every!r}")
+        self.checkpoint_every = checkpoint_every
         self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
@@ -421,7 +426,8 @@ class Supervisor:
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
                 self.trace.write(json.dumps(self.trace_line(record, world)) + "\n")
                 self.trace.flush()
-            self._save()
+            if record.step % self.checkpoint_every == 0 or record.step == steps:
+                self._save()
             yield record
         end = encode({"step": self.step, "metrics": sim.metrics_json()})
         self.transport.put(self.keys.end, self._signed(self.keys.end, end))
