@@ -5,7 +5,10 @@ once in-process, once with the supervisor in this process and the robot processo
 separate Zenoh sessions spread over two worker processes. Prints one line per size (or JSON
 with ``--json``); see README.md beside this file.
 
-    python benchmarks/distributed.py [--steps 100] [--sizes 4,16,64] [--json]
+    python benchmarks/distributed.py [--steps 100] [--sizes 4,16,64] [--workers 2] [--json]
+
+Besides steps/s it reports the bytes the supervisor's session put and received per step (frame
+payloads, signed envelopes included) and the per-step latency percentiles (p50, p99).
 """
 
 from __future__ import annotations
@@ -47,6 +50,32 @@ def worker(ids: list[int], endpoint: str, system: str) -> None:
     t.close()
 
 
+class CountingTransport:
+    """The supervisor's transport, counting the payload bytes it puts and receives."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner, self.out, self.got = inner, 0, 0
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.out += len(payload)
+        self.inner.put(key, payload)  # type: ignore[attr-defined]
+
+    def subscribe(self, key_expr: str, handler):  # type: ignore[no-untyped-def]
+        def counted(key: str, payload: bytes) -> None:
+            self.got += len(payload)
+            handler(key, payload)
+
+        return self.inner.subscribe(key_expr, counted)  # type: ignore[attr-defined]
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.inner, name)
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -71,7 +100,8 @@ def measure(robots: int, steps: int, workers: int = 2) -> dict[str, object]:
         endpoint = f"tcp/127.0.0.1:{port}"
         system = f"bench{robots}"
         transport = ZenohTransport([endpoint])
-        sup = Supervisor(scenario, transport, Keys(system), seed=0, step_timeout=10.0, log=io.StringIO())
+        counting = CountingTransport(transport)
+        sup = Supervisor(scenario, counting, Keys(system), seed=0, step_timeout=10.0, log=io.StringIO())  # type: ignore[arg-type]
         chunks = [list(range(1 + w, robots + 1, workers)) for w in range(workers)]
         procs = [
             subprocess.Popen([sys.executable, __file__, "--worker", ",".join(map(str, c)), endpoint, system])
@@ -82,10 +112,15 @@ def measure(robots: int, steps: int, workers: int = 2) -> dict[str, object]:
             sup.wait_for_robots(120)
             run = sup.run(steps)
             next(run)
-            start = time.perf_counter()
+            counting.out = counting.got = 0
+            start = last = time.perf_counter()
+            latencies = []
             for _ in run:
-                pass
+                now = time.perf_counter()
+                latencies.append(now - last)
+                last = now
             distributed = steps / (time.perf_counter() - start)
+            out_bytes, in_bytes = counting.out, counting.got
         finally:
             for p in procs:
                 p.wait(timeout=60)
@@ -97,6 +132,10 @@ def measure(robots: int, steps: int, workers: int = 2) -> dict[str, object]:
         "in_process_steps_per_s": round(in_process, 1),
         "distributed_steps_per_s": round(distributed, 1),
         "worker_processes": len(procs),
+        "bytes_out_per_step": round(out_bytes / steps),
+        "bytes_in_per_step": round(in_bytes / steps),
+        "p50_ms": round(percentile(latencies, 0.5) * 1000, 2),
+        "p99_ms": round(percentile(latencies, 0.99) * 1000, 2),
         "same_metrics": same,
     }
 
@@ -105,6 +144,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--sizes", default="4,16,64")
+    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--worker", nargs=3, metavar=("IDS", "ENDPOINT", "SYSTEM"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -113,7 +153,7 @@ def main() -> int:
         worker([int(x) for x in ids.split(",")], endpoint, system)
         return 0
     for size in (int(s) for s in args.sizes.split(",")):
-        result = measure(size, args.steps)
+        result = measure(size, args.steps, args.workers)
         print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
     return 0
 
