@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
+import time
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
 from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
-from mrcps.runtime.protocol import Keys
+from mrcps.runtime.protocol import Keys, canonical_id
 from mrcps.sim.scenario import BUILTIN, load_scenario
 
 __all__ = ["add_parsers", "run_robot", "run_supervisor"]
@@ -23,9 +25,45 @@ def _ms(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected milliseconds, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError("expected a positive number of milliseconds")
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of milliseconds, got {text!r}")
     return value / 1000.0
+
+
+def _steps(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of steps, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number of steps, got {text!r}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds, got {text!r}")
+    return value
+
+
+def _ids(text: str) -> list[int]:
+    """Robot ids: ``K``, ``A-B`` or a comma-separated mix, canonical, at most 4,096."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, sep, hi = part.partition("-")
+        a, b = canonical_id(lo), canonical_id(hi) if sep else canonical_id(lo)
+        if a is None or b is None or b < a:
+            raise argparse.ArgumentTypeError(f"expected robot ids like 3, 1-64 or 1,3,5-8, got {text!r}")
+        out += range(a, b + 1)
+        if len(out) > 4096:
+            raise argparse.ArgumentTypeError("at most 4,096 robots in one process")
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"robot ids repeat in {text!r}")
+    return out
 
 
 def add_parsers(sub: Any) -> None:
@@ -43,26 +81,57 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--steps", type=int, metavar="N", help="steps to run (default: the scenario's)")
     s.add_argument("--seed", type=int, metavar="S")
     s.add_argument("--step-timeout", type=_ms, default=2.0, metavar="MS", help="wait per step (default 2000)")
-    s.add_argument("--join-timeout", type=float, default=30.0, metavar="S", help="wait for the robots (default 30)")
+    s.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S", help="wait for the robots (default 30)")
     s.add_argument("--json", action="store_true", help="the same --json lines as mrcps sim")
     s.add_argument("--trace", metavar="OUT.jsonl")
     s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
     s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
     s.add_argument(
+        "--checkpoint-every",
+        type=_steps,
+        default=1,
+        metavar="N",
+        help="write the checkpoint every N steps (default 1: every step)",
+    )
+    s.add_argument(
         "--users",
         metavar="FILE",
-        help="user:password lines; switches on authentication and access "
-        "control (robot k's keys accept only user robot<k>)",
+        help="user:password lines (Zenoh's dictionary file, read in place, never copied); switches on "
+        "authentication and access control (robot k's keys accept only user robot<k>)",
     )
-    r = sub.add_parser("robot", help="run one robot processor")
-    r.add_argument("--id", type=int, required=True, metavar="K", help="the robot's index")
+    s.add_argument(
+        "--key",
+        metavar="FILE",
+        help="the supervisor's long-term key (created, mode 0600, with FILE.pub beside it, when missing); "
+        "robots pin FILE.pub with --supervisor-key",
+    )
+    r = sub.add_parser("robot", help="run robot processors (one or many over one Zenoh session)")
+    r.add_argument(
+        "--id",
+        type=_ids,
+        required=True,
+        metavar="K",
+        help="the robot's index, or several: 1-64, 1,3,5-8 (one process, one Zenoh session)",
+    )
     r.add_argument("--connect", action="append", required=True, metavar="ENDPOINT", help="the supervisor's endpoint")
     r.add_argument("--listen", action="append", metavar="ENDPOINT", help="default tcp/127.0.0.1:0")
     r.add_argument("--system", default="default")
     r.add_argument("--program", metavar="FILE", help="a robot-relative program instead of the scenario's")
-    r.add_argument("--join-timeout", type=float, default=30.0, metavar="S")
+    r.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S")
+    r.add_argument(
+        "--rejoin-timeout",
+        type=_seconds,
+        default=30.0,
+        metavar="S",
+        help="when the supervisor is gone, how long to try joining a new (--resume'd) one (default 30)",
+    )
     r.add_argument("--user", metavar="NAME", help="Zenoh user (with --password-file)")
     r.add_argument("--password-file", metavar="FILE")
+    r.add_argument(
+        "--supervisor-key",
+        metavar="FILE",
+        help="the supervisor's public key (the FILE.pub its --key wrote): join no other supervisor",
+    )
 
 
 def _users(path: str) -> dict[str, str]:
@@ -72,17 +141,28 @@ def _users(path: str) -> dict[str, str]:
     except OSError as exc:
         raise ConfigError(f"--users: cannot read {path}: {exc.strerror}") from None
     for n, line in enumerate(lines, 1):
-        if not line.strip() or line.startswith("#"):
-            continue
         user, sep, pw = line.partition(":")
-        if not sep or not user:
-            raise ConfigError(f"{path}:{n}: expected user:password")
+        if not sep or not user or not user.isprintable() or user != user.strip():
+            raise ConfigError(
+                f"{path}:{n}: expected user:password (no blank or comment lines: Zenoh reads the file too)"
+            )
         out[user] = pw
     return out
 
 
+def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
+    """Each user ``robot<k>`` (``k`` canonical, as key parsing reads it) owns robot k's keys."""
+    acl = {}
+    for user in users:
+        k = canonical_id(user[5:]) if user.startswith("robot") else None
+        if k is not None:
+            acl[user] = [keys.key("robot", k, "**"), keys.key("alive", k, "**"), keys.list, keys.end]
+    return acl
+
+
 def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps supervisor``."""
+    from mrcps.runtime.session import KeyPair
     from mrcps.runtime.supervisor import Supervisor
     from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
 
@@ -91,14 +171,9 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     auth = None
     if args.users:
         users = _users(args.users)
-        acl = {
-            u: [keys.key("robot", u[5:], "**"), keys.key("alive", u[5:], "**"), keys.list, keys.end]
-            for u in users
-            if u.startswith("robot") and u[5:].isdigit()
-        }
-        auth = ZenohAuth(dictionary=users, acl=acl)
+        auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
-        transport = ZenohTransport(args.listen, (), auth, workdir=Path(args.checkpoint or ".").resolve().parent)
+        transport = ZenohTransport(args.listen, (), auth)
         stack.callback(transport.close)
         sup = Supervisor(
             scenario,
@@ -108,7 +183,10 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             step_timeout=args.step_timeout,
             checkpoint=args.checkpoint,
             resume=args.resume,
+            key=KeyPair.load_or_create(Path(args.key)) if args.key else None,
+            checkpoint_every=args.checkpoint_every,
         )
+        stack.callback(sup.close)
         steps = scenario.steps if args.steps is None else args.steps
         print(
             f"supervisor of system {keys.system!r} ({scenario.name}) listening on {', '.join(args.listen)}; "
@@ -117,14 +195,13 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             flush=True,
         )
         sup.wait_for_robots(args.join_timeout)
-        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
-        for record in sup.run(steps):
-            if trace is not None:
-                line = sup.sim.trace_line(record)
-                trace.write(json.dumps(line) + "\n")
+        sup.trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
+        for _ in sup.run(steps):
+            pass
         metrics = sup.sim.metrics_json()
         metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]
         metrics["refused_frames"] = sup.refused_frames
+        metrics["dropped_events"] = sup.dropped_events
         result = {"scenario": scenario.name, "steps": steps, "seed": sup.sim.seed, "metrics": metrics}
         out.write((json.dumps(result) if args.json else _summary(result)) + "\n")
     return 0
@@ -144,6 +221,7 @@ def _summary(result: dict[str, Any]) -> str:
 def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
     from mrcps.runtime.processor import RobotProcessor
+    from mrcps.runtime.session import read_public
     from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
 
     auth = None
@@ -163,11 +241,24 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     try:
-        proc = RobotProcessor(transport, Keys(args.system), args.id, program=args.program)
-        proc.start(args.join_timeout)
-        while not proc.ended.wait(0.2) and not stopping["flag"]:
-            pass
-        print(f"robot {args.id}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
+        pinned = read_public(Path(args.supervisor_key)) if args.supervisor_key else None
+        procs = [
+            RobotProcessor(transport, Keys(args.system), k, program=args.program, supervisor_key=pinned)
+            for k in args.id
+        ]
+        for proc in procs:
+            proc.rejoin_timeout = args.rejoin_timeout
+            proc.start(args.join_timeout)
+        while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
+            lost = [p.robot for p in procs if p.lost.is_set()]
+            if lost:
+                raise ConfigError(
+                    f"robot {', '.join(map(str, lost))}: the supervisor is gone and none answered "
+                    f"within {args.rejoin_timeout:g} s"
+                )
+            time.sleep(0.2)
+        for proc in procs:
+            print(f"robot {proc.robot}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         pass
     finally:
