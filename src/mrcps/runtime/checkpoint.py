@@ -133,7 +133,8 @@ def sim_state(sim: Simulation) -> dict[str, Any]:
     """The simulation's state that changes during a run, as JSON-able data.
 
     What it reads: ``rng``, ``ctrl_rng``, ``step_index``, ``collisions_total``, ``payoff``,
-    ``last_payoff``, ``_total``, ``_contact``, ``_colliding``, ``_blocked``, ``_fresh``;
+    ``last_payoff``, ``_total``, ``_contact``, ``_colliding``, ``_blocked``, ``_fresh``, ``_need``,
+    ``_left`` (the lock protocol's pending notices), ``_scanned`` (robots whose SCAN takes the next image);
     ``physics.occupants`` (``kind``, ``x``, ``y``, ``heading``, ``radius``, ``version``);
     ``physics.bodies`` (``x``, ``y``, ``version``); ``locks`` (``holder``, ``granted_at``,
     ``pending``, ``grants``); ``metrics.counts``; ``mrc.rng`` and every ``mrc.robots[j].state``.
@@ -152,6 +153,9 @@ def sim_state(sim: Simulation) -> dict[str, Any]:
         "colliding": _array(sim._colliding),
         "blocked": [[j, sorted(q)] for j, q in sorted(sim._blocked.items())],
         "fresh": _array(sim._fresh),
+        "need": _array(sim._need),
+        "left": _array(sim._left),
+        "scanned": sorted(set(sim._scanned)),
         "occupants": {
             "kind": _array(occ.kind),
             "x": _array(occ.x),
@@ -215,6 +219,12 @@ def restore_sim(sim: Simulation, state: Any) -> None:
     sim._contact = _from_array(get(state, "contact", "sim"), sim._contact, "sim.contact")
     sim._colliding = _from_array(get(state, "colliding", "sim"), sim._colliding, "sim.colliding", fixed_shape=False)
     sim._fresh = _from_array(get(state, "fresh", "sim"), sim._fresh, "sim.fresh")
+    sim._need = _from_array(get(state, "need", "sim"), sim._need, "sim.need", fixed_shape=False)
+    sim._left = _from_array(get(state, "left", "sim"), sim._left, "sim.left", fixed_shape=False)
+    scanned = get(state, "scanned", "sim")
+    if not isinstance(scanned, list):
+        raise CheckpointError("sim.scanned: expected a list of robot indices")
+    sim._scanned = [_plain(j, 0, "sim.scanned") for j in scanned]
     blocked = get(state, "blocked", "sim")
     if not isinstance(blocked, list):
         raise CheckpointError("sim.blocked: expected a list")
