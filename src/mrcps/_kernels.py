@@ -380,27 +380,23 @@ def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: i
 
 @numba.njit(cache=True, nogil=True)
 def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
-    """As :func:`union_distinct` for a posting whose actions are not known: each satisfied action
-    is looked up in ``ext``'s ``slots`` (see :func:`distinct`)."""
-    n_ext, n_words = ext.shape
+    """As :func:`union_distinct` for a posting whose actions are not known: each distinct satisfied
+    action is first looked up in ``ext``'s ``slots`` (see :func:`distinct`)."""
+    n_words = ext.shape[1]
     size_mask = slots.shape[0] - 1
     bits = 0
     while (1 << bits) < slots.shape[0]:
         bits += 1
     shift = np.uint64(64 - bits)
-    out = np.empty((n_ext + sat_idx.shape[0], n_words), dtype=np.uint64)
-    out[:n_ext] = ext
-    n_out = n_ext
-    seen = np.zeros(action_rows.shape[0], dtype=np.bool_)
-    act_ids = np.empty(sat_idx.shape[0], dtype=np.int32)
-    n_act = 0
+    checked = np.zeros(action_rows.shape[0], dtype=np.bool_)
+    in_ext = np.empty(sat_idx.shape[0], dtype=np.int32)
+    n_in = 0
     for p in sat_idx:
         a = prod_action[p]
-        if seen[a]:
+        if checked[a]:
             continue
-        seen[a] = True
+        checked[a] = True
         slot = np.int64(_row_hash(action_rows, a) >> shift)
-        in_ext = False
         while True:
             k = slots[slot]
             if k < 0:
@@ -411,16 +407,11 @@ def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignor
                     same = False
                     break
             if same:
-                in_ext = True
+                in_ext[n_in] = a
+                n_in += 1
                 break
             slot = (slot + 1) & size_mask
-        if not in_ext:
-            for j in range(n_words):
-                out[n_out, j] = action_rows[a, j]
-            n_out += 1
-            act_ids[n_act] = a
-            n_act += 1
-    return out[:n_out], act_ids[:n_act].copy()
+    return union_distinct(ext, in_ext[:n_in], sat_idx, prod_action, action_rows)
 
 
 @numba.njit(cache=True, nogil=True)
