@@ -8,6 +8,7 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
@@ -20,14 +21,23 @@ from mrcps.sim.scenario import BUILTIN, load_scenario
 __all__ = ["add_parsers", "run_robot", "run_supervisor"]
 
 
-def _ms(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected milliseconds, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite positive number of milliseconds, got {text!r}")
-    return value / 1000.0
+def _duration(unit: str, per_second: float) -> Callable[[str], float]:
+    """An argument type: a finite positive number of ``unit``, returned in seconds."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {unit}, got {text!r}") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"expected a finite positive number of {unit}, got {text!r}")
+        return value / per_second
+
+    return parse
+
+
+_ms = _duration("milliseconds", 1000.0)
+_seconds = _duration("seconds", 1.0)
 
 
 def _steps(text: str) -> int:
@@ -37,16 +47,6 @@ def _steps(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a number of steps, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive number of steps, got {text!r}")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds, got {text!r}")
     return value
 
 
