@@ -17,7 +17,8 @@ A scenario file has the ``[system]`` and ``[[robot]]`` tables of a system file
     rats_caught = 10.0
 
 Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
-``clyde``, ``clyde-random``, ``fleet``, ``fleet-nolock`` and ``relay``.
+``clyde``, ``clyde-random``, ``fleet``, ``fleet-motion`` (the paper's lock rule), ``fleet-nolock``
+and ``relay``.
 """
 
 from __future__ import annotations
