@@ -538,3 +538,39 @@ def test_robots_pinned_with_supervisor_key_join_only_that_supervisor(tmp_path: P
             proc.communicate()
     assert sup.returncode == 0 and code == 0, (tmp_path / "sup.err").read_text()
     assert json.loads(out.decode().splitlines()[-1])["steps"] == 30
+
+
+@pytest.mark.slow
+def test_256_robots_over_4_worker_processes_equal_the_in_process_run(tmp_path: Path) -> None:
+    """Issue 12 item 4: 256 robot processors, 64 per worker process (one Zenoh session each)."""
+    from mrcps.sim.scale import scale_scenario_text
+
+    scenario = tmp_path / "scale-256.toml"
+    scenario.write_text(scale_scenario_text(256, steps=12))
+    port, trace = free_port(), tmp_path / "sup.jsonl"
+    sup = spawn(
+        "supervisor", str(scenario), "--listen", f"tcp/127.0.0.1:{port}", "--steps", "12",
+        "--step-timeout", "60000", "--join-timeout", "120", "--json", "--trace", str(trace), "--system", "big",
+        log=tmp_path / "sup.err",
+    )  # fmt: skip
+    workers = [
+        spawn(
+            "robot",
+            "--id",
+            f"{64 * w + 1}-{64 * (w + 1)}",
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--system",
+            "big",
+            log=tmp_path / f"w{w}.err",
+        )  # fmt: skip
+        for w in range(4)
+    ]
+    out, _ = sup.communicate(timeout=600)
+    for w in workers:
+        assert w.wait(timeout=60) == 0
+    assert sup.returncode == 0, (tmp_path / "sup.err").read_text()[-2000:]
+    sim = Simulation(load_scenario(scenario), seed=0)
+    expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(12)]
+    assert trace.read_text().splitlines() == expected
+    assert json.loads(out.decode().splitlines()[-1])["metrics"]["absent"] == []
