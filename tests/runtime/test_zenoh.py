@@ -563,7 +563,7 @@ def test_256_robots_over_4_worker_processes_equal_the_in_process_run(tmp_path: P
             "--system",
             "big",
             log=tmp_path / f"w{w}.err",
-        )  # fmt: skip
+        )
         for w in range(4)
     ]
     out, _ = sup.communicate(timeout=600)
