@@ -280,6 +280,28 @@ def _row_hash(rows, i):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, nogil=True)
+def _find(rows, i, table, slots):  # type: ignore[no-untyped-def]
+    """Where row ``i`` of ``rows`` stands in ``table`` (distinct rows with their ``slots``), or -1."""
+    size_mask = slots.shape[0] - 1
+    bits = 0
+    while (1 << bits) < slots.shape[0]:
+        bits += 1
+    slot = np.int64(_row_hash(rows, i) >> np.uint64(64 - bits))
+    while True:
+        k = slots[slot]
+        if k < 0:
+            return -1
+        same = True
+        for j in range(rows.shape[1]):
+            if table[k, j] != rows[i, j]:
+                same = False
+                break
+        if same:
+            return k
+        slot = (slot + 1) & size_mask
+
+
+@numba.njit(cache=True, nogil=True)
 def distinct(rows):  # type: ignore[no-untyped-def]
     """The distinct rows of ``rows`` in order of first occurrence, and their hash slots.
 
@@ -322,30 +344,13 @@ def lookup(rows, table, slots):  # type: ignore[no-untyped-def]
 
     Rows that ``table`` does not hold are left out.
     """
-    n_words = rows.shape[1]
-    size_mask = slots.shape[0] - 1
-    bits = 0
-    while (1 << bits) < slots.shape[0]:
-        bits += 1
-    shift = np.uint64(64 - bits)
     found = np.empty(rows.shape[0], dtype=np.int32)
     n = 0
     for i in range(rows.shape[0]):
-        slot = np.int64(_row_hash(rows, i) >> shift)
-        while True:
-            k = slots[slot]
-            if k < 0:
-                break
-            same = True
-            for j in range(n_words):
-                if table[k, j] != rows[i, j]:
-                    same = False
-                    break
-            if same:
-                found[n] = k
-                n += 1
-                break
-            slot = (slot + 1) & size_mask
+        k = _find(rows, i, table, slots)
+        if k >= 0:
+            found[n] = k
+            n += 1
     return found[:n].copy()
 
 
@@ -382,12 +387,6 @@ def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: i
 def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
     """As :func:`union_distinct` for a posting whose actions are not known: each distinct satisfied
     action is first looked up in ``ext``'s ``slots`` (see :func:`distinct`)."""
-    n_words = ext.shape[1]
-    size_mask = slots.shape[0] - 1
-    bits = 0
-    while (1 << bits) < slots.shape[0]:
-        bits += 1
-    shift = np.uint64(64 - bits)
     checked = np.zeros(action_rows.shape[0], dtype=np.bool_)
     in_ext = np.empty(sat_idx.shape[0], dtype=np.int32)
     n_in = 0
@@ -396,21 +395,9 @@ def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignor
         if checked[a]:
             continue
         checked[a] = True
-        slot = np.int64(_row_hash(action_rows, a) >> shift)
-        while True:
-            k = slots[slot]
-            if k < 0:
-                break
-            same = True
-            for j in range(n_words):
-                if ext[k, j] != action_rows[a, j]:
-                    same = False
-                    break
-            if same:
-                in_ext[n_in] = a
-                n_in += 1
-                break
-            slot = (slot + 1) & size_mask
+        if _find(action_rows, a, ext, slots) >= 0:
+            in_ext[n_in] = a
+            n_in += 1
     return union_distinct(ext, in_ext[:n_in], sat_idx, prod_action, action_rows)
 
 
