@@ -238,3 +238,23 @@ def test_int_postings_are_checked_on_every_backend(matcher: str) -> None:
         with pytest.raises(WidthError):
             system.step(bad)
     assert list(system.messages) == ["001", "010", "011"]  # a refused posting leaves the list as it was
+
+
+@given(systems(max_width=130), systems(max_width=130), st.sampled_from(MATCHERS))
+def test_satisfied_by_matches_any_list_and_leaves_the_run_as_it_was(
+    case: tuple[object, list[str]], other: tuple[object, list[str]], matcher: str
+) -> None:
+    """``satisfied_by`` answers "what would this list fire" without touching the list or the matcher:
+    the run that asks it at every step is the run that never does."""
+    ps, messages = case
+    probe = [m for m in other[1] if len(m) == ps.width] or messages  # type: ignore[attr-defined]
+    asked, plain = ProductionSystem(ps, matcher=matcher), ProductionSystem(ps, matcher=matcher)  # type: ignore[arg-type]
+    asked.reset(messages)
+    plain.reset(messages)
+    for _ in range(3):
+        fresh = ProductionSystem(ps, matcher="reference")  # type: ignore[arg-type]
+        fresh.reset(probe)
+        assert asked.satisfied_by(probe) == fresh.satisfied_now()
+        assert asked.satisfied_now() == plain.satisfied_now()
+        a, b = asked.step(), plain.step()
+        assert (a.messages, a.fired) == (b.messages, b.fired)

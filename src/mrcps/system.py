@@ -222,6 +222,7 @@ class ProductionSystem:
         self._producers = Producers.of(productions, group, local)
         self.strengths = self._producers.strength.copy()
         self._backend = self._make_backend(self._matcher_kind)
+        self._matched: tuple[Any, Any, Any] | None = None
         if old is not None:
             self._state = self._backend.from_ints(old.to_ints(self._state))
 
@@ -269,10 +270,34 @@ class ProductionSystem:
             WidthError, MessageError: for a malformed external message (the list is left as it was).
         """
         ext = self._backend.encode(external, self.width)
-        # "Once an empty message list appears, the system stops processing": nothing fires on it
-        sat = self._backend.satisfied(self._state) if len(self._state) else self._backend.nothing()
+        sat = self._match()
         self.step_index += 1
         return self._build(ext, sat)
+
+    def satisfied_now(self) -> list[int]:
+        """Indices (ascending) of the productions the current list satisfies: the ones the next
+        step fires. Matching is done once per list; the next :meth:`step` reuses it."""
+        return self._backend.sat_indices(self._match())
+
+    def satisfied_by(self, messages: Posting) -> list[int]:
+        """Indices (ascending) of the productions a list of ``messages`` would satisfy (nothing
+        on an empty one); the system's own list and matching state are not touched."""
+        ints = sorted(set(_as_ints(self._backend.encode(messages, self.width))))
+        if not ints:
+            return []
+        backend: Any = self._backend  # either backend: its own state form, in and out
+        return list(backend.sat_indices(backend.satisfied(backend.from_ints(ints))))
+
+    def _match(self) -> Any:
+        """The current list's satisfied set, in the backend's form, matched at most once per list."""
+        state, backend = self._state, self._backend
+        cached = self._matched
+        if cached is not None and cached[0] is state and cached[1] is backend:
+            return cached[2]
+        # "Once an empty message list appears, the system stops processing": nothing fires on it
+        sat = backend.satisfied(state) if len(state) else backend.nothing()
+        self._matched = (state, backend, sat)
+        return sat
 
     def candidates(self, satisfied: Sequence[int], *, by_group: bool = False) -> list[Candidate]:
         """What the ``satisfied`` productions post, ranked by this system's policy and strengths

@@ -9,6 +9,7 @@ import pytest
 
 from mrcps.bits import mask_value
 from mrcps.errors import ConfigError
+from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.mrc.tags import TagLayout
 from mrcps.sim.locks import (
     GRANT,
@@ -231,9 +232,55 @@ def test_an_unlock_of_a_quadrant_the_disc_is_in_is_ignored_in_occupancy_mode() -
     sim = _fleet(0)
     assert sim.locks is not None
     held = sorted(sim.locks.held(1))
-    sim._unlock(np.array([1] * len(held)), np.array(held))
+    sim._unlock(np.array([1] * len(held)), np.array(held), sim._claims())
     assert sorted(sim.locks.held(1)) == held
     assert not sim.locks.unlock(2, held[0])  # nor can another robot unlock it
+
+
+def test_an_unlock_of_a_quadrant_the_course_claims_again_is_ignored() -> None:
+    sim = _fleet(0)
+    assert sim.locks is not None
+    robot, cells, valid, k = sim._claims()
+    ahead = {int(q) for q in cells[0, k:][valid[0, k:]]} - {int(q) for q in cells[0, :k][valid[0, :k]]}
+    free = [q for q in sorted(ahead) if sim.locks.holder[q] == 0]
+    assert free, "robot 1's look-ahead reaches a free quadrant at the start"
+    q = free[0]
+    sim.locks.holder[q] = 1  # as if granted
+    sim._unlock(np.array([1]), np.array([q]), (robot, cells, valid, k))
+    assert sim.locks.holder[q] == 1  # still ahead of it: kept
+    sim._unlock(np.array([1]), np.array([q]), (robot, cells, np.zeros_like(valid), k))
+    assert sim.locks.holder[q] == 0  # no longer claimed: released
+
+
+def test_the_supervisor_claims_the_course_a_pending_turn_sets() -> None:
+    """Robot 1's camera reports a close elephant: its productions post TURN for the next list, and
+    the supervisor, reading that post, claims the fan around the reversed course now."""
+    sim = _fleet(0)
+    mrc = sim.mrc
+    turn_close = next(p for p in mrc.productions if p.label == "bot1.turn_close_elephant")
+    close_elephant = int(str(turn_close.conditions[0]).replace("*", "0"), 2)
+    mrc.reset([close_elephant])
+    assert mrc.commands_in(mrc.posts_of(mrc.satisfied_now())) == {1: (RobotCommand(Command.TURN),)}
+    heading = mrc.robots[0].state.heading
+    first = sim._turned_courses()[0]
+    assert first[0].tolist() == [1]
+    assert first[1].tolist() == [pytest.approx((heading + 180.0) % 360.0)]
+    valid = sim._claims()[2]
+    plain_valid = sim._fan(np.fromiter((r.state.course for r in mrc.robots), np.float64, sim.n))[1]
+    assert valid[0].sum() > plain_valid[0].sum()  # robot 1 claims more: the fan behind it
+
+
+def test_fleet_runs_with_no_collision_and_no_interlock_refusal() -> None:
+    """The lock productions alone coordinate the fleet: the world's safety interlock is never used
+    (these seeds each used it 1-15 times before the supervisor read the robots' pending turns)."""
+    for seed in (0, 1, 3):
+        sim = _fleet(seed)
+        for _ in sim.run():
+            pass
+        totals = sim.metrics_json()
+        assert totals["robot_collisions"] == 0, seed
+        assert totals["interlock_refusals"] == 0, seed
+        assert totals["rats_caught"] > 0, seed
 
 
 def test_lock_mode_must_be_occupancy_or_motion() -> None:

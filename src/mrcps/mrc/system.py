@@ -473,6 +473,29 @@ class MRCSystem(ProductionSystem):
                 out.setdefault(owner - 1, []).append(m & low)
         return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
 
+    def posts_of(self, satisfied: Sequence[int]) -> list[int]:
+        """The distinct messages (ascending) that the productions ``satisfied`` post, before
+        capacity selection: what the robots send to the next list."""
+        if not len(satisfied):
+            return []
+        producers = self._producers
+        actions = producers.actions
+        which = np.unique(producers.action[np.asarray(satisfied, dtype=np.int64)]).tolist()
+        return sorted(actions[a] for a in which)
+
+    def commands_in(self, messages: Sequence[int]) -> dict[int, tuple[RobotCommand, ...]]:
+        """The commands the control messages among ``messages`` give each robot (from 1), after
+        conflict resolution; nothing is applied and no random number is drawn. With the
+        ``priority`` resolver, precedence decides here (the posters' ranks are not known)."""
+        out: dict[int, tuple[RobotCommand, ...]] = {}
+        for j, codes in self._controls(list(messages)):
+            plan = self._plan(j, codes, None)
+            if not plan.cacheable:
+                plan = self._plan(j, codes, {})
+            if plan.kept:
+                out[j + 1] = plan.kept
+        return out
+
     def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
         acted: dict[int, RobotStep] = {}
         priority_of: dict[int, int] | None = None

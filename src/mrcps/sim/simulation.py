@@ -431,24 +431,30 @@ class Simulation:
         interlock stopped it at), and LEFT for the held quadrants it no longer needs.
         """
         assert self.locks is not None
+        claims = self._claims()
         senders, quadrants = self.codec.requests(values, UNLOCK)
         if len(senders):
-            self._unlock(senders, quadrants)
+            self._unlock(senders, quadrants, claims)
         senders, quadrants = self.codec.requests(values, REQUEST)
         self._request(senders, quadrants, step)
         self.locks.expire(step)
         for _robot, qs in self.locks.grant(step):
             self._fresh[sorted(qs)] = True
-        self._notices(step)
+        self._notices(step, claims)
         self.metrics.add("lock_waits", self.locks.waiting())
 
-    def _unlock(self, senders: np.ndarray, quadrants: np.ndarray) -> None:
-        """Release each quadrant its holder unlocked, unless its disc is in it (``motion`` mode: and it moves)."""
+    def _unlock(
+        self, senders: np.ndarray, quadrants: np.ndarray, claims: tuple[np.ndarray, np.ndarray, np.ndarray, int]
+    ) -> None:
+        """Release each quadrant its holder unlocked, unless its disc is in it or its course
+        claims it again by now (``motion`` mode: a halted robot's is released all the same)."""
         assert self.locks is not None
-        b, cfg, robots = self.bodies, self.cfg, self.mrc.robots
-        for j, q in zip(senders.tolist(), quadrants.tolist(), strict=True):
-            halted = cfg.lock_mode == "motion" and robots[j - 1].state.motion is None
-            if halted or q not in cfg.quadrants_overlapped(float(b.x[j - 1]), float(b.y[j - 1]), b.radius):
+        _, cells, valid, _ = claims
+        rows = senders - 1
+        claimed = (valid[rows] & (cells[rows] == quadrants[:, None])).any(axis=1)
+        halted_ok, robots = self.cfg.lock_mode == "motion", self.mrc.robots
+        for j, q, kept in zip(senders.tolist(), quadrants.tolist(), claimed.tolist(), strict=True):
+            if not kept or (halted_ok and robots[j - 1].state.motion is None):
                 self.locks.unlock(j, q)
 
     def _claims(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -458,29 +464,86 @@ class Simulation:
         of the course, every 15°: where an ALIGN on what the camera sees can turn it), out to
         :attr:`~mrcps.sim.world.WorldConfig.lock_lookahead` steps at the fast speed, in
         sub-steps of half a radius: what the robot could cover before a HALT posted in answer
-        to a NEED reaches it. Returns ``(robot, cells, valid, k)``, the first three of shape
-        ``(n, K)`` (robot indices from 1); the first ``k`` columns are the disc where it is.
+        to a NEED reaches it. A robot whose course a TURN, LEFT or RIGHT on one of the next two
+        lists will change also claims the fan around each course it will take
+        (:meth:`_turned_courses`), so that the HALT its productions post in answer to the NEED
+        comes no later than the motion along the new course. Returns ``(robot, cells, valid,
+        k)``, the first three of shape ``(n, K)`` (robot indices from 1); the first ``k``
+        columns are the disc where it is.
         """
+        course = np.fromiter((s.state.course for s in self.mrc.robots), np.float64, self.n)
+        cells, valid, k = self._fan(course)
+        parts, masks = [cells], [valid]
+        for turned, courses in self._turned_courses():
+            after = course.copy()
+            after[turned - 1] = courses
+            more, more_valid, _ = self._fan(after)
+            mask = np.zeros(self.n, dtype=bool)
+            mask[turned - 1] = True
+            parts.append(more[:, k:])
+            masks.append(more_valid[:, k:] & mask[:, None])
+        cells, valid = np.concatenate(parts, axis=1), np.concatenate(masks, axis=1)
+        robot = np.broadcast_to(np.arange(1, self.n + 1)[:, None], cells.shape)
+        return robot, cells, valid, k
+
+    def _fan(self, course_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """The quadrants each robot's disc overlaps now and along the fan around ``course_deg``."""
         b, cfg, r = self.bodies, self.cfg, self.bodies.radius
         ahead = cfg.lock_lookahead * cfg.robot_fast_speed + r / 2
         d = np.arange(1, math.ceil(ahead / (r / 2)) + 1) * (r / 2)
         fan = np.radians(np.linspace(-cfg.cone_half_angle, cfg.cone_half_angle, 2 * FAN + 1))
-        course = np.radians(np.fromiter((s.state.course for s in self.mrc.robots), np.float64, self.n))
-        rays = (course[:, None] + fan[None, :])[:, :, None]  # (n, rays, 1)
+        rays = (np.radians(course_deg)[:, None] + fan[None, :])[:, :, None]  # (n, rays, 1)
         x = np.clip(b.x[:, None, None] + d * np.cos(rays), r, cfg.width - r).reshape(self.n, -1)
         y = np.clip(b.y[:, None, None] + d * np.sin(rays), r, cfg.height - r).reshape(self.n, -1)
         x, y = np.concatenate([b.x[:, None], x], axis=1), np.concatenate([b.y[:, None], y], axis=1)
         cells, valid = cfg.overlaps(x.ravel(), y.ravel(), r)
         k = cells.shape[1]
-        cells, valid = cells.reshape(self.n, -1), valid.reshape(self.n, -1)
-        robot = np.broadcast_to(np.arange(1, self.n + 1)[:, None], cells.shape)
-        return robot, cells, valid, k
+        return cells.reshape(self.n, -1), valid.reshape(self.n, -1), k
 
-    def _notices(self, step: int) -> None:
-        """NEED and LEFT for the next list, from the robots' claims and the lock table."""
+    def _turned_courses(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The courses TURN, LEFT and RIGHT will set on the next two lists, for the robots they turn.
+
+        The supervisor reads what the robots post for the next list (the productions the
+        current list satisfies: :meth:`~mrcps.mrc.system.MRCSystem.posts_of`), and, with the
+        camera messages it will post beside them, the list they make, whose matches give the
+        commands of the list after it. A NEED on the next list is answered by a HALT on the
+        list after, which beats (precedence) a FAST there and stops the robot before a motion
+        along the new course. Returns, per list, ``(robots from 1, courses in degrees)``.
+        """
+        mrc = self.mrc
+        posts = mrc.posts_of(mrc.satisfied_now())
+        camera = self.camera().messages(self.layout, self.cfg)[1].tolist()
+        later = mrc.posts_of(mrc.satisfied_by([*camera, *posts])) if posts or camera else []
+        heading = {j: r.state.heading for j, r in enumerate(mrc.robots, 1) if r.state.coupled}
+        out = []
+        for commands in (mrc.commands_in(posts), mrc.commands_in(later)):
+            robots: list[int] = []
+            courses: list[float] = []
+            for j, kept in commands.items():
+                if j not in heading:
+                    continue
+                h = heading[j]
+                for c in kept:
+                    if c.kind is Command.TURN:
+                        h += 180.0
+                    elif c.kind is Command.LEFT:
+                        h += mrc.robots[j - 1].epsilon
+                    elif c.kind is Command.RIGHT:
+                        h -= mrc.robots[j - 1].epsilon
+                h %= 360.0
+                if h != heading[j]:
+                    heading[j] = h
+                    robots.append(j)
+                    courses.append(h)
+            if robots:
+                out.append((np.array(robots, dtype=np.int64), np.array(courses, dtype=np.float64)))
+        return out
+
+    def _notices(self, step: int, claims: tuple[np.ndarray, np.ndarray, np.ndarray, int]) -> None:
+        """NEED and LEFT for the next list, from the robots' ``claims`` and the lock table."""
         assert self.locks is not None
         locks, cfg = self.locks, self.cfg
-        robot, cells, valid, k = self._claims()
+        robot, cells, valid, k = claims
         here = valid.copy()
         here[:, k:] = False  # the disc where it is now
         mine = locks.holder[cells] == robot
