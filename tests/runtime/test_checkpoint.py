@@ -146,7 +146,9 @@ def test_resume_reproduces_the_absences_and_the_trace(tmp_path: Path) -> None:
     run = first.run(40)
     for _ in range(6):
         next(run)
-    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[3]]  # 3 stalls
+    bus._subs = [
+        (e, h) for e, h in bus._subs if getattr(h, "__self__", None) not in (procs[3], procs[3].worker)
+    ]  # 3 stalls
     part1 = [next(run) for _ in range(10)]
     assert first.absent_log and first.absent_log[0][1] == 3
     second = Supervisor(

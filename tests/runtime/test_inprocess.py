@@ -10,7 +10,7 @@ import pytest
 from mrcps.runtime.frames import decode_list, encode_post
 from mrcps.runtime.processor import RobotProcessor
 from mrcps.runtime.protocol import Keys, encode
-from mrcps.runtime.session import open_supervisor_frame, robot_frame
+from mrcps.runtime.session import robot_frame
 from mrcps.runtime.supervisor import Supervisor
 from mrcps.runtime.transport import InProcessBus, InProcessTransport, key_matches
 from mrcps.selection import Candidate
@@ -60,7 +60,7 @@ def test_a_dead_processor_is_marked_absent_halts_and_can_rejoin() -> None:
     for _ in range(21):
         next(run)
     procs[2].transport.close()  # its liveliness token goes away
-    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[2]]
+    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) not in (procs[2], procs[2].worker)]
     for _ in range(10):
         rec = next(run)
     assert sup.sim.mrc.robots[1].state.motion is None
@@ -76,10 +76,12 @@ def test_a_dead_processor_is_marked_absent_halts_and_can_rejoin() -> None:
 def test_a_stalled_processor_is_marked_absent_and_the_others_go_on() -> None:
     bus, sup, procs, log = start("fleet-nolock", seed=3)
     sup.wait_for_robots(1)
-    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[3]]  # 3 stops answering
+    bus._subs = [
+        (e, h) for e, h in bus._subs if getattr(h, "__self__", None) not in (procs[3], procs[3].worker)
+    ]  # 3 stops answering
     records = list(sup.run(15))
     assert len(records) == 16
-    assert "robot 3 (bot3) marked absent at step 0: stalled: no post for step 1 within 50 ms" in log.getvalue()
+    assert "robot 3 (bot3) marked absent at step 0: stalled: no post for step 1 within 0.05 s" in log.getvalue()
     assert all(k in sup.live for k in (1, 2, 4)) and 3 not in sup.live
 
 
@@ -120,7 +122,7 @@ def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: st
 
     def forge(key: str, payload: bytes) -> None:  # replace robot 1's posts by a tampered copy
         if key.endswith("/list") and "done" not in sent:
-            step, _ = decode_list(open_supervisor_frame(1, procs[1].key, key, payload), "t", 14)
+            step, _ = decode_list(payload[4:], "t", 14)  # the whole list, for observers: signed for nobody
             frame = {
                 "system": "t",
                 "step": step + 1,
@@ -234,7 +236,9 @@ def test_every_absence_is_recorded_in_the_trace_with_its_reason() -> None:
     run = sup.run(30)
     for _ in range(11):
         next(run)
-    bus._subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is not procs[3]]  # 3 stops answering
+    bus._subs = [
+        (e, h) for e, h in bus._subs if getattr(h, "__self__", None) not in (procs[3], procs[3].worker)
+    ]  # 3 stops answering
     list(run)
     got = [json.loads(x) for x in trace.getvalue().splitlines()]
     sim = Simulation(load_scenario("fleet-nolock"), seed=3)
@@ -242,5 +246,5 @@ def test_every_absence_is_recorded_in_the_trace_with_its_reason() -> None:
     assert len(got) == 31 and got[:11] == want[:11]  # before the absence: the in-process run, byte for byte
     assert all("absent" not in line for line in got[:11])
     for line in got[11:]:  # from then on every step says who was absent and why
-        assert line["absent"] == [{"robot": 3, "reason": "stalled: no post for step 11 within 50 ms"}]
-    assert sup.absent_log == [(10, 3, "stalled: no post for step 11 within 50 ms")]
+        assert line["absent"] == [{"robot": 3, "reason": "stalled: no post for step 11 within 0.05 s"}]
+    assert sup.absent_log == [(10, 3, "stalled: no post for step 11 within 0.05 s")]

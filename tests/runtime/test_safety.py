@@ -16,6 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mrcps.errors import ConfigError
+from mrcps.runtime.frames import encode_batch
 from mrcps.runtime.processor import RobotProcessor
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, canonical_id, decode, encode
 from mrcps.runtime.session import (
@@ -160,10 +161,12 @@ def test_processors_accept_supervisor_frames_only_when_signed_with_their_session
     attacker = InProcessTransport(bus)
     attacker.put(KEYS.end, b"x")
     attacker.put(KEYS.end, supervisor_frame({1: b"guess", 2: b"guess"}, KEYS.end, encode({"step": 1})))
-    attacker.put(KEYS.list, encode({"step": 0, "width": 14, "messages": []}))
-    attacker.put(KEYS.list, supervisor_frame({k: b"g" for k in procs}, KEYS.list, encode({"step": 0, "messages": []})))
+    for k in procs:  # each processor's routed list
+        where = KEYS.key("route", k)
+        attacker.put(where, encode({"step": 0, "width": 14, "messages": []}))
+        attacker.put(where, supervisor_frame({j: b"g" for j in procs}, where, encode({"step": 0, "messages": []})))
     assert not any(p.ended.is_set() for p in procs.values())
-    assert all(p.steps == 0 and p.refused_lists == 2 for p in procs.values())
+    assert all(p.steps == 0 and p.refused_lists == 1 and p.worker.refused_routes == 2 for p in procs.values())
     where = KEYS.robot(1, "welcome")
     attacker.put(where, supervisor_frame({}, where, encode({"robot": 1, "nonce": procs[1].nonce, "accepted": True})))
     assert procs[1].key is not None and procs[1].refusal is None  # a forged welcome changes nothing either
@@ -214,13 +217,16 @@ def test_refusal_lines_are_rate_limited_and_never_echo_the_frame() -> None:
     bus, sup, _, log = start("fleet", seed=1, robots=[])
     attacker = InProcessTransport(bus)
     big = encode({"robot": 1, "nonce": "n" * 60, "dh": "7" * 100000})
+    windows = {int(time.monotonic())}
     for _ in range(500):
         attacker.put(KEYS.robot(1, "join"), b"\0" * 32 + big)
     while not sup._events.empty():
         sup._drain(0)
+        windows.add(int(time.monotonic()))
     text = log.getvalue().splitlines()
     assert sup.refused_frames == 500
-    assert len(text) <= 40 and max(map(len, text)) <= 300
+    # at most 10 lines (and one "... more" line) per one-second window the refusals spanned
+    assert len(text) <= 11 * len(windows) < 500 and max(map(len, text)) <= 300
 
 
 def test_a_stalled_robot_is_told_why_it_is_refused_and_rejoins() -> None:
@@ -230,7 +236,7 @@ def test_a_stalled_robot_is_told_why_it_is_refused_and_rejoins() -> None:
     for _ in range(10):
         next(run)
     p3 = procs[3]
-    subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) is p3]
+    subs = [(e, h) for e, h in bus._subs if getattr(h, "__self__", None) in (p3, p3.worker)]
     bus._subs = [s for s in bus._subs if s not in subs]  # robot 3 stalls ...
     p3._token.undeclare()  # ... past its lease: its liveliness token goes away
     for _ in range(3):
@@ -311,6 +317,13 @@ def _adversarial(rng: np.random.Generator, procs: dict[int, RobotProcessor], ste
         (KEYS.end, noise),
         (KEYS.robot(k, "notice"), supervisor_frame({k: b"x"}, "", encode({"nonce": p.nonce, "reason": "x"}))),
         (KEYS.robot(k, "welcome"), noise),
+        (KEYS.key("route", k), noise),
+        (KEYS.key("route", k), supervisor_frame({k: rng.bytes(32)}, KEYS.key("route", k), noise)),
+        (KEYS.key("worker", k, "post"), noise),
+        (  # a batched post with the public nonce and a guessed key
+            KEYS.key("worker", k, "post"),
+            encode_batch("t", step + 1, k, 14, KEYS.key("worker", k, "post"), [(k, p.nonce, rng.bytes(32), [], "")]),
+        ),
     ]
 
 

@@ -9,7 +9,7 @@ offset  bytes  field
 ======  =====  ===========================================================================
 0       4      magic ``MRCF``
 4       1      version (1)
-5       1      kind: 1 list, 2 post
+5       1      kind: 1 list, 2 post, 3 routed list, 4 batched post
 6       2      reserved (0)
 8       4      system: CRC-32 of the system name (UTF-8)
 12      8      step (signed)
@@ -25,10 +25,25 @@ A **list** then holds ``count`` messages of ``words`` uint64 each, least signifi
 A **post** holds ``count`` candidates of ``words`` uint64 (the message), int64 priority, float64
 strength and uint64 order, then the fired labels: uint32 ``n`` and ``n`` times (uint16 length,
 UTF-8 bytes).
+
+A **routed list** (``route/<b>``, :func:`encode_route`) holds uint32 ``total``, the number of
+messages on the whole list, then ``count`` messages as in a list: only those of the segments the
+programs of batch ``b``'s robots read (:mod:`mrcps.mrc.routing`), in list order.
+
+A **batched post** (``worker/<w>/post``, :func:`encode_batch`) carries the posts of ``count``
+robots hosted by one worker process: ``count`` section heads of 44 bytes (robot uint32, step
+int64, session id 8 bytes, candidates uint32 ``c``, label bytes uint32 ``l``, tag 16 bytes), then
+every section's candidates (as in a post), then every section's fired labels (UTF-8, joined by
+``\n``), sections in the same order. A section's tag is the first 16 bytes of
+``HMAC-SHA256(K_k, key expression · 0x00 · section head without its tag · its candidates · its
+labels)`` under robot ``k``'s session key: each robot's post is signed by its own session.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import hmac
 import math
 import struct
 import zlib
@@ -41,10 +56,28 @@ from mrcps.mrc.tags import TagLayout
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate
 
-__all__ = ["HEADER", "decode_list", "decode_post", "encode_list", "encode_post", "parse_post", "system_id"]
+__all__ = [
+    "HEADER",
+    "SECTION",
+    "Section",
+    "decode_batch",
+    "decode_list",
+    "decode_post",
+    "decode_route",
+    "encode_batch",
+    "encode_list",
+    "encode_post",
+    "encode_route",
+    "parse_post",
+    "system_id",
+    "validate_candidates",
+]
 
 HEADER = struct.Struct("<4sBBHIqI8sHHII")
-MAGIC, VERSION, LIST, POST = b"MRCF", 1, 1, 2
+SECTION = struct.Struct("<Iq8sII16s")
+MAGIC, VERSION, LIST, POST, ROUTE, BATCH = b"MRCF", 1, 1, 2, 3, 4
+_TOTAL = struct.Struct("<I")
+_KIND_NAMES = {LIST: "list", POST: "post", ROUTE: "routed list", BATCH: "batched post"}
 _CAND_TAIL = struct.Struct("<qdQ")
 
 
@@ -96,8 +129,11 @@ def _frame(
     return head + body
 
 
-def encode_list(system: str, step: int, width: int, messages: Sequence[int]) -> bytes:
-    """A list frame."""
+def encode_list(system: str, step: int, width: int, messages: Sequence[int] | np.ndarray) -> bytes:
+    """A list frame, of ints or of the engine's rows (most significant word first)."""
+    if isinstance(messages, np.ndarray):
+        body = np.ascontiguousarray(messages[:, ::-1], dtype="<u8").tobytes()
+        return _frame(LIST, system, step, 0, None, width, len(messages), body)
     return _frame(LIST, system, step, 0, None, width, len(messages), _pack_rows(messages, width))
 
 
@@ -117,13 +153,179 @@ def encode_post(
     return _frame(POST, system, step, robot, nonce, width, len(candidates), b"".join(parts))
 
 
+def encode_route(system: str, step: int, width: int, total: int, rows: np.ndarray) -> bytes:
+    """A routed list frame: ``rows`` (uint64, one row of ``ceil(width / 64)`` words per message)
+    out of a whole list of ``total`` messages."""
+    # the engine's rows are most significant word first; the frame's words least significant first
+    body = _TOTAL.pack(total) + np.ascontiguousarray(rows[:, ::-1], dtype="<u8").tobytes()
+    return _frame(ROUTE, system, step, 0, None, width, len(rows), body)
+
+
+def decode_route(payload: bytes, system: str, width: int) -> tuple[int, int, np.ndarray]:
+    """A routed list frame's step, whole-list count and rows (``(count, words)`` uint64).
+
+    Raises:
+        FrameError: malformed, of another system or width, a wrong length or checksum.
+    """
+    step, sender, _, count, body = _header(payload, ROUTE, system, width)
+    words = _words(width)
+    if sender != 0 or len(body) != 4 + count * words * 8:
+        raise FrameError(f"a routed list of {count} messages needs {4 + count * words * 8} bytes, has {len(body)}")
+    (total,) = _TOTAL.unpack_from(body)
+    if total < count:
+        raise FrameError(f"a routed list of {count} messages out of {total}")
+    rows = np.frombuffer(body, dtype="<u8", offset=4, count=count * words).reshape(count, words)
+    top = width - 64 * (words - 1)
+    if count and top < 64 and int(rows[:, -1].max()) >> top:
+        raise FrameError(f"a list message wider than {width} bits")
+    # the frame's words are least significant first; the engine's rows are most significant first
+    return step, total, np.ascontiguousarray(rows[:, ::-1]).astype(np.uint64)
+
+
+def _cand_dtype(words: int) -> np.dtype:
+    return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
+
+
+@dataclasses.dataclass(frozen=True)
+class Section:
+    """One robot's post inside a batched post frame (not yet checked against its session)."""
+
+    robot: int
+    step: int
+    nonce: str
+    tag: bytes
+    signed: bytes  # what the tag covers (after the key expression)
+    candidates: np.ndarray  # structured: m (words, least significant first), p, s, o
+    labels: tuple[str, ...]
+
+
+def _section_tag(key: bytes, where: str, signed: bytes) -> bytes:
+    return hmac.new(key, where.encode() + b"\0" + signed, hashlib.sha256).digest()[:16]
+
+
+def encode_batch(
+    system: str,
+    step: int,
+    worker: int,
+    width: int,
+    where: str,
+    sections: Sequence[tuple[int, str, bytes, Sequence[Candidate], str]],
+) -> bytes:
+    """A batched post frame: per section (robot, session id, session key, candidates, labels
+    joined by ``\n``), every candidate of the step in one array."""
+    words = _words(width)
+    dtype = _cand_dtype(words)
+    heads, cand_parts, label_parts = [], [], []
+    mask = (1 << 64) - 1
+    for robot, nonce, key, cands, labels in sections:
+        arr = np.zeros(len(cands), dtype=dtype)
+        if cands:
+            if words == 1:
+                arr["m"][:, 0] = [c.message for c in cands]
+            else:
+                arr["m"] = [[(c.message >> (64 * w)) & mask for w in range(words)] for c in cands]
+            arr["p"] = [c.priority for c in cands]
+            arr["s"] = [c.strength for c in cands]
+            arr["o"] = [c.order for c in cands]
+        cand_bytes, label_bytes = arr.tobytes(), labels.encode("utf-8")
+        head = SECTION.pack(robot, step, _nonce(nonce), len(cands), len(label_bytes), bytes(16))[:-16]
+        tag = _section_tag(key, where, head + cand_bytes + label_bytes)
+        heads.append(head + tag)
+        cand_parts.append(cand_bytes)
+        label_parts.append(label_bytes)
+    body = b"".join(heads) + b"".join(cand_parts) + b"".join(label_parts)
+    return _frame(BATCH, system, step, worker, None, width, len(sections), body)
+
+
+def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, list[Section]]:
+    """A batched post frame's step, worker and sections.
+
+    Raises:
+        FrameError: malformed, of another system or width, a wrong length or checksum.
+    """
+    step, worker, _, count, body = _header(payload, BATCH, system, width)
+    words = _words(width)
+    dtype = _cand_dtype(words)
+    if count * SECTION.size > len(body):
+        raise FrameError(f"a batched post of {count} sections cannot fit in {len(body)} bytes")
+    heads = [SECTION.unpack_from(body, i * SECTION.size) for i in range(count)]
+    ncand = sum(h[3] for h in heads)
+    nlab = sum(h[4] for h in heads)
+    cand_at = count * SECTION.size
+    label_at = cand_at + ncand * dtype.itemsize
+    if label_at + nlab != len(body):
+        raise FrameError(f"a batched post announces {label_at + nlab} bytes, has {len(body)}")
+    cands = np.frombuffer(body, dtype=dtype, offset=cand_at, count=ncand)
+    out, c, pos = [], 0, label_at
+    for i, (robot, sstep, nonce, nc, nl, tag) in enumerate(heads):
+        head = body[i * SECTION.size : (i + 1) * SECTION.size - 16]
+        cand_bytes = body[cand_at + c * dtype.itemsize : cand_at + (c + nc) * dtype.itemsize]
+        label_bytes = body[pos : pos + nl]
+        try:
+            text = label_bytes.decode("utf-8")
+        except UnicodeDecodeError:
+            raise FrameError(f"robot {robot}'s fired labels are not UTF-8") from None
+        labels = tuple(text.split("\n")) if text else ()
+        out.append(Section(robot, sstep, nonce.hex(), tag, head + cand_bytes + label_bytes, cands[c : c + nc], labels))
+        c, pos = c + nc, pos + nl
+    return step, worker, out
+
+
+def check_section(key: bytes, where: str, section: Section) -> bool:
+    """Whether ``section`` is signed with session key ``key`` for key expression ``where``."""
+    return hmac.compare_digest(section.tag, _section_tag(key, where, section.signed))
+
+
+def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> RobotPosting:
+    """Check a section's candidates as :func:`parse_post` does (tag ownership, the external
+    segment, finite strengths, priorities in range, orders of the robot's own productions), all at
+    once, and return them as a posting without labels.
+
+    Raises:
+        FrameError: naming the first thing wrong.
+    """
+    width, k = layout.width, layout.payload
+    words = cands["m"].shape[1] if len(cands) else _words(width)
+    if words == 1:
+        m = cands["m"][:, 0]
+        if len(m) and width < 64 and int(m.max()) >> width:
+            raise FrameError(f"a candidate is not a {width}-bit message")
+        messages = m.tolist()
+        tag = (m >> np.uint64(k)).astype(np.int64)
+    else:
+        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
+        if any(v >> width for v in messages):
+            raise FrameError(f"a candidate is not a {width}-bit message")
+        tag = np.array([v >> k for v in messages], dtype=np.int64)
+    if not np.all((tag == 0) | ((tag >> 2) == robot)):
+        raise FrameError(f"robot {robot} may post only in its own segments and the global one")
+    if np.any(tag == robot << 2):
+        raise FrameError(
+            f"robot {robot} may not post in its external segment: "
+            "only the camera's image processor writes there (paper §3.2)"
+        )
+    if not np.all(np.isfinite(cands["s"])):
+        raise FrameError(f"robot {robot}: a candidate's strength must be a finite number")
+    if not np.all((cands["p"] >= -(1 << 62)) & (cands["p"] < 1 << 62)):
+        raise FrameError(f"robot {robot}: a candidate's priority must be an integer in [-2**62, 2**62)")
+    if not np.all((cands["o"] >> np.uint64(32)) == np.uint64(robot - 1)):
+        raise FrameError(f"robot {robot}: a candidate's order is not one of its productions")
+    return RobotPosting(
+        tuple(
+            Candidate(*c)
+            for c in zip(messages, cands["p"].tolist(), cands["s"].tolist(), cands["o"].tolist(), strict=True)
+        ),
+        (),
+    )
+
+
 def _header(payload: bytes, kind: int, system: str, width: int) -> tuple[int, int, str, int, bytes]:
     """Check a header; return step, sender, nonce (hex), count and the body."""
     if len(payload) < HEADER.size:
         raise FrameError(f"a frame of {len(payload)} bytes is shorter than its {HEADER.size}-byte header")
     magic, version, k, _, sys_id, step, sender, nonce, w, words, count, checksum = HEADER.unpack_from(payload)
     if magic != MAGIC or version != VERSION or k != kind:
-        raise FrameError(f"not a version-{VERSION} {'list' if kind == LIST else 'post'} frame")
+        raise FrameError(f"not a version-{VERSION} {_KIND_NAMES[kind]} frame")
     if sys_id != system_id(system):
         raise FrameError(f"a frame of another system (id {sys_id:#010x})")
     if w != width or words != _words(width):

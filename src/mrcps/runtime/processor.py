@@ -1,8 +1,9 @@
 """A robot processor (the paper's LSI 11/23): its own production set, matched against each list.
 
 It joins the supervisor (``robot/<k>/join``, answered on ``robot/<k>/welcome``) while holding
-a liveliness token, receives each list on ``list``, matches its compiled production set
-against it, and posts its candidate messages for the next step on ``robot/<k>/post``.
+a liveliness token and keeps its session (key, rejoins, notices). The per-step work, matching
+the routed list and posting, is its :class:`~mrcps.runtime.worker.Worker`'s: one per process,
+hosting one robot or many (matched as one compiled set, posted as one batched frame).
 """
 
 from __future__ import annotations
@@ -17,17 +18,15 @@ from typing import Any, TextIO
 
 from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError, MrcpsError
-from mrcps.matching import make_matcher
 from mrcps.mrc.program import RobotProgram, parse_program
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import read_rule_text
-from mrcps.runtime.frames import decode_list, encode_post
-from mrcps.runtime.protocol import FrameError, Keys, decode, encode, short
-from mrcps.runtime.session import KeyPair, open_supervisor_frame, robot_frame
+from mrcps.runtime.protocol import FrameError, Keys, decode, encode
+from mrcps.runtime.session import KeyPair, SignedFrame, open_supervisor_frame, robot_frame
 from mrcps.runtime.transport import Transport
-from mrcps.selection import Producers, candidates, check_policy
-from mrcps.system import AUTO_ARRAY_THRESHOLD
+from mrcps.runtime.worker import Worker
+from mrcps.selection import check_policy
 
 __all__ = ["RobotProcessor"]
 
@@ -43,6 +42,7 @@ class RobotProcessor:
         log: where events go (one line each).
         supervisor_key: the supervisor's pinned public value (``--supervisor-key``): welcomes
             from any other supervisor are ignored.
+        worker: the process's worker hosting it (default: a worker of its own).
     """
 
     def __init__(
@@ -54,8 +54,11 @@ class RobotProcessor:
         program: str | Path | None = None,
         log: TextIO = sys.stderr,
         supervisor_key: str | None = None,
+        worker: Worker | None = None,
     ) -> None:
         self.transport, self.keys, self.robot, self.log = transport, keys, robot, log
+        self.worker = worker if worker is not None else Worker(transport, keys, log=log)
+        self.worker.attach(self)
         self.nonce = uuid.uuid4().hex[:16]
         self._keypair = KeyPair()
         self.supervisor_key = supervisor_key
@@ -77,9 +80,9 @@ class RobotProcessor:
         self.refusal: str | None = None
         self.welcomed = threading.Event()
         self.ended = threading.Event()
-        self.steps = 0
-        self._matcher: Any = None
-        self._producers: Producers | None = None
+        self.steps = 0  # steps answered
+        self.answered: int | None = None  # the last list answered
+        self._bad_welcomes = 0
         self.policy = "priority"
         self.bid_params = BidParams()
 
@@ -115,7 +118,7 @@ class RobotProcessor:
             self._subscribed = True
             t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
             t.subscribe(self.keys.robot(k, "notice"), self._on_notice)
-            t.subscribe(self.keys.list, self._on_list)
+            self.worker.subscribe()
             t.subscribe(self.keys.end, self._on_end)
             t.watch_liveliness(self.keys.key("supervisor", "*"), self._on_supervisor)
         self._token = t.declare_token(self.keys.alive(k, self.nonce))
@@ -128,6 +131,7 @@ class RobotProcessor:
             "program": self.own_program is not None,
             "dh": self._keypair.public_hex,
             "previous": self._previous[0] if self._previous else None,
+            "batch": self.worker.batch,
         }
         # a rejoin is signed with the session it replaces (the proof that it is the same processor)
         key = self._previous[1] if self._previous else b""
@@ -140,11 +144,22 @@ class RobotProcessor:
         except FrameError:
             return None
 
+    def _bad_welcome(self, why: str) -> None:
+        """Report a welcome that cannot be read (the first, then every hundredth: frames may be hostile)."""
+        self._bad_welcomes += 1
+        if self._bad_welcomes == 1 or self._bad_welcomes % 100 == 0:
+            print(
+                f"robot {self.robot}: refused a bad welcome frame ({self._bad_welcomes} so far): {why}",
+                file=self.log,
+                flush=True,
+            )
+
     def _on_welcome(self, key: str, payload: bytes) -> None:
         try:
             (count,) = struct.unpack_from(">I", payload)
             obj = decode(payload[4 + 20 * count :])
-        except (FrameError, struct.error):
+        except (FrameError, struct.error) as exc:
+            self._bad_welcome(str(exc)[:200] or "too short")
             return
         if obj.get("nonce") != self.nonce or self.welcomed.is_set():
             return
@@ -154,10 +169,11 @@ class RobotProcessor:
         try:
             session_key = self._keypair.session_key(obj.get("dh"), f"{self.keys.system}/{self.robot}/{self.nonce}")
             open_supervisor_frame(self.robot, session_key, key, payload)
-        except FrameError:
+        except FrameError as exc:
             if obj.get("accepted") or self.supervisor_key is not None:
                 self._configuring = False
-                return  # not from the supervisor that answered this join
+                self._bad_welcome(f"not signed by the supervisor that answered this join ({exc})")
+                return
         if not obj.get("accepted"):
             self.refusal = str(obj.get("reason", "refused"))[:200]
             self.welcomed.set()
@@ -165,7 +181,8 @@ class RobotProcessor:
         try:
             self._configure(obj)
         except (MrcpsError, KeyError, TypeError, ValueError) as exc:
-            self.refusal = f"bad welcome: {exc}"
+            self.refusal = f"bad welcome: {str(exc)[:200]}"
+            self._bad_welcome(self.refusal)
         else:
             self.key, self.supervisor = session_key, str(obj.get("supervisor"))
             if self._previous is not None:
@@ -245,11 +262,13 @@ class RobotProcessor:
             program = self.own_program
         else:
             parts = [parse_program(text, path=f"<{self.name} program {i}>") for i, text in enumerate(obj["programs"])]
-            program = parts[0].combine(*parts[1:]) if parts else RobotProgram((), 3)
-        self.production_set = ps = program.compile(self.layout, self.robot, prefix=f"{self.name}.")
-        self._matcher = make_matcher(ps, "hash" if len(ps) <= AUTO_ARRAY_THRESHOLD else "numba")
-        # the candidates' order is ``robot << 32 | index``, as in the in-process system's one compiled set
-        self._producers = Producers.of(ps, group=self.robot - 1)
+            if not parts:
+                raise ConfigError("the welcome names no program (a production set has one or more productions)")
+            program = parts[0].combine(*parts[1:])
+        ps = program.compile(self.layout, self.robot, prefix=f"{self.name}.")
+        if not len(ps):
+            raise ConfigError("an empty program (a production set has one or more productions)")
+        self.production_set = ps
         self.policy = check_policy(str(obj.get("policy", "priority")))
         timeout = obj.get("step_timeout", 2.0)
         if isinstance(timeout, int | float) and 0 < timeout < 3600:
@@ -263,34 +282,17 @@ class RobotProcessor:
             flush=True,
         )
 
-    def _on_list(self, key: str, payload: bytes) -> None:
+    def ready(self, frame: SignedFrame) -> bool:
+        """Whether this robot answers a routed list: joined, configured, not rejoining, and the
+        frame signed for it under its session key."""
         # a list can overtake the welcome's handling (Zenoh runs callbacks on several threads)
         if not self.welcomed.is_set() and not (self._configuring and self.welcomed.wait(10)):
-            return  # not joined (yet); a welcome being handled on another thread is waited for
-        if self._previous is not None or self.production_set is None:
-            return  # rejoining, or not configured
-        if self.layout is None:
-            return
-        try:
-            body = open_supervisor_frame(self.robot, self.key, key, payload)
-        except FrameError:
-            self.refused_lists += 1  # not signed for this session: never answered, never echoed
-            return
+            return False  # not joined (yet); a welcome being handled on another thread is waited for
+        if self._previous is not None or self.production_set is None or self.layout is None:
+            return False  # rejoining, or not configured
+        if not frame.signed_for(self.robot, self.key):
+            if self.robot in frame.tags:
+                self.refused_lists += 1  # not signed for this session: never answered, never echoed
+            return False
         self._last_signed = time.monotonic()
-        width = self.layout.width
-        try:
-            step, values = decode_list(body, self.keys.system, width)
-        except FrameError as exc:
-            print(f"robot {self.robot}: refused a list frame: {short(exc, 200)}", file=self.log, flush=True)
-            return
-        assert self._producers is not None  # set with the production set
-        sat = self._matcher.satisfied_ints(values) if values else []  # nothing fires on an empty list
-        cands = candidates(self._producers, sat, self.policy, bid_params=self.bid_params)
-        fired = [self.production_set[i].label for i in sat]
-        post = encode_post(self.keys.system, step + 1, self.robot, self.nonce, width, cands, fired)
-        session_key = self.key
-        if session_key is None:
-            return
-        where = self.keys.robot(self.robot, "post")
-        self.transport.put(where, robot_frame(session_key, where, post))
-        self.steps += 1
+        return True

@@ -11,7 +11,10 @@ HMAC-SHA256 tag under that key, bound to the key expression it is published on:
   sorted by robot, so a robot processor verifies its own entry with a binary search and no
   robot can forge a frame another robot accepts.
 
-``tag = HMAC-SHA256(key, key_expression || 0x00 || body)``.
+``tag = HMAC-SHA256(key, key_expression || 0x00 || body)`` for a robot's frame; for a supervisor's,
+``tag = HMAC-SHA256(key, SHA-256(key_expression || 0x00 || body))``: the body is hashed once
+however many robots it is signed for (a list for 1,024 robots is hashed once, not 1,024 times),
+which is as strong as long as SHA-256 is collision resistant.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from mrcps.runtime.protocol import FrameError
 __all__ = [
     "DH_PRIME",
     "KeyPair",
+    "SignedFrame",
     "open_robot_frame",
     "open_supervisor_frame",
     "read_public",
@@ -131,10 +135,19 @@ def open_robot_frame(key: bytes | None, where: str, payload: bytes) -> bytes:
     return body
 
 
+def _digest(where: str, body: bytes) -> bytes:
+    return hashlib.sha256(where.encode() + b"\0" + body).digest()
+
+
+def _supervisor_tag(key: bytes, digest: bytes) -> bytes:
+    return hmac.new(key, digest, hashlib.sha256).digest()[:SUPERVISOR_TAG]
+
+
 def supervisor_frame(keys: Mapping[int, bytes], where: str, body: bytes) -> bytes:
     """A supervisor's frame for key expression ``where``, tagged for each robot of ``keys``."""
+    digest = _digest(where, body)
     parts = [struct.pack(">I", len(keys))]
-    parts += [_ENTRY.pack(k, _tag(keys[k], where, body)[:SUPERVISOR_TAG]) for k in sorted(keys)]
+    parts += [_ENTRY.pack(k, _supervisor_tag(keys[k], digest)) for k in sorted(keys)]
     parts.append(body)
     return b"".join(parts)
 
@@ -163,9 +176,34 @@ def open_supervisor_frame(robot: int, key: bytes | None, where: str, payload: by
         raise FrameError(f"a supervisor frame without a tag for robot {robot}")
     tag = _ENTRY.unpack_from(payload, 4 + lo * _ENTRY.size)[1]
     body = payload[start:]
-    if key is None or not hmac.compare_digest(tag, _tag(key, where, body)[:SUPERVISOR_TAG]):
+    if key is None or not hmac.compare_digest(tag, _supervisor_tag(key, _digest(where, body))):
         raise FrameError("bad tag: not signed by the supervisor of this session")
     return body
+
+
+class SignedFrame:
+    """A supervisor's frame taken apart once for the many robots of a worker: each robot checks
+    its own tag (:meth:`signed_for`) against the one digest of the body.
+
+    Raises:
+        FrameError: malformed.
+    """
+
+    def __init__(self, where: str, payload: bytes) -> None:
+        if len(payload) < 4:
+            raise FrameError("a supervisor frame needs its tag count")
+        (count,) = struct.unpack_from(">I", payload)
+        start = 4 + count * _ENTRY.size
+        if start > len(payload):
+            raise FrameError(f"a supervisor frame announces {count} tags but has {len(payload)} bytes")
+        self.tags = dict(_ENTRY.iter_unpack(payload[4:start]))
+        self.body = payload[start:]
+        self._digest = _digest(where, self.body)
+
+    def signed_for(self, robot: int, key: bytes | None) -> bool:
+        """Whether the frame carries a good tag for ``robot`` under session key ``key``."""
+        tag = self.tags.get(robot)
+        return key is not None and tag is not None and hmac.compare_digest(tag, _supervisor_tag(key, self._digest))
 
 
 def read_public(path: Path) -> str:

@@ -27,11 +27,24 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
+
 from mrcps.errors import ConfigError
+from mrcps.message_list import ints_to_rows
+from mrcps.mrc.routing import own_tags, reads, tag_count
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
-from mrcps.runtime.frames import HEADER, encode_list, parse_post
+from mrcps.runtime.frames import (
+    HEADER,
+    Section,
+    check_section,
+    decode_batch,
+    encode_list,
+    encode_route,
+    parse_post,
+    validate_candidates,
+)
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
@@ -56,6 +69,8 @@ class _Session:
     nonce: str
     key: bytes
     welcome: bytes
+    batch: int  # the worker batch its routed lists and batched posts go by
+    own_program: bool = False  # it runs a program of its own: it gets the whole list
     suspect: int | None = None  # the gather during which its liveliness token went away
 
 
@@ -103,15 +118,28 @@ class Supervisor:
         self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
-        self.last: list[str] = []
+        last: list[str] = []
         self.absent_log: list[tuple[int, int, str]] = []
         if resume is not None:
-            self.sim, self.step, self.last, self.absent_log = read_checkpoint(Path(resume), scenario)
+            self.sim, self.step, last, self.absent_log = read_checkpoint(Path(resume), scenario)
         else:
             self.sim = Simulation(scenario, seed=seed)
         self.scenario = scenario
         self.n = self.sim.n
         self._programs = [_program_files(spec) for spec in self.sim.mrc.specs]
+        for spec, ps in zip(self.sim.mrc.specs, self.sim.mrc.sets, strict=True):
+            if spec.controller == "program" and not len(ps):
+                path = getattr(spec.program, "path", "?")
+                raise ConfigError(
+                    f"robot {spec.name}: program {path}: no productions (a production set has one or more)"
+                )
+        layout = self.sim.layout
+        self._last_strings: list[str] | None = last
+        self._rows = ints_to_rows([int(m, 2) for m in last], layout.width)
+        # routing by segment, computed once from the compiled sets: the tags each robot's program reads
+        self._reads = [reads(ps, layout) for ps in self.sim.mrc.sets]
+        self._everything = np.ones(tag_count(layout), dtype=np.bool_)
+        self._routes: list[tuple[int, list[int], np.ndarray]] | None = None
         self.sessions: dict[int, _Session] = {}
         self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
         self.live: set[int] = set()
@@ -126,10 +154,19 @@ class Supervisor:
         self.id = uuid.uuid4().hex[:16]
         transport.subscribe(keys.key("robot", "*", "join"), lambda k, p: self._enqueue("join", k, p))
         transport.subscribe(keys.key("robot", "*", "post"), lambda k, p: self._enqueue("post", k, p))
+        transport.subscribe(keys.key("worker", "*", "post"), lambda k, p: self._enqueue("batch", k, p))
         transport.watch_liveliness(keys.key("alive", "**"), lambda k, a: self._enqueue("alive", k, a))
         self._token = transport.declare_token(keys.key("supervisor", self.id))
         self._pending_posts: dict[int, RobotPosting] = {}
         self._expected = 0
+
+    @property
+    def last(self) -> list[str]:
+        """The current list's messages as bit strings."""
+        if self._last_strings is None:
+            width = self.sim.layout.width
+            self._last_strings = [format(v, f"0{width}b") for v in _ints(self._rows)]
+        return self._last_strings
 
     @property
     def accepted(self) -> dict[int, str]:
@@ -182,6 +219,9 @@ class Supervisor:
         if isinstance(data, bytes | bytearray):
             with self._bytes_lock:
                 self._queued_bytes -= len(data)
+        if kind == "batch":
+            self._handle_batch(key, data)
+            return
         if kind == "alive":
             k = self._robot_of(key, "alive")
             session = self.sessions.get(k) if k is not None else None
@@ -199,6 +239,45 @@ class Supervisor:
             self._join(k, data)
         else:
             self._post(k, data)
+
+    def _handle_batch(self, key: str, payload: bytes) -> None:
+        w = self._robot_of(key.replace("/worker/", "/robot/", 1), "robot") if "/worker/" in key else None
+        if w is None:
+            self._refuse(f"refused a batched post on {short(key)}: unknown worker batch")
+            return
+        where = self.keys.key("worker", w, "post")
+        try:
+            _, worker, sections = decode_batch(payload, self.keys.system, self.sim.layout.width)
+            if worker != w:
+                raise FrameError(f"a batched post on worker {w}'s key claims to come from worker {worker}")
+        except FrameError as exc:
+            self._refuse(f"refused a batched post on {short(key)}: {exc}")
+            return
+        for section in sections:
+            self._section(where, section)
+
+    def _section(self, where: str, section: Section) -> None:
+        """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
+        k = section.robot
+        if not 1 <= k <= self.n:
+            self._refuse(f"refused a post in a batch for robot {k}: unknown robot id (the system has 1..{self.n})")
+            return
+        session = self.sessions.get(k)
+        if session is None or section.nonce != session.nonce or not check_section(session.key, where, section):
+            if not self._notify_expired(k, section.nonce, lambda key: check_section(key, where, section)):
+                self._refuse(f"refused a post from robot {k}: not signed by its live session")
+            return
+        try:
+            if section.step != self._expected:
+                stale = "stale" if section.step < self._expected else "future"
+                raise FrameError(f"{stale} step {section.step} (expected {self._expected})")
+            if len(section.labels) > 1 << 16 or any(len(x) > 256 for x in section.labels):
+                raise FrameError("too many or too long fired labels")
+            posting = validate_candidates(section.candidates, k, self.sim.layout)
+        except FrameError as exc:
+            self._refuse(f"refused a post from robot {k}: {exc}")
+            return
+        self._accept(k, session, RobotPosting(posting.candidates, section.labels))
 
     def _join(self, k: int, payload: bytes) -> None:
         where = self.keys.robot(k, "join")
@@ -229,7 +308,11 @@ class Supervisor:
             self.transport.put(where, supervisor_frame({k: key}, where, encode(refusal)))
             return
         welcome = self._welcome_frame(k, nonce, keypair, key)
-        self.sessions[k] = _Session(nonce, key, welcome)
+        batch = obj.get("batch")
+        if type(batch) is not int or not 1 <= batch <= self.n:
+            batch = k
+        self.sessions[k] = _Session(nonce, key, welcome, batch, obj.get("program") is True)
+        self._routes = None
         self.live.add(k)
         again = " again" if current is not None else ""
         self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) joined{again}")
@@ -277,10 +360,13 @@ class Supervisor:
                 layout=self.sim.layout,
             )
         except FrameError as exc:
-            if not self._notify_expired(k, payload):
+            if not self._notify_expired_post(k, payload):
                 self._refuse(f"refused a post from robot {k}: {exc}")
             return
         assert session is not None  # a post opens only under a session's key
+        self._accept(k, session, posting)
+
+    def _accept(self, k: int, session: _Session, posting: RobotPosting) -> None:
         if session.suspect is not None and session.suspect < self._gathering:
             session.suspect = None  # it posted after its token went away: alive
         if k not in self.live:
@@ -288,24 +374,32 @@ class Supervisor:
             self._say(f"robot {k} is back at step {self._expected}")
         self._pending_posts[k] = posting
 
-    def _notify_expired(self, k: int, payload: bytes) -> bool:
-        """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
+    def _notify_expired_post(self, k: int, payload: bytes) -> bool:
         body = payload[ROBOT_TAG:]
         if len(body) < HEADER.size:
             return False
         nonce = HEADER.unpack_from(body)[7].hex()
-        if not isinstance(nonce, str) or (k, nonce) not in self._expired:
+
+        def signed(key: bytes) -> bool:
+            try:
+                open_robot_frame(key, self.keys.robot(k, "post"), payload)
+            except FrameError:
+                return False
+            return True
+
+        return self._notify_expired(k, nonce, signed)
+
+    def _notify_expired(self, k: int, nonce: str, signed: Any) -> bool:
+        """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
+        if (k, nonce) not in self._expired:
             return False
-        entry = self._expired[(k, nonce)]
-        key, reason, last = entry
-        try:
-            open_robot_frame(key, self.keys.robot(k, "post"), payload)
-        except FrameError:
+        key, reason, last, batch = self._expired[(k, nonce)]
+        if not signed(key):
             return False
         self.refused_frames += 1
         now = time.monotonic()
         if now - last >= 0.5:  # at most twice a second per session
-            self._expired[(k, nonce)] = (key, reason, now)
+            self._expired[(k, nonce)] = (key, reason, now, batch)
             self._say(f"refused a post from robot {k}'s ended session: {reason}; told it to join again")
             notice = encode({"robot": k, "nonce": nonce, "reason": reason})
             where = self.keys.robot(k, "notice")
@@ -314,7 +408,13 @@ class Supervisor:
 
     def _end_session(self, k: int, why: str) -> None:
         session = self.sessions.pop(k)
-        self._expired[(k, session.nonce)] = (session.key, f"marked absent at step {self.step}: {why}", 0.0)
+        self._routes = None
+        self._expired[(k, session.nonce)] = (
+            session.key,
+            f"marked absent at step {self.step}: {why}",
+            0.0,
+            session.batch,
+        )
         while len(self._expired) > 4 * self.n + 16:
             self._expired.popitem(last=False)
         if k in self.live:
@@ -336,7 +436,7 @@ class Supervisor:
     def _signed(self, where: str, body: bytes) -> bytes:
         """A frame every joined robot processor can verify, and the last ended session of each free
         slot too (a stalled processor answers with its old key and is told why it is refused)."""
-        keys = {k: key for (k, _), (key, _, _) in self._expired.items() if k not in self.sessions}
+        keys = {k: key for (k, _), (key, _, _, _) in self._expired.items() if k not in self.sessions}
         keys.update({k: s.key for k, s in self.sessions.items()})
         return supervisor_frame(keys, where, body)
 
@@ -385,7 +485,7 @@ class Supervisor:
         for k in sorted(k for k, s in self.sessions.items() if s.suspect is not None and k not in self._pending_posts):
             self._end_session(k, "its processor died (liveliness lost)")
         for k in sorted(self.live - set(self._pending_posts)):
-            self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout * 1000:g} ms")
+            self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout:g} s")
         return [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
 
     def run(self, steps: int) -> Iterator[MRCStepRecord]:
@@ -400,29 +500,11 @@ class Supervisor:
         for record in mrc.run((), world, max_steps=steps, step=world.step, resume=resume):
             assert isinstance(record, MRCStepRecord)
             self.step = record.step
-            self.last = record.messages
-            if record.step > 0:
-                for r in record.robots:
-                    session = self.sessions.get(r.index)
-                    if session is None:
-                        continue
-                    where = self.keys.robot(r.index, "cmd")
-                    self.transport.put(
-                        where,
-                        supervisor_frame(
-                            {r.index: session.key},
-                            where,
-                            encode(
-                                {
-                                    "step": self.step,
-                                    "commands": r.commands,
-                                    "refused": [
-                                        {"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied
-                                    ],
-                                }
-                            ),
-                        ),
-                    )
+            state = mrc._state  # the new list as the engine holds it (rows or sorted ints)
+            self._rows = state if isinstance(state, np.ndarray) else ints_to_rows(list(state), mrc.width)
+            self._last_strings = None
+            if record.step > 0 and record.acted:
+                self._send_commands(record)
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
                 self.trace.write(json.dumps(self.trace_line(record, world)) + "\n")
                 self.trace.flush()
@@ -446,9 +528,67 @@ class Supervisor:
         """Withdraw the supervisor's liveliness token."""
         self._token.undeclare()
 
+    def _batches(self) -> list[tuple[int, list[int], np.ndarray]]:
+        """Per worker batch: its robots (live sessions, and free slots whose last session was in it,
+        so a stalled processor answers and is told why) and the tags their programs read."""
+        if self._routes is None:
+            members: dict[int, list[int]] = {}
+            for k, session in self.sessions.items():
+                members.setdefault(session.batch, []).append(k)
+            for (k, _), (_, _, _, batch) in self._expired.items():
+                if k not in self.sessions and k not in members.get(batch, ()):
+                    members.setdefault(batch, []).append(k)
+            routes = []
+            for batch, robots in sorted(members.items()):
+                need = own_tags(self.sim.layout, robots)
+                for k in robots:
+                    session = self.sessions.get(k)
+                    need |= self._everything if session is not None and session.own_program else self._reads[k - 1]
+                routes.append((batch, sorted(robots), need))
+            self._routes = routes
+        return self._routes
+
+    def _send_commands(self, record: MRCStepRecord) -> None:
+        """Channel 2: one frame per worker batch (``cmd/<b>``) with the commands of its robots that acted."""
+        for batch, robots, _ in self._batches():
+            acted = [(k, record.acted[k - 1]) for k in robots if k - 1 in record.acted and k in self.sessions]
+            if not acted:
+                continue
+            body = {
+                "step": record.step,
+                "robots": {
+                    str(k): {
+                        "commands": r.commands,
+                        "refused": [{"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied],
+                    }
+                    for k, r in acted
+                },
+            }
+            where = self.keys.key("cmd", batch)
+            keys = {k: self.sessions[k].key for k, _ in acted}
+            self.transport.put(where, supervisor_frame(keys, where, encode(body)))
+
     def _publish_list(self) -> None:
-        body = encode_list(self.keys.system, self.step, self.sim.layout.width, [int(m, 2) for m in self.last])
-        self.transport.put(self.keys.list, self._signed(self.keys.list, body))
+        """The whole list on ``list`` (for observers), and each worker batch's segments on ``route/<b>``."""
+        layout, rows = self.sim.layout, self._rows
+        width = layout.width
+        self.transport.put(
+            self.keys.list, supervisor_frame({}, self.keys.list, encode_list(self.keys.system, self.step, width, rows))
+        )
+        tags = _tags(rows, layout.payload)
+        for batch, robots, need in self._batches():
+            where = self.keys.key("route", batch)
+            body = encode_route(self.keys.system, self.step, width, len(rows), rows[need[tags]])
+            keys = {}
+            for k in robots:
+                session = self.sessions.get(k)
+                if session is not None:
+                    keys[k] = session.key
+                else:
+                    ended = [key for (j, _), (key, _, _, _) in self._expired.items() if j == k]
+                    if ended:
+                        keys[k] = ended[-1]
+            self.transport.put(where, supervisor_frame(keys, where, body))
 
     def _save(self) -> None:
         if self.checkpoint is not None:
@@ -488,6 +628,28 @@ class _GatheringWorld:
     def step(self, external: Posting) -> MRCStepRecord:
         """One step made by the robot processors: merge the posts gathered for it."""
         return self.sim.mrc.step_with(external, self._postings)
+
+
+def _ints(rows: np.ndarray) -> list[int]:
+    if rows.shape[1] == 1:
+        return [int(v) for v in rows[:, 0].tolist()]
+    out = []
+    for row in rows.tolist():
+        v = 0
+        for word in row:
+            v = v << 64 | int(word)
+        out.append(v)
+    return out
+
+
+def _tags(rows: np.ndarray, payload: int) -> np.ndarray:
+    """Each message's tag (``m >> payload``), from engine rows (most significant word first)."""
+    words = rows.shape[1]
+    if words == 1:
+        return (rows[:, 0] >> np.uint64(payload)).astype(np.int64)
+    if payload >= 64 * (words - 1):
+        return (rows[:, 0] >> np.uint64(payload - 64 * (words - 1))).astype(np.int64)
+    return np.array([v >> payload for v in _ints(rows)], dtype=np.int64)
 
 
 def _program_files(spec: Any) -> list[str]:

@@ -1,0 +1,197 @@
+"""A worker process's robot processors: many robots over one Zenoh session, matched as ONE set.
+
+Each hosted robot keeps its own session (its join, Diffie-Hellman key, welcome and rejoins:
+:class:`~mrcps.runtime.processor.RobotProcessor`); the worker does the per-step work for all of
+them at once. It subscribes once to its batch's routed list (``route/<b>``, ``b`` its lowest
+robot id: only the segments its robots' programs read, :mod:`mrcps.mrc.routing`), lets each
+robot check its own tag on it, matches the hosted robots' compiled productions as one
+:class:`~mrcps.system.ProductionSystem` (the engine's compiled matching, and
+:func:`mrcps.selection.candidates` with one candidate per robot and action, exactly what each
+robot's processor would post on its own) and publishes one batched post frame
+(``worker/<b>/post``) whose section for robot ``k`` is signed with robot ``k``'s session key.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+from mrcps.bidding import BidParams
+from mrcps.message_list import rows_to_ints
+from mrcps.production import ProductionSet
+from mrcps.runtime.frames import decode_route, encode_batch
+from mrcps.runtime.protocol import FrameError, Keys, short
+from mrcps.runtime.session import SignedFrame
+from mrcps.runtime.transport import Transport
+from mrcps.selection import Candidate
+from mrcps.system import ProductionSystem
+
+if TYPE_CHECKING:
+    from mrcps.runtime.processor import RobotProcessor
+
+__all__ = ["HostedSet", "Worker"]
+
+
+class HostedSet(ProductionSystem):
+    """The compiled production sets of several robots as one set: each production's group is its
+    robot (0-based) and its order ``robot << 32 | index within the robot's set``, as in the
+    in-process system's one compiled set (:class:`~mrcps.mrc.system.MRCSystem`).
+
+    Args:
+        sets: (robot k, its compiled set) pairs.
+        width: the message width.
+        policy, bid_params: the system's (from the welcome).
+    """
+
+    def __init__(
+        self, sets: Sequence[tuple[int, ProductionSet]], width: int, policy: str, bid_params: BidParams
+    ) -> None:
+        sizes = [len(ps) for _, ps in sets]
+        self.robot_ids = np.array([k for k, _ in sets], dtype=np.int64)
+        self._group = np.repeat(self.robot_ids - 1, sizes)
+        self._local = np.concatenate([np.arange(n, dtype=np.int64) for n in sizes]) if sets else np.zeros(0, np.int64)
+        prods = tuple(p for _, ps in sets for p in ps.productions)
+        super().__init__(ProductionSet(prods, width), policy=policy)
+        self.bid_params = bid_params
+
+    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
+        super()._load(productions, self._group, self._local)
+
+    def answer(self, rows: np.ndarray, total: int) -> tuple[dict[int, list[Candidate]], dict[int, list[str]]]:
+        """Per robot k, the candidates its productions post on a list holding ``rows`` (all the
+        messages those productions can match) out of ``total``, and the labels that fired."""
+        cands: dict[int, list[Candidate]] = {int(k): [] for k in self.robot_ids.tolist()}
+        fired: dict[int, list[str]] = {int(k): [] for k in self.robot_ids.tolist()}
+        if total == 0 or not len(self.productions):
+            return cands, fired  # "nothing fires on an empty list" (the whole list, not the routed part)
+        backend = self._backend
+        array = self.matcher_name in ("numpy", "numba")
+        state = backend.from_ints(rows if array else rows_to_ints(rows))
+        sat = backend.sat_indices(backend.satisfied(state))
+        for c in self.candidates(sat, by_group=True):
+            cands[c.group + 1].append(c)
+        labels, group = self._labels, self._group
+        for i in sat:
+            fired[int(group[i]) + 1].append(labels[i])
+        return cands, fired
+
+
+class Worker:
+    """The robot processors of one process, over one transport.
+
+    Args:
+        transport: the process's one connection.
+        keys: the system's keys.
+        robots: the hosted robots' indices (may be empty, then :meth:`attach` them).
+        program, log, supervisor_key: as :class:`~mrcps.runtime.processor.RobotProcessor`'s.
+    """
+
+    def __init__(
+        self,
+        transport: Transport,
+        keys: Keys,
+        robots: Sequence[int] = (),
+        *,
+        program: str | Path | None = None,
+        log: TextIO = sys.stderr,
+        supervisor_key: str | None = None,
+    ) -> None:
+        from mrcps.runtime.processor import RobotProcessor
+
+        self.transport, self.keys, self.log = transport, keys, log
+        self.procs: dict[int, RobotProcessor] = {}
+        self._lock = threading.Lock()
+        self._subscribed = False
+        self._hosted: HostedSet | None = None
+        self._hosted_key: tuple[tuple[int, int], ...] = ()
+        self.refused_routes = 0
+        self._last_log = 0.0
+        for k in robots:
+            RobotProcessor(transport, keys, k, program=program, log=log, supervisor_key=supervisor_key, worker=self)
+
+    @property
+    def batch(self) -> int:
+        """The batch this worker's routed lists and posts go by: its lowest robot id."""
+        return min(self.procs)
+
+    def attach(self, proc: RobotProcessor) -> None:
+        """Host ``proc`` (before it begins)."""
+        self.procs[proc.robot] = proc
+
+    def begin(self) -> None:
+        """Every hosted robot subscribes, declares its token and sends a join."""
+        for p in self.procs.values():
+            p.begin()
+
+    def start(self, timeout: float = 30.0) -> None:
+        """Join every hosted robot (the joins go out together, then each answer is awaited).
+
+        Raises:
+            ConfigError: as :meth:`RobotProcessor.start`.
+        """
+        self.begin()
+        for p in self.procs.values():
+            p.start(timeout)
+
+    @property
+    def ended(self) -> bool:
+        """Whether the supervisor ended the run for every hosted robot."""
+        return all(p.ended.is_set() for p in self.procs.values())
+
+    def subscribe(self) -> None:
+        """Subscribe to the batch's routed lists (once)."""
+        if not self._subscribed:
+            self._subscribed = True
+            self.transport.subscribe(self.keys.key("route", self.batch), self._on_route)
+
+    def _say(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_log >= 1.0:  # at most one line a second: frames may be hostile
+            self._last_log = now
+            print(text, file=self.log, flush=True)
+
+    def _hosted_set(self, procs: Sequence[RobotProcessor]) -> HostedSet:
+        key = tuple((p.robot, id(p.production_set)) for p in procs)
+        if self._hosted is None or key != self._hosted_key:
+            first = procs[0]
+            assert first.layout is not None
+            sets = [(p.robot, p.production_set) for p in procs if p.production_set is not None]
+            self._hosted = HostedSet(sets, first.layout.width, first.policy, first.bid_params)
+            self._hosted_key = key
+        return self._hosted
+
+    def _on_route(self, key: str, payload: bytes) -> None:
+        with self._lock:
+            try:
+                frame = SignedFrame(key, payload)
+            except FrameError:
+                self.refused_routes += 1
+                return
+            ready = [p for p in self.procs.values() if p.ready(frame)]
+            if not ready:
+                self.refused_routes += 1  # not signed for any of our sessions: never answered, never echoed
+                return
+            configured = [p for p in self.procs.values() if p.production_set is not None and p.layout is not None]
+            layout = ready[0].layout
+            assert layout is not None
+            try:
+                step, total, rows = decode_route(frame.body, self.keys.system, layout.width)
+            except FrameError as exc:
+                self._say(f"robots {short(sorted(self.procs), 40)}: refused a routed list: {short(exc, 200)}")
+                return
+            cands, fired = self._hosted_set(configured).answer(rows, total)
+            where = self.keys.key("worker", self.batch, "post")
+            sections = []
+            for p in ready:
+                assert p.key is not None
+                sections.append((p.robot, p.nonce, p.key, cands.get(p.robot, []), "\n".join(fired.get(p.robot, []))))
+                if p.answered != step:  # a list sent again is answered again, but counted once
+                    p.answered, p.steps = step, p.steps + 1
+            post = encode_batch(self.keys.system, step + 1, self.batch, layout.width, where, sections)
+            self.transport.put(where, post)
