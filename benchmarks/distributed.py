@@ -1,11 +1,12 @@
-"""Distributed runtime benchmark: steps/s with 4, 16 and 64 robot processors over Zenoh (loopback).
+"""Distributed runtime benchmark: steps/s with 16 to 1,024 robot processors over Zenoh (loopback).
 
 Each size runs the ``fleet-nolock`` world with that many robots (Clyde program, locks off):
-once in-process, once with the supervisor in this process and the robot processors as
-separate Zenoh sessions spread over two worker processes. Prints one line per size (or JSON
-with ``--json``); see README.md beside this file.
+once in-process, once with the supervisor in this process and the robots in worker processes
+(each a contiguous id range, as ``mrcps robot --id A-B`` hosts them: one Zenoh session and one
+compiled set per worker). Prints one line per size and worker count (or JSON with ``--json``);
+see README.md beside this file.
 
-    python benchmarks/distributed.py [--steps 100] [--sizes 4,16,64] [--workers 2] [--json]
+    python benchmarks/distributed.py [--steps 100] [--sizes 16,64,256,1024] [--workers 1,2,4] [--json]
 
 Besides steps/s it reports the bytes the supervisor's session put and received per step (frame
 payloads, signed envelopes included) and the per-step latency percentiles (p50, p99).
@@ -16,6 +17,8 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import math
+import os
 import socket
 import subprocess
 import sys
@@ -24,12 +27,22 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+WARM_UP = 10
+"""Steps run before the clock starts (kernels compile on first use, in every process)."""
 
 
 def scenario_file(robots: int, directory: Path) -> Path:
-    grid = 4 if robots <= 16 else 8
+    """``fleet-nolock`` with ``robots`` robots at its own density (4 robots in a 100 × 100 arena of
+    4 × 4 quadrants with 6 humans, 6 ducks, 8 rats and an elephant), capacity 16 per robot."""
+    scale = math.sqrt(robots / 4)
+    side = max(1, round(4 * scale))
     text = (ROOT / "examples" / "scenarios" / "fleet-nolock.toml").read_text()
-    text = text.replace("count = 4", f"count = {robots}").replace("grid = [4, 4]", f"grid = [{grid}, {grid}]")
+    text = text.replace("count = 4", f"count = {robots}").replace("grid = [4, 4]", f"grid = [{side}, {side}]")
+    world = (
+        f"width = {100 * scale}\nheight = {100 * scale}\nhumans = {round(1.5 * robots)}\n"
+        f"ducks = {round(1.5 * robots)}\nrats = {2 * robots}\nelephants = {max(1, robots // 4)}\n"
+    )
+    text = text.replace("[world]\n", "[world]\n" + world)
     text = text.replace('"../', f'"{ROOT / "examples"}/').replace("capacity = 64", f"capacity = {16 * robots}")
     path = directory / f"fleet{robots}.toml"
     path.write_text(text)
@@ -37,16 +50,26 @@ def scenario_file(robots: int, directory: Path) -> Path:
 
 
 def worker(ids: list[int], endpoint: str, system: str) -> None:
-    from mrcps.runtime.processor import RobotProcessor
     from mrcps.runtime.protocol import Keys
+    from mrcps.runtime.worker import Worker
     from mrcps.runtime.zenoh_transport import ZenohTransport
 
     t = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])  # one session for all the worker's robots
-    procs = [RobotProcessor(t, Keys(system), k, log=io.StringIO()) for k in ids]
-    for p in procs:
-        p.start(60)
-    while not all(p.ended.is_set() for p in procs):
+    w = Worker(t, Keys(system), ids, log=io.StringIO())
+    w.start(120)
+    cpu = time.process_time()
+    profile = os.environ.get("MRCPS_PROFILE_WORKER")
+    if profile:
+        import cProfile
+
+        profiler = cProfile.Profile()
+        profiler.enable()
+    while not w.ended:
         time.sleep(0.05)
+    if profile:
+        profiler.disable()
+        profiler.dump_stats(f"{profile}-worker-{ids[0]}.prof")
+    print(time.process_time() - cpu)  # CPU seconds spent answering lists
     t.close()
 
 
@@ -82,58 +105,110 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def measure(robots: int, steps: int, workers: int = 2) -> dict[str, object]:
-    from mrcps.runtime.protocol import Keys
-    from mrcps.runtime.supervisor import Supervisor
-    from mrcps.runtime.zenoh_transport import ZenohTransport
+def in_process(robots: int, steps: int) -> tuple[float, dict[str, object]]:
     from mrcps.sim.scenario import load_scenario
     from mrcps.sim.simulation import Simulation
 
     with tempfile.TemporaryDirectory() as tmp:
         scenario = load_scenario(scenario_file(robots, Path(tmp)))
-        sim = Simulation(scenario, seed=0)
-        start = time.perf_counter()
-        for _ in sim.run(steps):
-            pass
-        in_process = steps / (time.perf_counter() - start)
+    for _ in Simulation(scenario, seed=0).run(WARM_UP):  # compiles the kernels (numba) first
+        pass
+    sim = Simulation(scenario, seed=0)
+    run = sim.run(steps + WARM_UP)
+    for _ in range(WARM_UP + 1):  # step 0 and the warm-up steps, as in the distributed run
+        next(run)
+    start = time.perf_counter()
+    for _ in run:
+        pass
+    return steps / (time.perf_counter() - start), sim.metrics_json()
+
+
+def in_process_cpu(robots: int, steps: int) -> float:
+    """CPU milliseconds per in-process step (after the warm-up)."""
+    from mrcps.sim.scenario import load_scenario
+    from mrcps.sim.simulation import Simulation
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = load_scenario(scenario_file(robots, Path(tmp)))
+    sim = Simulation(scenario, seed=0)
+    run = sim.run(steps + WARM_UP)
+    for _ in range(WARM_UP + 1):
+        next(run)
+    cpu = time.process_time()
+    for _ in run:
+        pass
+    return (time.process_time() - cpu) / steps * 1000
+
+
+def measure(robots: int, steps: int, workers: int = 2, profile: str | None = None) -> dict[str, object]:
+    from mrcps.runtime.protocol import Keys
+    from mrcps.runtime.supervisor import Supervisor
+    from mrcps.runtime.zenoh_transport import ZenohTransport
+    from mrcps.sim.scenario import load_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = load_scenario(scenario_file(robots, Path(tmp)))
+        in_rate, in_metrics = in_process(robots, steps)
+        in_cpu = in_process_cpu(robots, steps)
         port = free_port()
         endpoint = f"tcp/127.0.0.1:{port}"
         system = f"bench{robots}"
         transport = ZenohTransport([endpoint])
         counting = CountingTransport(transport)
         sup = Supervisor(scenario, counting, Keys(system), seed=0, step_timeout=10.0, log=io.StringIO())  # type: ignore[arg-type]
-        chunks = [list(range(1 + w, robots + 1, workers)) for w in range(workers)]
+        size = -(-robots // workers)
+        chunks = [list(range(1 + w * size, min(robots, (w + 1) * size) + 1)) for w in range(workers)]
         procs = [
-            subprocess.Popen([sys.executable, __file__, "--worker", ",".join(map(str, c)), endpoint, system])
+            subprocess.Popen(
+                [sys.executable, __file__, "--worker", ",".join(map(str, c)), endpoint, system], stdout=subprocess.PIPE
+            )
             for c in chunks
             if c
         ]
         try:
             sup.wait_for_robots(120)
-            run = sup.run(steps)
-            next(run)
+            run = sup.run(steps + WARM_UP)
+            for _ in range(WARM_UP + 1):
+                next(run)
             counting.out = counting.got = 0
+            profiler = None
+            if profile:
+                import cProfile
+
+                profiler = cProfile.Profile(time.process_time)
+                profiler.enable()
             start = last = time.perf_counter()
+            cpu = time.process_time()
             latencies = []
             for _ in run:
                 now = time.perf_counter()
                 latencies.append(now - last)
                 last = now
             distributed = steps / (time.perf_counter() - start)
+            cpu = time.process_time() - cpu
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(f"{profile}-{robots}-{workers}.prof")
             out_bytes, in_bytes = counting.out, counting.got
         finally:
             for p in procs:
                 p.wait(timeout=60)
             transport.close()
-        same = sup.sim.metrics_json() == sim.metrics_json()
+        # the workers' CPU time, warm-up and joins included (they print it as they exit)
+        workers_cpu = sum(float(p.stdout.read() or 0) for p in procs if p.stdout is not None)
+        same = sup.sim.metrics_json() == in_metrics
     return {
         "robots": robots,
         "steps": steps,
-        "in_process_steps_per_s": round(in_process, 1),
+        "in_process_steps_per_s": round(in_rate, 1),
+        "in_process_cpu_ms_per_step": round(in_cpu, 2),
         "distributed_steps_per_s": round(distributed, 1),
+        "distributed_over_in_process": round(distributed / in_rate, 2),
         "worker_processes": len(procs),
         "bytes_out_per_step": round(out_bytes / steps),
         "bytes_in_per_step": round(in_bytes / steps),
+        "supervisor_cpu_ms_per_step": round(cpu / steps * 1000, 2),
+        "workers_cpu_ms_per_step": round(workers_cpu / (steps + WARM_UP) * 1000, 2),
         "p50_ms": round(percentile(latencies, 0.5) * 1000, 2),
         "p99_ms": round(percentile(latencies, 0.99) * 1000, 2),
         "same_metrics": same,
@@ -143,8 +218,9 @@ def measure(robots: int, steps: int, workers: int = 2) -> dict[str, object]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100)
-    parser.add_argument("--sizes", default="4,16,64")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--sizes", default="16,64,256,1024")
+    parser.add_argument("--workers", default="1,2,4", help="worker process counts, comma-separated")
+    parser.add_argument("--profile", metavar="PREFIX", help="cProfile the supervisor's steps into PREFIX-R-W.prof")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--worker", nargs=3, metavar=("IDS", "ENDPOINT", "SYSTEM"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -153,8 +229,9 @@ def main() -> int:
         worker([int(x) for x in ids.split(",")], endpoint, system)
         return 0
     for size in (int(s) for s in args.sizes.split(",")):
-        result = measure(size, args.steps, args.workers)
-        print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
+        for workers in (int(w) for w in args.workers.split(",")):
+            result = measure(size, args.steps, workers, args.profile)
+            print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
     return 0
 
 

@@ -56,7 +56,7 @@ def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
         "--steps",
         "60",
         "--step-timeout",
-        "15000",
+        "15",
         "--seed",
         "7",
         "--json",
@@ -96,7 +96,7 @@ def test_bid_policy_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     trace = tmp_path / "sup.jsonl"
     listen = ["--listen", f"tcp/127.0.0.1:{port}", "--system", "bid"]
     sup = spawn(
-        "supervisor", str(scenario.path), *listen, "--steps", "120", "--step-timeout", "15000", "--seed", "3",
+        "supervisor", str(scenario.path), *listen, "--steps", "120", "--step-timeout", "15", "--seed", "3",
         "--json", "--trace", str(trace), log=tmp_path / "sup.err",
     )  # fmt: skip
     robots = [
@@ -133,7 +133,7 @@ def test_killing_a_robot_processor_mid_run(tmp_path: Path) -> None:
         "--steps",
         "120",
         "--step-timeout",
-        "5000",
+        "5",
         "--json",
         "--trace",
         str(trace),
@@ -193,7 +193,7 @@ def test_authentication_and_access_control(tmp_path: Path) -> None:
         "--steps",
         "20",
         "--step-timeout",
-        "15000",
+        "15",
         "--json",
         "--system",
         "auth",
@@ -299,7 +299,7 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
     ep = f"tcp/127.0.0.1:{port}"
     trace = tmp_path / "sup.jsonl"
     sup = spawn(
-        "supervisor", "fleet", "--listen", ep, "--steps", "300", "--step-timeout", "15000", "--seed", "7",
+        "supervisor", "fleet", "--listen", ep, "--steps", "300", "--step-timeout", "15", "--seed", "7",
         "--json", "--trace", str(trace), "--system", "atk", log=tmp_path / "sup.err",
     )  # fmt: skip
     keys = Keys("atk")
@@ -387,7 +387,7 @@ def test_robots_rejoin_a_resumed_supervisor_after_it_is_killed(tmp_path: Path) -
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     ck, t1, t2 = tmp_path / "ck.json", tmp_path / "t1.jsonl", tmp_path / "t2.jsonl"
-    common = ["--listen", ep, "--steps", "200", "--step-timeout", "1000", "--system", "rs", "--checkpoint", str(ck)]
+    common = ["--listen", ep, "--steps", "200", "--step-timeout", "1", "--system", "rs", "--checkpoint", str(ck)]
     first = spawn("supervisor", "fleet", *common, "--seed", "7", "--trace", str(t1), log=tmp_path / "s1.err")
     robots = [
         spawn("robot", "--id", str(k), "--connect", ep, "--system", "rs", "--rejoin-timeout", "60",
@@ -424,7 +424,7 @@ def test_a_robot_exits_cleanly_when_its_supervisor_dies_for_good(tmp_path: Path)
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     trace = tmp_path / "t.jsonl"
-    sup = spawn("supervisor", "clyde", "--listen", ep, "--steps", "100000", "--step-timeout", "500",
+    sup = spawn("supervisor", "clyde", "--listen", ep, "--steps", "100000", "--step-timeout", "0.5",
                 "--system", "die", "--trace", str(trace), log=tmp_path / "s.err")  # fmt: skip
     robot = spawn("robot", "--id", "1", "--connect", ep, "--system", "die", "--rejoin-timeout", "1",
                   log=tmp_path / "r.err")  # fmt: skip
@@ -447,7 +447,7 @@ def test_many_robots_in_one_process_over_one_session_equal_in_process(tmp_path: 
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     trace = tmp_path / "t.jsonl"
-    sup = spawn("supervisor", "fleet", "--listen", ep, "--steps", "60", "--step-timeout", "15000", "--seed", "5",
+    sup = spawn("supervisor", "fleet", "--listen", ep, "--steps", "60", "--step-timeout", "15", "--seed", "5",
                 "--json", "--trace", str(trace), "--system", "many", log=tmp_path / "sup.err")  # fmt: skip
     workers = [
         spawn("robot", "--id", ids, "--connect", ep, "--system", "many", log=tmp_path / f"w{i}.err")
@@ -477,7 +477,7 @@ def test_a_robot_stalled_past_the_lease_is_told_why_and_rejoins(tmp_path: Path) 
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     trace = tmp_path / "t.jsonl"
-    sup = spawn("supervisor", "fleet-nolock", "--listen", ep, "--steps", "1000000", "--step-timeout", "500",
+    sup = spawn("supervisor", "fleet-nolock", "--listen", ep, "--steps", "1000000", "--step-timeout", "0.5",
                 "--system", "stall", "--trace", str(trace), log=tmp_path / "sup.err")  # fmt: skip
     robots = {
         k: spawn("robot", "--id", str(k), "--connect", ep, "--system", "stall", log=tmp_path / f"r{k}.err")
@@ -512,7 +512,7 @@ def test_a_robot_stalled_past_the_lease_is_told_why_and_rejoins(tmp_path: Path) 
 def test_robots_pinned_with_supervisor_key_join_only_that_supervisor(tmp_path: Path) -> None:
     """An impostor supervisor (same system, its own key) answers a pinned robot's joins in vain."""
     eps = [f"tcp/127.0.0.1:{free_port()}" for _ in range(2)]
-    common = ["clyde", "--steps", "30", "--step-timeout", "15000", "--json", "--system", "pin"]
+    common = ["clyde", "--steps", "30", "--step-timeout", "15", "--json", "--system", "pin"]
     sup = spawn("supervisor", *common, "--listen", eps[0], "--key", str(tmp_path / "sup.key"),
                 log=tmp_path / "sup.err")  # fmt: skip
     impostor = spawn("supervisor", *common, "--listen", eps[1], "--key", str(tmp_path / "imp.key"),
@@ -550,7 +550,7 @@ def test_256_robots_over_4_worker_processes_equal_the_in_process_run(tmp_path: P
     port, trace = free_port(), tmp_path / "sup.jsonl"
     sup = spawn(
         "supervisor", str(scenario), "--listen", f"tcp/127.0.0.1:{port}", "--steps", "12",
-        "--step-timeout", "60000", "--join-timeout", "120", "--json", "--trace", str(trace), "--system", "big",
+        "--step-timeout", "60", "--join-timeout", "120", "--json", "--trace", str(trace), "--system", "big",
         log=tmp_path / "sup.err",
     )  # fmt: skip
     workers = [

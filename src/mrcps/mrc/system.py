@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from mrcps.errors import ConfigError
-from mrcps.message_list import encode_messages, rows_to_ints
+from mrcps.message_list import rows_to_ints
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import Conflict, resolve
 from mrcps.mrc.program import RobotProgram
@@ -338,7 +338,7 @@ class MRCSystem(ProductionSystem):
         """
         if len(postings) != len(self.specs):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
-        ext = encode_messages(external, self.width)
+        ext = self._backend.encode(external, self.width)  # checked as step() checks it
         self.step_index += 1
         # a processor's candidates are its robot's: group and the order's robot bits are set here
         low = (1 << 32) - 1

@@ -21,33 +21,33 @@ from mrcps.sim.scenario import BUILTIN, load_scenario
 __all__ = ["add_parsers", "run_robot", "run_supervisor"]
 
 
-def _duration(unit: str, per_second: float) -> Callable[[str], float]:
-    """An argument type: a finite positive number of ``unit``, returned in seconds."""
+def _seconds(text: str) -> float:
+    """An argument type: a finite positive number of seconds (every timeout of the runtime)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0 or value > 86400:
+        raise argparse.ArgumentTypeError(f"expected a finite positive number of seconds (at most 86400), got {text!r}")
+    return value
 
-    def parse(text: str) -> float:
+
+def _count(least: int) -> Callable[[str], int]:
+    """An argument type: a whole number of steps, at least ``least``."""
+
+    def parse(text: str) -> int:
         try:
-            value = float(text)
+            value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {unit}, got {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"expected a finite positive number of {unit}, got {text!r}")
-        return value / per_second
+            raise argparse.ArgumentTypeError(f"expected a whole number of steps, got {text!r}") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"expected a number of steps >= {least}, got {text!r}")
+        return value
 
     return parse
 
 
-_ms = _duration("milliseconds", 1000.0)
-_seconds = _duration("seconds", 1.0)
-
-
-def _steps(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of steps, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive number of steps, got {text!r}")
-    return value
+_steps = _count(1)
 
 
 def _ids(text: str) -> list[int]:
@@ -78,12 +78,18 @@ def add_parsers(sub: Any) -> None:
         help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)",
     )
     s.add_argument("--system", default="default", help="system name: keys live under mrcps/<system>/")
-    s.add_argument("--steps", type=int, metavar="N", help="steps to run (default: the scenario's)")
+    s.add_argument("--steps", type=_count(0), metavar="N", help="steps to run, >= 0 (default: the scenario's)")
     s.add_argument("--seed", type=int, metavar="S")
-    s.add_argument("--step-timeout", type=_ms, default=2.0, metavar="MS", help="wait per step (default 2000)")
+    s.add_argument(
+        "--step-timeout",
+        type=_seconds,
+        default=2.0,
+        metavar="S",
+        help="seconds to wait for the posts of one step (default 2)",
+    )
     s.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S", help="wait for the robots (default 30)")
     s.add_argument("--json", action="store_true", help="the same --json lines as mrcps sim")
-    s.add_argument("--trace", metavar="OUT.jsonl")
+    s.add_argument("--trace", metavar="OUT.jsonl", help="write each step's trace line (checked before the run)")
     s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
     s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
     s.add_argument(
@@ -173,6 +179,8 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         users = _users(args.users)
         auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
+        # the output is checked (and opened) before anything runs: a bad path is one line, exit 2
+        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
         transport = ZenohTransport(args.listen, (), auth)
         stack.callback(transport.close)
         sup = Supervisor(
@@ -195,7 +203,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             flush=True,
         )
         sup.wait_for_robots(args.join_timeout)
-        sup.trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
+        sup.trace = trace
         for _ in sup.run(steps):
             pass
         metrics = sup.sim.metrics_json()
@@ -220,8 +228,8 @@ def _summary(result: dict[str, Any]) -> str:
 
 def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
-    from mrcps.runtime.processor import RobotProcessor
     from mrcps.runtime.session import read_public
+    from mrcps.runtime.worker import Worker
     from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
 
     auth = None
@@ -242,13 +250,12 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     signal.signal(signal.SIGTERM, stop)
     try:
         pinned = read_public(Path(args.supervisor_key)) if args.supervisor_key else None
-        procs = [
-            RobotProcessor(transport, Keys(args.system), k, program=args.program, supervisor_key=pinned)
-            for k in args.id
-        ]
+        # one worker: its robots keep a session each, and are matched as one compiled set
+        worker = Worker(transport, Keys(args.system), args.id, program=args.program, supervisor_key=pinned)
+        procs = list(worker.procs.values())
         for proc in procs:
             proc.rejoin_timeout = args.rejoin_timeout
-            proc.start(args.join_timeout)
+        worker.start(args.join_timeout)
         while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
             lost = [p.robot for p in procs if p.lost.is_set()]
             if lost:

@@ -42,7 +42,6 @@ labels)`` under robot ``k``'s session key: each robot's post is signed by its ow
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import hmac
 import math
 import struct
@@ -60,6 +59,9 @@ __all__ = [
     "HEADER",
     "SECTION",
     "Section",
+    "bad_candidates",
+    "candidate_tuples",
+    "check_section",
     "decode_batch",
     "decode_list",
     "decode_post",
@@ -197,10 +199,11 @@ class Section:
     signed: bytes  # what the tag covers (after the key expression)
     candidates: np.ndarray  # structured: m (words, least significant first), p, s, o
     labels: tuple[str, ...]
+    start: int = 0  # where its candidates begin in the frame's array of all candidates
 
 
 def _section_tag(key: bytes, where: str, signed: bytes) -> bytes:
-    return hmac.new(key, where.encode() + b"\0" + signed, hashlib.sha256).digest()[:16]
+    return hmac.digest(key, where.encode() + b"\0" + signed, "sha256")[:16]
 
 
 def encode_batch(
@@ -215,30 +218,31 @@ def encode_batch(
     joined by ``\n``), every candidate of the step in one array."""
     words = _words(width)
     dtype = _cand_dtype(words)
-    heads, cand_parts, label_parts = [], [], []
-    mask = (1 << 64) - 1
+    every = [c for section in sections for c in section[3]]
+    arr = np.zeros(len(every), dtype=dtype)  # every candidate of the batch in one array
+    if every:
+        mask = (1 << 64) - 1
+        if words == 1:
+            arr["m"][:, 0] = [c.message for c in every]
+        else:
+            arr["m"] = [[(c.message >> (64 * w)) & mask for w in range(words)] for c in every]
+        arr["p"] = [c.priority for c in every]
+        arr["s"] = [c.strength for c in every]
+        arr["o"] = [c.order for c in every]
+    all_bytes, size = arr.tobytes(), dtype.itemsize
+    heads, label_parts, at = [], [], 0
     for robot, nonce, key, cands, labels in sections:
-        arr = np.zeros(len(cands), dtype=dtype)
-        if cands:
-            if words == 1:
-                arr["m"][:, 0] = [c.message for c in cands]
-            else:
-                arr["m"] = [[(c.message >> (64 * w)) & mask for w in range(words)] for c in cands]
-            arr["p"] = [c.priority for c in cands]
-            arr["s"] = [c.strength for c in cands]
-            arr["o"] = [c.order for c in cands]
-        cand_bytes, label_bytes = arr.tobytes(), labels.encode("utf-8")
+        cand_bytes, label_bytes = all_bytes[at * size : (at + len(cands)) * size], labels.encode("utf-8")
+        at += len(cands)
         head = SECTION.pack(robot, step, _nonce(nonce), len(cands), len(label_bytes), bytes(16))[:-16]
-        tag = _section_tag(key, where, head + cand_bytes + label_bytes)
-        heads.append(head + tag)
-        cand_parts.append(cand_bytes)
+        heads.append(head + _section_tag(key, where, head + cand_bytes + label_bytes))
         label_parts.append(label_bytes)
-    body = b"".join(heads) + b"".join(cand_parts) + b"".join(label_parts)
+    body = b"".join(heads) + all_bytes + b"".join(label_parts)
     return _frame(BATCH, system, step, worker, None, width, len(sections), body)
 
 
-def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, list[Section]]:
-    """A batched post frame's step, worker and sections.
+def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, list[Section], np.ndarray]:
+    """A batched post frame's step, worker, sections and all their candidates (one array).
 
     Raises:
         FrameError: malformed, of another system or width, a wrong length or checksum.
@@ -266,14 +270,56 @@ def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, lis
         except UnicodeDecodeError:
             raise FrameError(f"robot {robot}'s fired labels are not UTF-8") from None
         labels = tuple(text.split("\n")) if text else ()
-        out.append(Section(robot, sstep, nonce.hex(), tag, head + cand_bytes + label_bytes, cands[c : c + nc], labels))
+        signed = head + cand_bytes + label_bytes
+        out.append(Section(robot, sstep, nonce.hex(), tag, signed, cands[c : c + nc], labels, c))
         c, pos = c + nc, pos + nl
-    return step, worker, out
+    return step, worker, out, cands
 
 
 def check_section(key: bytes, where: str, section: Section) -> bool:
     """Whether ``section`` is signed with session key ``key`` for key expression ``where``."""
     return hmac.compare_digest(section.tag, _section_tag(key, where, section.signed))
+
+
+def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> np.ndarray:
+    """Per candidate of a whole batch (``robots``: each one's poster), whether it breaks a rule of
+    :func:`validate_candidates` (all at once: one pass for every robot of a worker).
+
+    Messages of more than 64 bits are checked one by one."""
+    width, k = layout.width, layout.payload
+    if not len(cands):
+        return np.zeros(0, dtype=np.bool_)
+    if cands["m"].shape[1] != 1:
+        bad = np.zeros(len(cands), dtype=np.bool_)
+        for i, robot in enumerate(robots.tolist()):
+            try:
+                validate_candidates(cands[i : i + 1], robot, layout)
+            except FrameError:
+                bad[i] = True
+        return bad
+    m = cands["m"][:, 0]
+    tag = (m >> np.uint64(k)).astype(np.int64)
+    bad = (tag != 0) & ((tag >> 2) != robots)  # only its own segments and the global one
+    bad |= tag == robots << 2  # never its external segment
+    if width < 64:
+        bad |= (m >> np.uint64(width)) != 0
+    bad |= ~np.isfinite(cands["s"])
+    bad |= (cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62)
+    bad |= (cands["o"] >> np.uint64(32)).astype(np.int64) != robots - 1
+    return bad
+
+
+def candidate_tuples(cands: np.ndarray) -> list[Candidate]:
+    """A candidate array as :class:`~mrcps.selection.Candidate` tuples."""
+    if not len(cands):
+        return []
+    if cands["m"].shape[1] == 1:
+        messages = cands["m"][:, 0].tolist()
+    else:
+        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
+    return [
+        Candidate(*c) for c in zip(messages, cands["p"].tolist(), cands["s"].tolist(), cands["o"].tolist(), strict=True)
+    ]
 
 
 def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> RobotPosting:

@@ -96,18 +96,24 @@ class RobotProcessor:
             ConfigError: the supervisor refused the join, or did not answer within ``timeout`` seconds.
         """
         self.begin()
+        self.await_welcome(timeout)
+
+    def await_welcome(self, timeout: float = 30.0) -> None:
+        """After :meth:`begin`: send the join again until the supervisor answers.
+
+        Raises:
+            ConfigError: the supervisor refused the join, or did not answer within ``timeout`` seconds.
+        """
         t, k = self.transport, self.robot
         join = self._join_frame()
         waited = 0.0
-        while not self.welcomed.is_set():
-            t.put(self.keys.robot(k, "join"), join)
-            if self.welcomed.wait(0.25):
-                break
+        while not self.welcomed.wait(0.25):
             waited += 0.25
             if waited >= timeout:
                 raise ConfigError(
                     f"robot {k}: no answer from a supervisor of system {self.keys.system!r} within {timeout:g} s"
                 )
+            t.put(self.keys.robot(k, "join"), join)
         if self.refusal is not None:
             raise ConfigError(f"robot {k}: the supervisor refused to let it join: {self.refusal}")
 

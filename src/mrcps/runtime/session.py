@@ -140,7 +140,7 @@ def _digest(where: str, body: bytes) -> bytes:
 
 
 def _supervisor_tag(key: bytes, digest: bytes) -> bytes:
-    return hmac.new(key, digest, hashlib.sha256).digest()[:SUPERVISOR_TAG]
+    return hmac.digest(key, digest, "sha256")[:SUPERVISOR_TAG]
 
 
 def supervisor_frame(keys: Mapping[int, bytes], where: str, body: bytes) -> bytes:

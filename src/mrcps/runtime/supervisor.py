@@ -38,6 +38,8 @@ from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
 from mrcps.runtime.frames import (
     HEADER,
     Section,
+    bad_candidates,
+    candidate_tuples,
     check_section,
     decode_batch,
     encode_list,
@@ -48,6 +50,7 @@ from mrcps.runtime.frames import (
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
+from mrcps.selection import Candidate
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.trace import StepRecord
@@ -247,16 +250,24 @@ class Supervisor:
             return
         where = self.keys.key("worker", w, "post")
         try:
-            _, worker, sections = decode_batch(payload, self.keys.system, self.sim.layout.width)
+            _, worker, sections, cands = decode_batch(payload, self.keys.system, self.sim.layout.width)
             if worker != w:
                 raise FrameError(f"a batched post on worker {w}'s key claims to come from worker {worker}")
         except FrameError as exc:
             self._refuse(f"refused a batched post on {short(key)}: {exc}")
             return
+        # every candidate of the batch checked at once; a section with a bad one is refused alone
+        posters = np.repeat(
+            np.array([s.robot for s in sections], dtype=np.int64), [len(s.candidates) for s in sections]
+        )
+        bad = bad_candidates(cands, posters, self.sim.layout)
+        tuples = candidate_tuples(cands)
         for section in sections:
-            self._section(where, section)
+            n = len(section.candidates)
+            ok = not bad[section.start : section.start + n].any()
+            self._section(where, section, tuple(tuples[section.start : section.start + n]) if ok else None)
 
-    def _section(self, where: str, section: Section) -> None:
+    def _section(self, where: str, section: Section, cands: tuple[Candidate, ...] | None) -> None:
         """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
         k = section.robot
         if not 1 <= k <= self.n:
@@ -271,13 +282,15 @@ class Supervisor:
             if section.step != self._expected:
                 stale = "stale" if section.step < self._expected else "future"
                 raise FrameError(f"{stale} step {section.step} (expected {self._expected})")
-            if len(section.labels) > 1 << 16 or any(len(x) > 256 for x in section.labels):
+            if len(section.labels) > 1 << 16 or max(map(len, section.labels), default=0) > 256:
                 raise FrameError("too many or too long fired labels")
-            posting = validate_candidates(section.candidates, k, self.sim.layout)
+            if cands is None:  # the reason, found again for this section alone
+                validate_candidates(section.candidates, k, self.sim.layout)
+                raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
         except FrameError as exc:
             self._refuse(f"refused a post from robot {k}: {exc}")
             return
-        self._accept(k, session, RobotPosting(posting.candidates, section.labels))
+        self._accept(k, session, RobotPosting(cands, section.labels))
 
     def _join(self, k: int, payload: bytes) -> None:
         where = self.keys.robot(k, "join")
@@ -565,6 +578,8 @@ class Supervisor:
                 },
             }
             where = self.keys.key("cmd", batch)
+            if not self.transport.wanted(where):
+                continue  # nobody listens to channel 2 (the robot processors do not need it)
             keys = {k: self.sessions[k].key for k, _ in acted}
             self.transport.put(where, supervisor_frame(keys, where, encode(body)))
 

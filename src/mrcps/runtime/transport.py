@@ -27,6 +27,10 @@ class Transport(Protocol):
         """Call ``handler(key, payload)`` for every publication matching ``key_expr``."""
         ...
 
+    def wanted(self, key: str) -> bool:
+        """Whether anybody subscribes to ``key`` now (publishing may be skipped otherwise)."""
+        ...
+
     def declare_token(self, key: str) -> Any:
         """Announce that this participant is alive under ``key`` (``undeclare()`` withdraws it)."""
         ...
@@ -70,14 +74,24 @@ class InProcessBus:
 
     def __init__(self) -> None:
         self._subs: list[tuple[str, Handler]] = []
+        self._matched: dict[str, tuple[tuple[tuple[str, Handler], ...], list[Handler]]] = {}
         self._watchers: list[tuple[str, LivenessHandler]] = []
         self._tokens: list[_Token] = []
         self._lock = threading.RLock()
 
-    def put(self, key: str, payload: bytes) -> None:
+    def handlers(self, key: str) -> list[Handler]:
+        """The handlers subscribed to ``key`` (remembered per key while the subscriptions stay the same)."""
         with self._lock:
-            subs = [h for e, h in self._subs if key_matches(e, key)]
-        for h in subs:
+            subs = tuple(self._subs)
+            cached = self._matched.get(key)
+            if cached is None or cached[0] != subs:
+                if len(self._matched) > 4096:
+                    self._matched.clear()
+                cached = self._matched[key] = (subs, [h for e, h in subs if key_matches(e, key)])
+            return cached[1]
+
+    def put(self, key: str, payload: bytes) -> None:
+        for h in self.handlers(key):
             h(key, payload)
 
     def _token_event(self, key: str, alive: bool, token: _Token) -> None:
@@ -101,6 +115,10 @@ class InProcessTransport:
     def put(self, key: str, payload: bytes) -> None:
         """Publish."""
         self.bus.put(key, payload)
+
+    def wanted(self, key: str) -> bool:
+        """Whether a subscription matches ``key``."""
+        return bool(self.bus.handlers(key))
 
     def subscribe(self, key_expr: str, handler: Handler) -> Any:
         """Subscribe."""

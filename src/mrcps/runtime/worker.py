@@ -137,7 +137,7 @@ class Worker:
         """
         self.begin()
         for p in self.procs.values():
-            p.start(timeout)
+            p.await_welcome(timeout)
 
     @property
     def ended(self) -> bool:

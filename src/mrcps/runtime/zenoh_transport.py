@@ -134,10 +134,26 @@ class ZenohTransport:
                 f"cannot open a Zenoh session (listen {list(listen)}, connect {list(connect)}): {reason}"
             ) from None
         self._handles: list[Any] = []
+        self._publishers: dict[str, Any] = {}
+
+    def _publisher(self, key: str) -> Any:
+        pub = self._publishers.get(key)
+        if pub is None and len(self._publishers) < 4096:
+            pub = self._publishers[key] = self.session.declare_publisher(key)
+        return pub
 
     def put(self, key: str, payload: bytes) -> None:
-        """Publish."""
-        self.session.put(key, payload)
+        """Publish (through a publisher declared once per key, up to 4,096 keys)."""
+        pub = self._publisher(key)
+        if pub is None:
+            self.session.put(key, payload)
+        else:
+            pub.put(payload)
+
+    def wanted(self, key: str) -> bool:
+        """Whether Zenoh knows of a subscriber matching ``key`` (its publisher's matching status)."""
+        pub = self._publisher(key)
+        return pub is None or bool(pub.matching_status.matching)
 
     def subscribe(self, key_expr: str, handler: Handler) -> Any:
         """Subscribe with a callback."""
@@ -164,8 +180,9 @@ class ZenohTransport:
 
     def close(self) -> None:
         """Undeclare everything, then close the session (in that order: it avoids shutdown hangs)."""
-        for h in reversed(self._handles):
+        for h in [*reversed(self._handles), *self._publishers.values()]:
             with contextlib.suppress(Exception):
                 h.undeclare()
         self._handles.clear()
+        self._publishers.clear()
         self.session.close()
