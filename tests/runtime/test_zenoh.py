@@ -239,7 +239,9 @@ def test_authentication_and_access_control(tmp_path: Path) -> None:
         log=tmp_path / "str.err",
     )
     assert impostor.wait(timeout=30) == 2 and "no answer" in (tmp_path / "imp.err").read_text()
-    assert stranger.wait(timeout=30) == 2 and "no answer" in (tmp_path / "str.err").read_text()
+    stranger_err = (tmp_path / "str.err").read_text() if stranger.wait(timeout=30) == 2 else "did not exit with 2"
+    assert "authentication failed" in stranger_err and "robot1" in stranger_err  # not "no answer"
+    assert len(stranger_err.strip().splitlines()) == 1
     robots = [
         spawn(
             "robot",

@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import signal
+import socket
 import sys
 import time
 from collections.abc import Callable
@@ -92,6 +93,12 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--trace", metavar="OUT.jsonl", help="write each step's trace line (checked before the run)")
     s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
     s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
+    s.add_argument(
+        "--replay-absences",
+        metavar="TRACE.jsonl",
+        help="make the robots a trace lists as absent absent again at the same steps, with the same "
+        "reasons (with --resume: the resumed run reproduces the recorded one)",
+    )
     s.add_argument(
         "--checkpoint-every",
         type=_steps,
@@ -193,6 +200,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             resume=args.resume,
             key=KeyPair.load_or_create(Path(args.key)) if args.key else None,
             checkpoint_every=args.checkpoint_every,
+            replay=args.replay_absences,
         )
         stack.callback(sup.close)
         steps = scenario.steps if args.steps is None else args.steps
@@ -226,6 +234,39 @@ def _summary(result: dict[str, Any]) -> str:
     )
 
 
+def _reachable(endpoint: str) -> bool:
+    """Whether something accepts TCP connections at a ``tcp/HOST:PORT`` endpoint."""
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not port.isdigit():
+        return False
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=1.0):
+            return True
+    except OSError:
+        return False
+
+
+def _check_authenticated(transport: Any, connect: list[str], user: str, wait: float) -> None:
+    """With ``--user``: a supervisor that is listening but forms no Zenoh session with us refused
+    our credentials (Zenoh drops the link silently; without this the join would just time out).
+
+    Raises:
+        ConfigError: an authentication failure.
+    """
+    deadline = time.monotonic() + wait
+    while time.monotonic() < deadline:
+        if transport.peers():
+            return
+        time.sleep(0.1)
+    listening = [e for e in connect if _reachable(e)]
+    if listening and not transport.peers():
+        raise ConfigError(
+            f"authentication failed at {', '.join(listening)}: the supervisor refused user {user!r} "
+            "(wrong user name or password in --password-file)"
+        )
+
+
 def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
     from mrcps.runtime.session import read_public
@@ -242,6 +283,12 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
             raise ConfigError(f"--password-file: cannot read {args.password_file}: {exc.strerror}") from None
         auth = ZenohAuth(user=args.user, password=password)
     transport = ZenohTransport(args.listen or ["tcp/127.0.0.1:0"], args.connect, auth)
+    if auth is not None:
+        try:
+            _check_authenticated(transport, args.connect, args.user, min(args.join_timeout, 5.0))
+        except ConfigError:
+            transport.close()
+            raise
     stopping = {"flag": False}
 
     def stop(signum: int, frame: Any) -> None:

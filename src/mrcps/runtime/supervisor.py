@@ -56,7 +56,7 @@ from mrcps.sim.simulation import Simulation
 from mrcps.trace import StepRecord
 from mrcps.world import Posting
 
-__all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Supervisor"]
+__all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Supervisor", "read_absences"]
 
 MAX_QUEUED_EVENTS = 1 << 16
 """Events (frames, liveliness changes) waiting for the supervisor; past it new ones are dropped."""
@@ -94,6 +94,9 @@ class Supervisor:
         key: a long-term key pair, for robots that pin its public value (``--supervisor-key``);
             by default a fresh one per join.
         checkpoint_every: write the checkpoint every this many steps (and at the last one).
+        replay: a trace (JSON lines) whose absences are replayed: at each of its steps the robots
+            it lists as absent are absent again, with the same reason, whatever their processors
+            post (with ``resume``, the resumed run reproduces the first one byte for byte).
     """
 
     def __init__(
@@ -110,6 +113,7 @@ class Supervisor:
         trace: TextIO | None = None,
         key: KeyPair | None = None,
         checkpoint_every: int = 1,
+        replay: str | Path | None = None,
     ) -> None:
         if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
             raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
@@ -129,6 +133,7 @@ class Supervisor:
             self.sim = Simulation(scenario, seed=seed)
         self.scenario = scenario
         self.n = self.sim.n
+        self.replay = read_absences(Path(replay), self.n) if replay is not None else {}
         self._programs = [_program_files(spec) for spec in self.sim.mrc.specs]
         for spec, ps in zip(self.sim.mrc.specs, self.sim.mrc.sets, strict=True):
             if spec.controller == "program" and not len(ps):
@@ -499,7 +504,15 @@ class Supervisor:
             self._end_session(k, "its processor died (liveliness lost)")
         for k in sorted(self.live - set(self._pending_posts)):
             self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout:g} s")
-        return [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
+        postings = [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
+        before = self.replay.get(step - 1, {})
+        for k, why in sorted(self.replay.get(step, {}).items()):  # the recorded run's absences, again
+            postings[k - 1] = None
+            self._why[k] = why
+            if k not in before and (self.step, k, why) not in self.absent_log:
+                self.absent_log.append((self.step, k, why))
+                self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) absent at step {step} (replayed): {why}")
+        return postings
 
     def run(self, steps: int) -> Iterator[MRCStepRecord]:
         """Run to step ``steps``, yielding every step's record (after a resume, from the next step).
@@ -645,6 +658,36 @@ class _GatheringWorld:
         return self.sim.mrc.step_with(external, self._postings)
 
 
+def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
+    """The absences a trace records: step -> {robot: reason}.
+
+    Raises:
+        ConfigError: unreadable, or a line that is not a trace line (naming the line).
+    """
+    out: dict[int, dict[int, str]] = {}
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the trace to replay: {exc}") from None
+    for n, text in enumerate(lines, 1):
+        if not text.strip():
+            continue
+        try:
+            line = decode(text.encode("utf-8"))
+        except FrameError as exc:
+            raise ConfigError(f"{path}:{n}: not a trace line ({exc})") from None
+        step, absent = line.get("step"), line.get("absent", [])
+        if not isinstance(absent, list) or (absent and (type(step) is not int or step < 1)):
+            raise ConfigError(f"{path}:{n}: a trace line needs a step >= 1 and a list of absences")
+        for a in absent:
+            robot = a.get("robot") if isinstance(a, dict) else None
+            reason = a.get("reason") if isinstance(a, dict) else None
+            if type(robot) is not int or not 1 <= robot <= robots or not isinstance(reason, str):
+                raise ConfigError(f"{path}:{n}: an absence needs a robot in 1..{robots} and a reason")
+            out.setdefault(step, {})[robot] = reason[:300]
+    return out
+
+
 def _ints(rows: np.ndarray) -> list[int]:
     if rows.shape[1] == 1:
         return [int(v) for v in rows[:, 0].tolist()]
@@ -671,11 +714,20 @@ def _program_files(spec: Any) -> list[str]:
     """The files a robot's program was read from (combined programs join their paths with ``+``).
 
     Raises:
-        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination).
+        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination),
+            a program not read from a file, or a robot without a program.
     """
     program = getattr(spec, "program", None)
+    if getattr(spec, "controller", "program") != "program":
+        raise ConfigError(
+            f"robot {spec.name} runs the {spec.controller!r} controller: remote robot processors run programs only"
+        )
     if program is None or str(program.path).startswith("<"):
-        return []
+        where = "none" if program is None else program.path
+        raise ConfigError(
+            f"robot {spec.name}: its program was not read from a file ({where}): a robot processor is sent "
+            "its program files' text"
+        )
     parts = str(program.path).split("+")
     for part in parts:
         if not Path(part).is_file():

@@ -150,6 +150,10 @@ class ZenohTransport:
         else:
             pub.put(payload)
 
+    def peers(self) -> int:
+        """How many Zenoh peers this session is connected to."""
+        return len(list(self.session.info.peers_zid()))
+
     def wanted(self, key: str) -> bool:
         """Whether Zenoh knows of a subscriber matching ``key`` (its publisher's matching status)."""
         pub = self._publisher(key)
