@@ -306,7 +306,7 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
     bad |= ~np.isfinite(cands["s"])
     bad |= (cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62)
     bad |= (cands["o"] >> np.uint64(32)).astype(np.int64) != robots - 1
-    return bad
+    return np.asarray(bad, dtype=np.bool_)
 
 
 def candidate_tuples(cands: np.ndarray) -> list[Candidate]:

@@ -149,7 +149,8 @@ class Supervisor:
         self._everything = np.ones(tag_count(layout), dtype=np.bool_)
         self._routes: list[tuple[int, list[int], np.ndarray]] | None = None
         self.sessions: dict[int, _Session] = {}
-        self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
+        # ended sessions: (robot, nonce) -> (key, reason, when last told, batch)
+        self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float, int]] = OrderedDict()
         self.live: set[int] = set()
         self._why: dict[int, str] = {}  # each robot's last reason for being absent
         self.refused_frames = 0
@@ -568,8 +569,8 @@ class Supervisor:
             for batch, robots in sorted(members.items()):
                 need = own_tags(self.sim.layout, robots)
                 for k in robots:
-                    session = self.sessions.get(k)
-                    need |= self._everything if session is not None and session.own_program else self._reads[k - 1]
+                    live = self.sessions.get(k)
+                    need |= self._everything if live is not None and live.own_program else self._reads[k - 1]
                 routes.append((batch, sorted(robots), need))
             self._routes = routes
         return self._routes
@@ -684,6 +685,7 @@ def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
             reason = a.get("reason") if isinstance(a, dict) else None
             if type(robot) is not int or not 1 <= robot <= robots or not isinstance(reason, str):
                 raise ConfigError(f"{path}:{n}: an absence needs a robot in 1..{robots} and a reason")
+            assert type(step) is int  # checked above: a line with absences has a step
             out.setdefault(step, {})[robot] = reason[:300]
     return out
 

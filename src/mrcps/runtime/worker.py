@@ -70,10 +70,10 @@ class HostedSet(ProductionSystem):
         fired: dict[int, list[str]] = {int(k): [] for k in self.robot_ids.tolist()}
         if total == 0 or not len(self.productions):
             return cands, fired  # "nothing fires on an empty list" (the whole list, not the routed part)
-        backend = self._backend
+        backend: Any = self._backend  # either backend: rows for the vectorised one, ints for the hash one
         array = self.matcher_name in ("numpy", "numba")
         state = backend.from_ints(rows if array else rows_to_ints(rows))
-        sat = backend.sat_indices(backend.satisfied(state))
+        sat: list[int] = backend.sat_indices(backend.satisfied(state))
         for c in self.candidates(sat, by_group=True):
             cands[c.group + 1].append(c)
         labels, group = self._labels, self._group
