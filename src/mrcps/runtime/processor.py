@@ -197,8 +197,11 @@ class RobotProcessor:
         self.welcomed.set()
 
     def _on_end(self, key: str, payload: bytes) -> None:
-        if self._open(key, payload) is not None:
-            self.ended.set()
+        try:  # the signature is what counts (the metrics in the body are for people)
+            open_supervisor_frame(self.robot, self.key, key, payload)
+        except FrameError:
+            return
+        self.ended.set()
 
     def _on_notice(self, key: str, payload: bytes) -> None:
         obj = self._open(key, payload)
