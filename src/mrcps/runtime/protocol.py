@@ -6,15 +6,17 @@ All keys live under ``mrcps/<system>/``; bodies are UTF-8 JSON objects inside si
 ================================  ==========  ==================================================
 key                               from        body
 ================================  ==========  ==================================================
-``list``                          supervisor  a binary list frame (:mod:`mrcps.runtime.frames`)
+``list``                          supervisor  a binary list frame, the whole list (for observers)
+``route/<b>``                     supervisor  a binary routed list frame: batch ``b``'s segments
+``worker/<b>/post``               a worker    a binary batched post frame, a section per robot
+``cmd/<b>``                       supervisor  ``{"step": t, "robots": {"k": {"commands", "refused"}}}``
 ``robot/<k>/join``                robot k     ``{"robot": k, "nonce": N, "program": bool, "dh": PUB,
-                                              "previous": N0 | null}``
+                                              "previous": N0 | null, "batch": b}``
 ``robot/<k>/welcome``             supervisor  ``{"robot": k, "nonce": N, "accepted": bool, "reason": …,
                                               "dh": PUB, "supervisor": ID, "name", "robots",
                                               "payload", "programs": [text…], "policy", "bid",
                                               "step_timeout"}``
 ``robot/<k>/post``                robot k     a binary post frame (:mod:`mrcps.runtime.frames`)
-``robot/<k>/cmd``                 supervisor  ``{"step": t, "commands": [...], "refused": [...]}``
 ``robot/<k>/notice``              supervisor  ``{"robot": k, "nonce": N, "reason": …}`` (session ended)
 ``end``                           supervisor  ``{"step": t, "metrics": {...}}``
 ``alive/<k>/<N>``                 robot k     liveliness token while the processor lives
