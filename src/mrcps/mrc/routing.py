@@ -13,13 +13,15 @@ list", which the routed frame carries as the whole list's count).
 Computed once per compiled set (at compile time): a boolean table per robot over the ``4 · 2^i``
 tags, so the supervisor selects a batch's messages with one array lookup per step.
 
-Example:
+Example: robot 1 of 3 reads its own external segment (tag ``0100``) and robot 2's
+posted-global one (``1011``), negated:
+
     >>> from mrcps.mrc.program import parse_program
     >>> from mrcps.mrc.tags import TagLayout
     >>> layout = TagLayout(robots=3, payload=3)
-    >>> ps = parse_program("@self.internal 1** / @self.control 001\\n").compile(layout, 2)
-    >>> [layout_tag for layout_tag in reads(ps, layout).nonzero()[0].tolist()]
-    [9]
+    >>> ps = parse_program("~@2.posted:***, 00*** / 10001\\n").compile(layout, 1)
+    >>> reads(ps, layout).nonzero()[0].tolist()
+    [4, 11]
 """
 
 from __future__ import annotations
