@@ -31,9 +31,20 @@ WARM_UP = 10
 """Steps run before the clock starts (kernels compile on first use, in every process)."""
 
 
+WORLD = "fleet"
+"""``fleet``: :func:`scenario_file`; ``scale``: the scale workload's world (the Clyde program alone,
+``mrcps.sim.scale``), whose in-process steps are cheaper."""
+
+
 def scenario_file(robots: int, directory: Path) -> Path:
     """``fleet-nolock`` with ``robots`` robots at its own density (4 robots in a 100 × 100 arena of
     4 × 4 quadrants with 6 humans, 6 ducks, 8 rats and an elephant), capacity 16 per robot."""
+    if WORLD == "scale":
+        from mrcps.sim.scale import scale_scenario_text
+
+        path = directory / f"scale{robots}.toml"
+        path.write_text(scale_scenario_text(robots))
+        return path
     scale = math.sqrt(robots / 4)
     side = max(1, round(4 * scale))
     text = (ROOT / "examples" / "scenarios" / "fleet-nolock.toml").read_text()
@@ -222,15 +233,18 @@ def main() -> int:
     parser.add_argument("--workers", default="1,2,4", help="worker process counts, comma-separated")
     parser.add_argument("--profile", metavar="PREFIX", help="cProfile the supervisor's steps into PREFIX-R-W.prof")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--world", choices=("fleet", "scale"), default="fleet", help="the world (default fleet)")
     parser.add_argument("--worker", nargs=3, metavar=("IDS", "ENDPOINT", "SYSTEM"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    global WORLD
+    WORLD = args.world
     if args.worker:
         ids, endpoint, system = args.worker
         worker([int(x) for x in ids.split(",")], endpoint, system)
         return 0
     for size in (int(s) for s in args.sizes.split(",")):
         for workers in (int(w) for w in args.workers.split(",")):
-            result = measure(size, args.steps, workers, args.profile)
+            result = {"world": args.world, **measure(size, args.steps, workers, args.profile)}
             print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
     return 0
 

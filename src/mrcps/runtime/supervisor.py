@@ -147,7 +147,7 @@ class Supervisor:
         # routing by segment, computed once from the compiled sets: the tags each robot's program reads
         self._reads = [reads(ps, layout) for ps in self.sim.mrc.sets]
         self._everything = np.ones(tag_count(layout), dtype=np.bool_)
-        self._routes: list[tuple[int, list[int], np.ndarray]] | None = None
+        self._routes: list[tuple[int, list[int], np.ndarray, dict[int, bytes]]] | None = None
         self.sessions: dict[int, _Session] = {}
         # ended sessions: (robot, nonce) -> (key, reason, when last told, batch)
         self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float, int]] = OrderedDict()
@@ -555,29 +555,37 @@ class Supervisor:
         """Withdraw the supervisor's liveliness token."""
         self._token.undeclare()
 
-    def _batches(self) -> list[tuple[int, list[int], np.ndarray]]:
+    def _batches(self) -> list[tuple[int, list[int], np.ndarray, dict[int, bytes]]]:
         """Per worker batch: its robots (live sessions, and free slots whose last session was in it,
-        so a stalled processor answers and is told why) and the tags their programs read."""
+        so a stalled processor answers and is told why), the tags their programs read, and the keys
+        its frames are signed with (kept until a session begins or ends)."""
         if self._routes is None:
             members: dict[int, list[int]] = {}
             for k, session in self.sessions.items():
                 members.setdefault(session.batch, []).append(k)
-            for (k, _), (_, _, _, batch) in self._expired.items():
-                if k not in self.sessions and k not in members.get(batch, ()):
-                    members.setdefault(batch, []).append(k)
+            ended: dict[int, bytes] = {}
+            for (k, _), (key, _, _, batch) in self._expired.items():
+                if k not in self.sessions:
+                    ended[k] = key  # its last ended session
+                    if k not in members.get(batch, ()):
+                        members.setdefault(batch, []).append(k)
             routes = []
             for batch, robots in sorted(members.items()):
                 need = own_tags(self.sim.layout, robots)
                 for k in robots:
                     live = self.sessions.get(k)
                     need |= self._everything if live is not None and live.own_program else self._reads[k - 1]
-                routes.append((batch, sorted(robots), need))
+                keys = {k: self.sessions[k].key if k in self.sessions else ended[k] for k in sorted(robots)}
+                routes.append((batch, sorted(robots), need, keys))
             self._routes = routes
         return self._routes
 
     def _send_commands(self, record: MRCStepRecord) -> None:
         """Channel 2: one frame per worker batch (``cmd/<b>``) with the commands of its robots that acted."""
-        for batch, robots, _ in self._batches():
+        for batch, robots, _, _ in self._batches():
+            where = self.keys.key("cmd", batch)
+            if not self.transport.wanted(where):
+                continue  # nobody listens to channel 2 (the robot processors do not need it)
             acted = [(k, record.acted[k - 1]) for k in robots if k - 1 in record.acted and k in self.sessions]
             if not acted:
                 continue
@@ -591,9 +599,6 @@ class Supervisor:
                     for k, r in acted
                 },
             }
-            where = self.keys.key("cmd", batch)
-            if not self.transport.wanted(where):
-                continue  # nobody listens to channel 2 (the robot processors do not need it)
             keys = {k: self.sessions[k].key for k, _ in acted}
             self.transport.put(where, supervisor_frame(keys, where, encode(body)))
 
@@ -605,18 +610,9 @@ class Supervisor:
             self.keys.list, supervisor_frame({}, self.keys.list, encode_list(self.keys.system, self.step, width, rows))
         )
         tags = _tags(rows, layout.payload)
-        for batch, robots, need in self._batches():
+        for batch, _, need, keys in self._batches():
             where = self.keys.key("route", batch)
             body = encode_route(self.keys.system, self.step, width, len(rows), rows[need[tags]])
-            keys = {}
-            for k in robots:
-                session = self.sessions.get(k)
-                if session is not None:
-                    keys[k] = session.key
-                else:
-                    ended = [key for (j, _), (key, _, _, _) in self._expired.items() if j == k]
-                    if ended:
-                        keys[k] = ended[-1]
             self.transport.put(where, supervisor_frame(keys, where, body))
 
     def _save(self) -> None:
