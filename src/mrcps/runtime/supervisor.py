@@ -27,20 +27,36 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
+
 from mrcps.errors import ConfigError
+from mrcps.message_list import ints_to_rows
+from mrcps.mrc.routing import own_tags, reads, tag_count
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
-from mrcps.runtime.frames import HEADER, encode_list, parse_post
+from mrcps.runtime.frames import (
+    HEADER,
+    Section,
+    bad_candidates,
+    candidate_tuples,
+    check_section,
+    decode_batch,
+    encode_list,
+    encode_route,
+    parse_post,
+    validate_candidates,
+)
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
+from mrcps.selection import Candidate
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.trace import StepRecord
 from mrcps.world import Posting
 
-__all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Supervisor"]
+__all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Supervisor", "read_absences"]
 
 MAX_QUEUED_EVENTS = 1 << 16
 """Events (frames, liveliness changes) waiting for the supervisor; past it new ones are dropped."""
@@ -56,6 +72,8 @@ class _Session:
     nonce: str
     key: bytes
     welcome: bytes
+    batch: int  # the worker batch its routed lists and batched posts go by
+    own_program: bool = False  # it runs a program of its own: it gets the whole list
     suspect: int | None = None  # the gather during which its liveliness token went away
 
 
@@ -76,6 +94,9 @@ class Supervisor:
         key: a long-term key pair, for robots that pin its public value (``--supervisor-key``);
             by default a fresh one per join.
         checkpoint_every: write the checkpoint every this many steps (and at the last one).
+        replay: a trace (JSON lines) whose absences are replayed: at each of its steps the robots
+            it lists as absent are absent again, with the same reason, whatever their processors
+            post (with ``resume``, the resumed run reproduces the first one byte for byte).
     """
 
     def __init__(
@@ -92,6 +113,7 @@ class Supervisor:
         trace: TextIO | None = None,
         key: KeyPair | None = None,
         checkpoint_every: int = 1,
+        replay: str | Path | None = None,
     ) -> None:
         if not (isinstance(step_timeout, int | float) and math.isfinite(step_timeout) and step_timeout > 0):
             raise ConfigError(f"step timeout must be a finite positive number of seconds, got {step_timeout!r}")
@@ -103,17 +125,32 @@ class Supervisor:
         self.step_timeout = float(step_timeout)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.step = 0
-        self.last: list[str] = []
+        last: list[str] = []
         self.absent_log: list[tuple[int, int, str]] = []
         if resume is not None:
-            self.sim, self.step, self.last, self.absent_log = read_checkpoint(Path(resume), scenario)
+            self.sim, self.step, last, self.absent_log = read_checkpoint(Path(resume), scenario)
         else:
             self.sim = Simulation(scenario, seed=seed)
         self.scenario = scenario
         self.n = self.sim.n
+        self.replay = read_absences(Path(replay), self.n) if replay is not None else {}
         self._programs = [_program_files(spec) for spec in self.sim.mrc.specs]
+        for spec, ps in zip(self.sim.mrc.specs, self.sim.mrc.sets, strict=True):
+            if spec.controller == "program" and not len(ps):
+                path = getattr(spec.program, "path", "?")
+                raise ConfigError(
+                    f"robot {spec.name}: program {path}: no productions (a production set has one or more)"
+                )
+        layout = self.sim.layout
+        self._last_strings: list[str] | None = last
+        self._rows = ints_to_rows([int(m, 2) for m in last], layout.width)
+        # routing by segment, computed once from the compiled sets: the tags each robot's program reads
+        self._reads = [reads(ps, layout) for ps in self.sim.mrc.sets]
+        self._everything = np.ones(tag_count(layout), dtype=np.bool_)
+        self._routes: list[tuple[int, list[int], np.ndarray, dict[int, bytes]]] | None = None
         self.sessions: dict[int, _Session] = {}
-        self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float]] = OrderedDict()
+        # ended sessions: (robot, nonce) -> (key, reason, when last told, batch)
+        self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float, int]] = OrderedDict()
         self.live: set[int] = set()
         self._why: dict[int, str] = {}  # each robot's last reason for being absent
         self.refused_frames = 0
@@ -126,10 +163,19 @@ class Supervisor:
         self.id = uuid.uuid4().hex[:16]
         transport.subscribe(keys.key("robot", "*", "join"), lambda k, p: self._enqueue("join", k, p))
         transport.subscribe(keys.key("robot", "*", "post"), lambda k, p: self._enqueue("post", k, p))
+        transport.subscribe(keys.key("worker", "*", "post"), lambda k, p: self._enqueue("batch", k, p))
         transport.watch_liveliness(keys.key("alive", "**"), lambda k, a: self._enqueue("alive", k, a))
         self._token = transport.declare_token(keys.key("supervisor", self.id))
         self._pending_posts: dict[int, RobotPosting] = {}
         self._expected = 0
+
+    @property
+    def last(self) -> list[str]:
+        """The current list's messages as bit strings."""
+        if self._last_strings is None:
+            width = self.sim.layout.width
+            self._last_strings = [format(v, f"0{width}b") for v in _ints(self._rows)]
+        return self._last_strings
 
     @property
     def accepted(self) -> dict[int, str]:
@@ -182,6 +228,9 @@ class Supervisor:
         if isinstance(data, bytes | bytearray):
             with self._bytes_lock:
                 self._queued_bytes -= len(data)
+        if kind == "batch":
+            self._handle_batch(key, data)
+            return
         if kind == "alive":
             k = self._robot_of(key, "alive")
             session = self.sessions.get(k) if k is not None else None
@@ -199,6 +248,55 @@ class Supervisor:
             self._join(k, data)
         else:
             self._post(k, data)
+
+    def _handle_batch(self, key: str, payload: bytes) -> None:
+        w = self._robot_of(key.replace("/worker/", "/robot/", 1), "robot") if "/worker/" in key else None
+        if w is None:
+            self._refuse(f"refused a batched post on {short(key)}: unknown worker batch")
+            return
+        where = self.keys.key("worker", w, "post")
+        try:
+            _, worker, sections, cands = decode_batch(payload, self.keys.system, self.sim.layout.width)
+            if worker != w:
+                raise FrameError(f"a batched post on worker {w}'s key claims to come from worker {worker}")
+        except FrameError as exc:
+            self._refuse(f"refused a batched post on {short(key)}: {exc}")
+            return
+        # every candidate of the batch checked at once; a section with a bad one is refused alone
+        posters = np.repeat(
+            np.array([s.robot for s in sections], dtype=np.int64), [len(s.candidates) for s in sections]
+        )
+        bad = bad_candidates(cands, posters, self.sim.layout)
+        tuples = candidate_tuples(cands)
+        for section in sections:
+            n = len(section.candidates)
+            ok = not bad[section.start : section.start + n].any()
+            self._section(where, section, tuple(tuples[section.start : section.start + n]) if ok else None)
+
+    def _section(self, where: str, section: Section, cands: tuple[Candidate, ...] | None) -> None:
+        """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
+        k = section.robot
+        if not 1 <= k <= self.n:
+            self._refuse(f"refused a post in a batch for robot {k}: unknown robot id (the system has 1..{self.n})")
+            return
+        session = self.sessions.get(k)
+        if session is None or section.nonce != session.nonce or not check_section(session.key, where, section):
+            if not self._notify_expired(k, section.nonce, lambda key: check_section(key, where, section)):
+                self._refuse(f"refused a post from robot {k}: not signed by its live session")
+            return
+        try:
+            if section.step != self._expected:
+                stale = "stale" if section.step < self._expected else "future"
+                raise FrameError(f"{stale} step {section.step} (expected {self._expected})")
+            if len(section.labels) > 1 << 16 or max(map(len, section.labels), default=0) > 256:
+                raise FrameError("too many or too long fired labels")
+            if cands is None:  # the reason, found again for this section alone
+                validate_candidates(section.candidates, k, self.sim.layout)
+                raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
+        except FrameError as exc:
+            self._refuse(f"refused a post from robot {k}: {exc}")
+            return
+        self._accept(k, session, RobotPosting(cands, section.labels))
 
     def _join(self, k: int, payload: bytes) -> None:
         where = self.keys.robot(k, "join")
@@ -229,7 +327,11 @@ class Supervisor:
             self.transport.put(where, supervisor_frame({k: key}, where, encode(refusal)))
             return
         welcome = self._welcome_frame(k, nonce, keypair, key)
-        self.sessions[k] = _Session(nonce, key, welcome)
+        batch = obj.get("batch")
+        if type(batch) is not int or not 1 <= batch <= self.n:
+            batch = k
+        self.sessions[k] = _Session(nonce, key, welcome, batch, obj.get("program") is True)
+        self._routes = None
         self.live.add(k)
         again = " again" if current is not None else ""
         self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) joined{again}")
@@ -277,10 +379,13 @@ class Supervisor:
                 layout=self.sim.layout,
             )
         except FrameError as exc:
-            if not self._notify_expired(k, payload):
+            if not self._notify_expired_post(k, payload):
                 self._refuse(f"refused a post from robot {k}: {exc}")
             return
         assert session is not None  # a post opens only under a session's key
+        self._accept(k, session, posting)
+
+    def _accept(self, k: int, session: _Session, posting: RobotPosting) -> None:
         if session.suspect is not None and session.suspect < self._gathering:
             session.suspect = None  # it posted after its token went away: alive
         if k not in self.live:
@@ -288,24 +393,32 @@ class Supervisor:
             self._say(f"robot {k} is back at step {self._expected}")
         self._pending_posts[k] = posting
 
-    def _notify_expired(self, k: int, payload: bytes) -> bool:
-        """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
+    def _notify_expired_post(self, k: int, payload: bytes) -> bool:
         body = payload[ROBOT_TAG:]
         if len(body) < HEADER.size:
             return False
         nonce = HEADER.unpack_from(body)[7].hex()
-        if not isinstance(nonce, str) or (k, nonce) not in self._expired:
+
+        def signed(key: bytes) -> bool:
+            try:
+                open_robot_frame(key, self.keys.robot(k, "post"), payload)
+            except FrameError:
+                return False
+            return True
+
+        return self._notify_expired(k, nonce, signed)
+
+    def _notify_expired(self, k: int, nonce: str, signed: Any) -> bool:
+        """Tell a processor whose session ended (and who still signs with its key) why, so it rejoins."""
+        if (k, nonce) not in self._expired:
             return False
-        entry = self._expired[(k, nonce)]
-        key, reason, last = entry
-        try:
-            open_robot_frame(key, self.keys.robot(k, "post"), payload)
-        except FrameError:
+        key, reason, last, batch = self._expired[(k, nonce)]
+        if not signed(key):
             return False
         self.refused_frames += 1
         now = time.monotonic()
         if now - last >= 0.5:  # at most twice a second per session
-            self._expired[(k, nonce)] = (key, reason, now)
+            self._expired[(k, nonce)] = (key, reason, now, batch)
             self._say(f"refused a post from robot {k}'s ended session: {reason}; told it to join again")
             notice = encode({"robot": k, "nonce": nonce, "reason": reason})
             where = self.keys.robot(k, "notice")
@@ -314,7 +427,13 @@ class Supervisor:
 
     def _end_session(self, k: int, why: str) -> None:
         session = self.sessions.pop(k)
-        self._expired[(k, session.nonce)] = (session.key, f"marked absent at step {self.step}: {why}", 0.0)
+        self._routes = None
+        self._expired[(k, session.nonce)] = (
+            session.key,
+            f"marked absent at step {self.step}: {why}",
+            0.0,
+            session.batch,
+        )
         while len(self._expired) > 4 * self.n + 16:
             self._expired.popitem(last=False)
         if k in self.live:
@@ -336,7 +455,7 @@ class Supervisor:
     def _signed(self, where: str, body: bytes) -> bytes:
         """A frame every joined robot processor can verify, and the last ended session of each free
         slot too (a stalled processor answers with its old key and is told why it is refused)."""
-        keys = {k: key for (k, _), (key, _, _) in self._expired.items() if k not in self.sessions}
+        keys = {k: key for (k, _), (key, _, _, _) in self._expired.items() if k not in self.sessions}
         keys.update({k: s.key for k, s in self.sessions.items()})
         return supervisor_frame(keys, where, body)
 
@@ -385,8 +504,16 @@ class Supervisor:
         for k in sorted(k for k, s in self.sessions.items() if s.suspect is not None and k not in self._pending_posts):
             self._end_session(k, "its processor died (liveliness lost)")
         for k in sorted(self.live - set(self._pending_posts)):
-            self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout * 1000:g} ms")
-        return [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
+            self._mark_absent(k, f"stalled: no post for step {step} within {self.step_timeout:g} s")
+        postings = [self._pending_posts.get(k) if k in self.live else None for k in range(1, self.n + 1)]
+        before = self.replay.get(step - 1, {})
+        for k, why in sorted(self.replay.get(step, {}).items()):  # the recorded run's absences, again
+            postings[k - 1] = None
+            self._why[k] = why
+            if k not in before and (self.step, k, why) not in self.absent_log:
+                self.absent_log.append((self.step, k, why))
+                self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) absent at step {step} (replayed): {why}")
+        return postings
 
     def run(self, steps: int) -> Iterator[MRCStepRecord]:
         """Run to step ``steps``, yielding every step's record (after a resume, from the next step).
@@ -400,29 +527,11 @@ class Supervisor:
         for record in mrc.run((), world, max_steps=steps, step=world.step, resume=resume):
             assert isinstance(record, MRCStepRecord)
             self.step = record.step
-            self.last = record.messages
-            if record.step > 0:
-                for r in record.robots:
-                    session = self.sessions.get(r.index)
-                    if session is None:
-                        continue
-                    where = self.keys.robot(r.index, "cmd")
-                    self.transport.put(
-                        where,
-                        supervisor_frame(
-                            {r.index: session.key},
-                            where,
-                            encode(
-                                {
-                                    "step": self.step,
-                                    "commands": r.commands,
-                                    "refused": [
-                                        {"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied
-                                    ],
-                                }
-                            ),
-                        ),
-                    )
+            state = mrc._state  # the new list as the engine holds it (rows or sorted ints)
+            self._rows = state if isinstance(state, np.ndarray) else ints_to_rows(list(state), mrc.width)
+            self._last_strings = None
+            if record.step > 0 and record.acted:
+                self._send_commands(record)
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
                 self.trace.write(json.dumps(self.trace_line(record, world)) + "\n")
                 self.trace.flush()
@@ -446,9 +555,65 @@ class Supervisor:
         """Withdraw the supervisor's liveliness token."""
         self._token.undeclare()
 
+    def _batches(self) -> list[tuple[int, list[int], np.ndarray, dict[int, bytes]]]:
+        """Per worker batch: its robots (live sessions, and free slots whose last session was in it,
+        so a stalled processor answers and is told why), the tags their programs read, and the keys
+        its frames are signed with (kept until a session begins or ends)."""
+        if self._routes is None:
+            members: dict[int, list[int]] = {}
+            for k, session in self.sessions.items():
+                members.setdefault(session.batch, []).append(k)
+            ended: dict[int, bytes] = {}
+            for (k, _), (key, _, _, batch) in self._expired.items():
+                if k not in self.sessions:
+                    ended[k] = key  # its last ended session
+                    if k not in members.get(batch, ()):
+                        members.setdefault(batch, []).append(k)
+            routes = []
+            for batch, robots in sorted(members.items()):
+                need = own_tags(self.sim.layout, robots)
+                for k in robots:
+                    live = self.sessions.get(k)
+                    need |= self._everything if live is not None and live.own_program else self._reads[k - 1]
+                keys = {k: self.sessions[k].key if k in self.sessions else ended[k] for k in sorted(robots)}
+                routes.append((batch, sorted(robots), need, keys))
+            self._routes = routes
+        return self._routes
+
+    def _send_commands(self, record: MRCStepRecord) -> None:
+        """Channel 2: one frame per worker batch (``cmd/<b>``) with the commands of its robots that acted."""
+        for batch, robots, _, _ in self._batches():
+            where = self.keys.key("cmd", batch)
+            if not self.transport.wanted(where):
+                continue  # nobody listens to channel 2 (the robot processors do not need it)
+            acted = [(k, record.acted[k - 1]) for k in robots if k - 1 in record.acted and k in self.sessions]
+            if not acted:
+                continue
+            body = {
+                "step": record.step,
+                "robots": {
+                    str(k): {
+                        "commands": r.commands,
+                        "refused": [{"command": o.name, "reason": o.reason} for o in r.outcomes if not o.applied],
+                    }
+                    for k, r in acted
+                },
+            }
+            keys = {k: self.sessions[k].key for k, _ in acted}
+            self.transport.put(where, supervisor_frame(keys, where, encode(body)))
+
     def _publish_list(self) -> None:
-        body = encode_list(self.keys.system, self.step, self.sim.layout.width, [int(m, 2) for m in self.last])
-        self.transport.put(self.keys.list, self._signed(self.keys.list, body))
+        """The whole list on ``list`` (for observers), and each worker batch's segments on ``route/<b>``."""
+        layout, rows = self.sim.layout, self._rows
+        width = layout.width
+        self.transport.put(
+            self.keys.list, supervisor_frame({}, self.keys.list, encode_list(self.keys.system, self.step, width, rows))
+        )
+        tags = _tags(rows, layout.payload)
+        for batch, _, need, keys in self._batches():
+            where = self.keys.key("route", batch)
+            body = encode_route(self.keys.system, self.step, width, len(rows), rows[need[tags]])
+            self.transport.put(where, supervisor_frame(keys, where, body))
 
     def _save(self) -> None:
         if self.checkpoint is not None:
@@ -490,15 +655,77 @@ class _GatheringWorld:
         return self.sim.mrc.step_with(external, self._postings)
 
 
+def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
+    """The absences a trace records: step -> {robot: reason}.
+
+    Raises:
+        ConfigError: unreadable, or a line that is not a trace line (naming the line).
+    """
+    out: dict[int, dict[int, str]] = {}
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the trace to replay: {exc}") from None
+    for n, text in enumerate(lines, 1):
+        if not text.strip():
+            continue
+        try:
+            line = decode(text.encode("utf-8"))
+        except FrameError as exc:
+            raise ConfigError(f"{path}:{n}: not a trace line ({exc})") from None
+        step, absent = line.get("step"), line.get("absent", [])
+        if not isinstance(absent, list) or (absent and (type(step) is not int or step < 1)):
+            raise ConfigError(f"{path}:{n}: a trace line needs a step >= 1 and a list of absences")
+        for a in absent:
+            robot = a.get("robot") if isinstance(a, dict) else None
+            reason = a.get("reason") if isinstance(a, dict) else None
+            if type(robot) is not int or not 1 <= robot <= robots or not isinstance(reason, str):
+                raise ConfigError(f"{path}:{n}: an absence needs a robot in 1..{robots} and a reason")
+            assert type(step) is int  # checked above: a line with absences has a step
+            out.setdefault(step, {})[robot] = reason[:300]
+    return out
+
+
+def _ints(rows: np.ndarray) -> list[int]:
+    if rows.shape[1] == 1:
+        return [int(v) for v in rows[:, 0].tolist()]
+    out = []
+    for row in rows.tolist():
+        v = 0
+        for word in row:
+            v = v << 64 | int(word)
+        out.append(v)
+    return out
+
+
+def _tags(rows: np.ndarray, payload: int) -> np.ndarray:
+    """Each message's tag (``m >> payload``), from engine rows (most significant word first)."""
+    words = rows.shape[1]
+    if words == 1:
+        return (rows[:, 0] >> np.uint64(payload)).astype(np.int64)
+    if payload >= 64 * (words - 1):
+        return (rows[:, 0] >> np.uint64(payload - 64 * (words - 1))).astype(np.int64)
+    return np.array([v >> payload for v in _ints(rows)], dtype=np.int64)
+
+
 def _program_files(spec: Any) -> list[str]:
     """The files a robot's program was read from (combined programs join their paths with ``+``).
 
     Raises:
-        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination).
+        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination),
+            a program not read from a file, or a robot without a program.
     """
     program = getattr(spec, "program", None)
+    if getattr(spec, "controller", "program") != "program":
+        raise ConfigError(
+            f"robot {spec.name} runs the {spec.controller!r} controller: remote robot processors run programs only"
+        )
     if program is None or str(program.path).startswith("<"):
-        return []
+        where = "none" if program is None else program.path
+        raise ConfigError(
+            f"robot {spec.name}: its program was not read from a file ({where}): a robot processor is sent "
+            "its program files' text"
+        )
     parts = str(program.path).split("+")
     for part in parts:
         if not Path(part).is_file():
