@@ -68,7 +68,7 @@ def test_labels_that_look_like_headers_are_labels() -> None:
         ("capacity 0\n1 / 0\n", 1, 10, "positive integer"),
         ("policy loud\n", 1, 8, "policy must be one of"),
         ("width 3\nexternal 0*\n", 2, 10, "has 2 bits, expected 3"),
-        ("# nothing\n", 1, 1, "no productions and no 'width' header"),
+        ("# nothing\n", 1, 1, "no productions: a production set has one or more"),
         ("~ / 1\n", 1, 3, "expected a condition"),
         ("__ / 1\n", 1, 1, "only '_' separators"),
     ],
@@ -93,13 +93,89 @@ def test_unreadable_file_is_a_rule_syntax_error(tmp_path) -> None:  # type: igno
         load_rules(tmp_path / "missing.prs")
     bad = tmp_path / "bin.prs"
     bad.write_bytes(b"\xff\xfe\x00")
-    with pytest.raises(RuleSyntaxError, match="cannot read"):
+    with pytest.raises(RuleSyntaxError, match="NUL byte"):
         load_rules(bad)
+
+
+@pytest.mark.parametrize(
+    ("data", "line", "column", "fragment"),
+    [
+        (b"00011 / 10000\n10\xff00 / 10001\n", 2, 3, "not UTF-8: byte 0xff"),
+        (b"00011 / 10000\n\n100\x0000 / 10001\n", 3, 4, "NUL byte"),
+        (b"00011 / 10000\n00011 / 1\x0c0001\n", 2, 10, "control character"),
+    ],
+)
+def test_binary_and_undecodable_files_are_refused_with_line_and_column(
+    tmp_path, data: bytes, line: int, column: int, fragment: str
+) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "bad.prs"
+    bad.write_bytes(data)
+    with pytest.raises(RuleSyntaxError, match=fragment) as info:
+        load_rules(bad)
+    assert (info.value.line, info.value.column) == (line, column)
+
+
+def test_dev_zero_is_refused_at_once() -> None:
+    with pytest.raises(RuleSyntaxError, match="NUL byte"):
+        load_rules("/dev/zero")
+
+
+def test_bom_and_crlf_are_read_as_plain_text(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "win.prs"
+    f.write_bytes("\ufeffwidth 5\r\n# a comment\r\navoid: 00011 / 10000  # why\r\n10000 / 10001\r\n".encode())
+    ps = load_rules(f)
+    assert [p.label for p in ps] == ["avoid", "p2"]
+    assert ps == parse_rules("width 5\navoid: 00011 / 10000\n10000 / 10001\n")
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("width \u00b2\n00011 / 10000\n", "width must be a positive integer, found '\u00b2'"),
+        ("width " + "9" * 5000 + "\n00011 / 10000\n", "width of 5,000 digits is past the limit of 1,024"),
+        ("width 100000000000000000000\n00011 / 10000\n", "past the limit of 1,024"),
+        ("width 1000000000\n00011 / 10000\n", "width 1,000,000,000 is past the limit of 1,024"),
+        ("capacity 10000000\n00011 / 10000\n", "capacity 10,000,000 is past the limit of 1,000,000"),
+        ("0" * 2000 + " / " + "1" * 2000 + "\n", "width 2,000 is past the limit of 1,024"),
+        ("00011 / 10000 strength\n", "strength needs a value: write strength=0.5"),
+        ("00011 / 10000 priority\n", "priority needs a value"),
+        ("00011 / 10000 priority=" + "9" * 5000 + "\n", "priority must be an integer of at most 18 digits"),
+        ("00011 / 10000 strength=" + "9" * 5000 + "\n", "strength must be a finite number"),
+        ("width 5\n", "no productions: a production set has one or more"),
+        ("", "no productions"),
+    ],
+)
+def test_bad_sizes_and_values_are_refused_with_a_short_message(text: str, fragment: str) -> None:
+    with pytest.raises(RuleSyntaxError) as info:
+        parse_rules(text, path="big.prs")
+    assert fragment in str(info.value)
+    assert len(str(info.value)) < 200
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "00011 / " + "1" * 100_000 + "\n",
+        "00011 / 10000 " + "x" * 100_000 + "\n",
+        "00011 / 10000 source=" + "-" * 100_000 + "\n",
+        "00011 " + "0" * 100_000 + "\n",
+        "width 5\n00011 / 10000 " + "strength=" + "1" * 100_000 + "\n",
+        "policy " + "q" * 100_000 + "\n",
+    ],
+)
+def test_errors_never_echo_a_long_token(text: str) -> None:
+    with pytest.raises(RuleSyntaxError) as info:
+        parse_rules(text)
+    assert len(str(info.value)) < 300
 
 
 @given(systems())
 def test_parse_of_print_is_identity(case) -> None:  # type: ignore[no-untyped-def]
     ps, _ = case
+    if not len(ps):  # an empty set is not a rule file (production_set ::= <production>+)
+        with pytest.raises(RuleSyntaxError, match="no productions"):
+            parse_rules(format_rules(ps))
+        return
     assert parse_rules(format_rules(ps)) == ps
 
 

@@ -32,7 +32,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrcps.errors import MrcpsError, RuleSyntaxError
+from mrcps.errors import MrcpsError, RuleSyntaxError, cut
+from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_RULE_BYTES, MAX_WIDTH
 from mrcps.production import Condition, Production, ProductionSet
 
 __all__ = [
@@ -46,9 +47,12 @@ __all__ = [
     "parse_raw",
     "parse_rules",
     "read_rule_text",
+    "read_text_bounded",
 ]
 
 POLICIES = ("priority", "strength", "random", "bid")
+
+EMPTY_REASON = "no productions: a production set has one or more (paper, section II: production_set ::= <production>+)"
 
 PASSTHROUGH_REASON = (
     "'*' (pass-through) is not allowed in an action: when two messages match the condition the "
@@ -60,8 +64,12 @@ _HEADER = re.compile(r"(width|capacity|policy|external)(?=\s|$)(?!\s*:)\s*(\S+)?
 _LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
 _TERNARY = re.compile(r"[01*_]+")
 _ATTR = re.compile(r"([A-Za-z_]+)(?:=(\S*))?")
+_INTEGER = re.compile(r"[+-]?[0-9]{1,%d}" % MAX_DIGITS)
+_NATURAL = re.compile(r"[0-9]+")
 _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
-_SPACE = re.compile(r"\s*")
+_SPACE = re.compile(r"[ \t]*")
+#: control characters other than tab (and the CR of a CRLF line end, removed before this is applied)
+_BAD_CHAR = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]|\r(?!$)")
 
 
 class TokenError(MrcpsError, ValueError):
@@ -154,8 +162,12 @@ class _Line:
         start = self.pos
         m = _TERNARY.match(self.text, self.pos)
         if not m:
-            found = self.text[self.pos : self.pos + 1] or "end of line"
-            raise self.error(f"expected {what} over {{0,1,*}}, found {found!r}")
+            found = self.text[self.pos : self.pos + 1]
+            raise self.error(
+                f"expected {what} over {{0,1,*}}, found {found!r}"
+                if found
+                else f"expected {what} over {{0,1,*}}, found end of line"
+            )
         self.pos = m.end()
         bits = m.group().replace("_", "")
         if not bits:
@@ -178,7 +190,7 @@ def _token(cur: _Line, parsed: _Parsed, what: str, hook: TokenHook | None, passt
         if token is not None:
             cur.pos = token.end
             if token.width is not None and parsed.width is None:
-                parsed.width = token.width
+                _set_width(cur, parsed, token.width, start)
             return token.text, start
     bits, start = cur.ternary(what)
     if not passthrough and "*" in bits:
@@ -208,7 +220,7 @@ def _parse_production(
         if sep == "/":
             cur.pos += 1
             break
-        raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
+        raise cur.error(f"expected ',' or '/' after a condition, found {cut(sep) if sep else 'end of line'}")
     action, _ = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
     priority, strength, source, protected = 0, 1.0, "", False
     seen: set[str] = set()
@@ -216,27 +228,30 @@ def _parse_production(
         attr_start = cur.pos
         m = cur.match(_ATTR)
         if not m:
-            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cur.text[cur.pos :]!r}")
+            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cut(cur.text[cur.pos :])}")
         key, value = m.groups()
         if key in seen:
             raise cur.error(f"{key} given twice", attr_start)
         seen.add(key)
         value_col = m.start(2)
+        if key in ("priority", "strength", "source") and not value:
+            raise cur.error(f"{key} needs a value: write {key}={_EXAMPLE[key]}", attr_start)
         if key == "priority":
-            try:
-                priority = int(value)
-            except ValueError:
-                raise cur.error(f"priority must be an integer, found {value!r}", value_col) from None
+            if not _INTEGER.fullmatch(value or ""):
+                raise cur.error(
+                    f"priority must be an integer of at most {MAX_DIGITS} digits, found {cut(value)}", value_col
+                )
+            priority = int(value or "0")
         elif key == "strength":
             try:
-                strength = float(value)
+                strength = float(value or "") if len(value or "") <= 64 else math.nan
             except ValueError:
-                raise cur.error(f"strength must be a number, found {value!r}", value_col) from None
+                raise cur.error(f"strength must be a number, found {cut(value)}", value_col) from None
             if not (math.isfinite(strength) and strength >= 0):
-                raise cur.error(f"strength must be a finite number >= 0, found {value!r}", value_col)
+                raise cur.error(f"strength must be a finite number >= 0, found {cut(value)}", value_col)
         elif key == "source":
             if not _SOURCE.fullmatch(value or ""):
-                raise cur.error(f"source must be a name such as 'expert', found {value!r}", value_col)
+                raise cur.error(f"source must be a name such as 'expert', found {cut(value)}", value_col)
             source = value or ""
         elif key == "protected":
             if value is not None:
@@ -244,41 +259,55 @@ def _parse_production(
             protected = True
         else:
             raise cur.error(
-                f"unknown attribute {key!r}: expected priority=, strength=, source= or protected", attr_start
+                f"unknown attribute {cut(key)}: expected priority=, strength=, source= or protected", attr_start
             )
     return RawProduction(tuple(conditions), action, label, priority, strength, cur.line, source, protected)
 
 
+_EXAMPLE = {"priority": "1", "strength": "0.5", "source": "expert"}
+
+
+def _set_width(cur: _Line, parsed: _Parsed, width: int, start: int) -> None:
+    if width > MAX_WIDTH:
+        raise cur.error(f"width {width:,} is past the limit of {MAX_WIDTH:,} bits (mrcps.limits.MAX_WIDTH)", start)
+    parsed.width = width
+
+
 def _check_width(cur: _Line, parsed: _Parsed, bits: str, start: int, what: str) -> None:
     if parsed.width is None:
-        parsed.width = len(bits)
+        _set_width(cur, parsed, len(bits), start)
     elif len(bits) != parsed.width:
-        raise cur.error(f"{what} {bits!r} has {len(bits)} bits, expected {parsed.width}", start)
+        raise cur.error(f"{what} {cut(bits)} has {len(bits)} bits, expected {parsed.width}", start)
 
 
 def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_productions: bool) -> None:
     key, value = m.group(1), m.group(2)
     if m.group(3):
-        raise cur.error(f"header '{key}' takes one value, found extra text {m.group(3)!r}", m.start(3))
+        raise cur.error(f"header '{key}' takes one value, found extra text {cut(m.group(3))}", m.start(3))
     if have_productions:
         raise cur.error(f"header '{key}' must come before the first production", 0)
     if value is None:
         raise cur.error(f"header '{key}' needs a value", m.end(1))
     col = m.start(2)
     if key in ("width", "capacity"):
-        if not value.isdigit() or int(value) < 1:
-            raise cur.error(f"{key} must be a positive integer, found {value!r}", col)
+        maximum = MAX_WIDTH if key == "width" else MAX_CAPACITY
+        number = int(value) if _NATURAL.fullmatch(value) and len(value) <= MAX_DIGITS else maximum + 1
+        if not _NATURAL.fullmatch(value) or number < 1:
+            raise cur.error(f"{key} must be a positive integer, found {cut(value)}", col)
+        if number > maximum:
+            shown = f"{number:,}" if len(value) <= MAX_DIGITS else f"of {len(value):,} digits"
+            raise cur.error(f"{key} {shown} is past the limit of {maximum:,} (mrcps.limits.MAX_{key.upper()})", col)
         if getattr(parsed, key) is not None and key == "capacity":
             raise cur.error("capacity given twice", 0)
         if key == "width":
             if parsed.width is not None:
                 raise cur.error("width given twice (or after an external pattern)", 0)
-            parsed.width = int(value)
+            parsed.width = number
         else:
-            parsed.capacity = int(value)
+            parsed.capacity = number
     elif key == "policy":
         if value not in POLICIES:
-            raise cur.error(f"policy must be one of {', '.join(POLICIES)}, found {value!r}", col)
+            raise cur.error(f"policy must be one of {', '.join(POLICIES)}, found {cut(value)}", col)
         parsed.policy = value
     else:
         cur.pos = col
@@ -304,8 +333,20 @@ def parse_raw(
     """
     parsed = _Parsed()
     raws: list[RawProduction] = []
-    for lineno, full in enumerate(text.splitlines(), 1):
+    if text.startswith("\ufeff"):  # a UTF-8 byte-order mark, as some editors write
+        text = text[1:]
+    for lineno, full in enumerate(text.split("\n"), 1):
         line = full.split("#", 1)[0]
+        if line.endswith("\r"):  # CRLF line ends
+            line = line[:-1]
+        bad = _BAD_CHAR.search(full)
+        if bad:
+            raise RuleSyntaxError(
+                f"unexpected control character {bad.group()!r}: a rule file is text",
+                path=path,
+                line=lineno,
+                column=bad.start() + 1,
+            )
         if not line.strip():
             continue
         cur = _Line(line, lineno, str(path))
@@ -314,6 +355,8 @@ def parse_raw(
             _parse_header(cur, parsed, m, bool(raws))
             continue
         cur.pos = 0
+        if len(raws) >= MAX_PRODUCTIONS:
+            raise cur.error(f"more than {MAX_PRODUCTIONS:,} productions (mrcps.limits.MAX_PRODUCTIONS)", 0)
         raws.append(_parse_production(cur, parsed, allow_passthrough, token))
     return raws, parsed
 
@@ -322,36 +365,69 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
     """Parse rule text into a :class:`ProductionSet`.
 
     Raises:
-        RuleSyntaxError: when the text is malformed, including duplicate labels and an empty set
-            without a ``width`` header.
+        RuleSyntaxError: when the text is malformed, including duplicate labels and a set without
+            productions.
     """
     raws, parsed = parse_raw(text, path=path)
-    if parsed.width is None:
-        raise RuleSyntaxError("no productions and no 'width' header: cannot tell the message width", path=path)
+    if not raws or parsed.width is None:
+        raise RuleSyntaxError(EMPTY_REASON, path=path)
     seen: dict[str, int] = {}
     productions = []
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
         if label in seen:
-            raise RuleSyntaxError(f"label {label!r} already used on line {seen[label]}", path=path, line=raw.line)
+            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
         conds = tuple(Condition.parse(c) for c in raw.conditions)
         productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
 
 
-def read_rule_text(path: str | Path) -> str:
-    """The text of a rule file.
+def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:
+    """The UTF-8 text of a file of at most ``limit`` bytes, read in chunks.
+
+    A file that holds a NUL byte is refused at the first chunk (so ``/dev/zero`` is refused at
+    once), a longer one as soon as it passes the limit; a leading byte-order mark is kept (the
+    parsers skip it).
 
     Raises:
-        RuleSyntaxError: when it cannot be read or is not UTF-8.
+        RuleSyntaxError: it cannot be read, is too long, holds a NUL byte, or is not UTF-8; the
+            message names line and column.
     """
+    chunks: list[bytes] = []
+    size = 0
     try:
-        return Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as f:
+            while chunk := f.read(1 << 20):
+                nul = chunk.find(b"\0")
+                if nul >= 0:
+                    head = b"".join(chunks) + chunk[:nul]
+                    line, column = head.count(b"\n") + 1, nul + size - head.rfind(b"\n")
+                    raise RuleSyntaxError(f"a NUL byte: a {what} is text", path=path, line=line, column=column)
+                size += len(chunk)
+                if size > limit:
+                    raise RuleSyntaxError(f"{what} longer than the limit of {limit:,} bytes", path=path)
+                chunks.append(chunk)
     except OSError as exc:
-        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror}", path=path) from None
+        raise RuleSyntaxError(f"cannot read {what}: {exc.strerror or exc}", path=path) from None
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise RuleSyntaxError(f"cannot read rule file: not UTF-8 ({exc.reason})", path=path) from None
+        head = data[: exc.start]
+        line, column = head.count(b"\n") + 1, len(head) - head.rfind(b"\n")
+        raise RuleSyntaxError(
+            f"not UTF-8: byte 0x{data[exc.start]:02x} ({exc.reason})", path=path, line=line, column=column
+        ) from None
+
+
+def read_rule_text(path: str | Path) -> str:
+    """The text of a rule file (see :func:`read_text_bounded`).
+
+    Raises:
+        RuleSyntaxError: when it cannot be read, is too long, or is not UTF-8 text.
+    """
+    return read_text_bounded(path)
 
 
 def load_rules(path: str | Path) -> ProductionSet:

@@ -47,15 +47,15 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrcps.errors import ConfigError, RuleSyntaxError
+from mrcps.errors import ConfigError, RuleSyntaxError, cut
 from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, TagLayout
 from mrcps.production import Condition, Production, ProductionSet
-from mrcps.rulefile import RawProduction, Token, TokenError, parse_raw, read_rule_text
+from mrcps.rulefile import EMPTY_REASON, RawProduction, Token, TokenError, parse_raw, read_rule_text
 
 __all__ = ["RobotProgram", "load_program", "parse_program", "read_token"]
 
 #: an absolute reference: ``@global:BITS``, ``@J.posted:BITS`` or ``@J>K:BITS``
-_REF = re.compile(r"@(?:global|(?:\d+|\*|self)(?:\.posted|>(?:\d+|\*|self))):([01*_]+)")
+_REF = re.compile(r"@(?:global|(?:[0-9]{1,9}|\*|self)(?:\.posted|>(?:[0-9]{1,9}|\*|self))):([01*_]+)")
 _TERNARY = re.compile(r"[01*_]+")
 _EXTERNAL = SECONDARY["external"]
 _EXTERNAL_REASON = (
@@ -94,7 +94,7 @@ def read_token(line: str, pos: int, one_message: bool, width: int | None) -> Tok
         return Token(head + bits, m.end())
     if width is not None and len(bits) != width - SECONDARY_BITS:
         raise TokenError(
-            f"reference payload {bits!r} has {len(bits)} bits, expected {width - SECONDARY_BITS} "
+            f"reference payload {cut(bits)} has {len(bits)} bits, expected {width - SECONDARY_BITS} "
             f"(the program's width {width} less its {SECONDARY_BITS} segment bits)",
             m.start(1),
         )
@@ -275,8 +275,8 @@ def parse_program(text: str, *, path: str | Path = "<string>") -> RobotProgram:
             (2 segment bits and a payload).
     """
     raws, parsed = parse_raw(text, path=path, token=read_token)
-    if parsed.width is None:
-        raise RuleSyntaxError("no productions and no 'width' header: cannot tell the payload width", path=path)
+    if not raws or parsed.width is None:
+        raise RuleSyntaxError(EMPTY_REASON, path=path)
     if parsed.width <= SECONDARY_BITS:
         raise RuleSyntaxError(
             f"a robot-relative program needs {SECONDARY_BITS} segment bits and a payload: "
@@ -287,7 +287,7 @@ def parse_program(text: str, *, path: str | Path = "<string>") -> RobotProgram:
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
         if label in seen:
-            raise RuleSyntaxError(f"label {label!r} already used on line {seen[label]}", path=path, line=raw.line)
+            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
     return RobotProgram(
         tuple(raws), parsed.width - SECONDARY_BITS, parsed.capacity, parsed.policy, parsed.externals, str(path)

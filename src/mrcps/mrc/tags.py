@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 from mrcps.bits import from_bits, mask_value
 from mrcps.errors import ConfigError, MessageError, WidthError
+from mrcps.limits import check_limit
 
 __all__ = ["KINDS", "SECONDARY", "SECONDARY_BITS", "Decoded", "Segment", "TagLayout"]
 
@@ -112,6 +113,8 @@ class TagLayout:
 
     Raises:
         ConfigError: fewer than one robot, or fewer than one payload bit.
+        LimitError: more than :data:`~mrcps.limits.MAX_ROBOTS` robots, or a width past
+            :data:`~mrcps.limits.MAX_WIDTH`.
     """
 
     robots: int
@@ -122,6 +125,8 @@ class TagLayout:
             raise ConfigError(f"a multi-robot system needs at least one robot, got {self.robots}")
         if self.payload < 1:
             raise ConfigError(f"the payload needs at least one bit, got {self.payload}")
+        check_limit("robots", self.robots)
+        check_limit("width", self.width)
 
     @property
     def primary_bits(self) -> int:

@@ -1,0 +1,116 @@
+"""Documented size limits, defined once and checked before any work is done.
+
+Every size a user can ask for is bounded, so that a typo cannot make a command run for hours or
+exhaust memory: a value past its limit is refused up front with a :class:`~mrcps.errors.LimitError`
+naming the limit. The limits are far above anything the paper's systems need (its largest
+example has a handful of robots and 5-bit messages) and above what this machine runs in seconds.
+
+Example:
+    >>> check_limit("width", 64)
+    64
+    >>> check_limit("width", 5000)
+    Traceback (most recent call last):
+    ...
+    mrcps.errors.LimitError: width 5,000 is past the limit of 1,024
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from mrcps.errors import ConfigError, LimitError
+
+__all__ = [
+    "LIMITS",
+    "MAX_CAPACITY",
+    "MAX_DIGITS",
+    "MAX_GRID",
+    "MAX_POPULATION",
+    "MAX_PRODUCTIONS",
+    "MAX_ROBOTS",
+    "MAX_RULE_BYTES",
+    "MAX_STEP",
+    "MAX_WIDTH",
+    "check_finite",
+    "check_limit",
+]
+
+#: message width n, in bits (a message is at most 16 64-bit words)
+MAX_WIDTH = 1024
+#: robots in one multi-robot system
+MAX_ROBOTS = 4096
+#: productions in one production set (also the expansion of a pass-through set)
+MAX_PRODUCTIONS = 1_000_000
+#: list capacity m
+MAX_CAPACITY = 1_000_000
+#: the side of a simulated grid world, in cells (256 x 256 at most)
+MAX_GRID = 256
+#: a population (classifiers of a learning system, rats of a scenario)
+MAX_POPULATION = 1_000_000
+#: a step number (in a feed, or a run's --steps)
+MAX_STEP = 10**12
+#: the size of a rule, system or feed file read into memory, in bytes
+MAX_RULE_BYTES = 256 << 20
+#: decimal digits of an integer read from a file (longer ones are refused before conversion)
+MAX_DIGITS = 18
+
+#: limit name -> maximum, as named in errors
+LIMITS: dict[str, int] = {
+    "width": MAX_WIDTH,
+    "robots": MAX_ROBOTS,
+    "productions": MAX_PRODUCTIONS,
+    "capacity": MAX_CAPACITY,
+    "grid": MAX_GRID,
+    "population": MAX_POPULATION,
+    "step": MAX_STEP,
+    "file size": MAX_RULE_BYTES,
+}
+
+
+def check_limit(
+    limit: str,
+    value: int,
+    *,
+    path: str | Path | None = None,
+    line: int | None = None,
+    key: str | None = None,
+    option: str | None = None,
+) -> int:
+    """Return ``value`` if it is at most the limit named ``limit``.
+
+    Args:
+        limit: a key of :data:`LIMITS`.
+        value: the size asked for.
+        path, line, key, option: context for the error.
+
+    Raises:
+        LimitError: ``value`` is past the limit.
+    """
+    maximum = LIMITS[limit]
+    if value > maximum:
+        raise LimitError(limit, value, maximum, path=path, line=line, key=key, option=option)
+    return value
+
+
+def check_finite(
+    name: str,
+    value: float,
+    *,
+    path: str | Path | None = None,
+    line: int | None = None,
+    key: str | None = None,
+    option: str | None = None,
+) -> float:
+    """Return ``value`` if it is a finite number (not NaN, not infinite).
+
+    Raises:
+        ConfigError: naming ``name`` and the value.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name} must be a number, got {value!r}", path=path, line=line, key=key, option=option)
+    if not math.isfinite(value):
+        raise ConfigError(
+            f"{name} must be a finite number, got {value!r}", path=path, line=line, key=key, option=option
+        )
+    return value
