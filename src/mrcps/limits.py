@@ -31,6 +31,7 @@ __all__ = [
     "MAX_ROBOTS",
     "MAX_RULE_BYTES",
     "MAX_STEP",
+    "MAX_SUBROUTINES",
     "MAX_WIDTH",
     "check_finite",
     "check_limit",
@@ -52,6 +53,8 @@ MAX_POPULATION = 1_000_000
 MAX_STEP = 10**12
 #: the size of a rule, system or feed file read into memory, in bytes
 MAX_RULE_BYTES = 256 << 20
+#: EXECUTE subroutines of one robot
+MAX_SUBROUTINES = 1024
 #: decimal digits of an integer read from a file (longer ones are refused before conversion)
 MAX_DIGITS = 18
 

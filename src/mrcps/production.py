@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 from mrcps.bits import from_bits, mask_value
 from mrcps.errors import ConfigError, MessageError, WidthError
+from mrcps.limits import check_limit
 
 __all__ = ["Condition", "Production", "ProductionSet"]
 
@@ -165,6 +166,8 @@ class ProductionSet:
     def __post_init__(self) -> None:
         if self.width < 1:
             raise WidthError(f"width must be >= 1, got {self.width}")
+        check_limit("width", self.width)
+        check_limit("productions", len(self.productions))
         seen: set[str] = set()
         for p in self.productions:
             if p.width != self.width:

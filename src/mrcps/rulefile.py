@@ -27,7 +27,9 @@ Example:
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,7 +66,7 @@ _HEADER = re.compile(r"(width|capacity|policy|external)(?=\s|$)(?!\s*:)\s*(\S+)?
 _LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
 _TERNARY = re.compile(r"[01*_]+")
 _ATTR = re.compile(r"([A-Za-z_]+)(?:=(\S*))?")
-_INTEGER = re.compile(r"[+-]?[0-9]{1,%d}" % MAX_DIGITS)
+_INTEGER = re.compile(rf"[+-]?[0-9]{{1,{MAX_DIGITS}}}")
 _NATURAL = re.compile(r"[0-9]+")
 _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SPACE = re.compile(r"[ \t]*")
@@ -386,9 +388,9 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
 def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:
     """The UTF-8 text of a file of at most ``limit`` bytes, read in chunks.
 
-    A file that holds a NUL byte is refused at the first chunk (so ``/dev/zero`` is refused at
-    once), a longer one as soon as it passes the limit; a leading byte-order mark is kept (the
-    parsers skip it).
+    A device (``/dev/zero``) is refused unread, a file that holds a NUL byte at the first chunk
+    that holds it, a longer one as soon as it passes the limit; a leading byte-order mark is
+    kept (the parsers skip it).
 
     Raises:
         RuleSyntaxError: it cannot be read, is too long, holds a NUL byte, or is not UTF-8; the
@@ -397,6 +399,9 @@ def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MA
     chunks: list[bytes] = []
     size = 0
     try:
+        mode = os.stat(path).st_mode
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+            raise RuleSyntaxError(f"cannot read {what}: a device, not a file", path=path)
         with open(path, "rb") as f:
             while chunk := f.read(1 << 20):
                 nul = chunk.find(b"\0")

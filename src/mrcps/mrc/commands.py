@@ -42,6 +42,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mrcps.errors import ConfigError
+from mrcps.limits import check_limit
 
 __all__ = ["EXPERT_COMMANDS", "Codebook", "Command", "RobotCommand"]
 
@@ -138,7 +139,7 @@ class Codebook:
     """
 
     def __init__(self, entries: Mapping[str, RobotCommand | str], payload: int) -> None:
-        self.payload = payload
+        self.payload = check_limit("width", payload, key="payload")
         self._by_code: dict[str, RobotCommand] = {}
         for code, cmd in entries.items():
             command = RobotCommand.parse(cmd) if isinstance(cmd, str) else cmd

@@ -25,15 +25,18 @@ Every error names the file and the key, e.g. ``fleet.toml: robot[2].program: …
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mrcps.errors import ConfigError, MrcpsError
+from mrcps.errors import ConfigError, LimitError, MrcpsError, RuleSyntaxError, cut
+from mrcps.limits import MAX_ROBOTS, MAX_RULE_BYTES, MAX_SUBROUTINES, check_limit
 from mrcps.mrc.commands import Codebook
 from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.mrc.system import MRCSystem, RobotSpec
+from mrcps.rulefile import read_text_bounded
 
 __all__ = ["CONTROLLERS", "SystemConfig", "load_system", "parse_system_tables", "read_system_config", "read_toml"]
 
@@ -56,24 +59,54 @@ class SystemConfig:
         try:
             return MRCSystem(self.robots, **options)
         except ConfigError as exc:
-            raise ConfigError(f"{self.path}: {exc}") from None
+            raise ConfigError(str(exc), path=self.path) from None
+
+
+def _error(where: str, reason: str) -> ConfigError:
+    """A :class:`ConfigError` for ``where`` (``"PATH: KEY"``), its path and key kept as attributes."""
+    path, _, key = where.rpartition(": ")
+    err = ConfigError(reason, path=path or None, key=key or None)
+    return err
+
+
+def _shown(value: Any) -> str:
+    """A value as an error quotes it: cut when long, never a 5,000-digit conversion."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return "an integer of more than 18 digits"
+    if isinstance(value, (dict, list)):
+        return f"a {'table' if isinstance(value, dict) else 'list'}"
+    return cut(value) if isinstance(value, str) else cut(repr(value))[1:-1] if len(repr(value)) > 40 else repr(value)
 
 
 def _typed(value: Any, kind: type | tuple[type, ...], where: str, what: str) -> Any:
     if isinstance(value, bool) and kind is not bool and bool not in (kind if isinstance(kind, tuple) else (kind,)):
-        raise ConfigError(f"{where}: expected {what}, got {value!r}")
+        raise _error(where, f"expected {what}, got {_shown(value)}")
     if not isinstance(value, kind):
-        raise ConfigError(f"{where}: expected {what}, got {value!r}")
+        raise _error(where, f"expected {what}, got {_shown(value)}")
     return value
+
+
+def _bounded(value: Any, where: str, what: str, low: int, limit: str | None = None, high: int = 0) -> int:
+    """An integer ``>= low``, at most a named limit (or ``high``)."""
+    number: int = _typed(value, int, where, what)
+    if number < low:
+        raise _error(where, f"expected {what}, got {_shown(number)}")
+    path, _, key = where.rpartition(": ")
+    if limit is not None:
+        check_limit(limit, number, path=path or None, key=key or None)
+    elif number > high:
+        raise _error(where, f"expected {what}, at most {high:,}, got {_shown(number)}")
+    return number
 
 
 def _table(value: Any, where: str, allowed: set[str]) -> dict[str, Any]:
     """``value`` as a TOML table whose keys are all ``allowed``."""
     if not isinstance(value, dict):
-        raise ConfigError(f"{where}: expected a table")
+        raise _error(where, "expected a table")
     unknown = set(value) - allowed
     if unknown:
-        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown key (expected {', '.join(sorted(allowed))})")
+        first = sorted(unknown)[0]
+        raise _error(f"{where}.{cut(first)[1:-1]}", f"unknown key (expected {', '.join(sorted(allowed))})")
     return value
 
 
@@ -82,9 +115,6 @@ def _system_options(table: Any, path: Path) -> dict[str, Any]:
     table = _table(table, where, _SYSTEM_KEYS)
     out: dict[str, Any] = {}
     for key, kind, what in [
-        ("payload", int, "an integer >= 1"),
-        ("capacity", int, "an integer >= 1"),
-        ("seed", int, "an integer"),
         ("policy", str, "a policy name"),
         ("conflicts", str, "a resolver name"),
         ("fairness", bool, "true or false"),
@@ -92,9 +122,12 @@ def _system_options(table: Any, path: Path) -> dict[str, Any]:
     ]:
         if key in table:
             out[key] = _typed(table[key], kind, f"{where}.{key}", what)
-    for key in ("payload", "capacity"):
-        if key in out and out[key] < 1:
-            raise ConfigError(f"{where}.{key}: expected an integer >= 1, got {out[key]}")
+    if "payload" in table:
+        out["payload"] = _bounded(table["payload"], f"{where}.payload", "an integer >= 1", 1, "width")
+    if "capacity" in table:
+        out["capacity"] = _bounded(table["capacity"], f"{where}.capacity", "an integer >= 1", 1, "capacity")
+    if "seed" in table:
+        out["seed"] = _bounded(table["seed"], f"{where}.seed", "an integer >= 0", 0, high=2**63 - 1)
     return out
 
 
@@ -107,8 +140,8 @@ def _codebook(value: Any, payload: int, where: str) -> Codebook | None:
                 {str(k): _typed(v, str, f"{where}.{k}", "a command name") for k, v in value.items()}, payload
             )
     except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    raise ConfigError(f"{where}: expected 'default', 'full' or a table of code = command")
+        raise _error(where, str(exc)) from None
+    raise _error(where, "expected 'default', 'full' or a table of code = command")
 
 
 def read_system_config(path: str | Path) -> SystemConfig:
@@ -121,7 +154,9 @@ def read_system_config(path: str | Path) -> SystemConfig:
     data = read_toml(path)
     unknown = set(data) - {"system", "robot"}
     if unknown:
-        raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table (expected [system] and [[robot]])")
+        raise ConfigError(
+            "unknown table (expected [system] and [[robot]])", path=path, key=cut(sorted(unknown)[0])[1:-1]
+        )
     return parse_system_tables(data, path)
 
 
@@ -132,22 +167,34 @@ def read_toml(path: Path) -> dict[str, Any]:
         ConfigError: unreadable or invalid, naming the file.
     """
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+        text = read_text_bounded(path, "TOML file", MAX_RULE_BYTES)
+    except RuleSyntaxError as exc:
+        raise ConfigError(exc.reason, path=path, line=exc.line if exc.line > 1 or exc.column > 1 else None) from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        line = getattr(exc, "lineno", None)
+        reason = str(exc).split(" (at line")[0]
+        raise ConfigError(f"not valid TOML: {cut(reason, 120)[1:-1]}", path=path, line=line) from None
+    except RecursionError:
+        raise ConfigError("not valid TOML: nested too deeply", path=path) from None
+    except ValueError as exc:  # tomllib's int() of a number with more than 4,300 digits
+        raise ConfigError(f"not valid TOML: {cut(str(exc), 120)[1:-1]}", path=path) from None
 
 
 def _load_programs(value: Any, base: Path, where: str) -> RobotProgram:
     files = value if isinstance(value, list) else [value]
     if not files or not all(isinstance(f, str) for f in files):
-        raise ConfigError(f"{where}: expected a file name or a list of file names, got {value!r}")
+        raise _error(where, f"expected a file name or a list of file names, got {_shown(value)}")
+    if any(len(f) > 4096 for f in files):
+        raise _error(where, "a file name longer than 4,096 characters")
     try:
         programs = [load_program(base / f) for f in files]
         return programs[0].combine(*programs[1:])
     except MrcpsError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+        raise _error(where, str(exc)) from None
 
 
 def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 1) -> SystemConfig:
@@ -161,17 +208,17 @@ def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 
     options = _system_options(data.get("system", {}), path)
     entries = data.get("robot")
     if not isinstance(entries, list) or not entries:
-        raise ConfigError(f"{path}: robot: at least one [[robot]] table is needed")
+        raise ConfigError("at least one [[robot]] table is needed", path=path, key="robot")
     parsed = []
     for n, entry in enumerate(entries, 1):
         where = f"{path}: robot[{n}]"
         entry = _table(entry, where, _ROBOT_KEYS)
         controller = _typed(entry.get("controller", "program"), str, f"{where}.controller", "a controller name")
         if controller not in CONTROLLERS:
-            raise ConfigError(f"{where}.controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
+            raise _error(f"{where}.controller", f"expected one of {', '.join(CONTROLLERS)}, got {_shown(controller)}")
         if "program" not in entry:
             if controller == "program":
-                raise ConfigError(f"{where}.program: missing (the robot-relative program file)")
+                raise _error(f"{where}.program", "missing (the robot-relative program file)")
             program = RobotProgram((), 3, path=f"{where} (no program)")
         else:
             program = _load_programs(entry["program"], path.parent, f"{where}.program")
@@ -180,25 +227,31 @@ def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 
     if payload != options.get("payload"):
         options["payload"] = payload
     robots: list[RobotSpec] = []
+    total = 0
     for _, entry, where, program in parsed:
-        count = _typed(entry.get("count", 1), int, f"{where}.count", "an integer >= 1")
-        if count < 1:
-            raise ConfigError(f"{where}.count: expected an integer >= 1, got {count}")
+        count = _bounded(entry.get("count", 1), f"{where}.count", "an integer >= 1", 1, "robots")
+        total += count
+        if total > MAX_ROBOTS:
+            raise LimitError("robots", total, MAX_ROBOTS, path=path, key="robot")
         base = _typed(entry.get("name", ""), str, f"{where}.name", "a name")
-        if base and not base.replace("_", "a").replace("-", "a").isalnum():
-            raise ConfigError(f"{where}.name: {base!r} is not an identifier (letters, digits, '_' and '-')")
+        if base and not (base.isascii() and base.replace("_", "a").replace("-", "a").isalnum()):
+            raise _error(f"{where}.name", f"{cut(base)} is not an identifier (letters, digits, '_' and '-')")
         book = _codebook(entry["codebook"], payload, f"{where}.codebook") if "codebook" in entry else None
-        subs = _typed(entry.get("subroutines", 0), int, f"{where}.subroutines", "an integer >= 0")
-        eps = float(_typed(entry.get("epsilon", 15.0), (int, float), f"{where}.epsilon", "a number of degrees"))
+        subs = _bounded(entry.get("subroutines", 0), f"{where}.subroutines", "an integer >= 0", 0, high=MAX_SUBROUTINES)
+        eps = _typed(entry.get("epsilon", 15.0), (int, float), f"{where}.epsilon", "a number of degrees")
+        if isinstance(eps, int) and eps.bit_length() > 64 or not math.isfinite(eps):
+            raise _error(f"{where}.epsilon", f"expected a finite number of degrees, got {_shown(eps)}")
+        eps = float(eps)
         controller = entry.get("controller", "program")
         for c in range(1, count + 1):
             index = len(robots) + 1
             name = (f"{base}{c}" if count > 1 else base) if base else f"robot{index}"
             robots.append(RobotSpec(name, program, book, subs, eps, controller=controller))
-    names = [r.name for r in robots]
-    dup = next((x for x in names if names.count(x) > 1), None)
-    if dup:
-        raise ConfigError(f"{path}: robot: the name {dup!r} is used twice")
+    seen: set[str] = set()
+    for r in robots:
+        if r.name in seen:
+            raise ConfigError(f"the name {cut(r.name)} is used twice", path=path, key="robot")
+        seen.add(r.name)
     return SystemConfig(path, robots, options)
 
 
