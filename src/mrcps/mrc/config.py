@@ -239,7 +239,7 @@ def parse_system_tables(data: dict[str, Any], path: Path, *, min_payload: int = 
         book = _codebook(entry["codebook"], payload, f"{where}.codebook") if "codebook" in entry else None
         subs = _bounded(entry.get("subroutines", 0), f"{where}.subroutines", "an integer >= 0", 0, high=MAX_SUBROUTINES)
         eps = _typed(entry.get("epsilon", 15.0), (int, float), f"{where}.epsilon", "a number of degrees")
-        if isinstance(eps, int) and eps.bit_length() > 64 or not math.isfinite(eps):
+        if (isinstance(eps, int) and eps.bit_length() > 64) or not math.isfinite(eps):
             raise _error(f"{where}.epsilon", f"expected a finite number of degrees, got {_shown(eps)}")
         eps = float(eps)
         controller = entry.get("controller", "program")
