@@ -18,7 +18,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-from mrcps.errors import MessageError, WidthError
+from mrcps.errors import MessageError, WidthError, cut
 
 __all__ = [
     "check_message",
@@ -39,7 +39,7 @@ def from_bits(bits: str) -> int:
         MessageError: when ``bits`` is empty or holds a character other than 0 and 1.
     """
     if not _BITS.fullmatch(bits):
-        raise MessageError(f"not a bit string over {{0,1}}: {bits!r}")
+        raise MessageError(f"not a bit string over {{0,1}}: {cut(bits)}")
     return int(bits, 2)
 
 
@@ -57,7 +57,7 @@ def check_message(bits: str, width: int) -> int:
     """
     value = from_bits(bits)
     if len(bits) != width:
-        raise WidthError(f"message {bits!r} has {len(bits)} bits, expected {width}")
+        raise WidthError(f"message {cut(bits)} has {len(bits)} bits, expected {width}")
     return value
 
 
@@ -68,7 +68,7 @@ def mask_value(pattern: str) -> tuple[int, int]:
         MessageError: when the pattern holds another character.
     """
     if not _PATTERN.fullmatch(pattern):
-        raise MessageError(f"not a pattern over {{0,1,*}}: {pattern!r}")
+        raise MessageError(f"not a pattern over {{0,1,*}}: {cut(pattern)}")
     mask = int(pattern.replace("0", "1").replace("*", "0"), 2)
     value = int(pattern.replace("*", "0"), 2)
     return mask, value

@@ -19,9 +19,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from mrcps.bits import check_message
-from mrcps.errors import FeedError, MessageError, WidthError
+from mrcps.errors import FeedError, RuleSyntaxError, cut
+from mrcps.limits import MAX_STEP, check_limit
 from mrcps.message_list import Rows, bits_to_rows, first_bad_bits, words_for
+from mrcps.rulefile import read_text_bounded
 from mrcps.trace import StepRecord
 
 __all__ = ["Feed", "OutsideWorld", "Silence"]
@@ -93,21 +94,35 @@ class Feed:
     def load(cls, path: str | Path, width: int, *, repeat: bool = False) -> Feed:
         """Read a feed file, check every message against ``width`` and encode it.
 
+        Total: any file gives a feed or a :class:`FeedError` with a line (never another
+        exception): unreadable, binary or non-UTF-8 files, deep nesting, huge numbers, and step
+        numbers past :data:`~mrcps.limits.MAX_STEP` are refused.
+
         Raises:
             FeedError: naming the file, line and step of the first bad entry.
+            LimitError: ``width`` past :data:`~mrcps.limits.MAX_WIDTH`.
         """
+        check_limit("width", width)
         try:
-            lines = Path(path).read_text(encoding="utf-8").splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise FeedError(f"cannot read feed: {exc}", path=path, line=0) from None
+            text = read_text_bounded(path, "feed")
+        except RuleSyntaxError as exc:
+            raise FeedError(exc.reason, path=path, line=exc.line if exc.line > 1 or exc.column > 1 else 0) from None
+        if text.startswith("\ufeff"):
+            text = text[1:]
         steps: dict[int, list[str]] = {}
-        for lineno, line in enumerate(lines, 1):
+        for lineno, line in enumerate(text.split("\n"), 1):
             if not line.strip():
                 continue
             try:
                 obj = json.loads(line)
             except json.JSONDecodeError as exc:
-                raise FeedError(f"not JSON: {exc.msg}", path=path, line=lineno) from None
+                raise FeedError(f"not JSON: {exc.msg} (column {exc.colno})", path=path, line=lineno) from None
+            except RecursionError:
+                raise FeedError("not JSON this reader accepts: nested too deeply", path=path, line=lineno) from None
+            except ValueError as exc:  # an integer of more than 4,300 digits
+                raise FeedError(
+                    f"not JSON this reader accepts: {cut(str(exc), 80)[1:-1]}", path=path, line=lineno
+                ) from None
             step, messages = cls._check_entry(obj, width, path, lineno)
             if step in steps:
                 raise FeedError(f"step {step} given twice", path=path, line=lineno)
@@ -120,15 +135,21 @@ class Feed:
             raise FeedError('expected an object {"step": t, "messages": [...]}', path=path, line=lineno)
         step, messages = obj["step"], obj["messages"]
         if not isinstance(step, int) or isinstance(step, bool) or step < 0:
-            raise FeedError(f"step must be an integer >= 0, got {step!r}", path=path, line=lineno)
+            shown = "a huge integer" if isinstance(step, int) and step.bit_length() > 64 else cut(repr(step))[1:-1]
+            raise FeedError(f"step must be an integer >= 0, got {shown}", path=path, line=lineno)
+        if step > MAX_STEP:
+            raise FeedError(f"step {step:,} is past the limit of {MAX_STEP:,}", path=path, line=lineno)
         if not isinstance(messages, list) or not all(isinstance(m, str) for m in messages):
             raise FeedError(f"step {step}: messages must be a list of bit strings", path=path, line=lineno)
         bad = first_bad_bits(messages, width)
         if bad is not None:
-            try:
-                check_message(messages[bad], width)
-            except (MessageError, WidthError) as exc:
-                raise FeedError(f"step {step}, message {bad + 1}: {exc}", path=path, line=lineno) from None
+            m = messages[bad]
+            reason = (
+                f"not a bit string over {{0,1}}: {cut(m)}"
+                if not m or set(m) - {"0", "1"}
+                else f"message {cut(m)} has {len(m)} bits, expected {width}"
+            )
+            raise FeedError(f"step {step}, message {bad + 1}: {reason}", path=path, line=lineno)
         return step, messages
 
     def post(self, step: int) -> Posting:
