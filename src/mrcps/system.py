@@ -28,6 +28,7 @@ Example:
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
@@ -42,7 +43,7 @@ from mrcps.selection import Candidate, Producers, Selection, candidates, check_p
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import OutsideWorld, Posting, Silence
 
-__all__ = ["MATCHERS", "ProductionSystem", "Run"]
+__all__ = ["CYCLE_WINDOW", "MATCHERS", "CycleDetector", "ProductionSystem", "Run"]
 
 MATCHERS = ("auto", "reference", "hash", "numpy", "numba")
 
@@ -354,6 +355,7 @@ class ProductionSystem:
         max_steps: int = 1000,
         step: Callable[[Posting], StepRecord] | None = None,
         resume: bool = False,
+        cycle_window: int | None = None,
     ) -> Run:
         """Start a run; iterate the returned :class:`Run` for its records.
 
@@ -364,10 +366,88 @@ class ProductionSystem:
             step: what makes one step from the world's postings (default :meth:`step`; the
                 supervisor passes one that gathers the robot processors' posts).
             resume: go on from the current list and step instead of starting afresh.
+            cycle_window: lists the cycle detector remembers exactly (default
+                :data:`CYCLE_WINDOW`; see :class:`CycleDetector`).
         """
         if max_steps < 0:
             raise ConfigError(f"max_steps must be >= 0, got {max_steps}")
-        return Run(self, init, world or Silence(), max_steps, step=step, resume=resume)
+        return Run(self, init, world or Silence(), max_steps, step=step, resume=resume, cycle_window=cycle_window)
+
+
+#: lists the cycle detector remembers exactly (by digest) before it falls back to Brent's algorithm
+CYCLE_WINDOW = 65_536
+
+
+def _digest(key: bytes | tuple[int, ...]) -> bytes | tuple[int, ...]:
+    """What the detector stores for a list key: a short key itself, else its 128-bit BLAKE2b digest."""
+    if isinstance(key, tuple):
+        return key if len(key) <= 2 else hashlib.blake2b(repr(key).encode(), digest_size=16).digest()
+    return key if len(key) <= 32 else hashlib.blake2b(key, digest_size=16).digest()
+
+
+class CycleDetector:
+    """Detects a repeated list in bounded memory: a window of list digests, then Brent's algorithm.
+
+    The first ``window`` lists after the outside world goes quiet are remembered by a 128-bit
+    digest (a short list by its key), so a list that repeats one of them is found at its first
+    repetition, with its exact first step and period, as an unbounded dictionary of lists would.
+    Past the window, nothing more is stored: Brent's algorithm compares each list with one anchor,
+    moved forward at doubling distances, so a cycle entered later is still found, with its exact
+    (smallest) period: a cycle of period ``p`` entered ``e`` steps after the window filled is found
+    by ``3 * max(e + 1, p)`` steps after the window filled; its reported ``cycle_start`` is then the
+    anchor, a step on the cycle (the cycle began at or before it).
+    Memory is ``O(window)`` whatever the run's length.
+
+    Args:
+        window: lists remembered exactly (default :data:`CYCLE_WINDOW`).
+
+    Example:
+        >>> d = CycleDetector(window=2)
+        >>> [d.observe(bytes([k]), t) for t, k in enumerate([1, 2, 3, 4, 5, 4])]
+        [None, None, None, None, None, (3, 2)]
+        >>> len(d)
+        3
+    """
+
+    def __init__(self, window: int | None = None) -> None:
+        self.window = CYCLE_WINDOW if window is None else window
+        if self.window < 0:
+            raise ConfigError(f"the cycle window must be >= 0, got {self.window}")
+        self._seen: dict[bytes | tuple[int, ...], int] = {}
+        self._anchor: bytes | tuple[int, ...] | None = None
+        self._anchor_at = 0
+        self._power = 1
+
+    def __len__(self) -> int:
+        """Lists held: the window's and Brent's anchor."""
+        return len(self._seen) + (self._anchor is not None)
+
+    def clear(self) -> None:
+        """Forget every list (the outside world posted again)."""
+        self._seen.clear()
+        self._anchor, self._anchor_at, self._power = None, 0, 1
+
+    def restart(self, key: bytes | tuple[int, ...], t: int) -> None:
+        """Forget every list, then remember ``key`` at step ``t`` (a step that drew random numbers)."""
+        self.clear()
+        self._seen[_digest(key)] = t
+
+    def observe(self, key: bytes | tuple[int, ...], t: int) -> tuple[int, int] | None:
+        """See the list ``key`` of step ``t``; return ``(cycle start, period)`` when it repeats."""
+        d = _digest(key)
+        start = self._seen.get(d)
+        if start is not None:
+            return start, t - start
+        if len(self._seen) < self.window:
+            self._seen[d] = t
+            return None
+        if d == self._anchor:
+            return self._anchor_at, t - self._anchor_at
+        if self._anchor is None or t - self._anchor_at >= self._power:
+            if self._anchor is not None:
+                self._power *= 2
+            self._anchor, self._anchor_at = d, t
+        return None
 
 
 def _as_ints(ext: Any) -> list[int]:
@@ -390,6 +470,7 @@ class Run:
         *,
         step: Callable[[Posting], StepRecord] | None = None,
         resume: bool = False,
+        cycle_window: int | None = None,
     ) -> None:
         self.system = system
         self.world = world
@@ -398,6 +479,8 @@ class Run:
         self._init = init
         self._step = step or system.step
         self._resume = resume
+        #: the cycle detector of this run (bounded memory, see :class:`CycleDetector`)
+        self.detector = CycleDetector(cycle_window)
         self._iter = self._steps()
 
     def __iter__(self) -> Iterator[StepRecord]:
@@ -427,7 +510,7 @@ class Run:
     def _steps(self) -> Iterator[StepRecord]:
         system, world = self.system, self.world
         record, t = self._first()
-        seen: dict[Any, int] = {}
+        seen = self.detector
         while True:
             if record is not None:
                 world.read(record)
@@ -439,15 +522,13 @@ class Run:
                 if more:
                     seen.clear()
                 elif record.drew_random:
-                    seen = {system.state_key(): t}
+                    seen.restart(system.state_key(), t)
                 else:
-                    key = system.state_key()
-                    start = seen.get(key)
-                    if start is not None:
-                        period = t - start
+                    found = seen.observe(system.state_key(), t)
+                    if found is not None:
+                        start, period = found
                         self.end = EndRecord("fixed_point" if period == 1 else "cycle", t, period, start)
                         return
-                    seen[key] = t
             if t >= self.max_steps:
                 self.end = EndRecord("max_steps", t)
                 return
