@@ -115,16 +115,17 @@ def test_usage_errors_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
 
 def test_check_fmt_expand(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     code, out, _ = run_cli(capsys, "check", str(CLYDE))
-    assert code == 0 and "not covered" in out and "7 productions, width 5: ok" in out
+    # not a cover and contradictory commands: problems, exit 1 (issue 13)
+    assert code == 1 and "not covered" in out and "7 productions, width 5: problems found" in out
     code, out, _ = run_cli(capsys, "check", str(CLYDE), "--json")
     report = json.loads(out)
-    assert report["ok"] and report["covers"] is False and len(report["uncovered_witness"]) == 5
+    assert not report["ok"] and report["covers"] is False and len(report["uncovered_witness"]) == 5
     dup = tmp_path / "dup.prs"
     dup.write_text("a: 1* / 01\nb: 1* / 01\nc: 00 / 11\n")
     code, out, _ = run_cli(capsys, "check", str(dup), "--external", "1*")
     assert code == 1 and "duplicate productions: a, b" in out and "never fires: c" in out
     code, out, _ = run_cli(capsys, "fmt", str(CLYDE))
-    assert code == 0 and out.splitlines()[:2] == ["width 5", "external 00***"]
+    assert code == 0 and out == CLYDE.read_text()  # canonical already, comments kept
     pt = tmp_path / "pt.prs"
     pt.write_text("x: 01*11 / 11*10\n")
     code, out, _ = run_cli(capsys, "expand", str(pt))
@@ -183,6 +184,6 @@ def test_check_reports_contradictory_commands(capsys) -> None:  # type: ignore[n
     assert "contradictory commands in one step: halt_far_elephant (HALT) and chase_rats (FAST)" in out
     code, out, _ = run_cli(capsys, "check", str(ROOT / "examples" / "clyde-pair.toml"), "--json")
     reports = json.loads(out)
-    assert code == 0 and [r["robot"] for r in reports] == ["clyde-watcher1", "clyde-watcher2"]
+    assert code == 1 and [r["robot"] for r in reports] == ["clyde-watcher1", "clyde-watcher2"]
     pairs = {(c["first_command"], c["second_command"]) for c in reports[0]["contradictory_commands"]}
     assert ("TURN", "ALIGN") in pairs and ("HALT", "FAST") in pairs

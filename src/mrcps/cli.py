@@ -10,16 +10,21 @@ stderr as one line, with exit status 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import json
+import math
+import os
+import re
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TextIO
 
 from mrcps import __version__
 from mrcps.analysis.check import CheckReport, check_productions
 from mrcps.analysis.passthrough import expand_rules
-from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
+from mrcps.errors import ConfigError, MessageError, MrcpsError, RuleSyntaxError, WidthError, cut
 from mrcps.learning import cli as learning_cli
 from mrcps.message_list import encode_messages
 from mrcps.mrc.check import (
@@ -29,11 +34,13 @@ from mrcps.mrc.check import (
     contradictory_productions,
     program_command_reader,
 )
-from mrcps.mrc.config import load_system
+from mrcps.mrc.commands import Codebook
+from mrcps.mrc.config import load_system, read_toml
+from mrcps.mrc.program import RobotProgram, parse_program, read_token
 from mrcps.mrc.system import MRCSystem
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
-from mrcps.rulefile import format_rules, load_rules, read_rule_text
+from mrcps.rulefile import format_rules, format_text, load_rules, parse_rules, read_rule_text
 from mrcps.runtime import cli as runtime_cli
 from mrcps.selection import POLICIES
 from mrcps.sim import cli as sim_cli
@@ -43,6 +50,16 @@ from mrcps.world import Feed, OutsideWorld, Silence
 from mrcps.xcs import cli as xcs_cli
 
 __all__ = ["build_parser", "main"]
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text!r}")
+    return value
 
 
 def _positive(text: str) -> int:
@@ -71,7 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--capacity", type=_positive, metavar="M", help="list capacity m (default: file header, else none)"
     )
     run.add_argument("--policy", choices=POLICIES, help="selection policy when the list overflows")
-    run.add_argument("--seed", type=int, metavar="S", help="seed for the strength and random policies")
+    run.add_argument(
+        "--seed", type=_positive, metavar="S", help="seed (an integer >= 0) for the strength and random policies"
+    )
     run.add_argument("--matcher", choices=MATCHERS, default="auto", help="matching engine (default auto)")
     run.add_argument("--internal-first", action="store_true", help="let external messages compete with internal ones")
     out = run.add_mutually_exclusive_group()
@@ -79,24 +98,52 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="print only the final line")
     del out
 
-    check = sub.add_parser("check", help="static checks: duplicates, dead productions, cover, command conflicts")
-    check.add_argument("program", help="a .prs rule file, or a multi-robot system .toml file")
-    check.add_argument("--external", action="append", metavar="PATTERN", help="a possible external message pattern")
+    check = sub.add_parser(
+        "check",
+        help="static checks: duplicates, dead productions, cover, command conflicts",
+        description="Static checks of a rule file, a robot-relative program, a system or a scenario file; "
+        "exit 1 when a problem is found. Example: mrcps check examples/clyde.prs --external '00***'",
+    )
+    check.add_argument("program", help="a .prs rule file or robot-relative program, or a system or scenario .toml file")
+    check.add_argument(
+        "--external",
+        action="append",
+        default=[],
+        metavar="PATTERN",
+        help="a possible external message pattern, added to the file's 'external' lines (repeatable)",
+    )
+    check.add_argument(
+        "--cover-timeout",
+        type=_seconds,
+        default=10.0,
+        metavar="S",
+        help="seconds the cover check may take; past them it is reported undecided (default 10)",
+    )
     check.add_argument(
         "--codebook",
         choices=("default", "full"),
         default="default",
         help="codebook for the command-conflict check of a robot-relative .prs program (default: default)",
     )
-    check.add_argument("--json", action="store_true")
+    check.add_argument("--json", action="store_true", help="one JSON object (an array for a .toml file)")
 
     tags = sub.add_parser("tags", help="print the message tag layout of a multi-robot system")
     tags.add_argument("--robots", type=_positive, required=True, metavar="R")
     tags.add_argument("--payload", type=_positive, required=True, metavar="K")
     tags.add_argument("--json", action="store_true")
 
-    fmt = sub.add_parser("fmt", help="print a rule file in canonical form")
-    fmt.add_argument("program")
+    fmt = sub.add_parser(
+        "fmt",
+        help="print a rule file in canonical form, comments kept",
+        description="Print a rule file or robot-relative program in canonical form, comments kept. "
+        "Example: mrcps fmt --check examples/*.prs",
+    )
+    fmt.add_argument("program", nargs="+", help="a .prs rule file or robot-relative program")
+    fmt_mode = fmt.add_mutually_exclusive_group()
+    fmt_mode.add_argument(
+        "--check", action="store_true", help="print nothing; exit 1 (naming the files) when one is not canonical"
+    )
+    fmt_mode.add_argument("--write", action="store_true", help="rewrite each file in place when it is not canonical")
 
     expand = sub.add_parser("expand", help="expand action pass-through ('*') into 2^k productions")
     expand.add_argument("program")
@@ -183,48 +230,129 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
-def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, CommandReader]]:
-    """(name, production set, action → command) for each set that ``check`` examines."""
+def _read_prs(path: str) -> tuple[str, ProductionSet | None, RobotProgram | None]:
+    """A ``.prs`` file read as a plain rule file, or else as a robot-relative program.
+
+    When it is neither, the error is the one of the grammar that read further into the file.
+    """
+    text = read_rule_text(path)
+    try:
+        return text, parse_rules(text, path=path), None
+    except RuleSyntaxError as plain:
+        try:
+            return text, None, parse_program(text, path=path)
+        except RuleSyntaxError as relative:
+            raise relative if (relative.line, relative.column) > (plain.line, plain.column) else plain from None
+
+
+def _check_patterns(patterns: Sequence[str], width: int) -> tuple[str, ...]:
+    for p in patterns:
+        if not re.fullmatch(r"[01*]+", p):
+            raise ConfigError(f"not a pattern over {{0,1,*}}: {cut(p)}", option="--external")
+        if len(p) != width:
+            raise ConfigError(f"pattern {cut(p)} has {len(p)} bits, expected {width}", option="--external")
+    return tuple(patterns)
+
+
+def _program_set(program: RobotProgram, codebook: str) -> tuple[ProductionSet, CommandReader]:
+    """A program with absolute references, compiled for robot 1 of the smallest system it fits.
+
+    Checked alone, its robot is not alone: what other robots post (posted-global and addressed
+    messages), the supervisor's global messages and, when the program declares no external lines,
+    its camera's external segment are assumed possible.
+    """
+    tokens = [t.lstrip("~") for raw in program.productions for t in (*raw.conditions, raw.action)]
+    heads = [t[1:].split(":", 1) for t in tokens if t.startswith("@")]
+    named = [int(n) for head, _ in heads for n in re.findall(r"[0-9]+", head)]
+    robots = max([2, *named])
+    addressed = max([0, *(len(bits) for head, bits in heads if ">" in head)])
+    payload = max(program.payload, addressed + TagLayout(robots, 1).primary_bits)
+    layout = TagLayout(robots, payload)
+    i, k = layout.primary_bits, payload
+    others = ["*" * i + "11" + "*" * k, "0" * (i + 2) + "*" * k]
+    if not program.externals:
+        others.append(layout.primary(1) + "00" + "*" * k)
+    compiled = program.compile(layout, 1)
+    ps = dataclasses.replace(compiled, externals=(*compiled.externals, *others))
+    if payload < (3 if codebook == "default" else 4):
+        return ps, lambda _action: None
+    prefix = layout.segment(1, "control").pattern[: layout.tag_bits]
+    return ps, command_reader(prefix, Codebook.named(codebook, payload), payload)
+
+
+def _toml_system(path: str) -> MRCSystem:
+    """The multi-robot system of a system file, or of a scenario file (``[scenario]``, ``[world]``)."""
+    data = read_toml(Path(path))
+    if {"scenario", "world", "payoff"} & set(data):
+        from mrcps.sim.scenario import load_scenario
+
+        return load_scenario(path).system.build()
+    return load_system(path)
+
+
+def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, CommandReader, tuple[str, ...]]]:
+    """(name, production set, action → command, externals) for each set that ``check`` examines.
+
+    The externals are the set's ``external`` lines plus the ``--external`` patterns.
+    """
     if args.program.endswith(".toml"):
-        mrc = load_system(args.program)
+        mrc = _toml_system(args.program)
+        extra = _check_patterns(args.external, mrc.width)
         out = []
         for j, (spec, ps, book) in enumerate(zip(mrc.specs, mrc.sets, mrc.codebooks, strict=True), 1):
             seg, k = mrc.layout.segment(j, "control"), mrc.layout.payload
-            out.append((spec.name, ps, command_reader(seg.pattern[: mrc.layout.tag_bits], book, k)))
+            reader = command_reader(seg.pattern[: mrc.layout.tag_bits], book, k)
+            out.append((spec.name, ps, reader, (*ps.externals, *extra)))
         return out
-    ps = load_rules(args.program)
-    return [("", ps, program_command_reader(ps.width, args.codebook))]
+    _, plain, program = _read_prs(args.program)
+    if plain is not None:
+        extra = _check_patterns(args.external, plain.width)
+        return [("", plain, program_command_reader(plain.width, args.codebook), (*plain.externals, *extra))]
+    assert program is not None  # _read_prs returns one or the other
+    extra = _check_patterns(args.external, program.payload + 2)
+    ps, reader = _program_set(dataclasses.replace(program, externals=(*program.externals, *extra)), args.codebook)
+    return [("", ps, reader, ps.externals)]
 
 
 def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
     results = []
-    for name, ps, command_of in _checked_sets(args):
-        report = check_productions(ps, args.external)
-        contradictions = contradictory_productions(ps, command_of, args.external)
+    for name, ps, command_of, externals in _checked_sets(args):
+        if not len(ps):  # a robot driven by another controller (random): no productions to check
+            continue
+        report = check_productions(ps, externals, cover_timeout=args.cover_timeout)
+        contradictions = contradictory_productions(ps, command_of, externals)
         results.append((name, ps, report, contradictions))
+    ok = all(r.ok and not c for _, _, r, c in results)
     if args.json:
         objs = []
         for name, _ps, report, contradictions in results:
             obj = report.to_json()
+            obj["ok"] = report.ok and not contradictions
             obj["contradictory_commands"] = [c.to_json() for c in contradictions]
             objs.append({"robot": name, **obj} if name else obj)
         out.write(json.dumps(objs if args.program.endswith(".toml") else objs[0]) + "\n")
-        return 0 if all(r.ok for _, _, r, _ in results) else 1
+        return 0 if ok else 1
+    if not results:
+        out.write("no productions to check: every robot has another controller\n")
     for name, ps, report, contradictions in results:
         if name:
             out.write(f"== {name}\n")
-        _print_report(ps, report, contradictions, out)
-    return 0 if all(r.ok for _, _, r, _ in results) else 1
+        _print_report(ps, report, contradictions, out, args.cover_timeout)
+    return 0 if ok else 1
 
 
-def _print_report(ps: ProductionSet, report: CheckReport, contradictions: list[Contradiction], out: TextIO) -> None:
+def _print_report(
+    ps: ProductionSet, report: CheckReport, contradictions: list[Contradiction], out: TextIO, timeout: float
+) -> None:
     for group in report.duplicates:
         out.write(f"duplicate productions: {', '.join(group)}\n")
     for label, cond in report.never_fire:
         out.write(f"never fires: {label} (condition {cond} matches no action and no external message)\n")
     if not report.externals:
         out.write("note: no external messages declared (add 'external PATTERN' lines or --external)\n")
-    if report.cover.covered:
+    if report.cover.undecided:
+        out.write(f"cover: undecided (the solver ran out of its {timeout:g} s)\n")
+    elif report.cover.covered:
         out.write("cover: every non-empty list satisfies some production\n")
     else:
         out.write(f"cover: not covered; no production fires on the list [{report.cover.witness}]\n")
@@ -234,7 +362,8 @@ def _print_report(ps: ProductionSet, report: CheckReport, contradictions: list[C
         out.write(
             f"contradictory commands in one step: {c.first} ({c.first_command}) and {c.second} ({c.second_command})\n"
         )
-    out.write(f"{len(ps)} productions, width {ps.width}: {'ok' if report.ok else 'problems found'}\n")
+    ok = report.ok and not contradictions
+    out.write(f"{len(ps)} productions, width {ps.width}: {'ok' if ok else 'problems found'}\n")
 
 
 def _cmd_tags(args: argparse.Namespace, out: TextIO) -> int:
@@ -265,9 +394,30 @@ def _cmd_bench(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
+def _formatted(path: str) -> tuple[str, str]:
+    """(text, canonical text) of a rule file or robot-relative program."""
+    text, plain, _ = _read_prs(path)
+    return text, format_text(text, path=path, token=None if plain is not None else read_token)
+
+
 def _cmd_fmt(args: argparse.Namespace, out: TextIO) -> int:
-    out.write(format_rules(load_rules(args.program)))
-    return 0
+    status = 0
+    for path in args.program:
+        text, canonical = _formatted(path)
+        if args.check:
+            if canonical != text:
+                out.write(f"{path}: not in canonical form\n")
+                status = 1
+        elif args.write:
+            if canonical != text:
+                tmp = f"{path}.mrcps-fmt.tmp"
+                with open(tmp, "w", encoding="utf-8", newline="") as f:
+                    f.write(canonical)
+                os.replace(tmp, path)
+                print(f"mrcps: reformatted {path}", file=sys.stderr)
+        else:
+            out.write(canonical)
+    return status
 
 
 #: subcommand -> handler(args, stdout) -> exit status

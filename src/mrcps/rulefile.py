@@ -31,7 +31,7 @@ import os
 import re
 import stat
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from mrcps.errors import MrcpsError, RuleSyntaxError, cut
@@ -45,6 +45,7 @@ __all__ = [
     "TokenError",
     "TokenHook",
     "format_rules",
+    "format_text",
     "load_rules",
     "parse_raw",
     "parse_rules",
@@ -126,6 +127,8 @@ class RawProduction:
     line: int
     source: str = ""
     protected: bool = False
+    #: the conditions and the action as written (``_`` separators kept), for :func:`format_text`
+    written: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
 
 @dataclass
@@ -209,12 +212,14 @@ def _parse_production(
     if m:
         label = m.group(1)
     conditions: list[str] = []
+    written: list[str] = []
     while True:
         negated = cur.peek() == "~"
         if negated:
             cur.pos += 1
-        bits, _ = _token(cur, parsed, "a condition", hook)
+        bits, start = _token(cur, parsed, "a condition", hook)
         conditions.append(("~" if negated else "") + bits)
+        written.append(("~" if negated else "") + cur.text[start : cur.pos])
         sep = cur.peek()
         if sep == ",":
             cur.pos += 1
@@ -223,7 +228,8 @@ def _parse_production(
             cur.pos += 1
             break
         raise cur.error(f"expected ',' or '/' after a condition, found {cut(sep) if sep else 'end of line'}")
-    action, _ = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
+    action, start = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
+    written.append(cur.text[start : cur.pos])
     priority, strength, source, protected = 0, 1.0, "", False
     seen: set[str] = set()
     while cur.peek():
@@ -263,7 +269,9 @@ def _parse_production(
             raise cur.error(
                 f"unknown attribute {cut(key)}: expected priority=, strength=, source= or protected", attr_start
             )
-    return RawProduction(tuple(conditions), action, label, priority, strength, cur.line, source, protected)
+    return RawProduction(
+        tuple(conditions), action, label, priority, strength, cur.line, source, protected, tuple(written)
+    )
 
 
 _EXAMPLE = {"priority": "1", "strength": "0.5", "source": "expert"}
@@ -456,6 +464,75 @@ def format_production(p: Production) -> str:
     if p.protected:
         text += " protected"
     return text
+
+
+def _format_raw(raw: RawProduction, gap: int = 1) -> str:
+    """One raw production in canonical spacing, its label (then ``gap`` spaces) only when written."""
+    tokens = raw.written or (*raw.conditions, raw.action)
+    text = (f"{raw.label}:" + " " * gap if raw.label else "") + ", ".join(tokens[:-1]) + " / " + tokens[-1]
+    if raw.priority != 0:
+        text += f" priority={raw.priority}"
+    if raw.strength != 1.0:
+        text += f" strength={raw.strength!r}"
+    if raw.source:
+        text += f" source={raw.source}"
+    if raw.protected:
+        text += " protected"
+    return text
+
+
+def format_text(
+    text: str, *, path: str | Path = "<string>", token: TokenHook | None = None, allow_passthrough: bool = False
+) -> str:
+    """Rule text in canonical form, comments kept (``mrcps fmt``).
+
+    Each header and production is printed in canonical spacing (``label: c1, ~c2 / action`` then
+    its attributes in the order priority, strength, source, protected; a label only when written,
+    the spaces after it kept so that aligned columns stay aligned; conditions and actions as
+    written, ``_`` separators kept), a ``width`` header is added before the first item when the
+    file has none, comments are kept
+    where they are (a trailing comment at its column when the code still fits before it, else two
+    spaces after it), runs of blank lines become one, and the text ends with one newline.
+    Formatting is idempotent, and the result parses to the same productions.
+
+    Raises:
+        RuleSyntaxError: when the text is malformed (as :func:`parse_raw`).
+    """
+    raws, parsed = parse_raw(text, path=path, allow_passthrough=allow_passthrough, token=token)
+    by_line = {raw.line: raw for raw in raws}
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    out: list[str] = []
+    width_written = False
+    for lineno, full in enumerate(text.split("\n"), 1):
+        code, hash_, comment = full.partition("#")
+        comment = (hash_ + comment).rstrip()
+        code = code.rstrip("\r")
+        if not code.strip():
+            if comment or (out and out[-1] != ""):
+                out.append(comment)
+            continue
+        m = _HEADER.match(code.strip())
+        if lineno in by_line:
+            label = _LABEL.match(code, len(code) - len(code.lstrip()))
+            gap = len(code[label.end() :]) - len(code[label.end() :].lstrip(" \t")) if label else 1
+            line = _format_raw(by_line[lineno], max(1, gap))
+        elif m:
+            key, value = m.group(1), m.group(2) or ""
+            line = f"{key} {int(value)}" if key in ("width", "capacity") else f"{key} {value.replace('_', '')}"
+            width_written = width_written or key == "width"
+        else:  # pragma: no cover - parse_raw accepted the line as one or the other
+            line = code.strip()
+        if not width_written and parsed.width is not None:
+            out.append(f"width {parsed.width}")
+            width_written = True
+        if comment:
+            column = len(code.rstrip()) + (len(code) - len(code.rstrip()))
+            line = line.ljust(column) + comment if len(line) < column else f"{line}  {comment}"
+        out.append(line)
+    while out and out[-1] == "":
+        out.pop()
+    return "\n".join(out) + "\n" if out else ""
 
 
 def format_rules(ps: ProductionSet) -> str:

@@ -10,7 +10,9 @@ from mrcps.analysis.check import intersect
 
 def test_clyde_is_clean_but_not_a_cover() -> None:
     report = check_productions(load_rules(CLYDE))
-    assert report.ok and report.duplicates == [] and report.never_fire == []
+    assert report.duplicates == [] and report.never_fire == []
+    # a list on which nothing fires is a failing cover check: not ok (issue 13)
+    assert not report.ok and report.to_json()["ok"] is False and report.to_json()["cover"] == "not covered"
     assert not report.cover.covered and report.cover.witness is not None
     # the witness really makes no production fire
     assert not any(p.satisfied_by([report.cover.witness]) for p in load_rules(CLYDE))

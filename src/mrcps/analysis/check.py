@@ -10,6 +10,12 @@
   the intersection of its conditions; productions with negated conditions are
   left out of the cover, since more messages can switch them off.
 
+Cost: parsing, duplicates and dead productions are ``O(P log P + M·A)`` for ``P`` productions,
+``A`` distinct actions and ``M`` distinct care masks among the positive conditions (a handful in
+real programs: one set per mask of the actions projected on it, then one lookup per condition);
+the cover is a SAT problem (co-NP-complete), bounded by ``cover_timeout`` seconds and reported
+``undecided`` when it runs out.
+
 These checks know nothing of robots; the check for contradictory robot control commands is
 :mod:`mrcps.mrc.check`, built on :func:`possible_messages` and :func:`blocking_condition`.
 """
@@ -24,7 +30,14 @@ from mrcps.analysis.cover import CoverResult, covers
 from mrcps.bits import mask_value
 from mrcps.production import Condition, Production, ProductionSet
 
-__all__ = ["CheckReport", "blocking_condition", "check_productions", "intersect", "possible_messages"]
+__all__ = [
+    "CheckReport",
+    "blocking_condition",
+    "blocking_conditions",
+    "check_productions",
+    "intersect",
+    "possible_messages",
+]
 
 
 @dataclass(frozen=True)
@@ -37,6 +50,9 @@ class CheckReport:
         cover: whether the single-message patterns cover {0,1}^n, with a witness when not.
         externals: the external patterns assumed.
         uncovered_excluded: labels left out of the cover (negated or contradictory conditions).
+
+    ``ok`` is false when a production is duplicated or can never fire, or the cover check finds
+    a list on which nothing fires; an ``undecided`` cover (timed out) does not make it false.
     """
 
     duplicates: list[list[str]]
@@ -47,16 +63,17 @@ class CheckReport:
 
     @property
     def ok(self) -> bool:
-        """No duplicates and no production that can never fire."""
-        return not self.duplicates and not self.never_fire
+        """No duplicates, no production that can never fire, and no list on which nothing fires."""
+        return not self.duplicates and not self.never_fire and (self.cover.covered or self.cover.undecided)
 
     def to_json(self) -> dict[str, Any]:
-        """The report as a JSON object."""
+        """The report as a JSON object (``covers``: true, false, or null when undecided)."""
         return {
             "ok": self.ok,
             "duplicates": self.duplicates,
             "never_fire": [{"label": lab, "condition": c} for lab, c in self.never_fire],
-            "covers": self.cover.covered,
+            "covers": None if self.cover.undecided else self.cover.covered,
+            "cover": self.cover.verdict,
             "uncovered_witness": self.cover.witness,
             "externals": list(self.externals),
             "cover_excluded": self.uncovered_excluded,
@@ -91,31 +108,60 @@ def possible_messages(ps: ProductionSet, externals: Iterable[str]) -> list[tuple
 
 
 def blocking_condition(p: Production, possible: list[tuple[int, int]]) -> Condition | None:
-    """A positive condition of ``p`` that matches none of the ``possible`` patterns, if any: ``p`` never fires."""
+    """A positive condition of ``p`` that matches none of the ``possible`` patterns, if any: ``p`` never fires.
+
+    One production against every pattern; :func:`blocking_conditions` does a whole set at once.
+    """
     for c in p.conditions:
         if not c.negated and not any(_compatible(c, e) for e in possible):
             return c
     return None
 
 
-def check_productions(ps: ProductionSet, externals: Iterable[str] | None = None) -> CheckReport:
+def blocking_conditions(ps: ProductionSet, externals: Iterable[str]) -> list[Condition | None]:
+    """:func:`blocking_condition` for every production of ``ps``, in ``O(P + M·A + C·E)``.
+
+    ``M`` distinct care masks among the positive conditions, ``A`` distinct actions, ``C``
+    conditions, ``E`` external patterns: the actions are projected once per mask into a set,
+    then each condition is one lookup (and a pass over the few external patterns when it misses).
+    """
+    actions = {p.action_value for p in ps}
+    ext = [mask_value(e) for e in externals]
+    projected: dict[int, set[int]] = {}
+    reachable: dict[tuple[int, int], bool] = {}
+
+    def live(c: Condition) -> bool:
+        key = (c.mask, c.value)
+        known = reachable.get(key)
+        if known is None:
+            seen = projected.get(c.mask)
+            if seen is None:
+                mask = c.mask
+                seen = projected[c.mask] = {a & mask for a in actions}
+            known = c.value in seen or any(((c.mask & m) & (c.value ^ v)) == 0 for m, v in ext)
+            reachable[key] = known
+        return known
+
+    return [next((c for c in p.conditions if not c.negated and not live(c)), None) for p in ps]
+
+
+def check_productions(
+    ps: ProductionSet, externals: Iterable[str] | None = None, *, cover_timeout: float | None = None
+) -> CheckReport:
     """Run the static checks on ``ps``.
 
     Args:
         ps: the production set.
         externals: patterns of possible external messages; defaults to the set's ``external`` headers.
+        cover_timeout: seconds the cover check may take (``None``: no bound); when it runs out
+            the cover is ``undecided``.
     """
     ext = tuple(externals) if externals is not None else ps.externals
     groups: dict[tuple[frozenset[Condition], str], list[str]] = {}
     for p in ps:
         groups.setdefault((frozenset(p.conditions), p.action), []).append(p.label)
     duplicates = [labels for labels in groups.values() if len(labels) > 1]
-    possible = possible_messages(ps, ext)
-    never = []
-    for p in ps:
-        blocked = blocking_condition(p, possible)
-        if blocked is not None:
-            never.append((p.label, str(blocked)))
+    never = [(p.label, str(c)) for p, c in zip(ps, blocking_conditions(ps, ext), strict=True) if c is not None]
     patterns, excluded = [], []
     for p in ps:
         single = intersect(c.pattern for c in p.conditions) if not any(c.negated for c in p.conditions) else None
@@ -123,4 +169,4 @@ def check_productions(ps: ProductionSet, externals: Iterable[str] | None = None)
             excluded.append(p.label)
         else:
             patterns.append(single)
-    return CheckReport(duplicates, never, covers(patterns, ps.width), ext, excluded)
+    return CheckReport(duplicates, never, covers(patterns, ps.width, timeout=cover_timeout), ext, excluded)

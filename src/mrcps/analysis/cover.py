@@ -18,6 +18,8 @@ Example:
 
 from __future__ import annotations
 
+import math
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -50,22 +52,34 @@ class CoverResult:
     Attributes:
         covered: every n-bit string matches some condition.
         witness: when not covered, an n-bit string that no condition matches.
+        undecided: the solver ran out of time (``covered`` is then false and there is no witness).
     """
 
     covered: bool
     witness: str | None = None
+    undecided: bool = False
 
     def __bool__(self) -> bool:
         return self.covered
 
+    @property
+    def verdict(self) -> str:
+        """``"covered"``, ``"not covered"`` or ``"undecided"``."""
+        return "undecided" if self.undecided else "covered" if self.covered else "not covered"
 
-def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadical153") -> CoverResult:
+
+def covers(
+    conditions: Iterable[str | Condition], n: int, *, solver: str | None = None, timeout: float | None = None
+) -> CoverResult:
     """Decide whether the patterns cover {0,1}^n, with an uncovered witness when not.
 
     Args:
         conditions: patterns over {0,1,*} of width ``n`` (strings or non-negated conditions).
         n: the width.
-        solver: a python-sat solver name.
+        solver: a python-sat solver name (default ``cadical153``, or ``glucose4`` with a
+            ``timeout``: CaDiCaL cannot be interrupted).
+        timeout: seconds the solver may run (``None``: no bound); past them the result is
+            ``undecided``.
 
     Raises:
         WidthError: a pattern of another width.
@@ -83,8 +97,22 @@ def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadi
         if not clause:
             return CoverResult(True)
         clauses.add(clause)
-    with _solver_class()(name=solver, bootstrap_with=[list(c) for c in clauses]) as s:
-        if not s.solve():
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise ConfigError(f"the cover timeout must be a finite number of seconds > 0, got {timeout}")
+    name = solver or ("cadical153" if timeout is None else "glucose4")
+    with _solver_class()(name=name, bootstrap_with=[list(c) for c in clauses]) as s:
+        if timeout is None:
+            answer: bool | None = s.solve()
+        else:
+            timer = threading.Timer(timeout, s.interrupt)
+            timer.start()
+            try:
+                answer = s.solve_limited(expect_interrupt=True)
+            finally:
+                timer.cancel()
+        if answer is None:
+            return CoverResult(False, undecided=True)
+        if not answer:
             return CoverResult(True)
         model = {abs(lit): lit > 0 for lit in s.get_model() or ()}
     return CoverResult(False, "".join("1" if model.get(i + 1, False) else "0" for i in range(n)))

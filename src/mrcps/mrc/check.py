@@ -17,9 +17,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from itertools import combinations
 
-from mrcps.analysis.check import blocking_condition, possible_messages
+from mrcps.analysis.check import blocking_conditions
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import conflicting
 from mrcps.mrc.tags import SECONDARY
@@ -91,26 +90,56 @@ def _exclusive(a: Production, b: Production) -> bool:
     return False
 
 
+#: the most contradictions :func:`contradictory_productions` lists by default
+MAX_CONTRADICTIONS = 1000
+
+
 def contradictory_productions(
-    ps: ProductionSet, command_of: CommandReader, externals: Iterable[str] | None = None
+    ps: ProductionSet,
+    command_of: CommandReader,
+    externals: Iterable[str] | None = None,
+    *,
+    limit: int = MAX_CONTRADICTIONS,
 ) -> list[Contradiction]:
     """Pairs of productions that can post contradictory commands in the same step.
+
+    The productions are grouped by the command they issue (a codebook has a handful), and only
+    groups of conflicting commands are paired, so the cost is ``O(P)`` plus the pairs examined;
+    at most ``limit`` pairs are listed (in file order when there are no more than that).
 
     Args:
         ps: the production set (one robot's).
         command_of: maps an action to its :class:`~mrcps.mrc.commands.RobotCommand`, or ``None``
             when it is not a control message (or has no command); see :func:`command_reader`.
         externals: possible external patterns, as for :func:`~mrcps.analysis.check.check_productions`.
+        limit: the most contradictions returned.
     """
     ext = tuple(externals) if externals is not None else ps.externals
-    possible = possible_messages(ps, ext)
-    commanded: list[tuple[Production, RobotCommand]] = []
-    for p in ps:
-        command = command_of(p.action)
-        if command is not None and blocking_condition(p, possible) is None:
-            commanded.append((p, command))
-    out = []
-    for (a, ca), (b, cb) in combinations(commanded, 2):
-        if conflicting(ca, cb) and not _exclusive(a, b):
-            out.append(Contradiction(a.label, b.label, str(ca), str(cb)))
-    return out
+    groups: dict[RobotCommand, list[tuple[int, Production]]] = {}
+    commands: dict[str, RobotCommand | None] = {}
+    for i, (p, blocked) in enumerate(zip(ps, blocking_conditions(ps, ext), strict=True)):
+        if p.action not in commands:
+            commands[p.action] = command_of(p.action)
+        command = commands[p.action]
+        if command is not None and blocked is None:
+            groups.setdefault(command, []).append((i, p))
+    found: list[tuple[int, int, Contradiction]] = []
+    kinds = list(groups)
+    for x, ca in enumerate(kinds):
+        for cb in kinds[x + 1 :]:
+            if not conflicting(ca, cb):
+                continue
+            for i, a in groups[ca]:
+                for j, b in groups[cb]:
+                    if not _exclusive(a, b):
+                        first, second = ((i, a, ca), (j, b, cb)) if i < j else ((j, b, cb), (i, a, ca))
+                        found.append(
+                            (
+                                first[0],
+                                second[0],
+                                Contradiction(first[1].label, second[1].label, str(first[2]), str(second[2])),
+                            )
+                        )
+                        if len(found) >= limit:
+                            return [c for *_, c in sorted(found, key=lambda f: f[:2])]
+    return [c for *_, c in sorted(found, key=lambda f: f[:2])]
