@@ -320,7 +320,7 @@ def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
         if not len(ps):  # a robot driven by another controller (random): no productions to check
             continue
         report = check_productions(ps, externals, cover_timeout=args.cover_timeout)
-        contradictions = contradictory_productions(ps, command_of, externals)
+        contradictions = contradictory_productions(ps, command_of, externals, blocked=report.blocked)
         results.append((name, ps, report, contradictions))
     ok = all(r.ok and not c for _, _, r, c in results)
     if args.json:

@@ -71,6 +71,11 @@ _INTEGER = re.compile(rf"[+-]?[0-9]{{1,{MAX_DIGITS}}}")
 _NATURAL = re.compile(r"[0-9]+")
 _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _SPACE = re.compile(r"[ \t]*")
+#: the common production line (no attributes, no '_', no extended tokens), read by one match
+_SIMPLE = re.compile(
+    r"[ \t]*(?:([A-Za-z_][A-Za-z0-9_.\-]*)[ \t]*:)?[ \t]*(~?[01*]+(?:[ \t]*,[ \t]*~?[01*]+)*)[ \t]*/[ \t]*([01]+)[ \t]*"
+)
+_COMMA = re.compile(r"[ \t]*,[ \t]*")
 #: control characters other than tab (and the CR of a CRLF line end, removed before this is applied)
 _BAD_CHAR = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]|\r(?!$)")
 
@@ -345,11 +350,29 @@ def parse_raw(
     raws: list[RawProduction] = []
     if text.startswith("\ufeff"):  # a UTF-8 byte-order mark, as some editors write
         text = text[1:]
+    check_chars = _BAD_CHAR.search(text.replace("\r\n", "\n")) is not None
+    simple_ok = token is None
     for lineno, full in enumerate(text.split("\n"), 1):
         line = full.split("#", 1)[0]
         if line.endswith("\r"):  # CRLF line ends
             line = line[:-1]
-        bad = _BAD_CHAR.search(full)
+        if simple_ok and len(raws) < MAX_PRODUCTIONS:
+            simple = _SIMPLE.fullmatch(line)
+            if simple is not None:
+                label, conds, action = simple.groups()
+                conditions = tuple(_COMMA.split(conds)) if "," in conds else (conds,)
+                width = parsed.width if parsed.width is not None else len(action)
+                if (
+                    width <= MAX_WIDTH
+                    and len(action) == width
+                    and all(len(c) == width or len(c) == width + 1 == len(c.lstrip("~")) + 1 for c in conditions)
+                    and not (check_chars and _BAD_CHAR.search(full))
+                ):
+                    parsed.width = width
+                    written = (*conditions, action)
+                    raws.append(RawProduction(conditions, action, label or "", 0, 1.0, lineno, written=written))
+                    continue
+        bad = _BAD_CHAR.search(full) if check_chars else None
         if bad:
             raise RuleSyntaxError(
                 f"unexpected control character {bad.group()!r}: a rule file is text",
@@ -367,7 +390,7 @@ def parse_raw(
         cur.pos = 0
         if len(raws) >= MAX_PRODUCTIONS:
             raise cur.error(f"more than {MAX_PRODUCTIONS:,} productions (mrcps.limits.MAX_PRODUCTIONS)", 0)
-        raws.append(_parse_production(cur, parsed, allow_passthrough, token))
+        raws.append(_parse_production(cur, parsed, allow_passthrough, token))  # the slow path tells what is wrong
     return raws, parsed
 
 
@@ -383,12 +406,15 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
         raise RuleSyntaxError(EMPTY_REASON, path=path)
     seen: dict[str, int] = {}
     productions = []
+    parsed_conditions: dict[str, Condition] = {}
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
         if label in seen:
             raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
-        conds = tuple(Condition.parse(c) for c in raw.conditions)
+        conds = tuple(
+            parsed_conditions.get(c) or parsed_conditions.setdefault(c, Condition.parse(c)) for c in raw.conditions
+        )
         productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
 

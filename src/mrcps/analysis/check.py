@@ -26,6 +26,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from mrcps.analysis.cover import CoverResult, covers
 from mrcps.bits import mask_value
 from mrcps.production import Condition, Production, ProductionSet
@@ -60,6 +62,8 @@ class CheckReport:
     cover: CoverResult
     externals: tuple[str, ...]
     uncovered_excluded: list[str] = field(default_factory=list)
+    #: per production, the positive condition that keeps it from firing (see :func:`blocking_conditions`)
+    blocked: list[Condition | None] = field(default_factory=list, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -125,8 +129,10 @@ def blocking_conditions(ps: ProductionSet, externals: Iterable[str]) -> list[Con
     conditions, ``E`` external patterns: the actions are projected once per mask into a set,
     then each condition is one lookup (and a pass over the few external patterns when it misses).
     """
-    actions = {p.action_value for p in ps}
     ext = [mask_value(e) for e in externals]
+    if ps.width <= 64:
+        return _blocking_numpy(ps, ext)
+    actions = {p.action_value for p in ps}
     projected: dict[int, set[int]] = {}
     reachable: dict[tuple[int, int], bool] = {}
 
@@ -145,6 +151,29 @@ def blocking_conditions(ps: ProductionSet, externals: Iterable[str]) -> list[Con
     return [next((c for c in p.conditions if not c.negated and not live(c)), None) for p in ps]
 
 
+def _blocking_numpy(ps: ProductionSet, ext: list[tuple[int, int]]) -> list[Condition | None]:
+    """:func:`blocking_conditions` for widths up to 64: one sorted projection of the actions per mask."""
+    actions = np.array([p.action_value for p in ps], dtype=np.uint64)
+    positive = [(i, c) for i, p in enumerate(ps) for c in p.conditions if not c.negated]
+    masks = np.array([c.mask for _, c in positive], dtype=np.uint64)
+    values = np.array([c.value for _, c in positive], dtype=np.uint64)
+    live = np.zeros(len(positive), dtype=bool)
+    order = np.argsort(masks, kind="stable")
+    bounds = np.flatnonzero(np.diff(masks[order])) + 1
+    for group in np.split(order, bounds) if len(order) else []:
+        projected = np.sort(actions & masks[group[0]])  # sorting, not hashing: numpy's unique is slow here
+        wanted = values[group]
+        at = np.minimum(np.searchsorted(projected, wanted), len(projected) - 1)
+        live[group] = projected[at] == wanted
+    for m, v in ext:  # the few external patterns, each against every condition at once
+        live |= ((masks & np.uint64(m)) & (values ^ np.uint64(v))) == 0
+    out: list[Condition | None] = [None] * len(ps)
+    for (i, c), ok in zip(positive, live.tolist(), strict=True):
+        if not ok and out[i] is None:
+            out[i] = c
+    return out
+
+
 def check_productions(
     ps: ProductionSet, externals: Iterable[str] | None = None, *, cover_timeout: float | None = None
 ) -> CheckReport:
@@ -161,7 +190,8 @@ def check_productions(
     for p in ps:
         groups.setdefault((frozenset(p.conditions), p.action), []).append(p.label)
     duplicates = [labels for labels in groups.values() if len(labels) > 1]
-    never = [(p.label, str(c)) for p, c in zip(ps, blocking_conditions(ps, ext), strict=True) if c is not None]
+    blocked = blocking_conditions(ps, ext)
+    never = [(p.label, str(c)) for p, c in zip(ps, blocked, strict=True) if c is not None]
     patterns, excluded = [], []
     for p in ps:
         single = intersect(c.pattern for c in p.conditions) if not any(c.negated for c in p.conditions) else None
@@ -169,4 +199,5 @@ def check_productions(
             excluded.append(p.label)
         else:
             patterns.append(single)
-    return CheckReport(duplicates, never, covers(patterns, ps.width, timeout=cover_timeout), ext, excluded)
+    cover = covers(patterns, ps.width, timeout=cover_timeout)
+    return CheckReport(duplicates, never, cover, ext, excluded, blocked)

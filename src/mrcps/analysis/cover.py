@@ -19,15 +19,18 @@ Example:
 from __future__ import annotations
 
 import math
+import re
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from mrcps.errors import ConfigError, MrcpsError, WidthError
+from mrcps.errors import ConfigError, MrcpsError, WidthError, cut
 from mrcps.production import Condition
 
 __all__ = ["CoverResult", "covers"]
+
+_PATTERN = re.compile(r"[01*]+")
 
 
 def _solver_class() -> Any:
@@ -87,13 +90,20 @@ def covers(
         MrcpsError: python-sat is not installed (and the answer needs a solver).
     """
     clauses: set[tuple[int, ...]] = set()
+    positive = list(range(1, n + 1))
+    negative = [-i for i in positive]
     for c in conditions:
-        cond = Condition.parse(c) if isinstance(c, str) else c
-        if cond.negated:
-            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {cond}")
-        if cond.width != n:
-            raise WidthError(f"pattern {cond.pattern!r} has {cond.width} bits, expected {n}")
-        clause = tuple(-(i + 1) if ch == "1" else i + 1 for i, ch in enumerate(cond.pattern) if ch != "*")
+        if isinstance(c, Condition) and c.negated:
+            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {c}")
+        if isinstance(c, str) and c.startswith("~"):
+            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {cut(c)}")
+        pattern = c.pattern if isinstance(c, Condition) else c.replace("_", "")
+        if len(pattern) != n:
+            raise WidthError(f"pattern {cut(pattern)} has {len(pattern)} bits, expected {n}")
+        if not _PATTERN.fullmatch(pattern):
+            Condition.parse(pattern)  # raises the usual error (a negated or malformed pattern)
+        # a string escapes the condition when it differs at a fixed position: x_i for a 0, not x_i for a 1
+        clause = tuple((negative[i] if ch == "1" else positive[i]) for i, ch in enumerate(pattern) if ch != "*")
         if not clause:
             return CoverResult(True)
         clauses.add(clause)

@@ -15,7 +15,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from mrcps.analysis.check import blocking_conditions
@@ -100,6 +100,7 @@ def contradictory_productions(
     externals: Iterable[str] | None = None,
     *,
     limit: int = MAX_CONTRADICTIONS,
+    blocked: Sequence[Condition | None] | None = None,
 ) -> list[Contradiction]:
     """Pairs of productions that can post contradictory commands in the same step.
 
@@ -113,15 +114,19 @@ def contradictory_productions(
             when it is not a control message (or has no command); see :func:`command_reader`.
         externals: possible external patterns, as for :func:`~mrcps.analysis.check.check_productions`.
         limit: the most contradictions returned.
+        blocked: :func:`~mrcps.analysis.check.blocking_conditions` of ``ps`` and ``externals``,
+            when already known (:attr:`~mrcps.analysis.check.CheckReport.blocked`).
     """
     ext = tuple(externals) if externals is not None else ps.externals
     groups: dict[RobotCommand, list[tuple[int, Production]]] = {}
     commands: dict[str, RobotCommand | None] = {}
-    for i, (p, blocked) in enumerate(zip(ps, blocking_conditions(ps, ext), strict=True)):
+    if blocked is None or len(blocked) != len(ps):
+        blocked = blocking_conditions(ps, ext)
+    for i, (p, blocker) in enumerate(zip(ps, blocked, strict=True)):
         if p.action not in commands:
             commands[p.action] = command_of(p.action)
         command = commands[p.action]
-        if command is not None and blocked is None:
+        if command is not None and blocker is None:
             groups.setdefault(command, []).append((i, p))
     found: list[tuple[int, int, Contradiction]] = []
     kinds = list(groups)

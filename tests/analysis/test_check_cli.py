@@ -1,0 +1,134 @@
+"""``mrcps check`` and ``mrcps fmt`` over every shipped file, and the check's bounds (issue 13)."""
+
+from __future__ import annotations
+
+import json
+import random
+
+import pytest
+from conftest import ROOT
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mrcps.analysis.check import blocking_condition, blocking_conditions, possible_messages
+from mrcps.cli import main
+from mrcps.production import Condition, Production, ProductionSet
+
+EXAMPLES = ROOT / "examples"
+PROGRAMS = sorted(EXAMPLES.glob("*.prs"))
+TOMLS = sorted(EXAMPLES.glob("*.toml")) + sorted((EXAMPLES / "scenarios").glob("*.toml"))
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("path", PROGRAMS + TOMLS, ids=lambda p: p.name)
+def test_check_reads_every_shipped_file(capsys, path) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, "check", str(path), "--json")
+    assert code in (0, 1) and err == "", err
+    reports = json.loads(out)
+    for report in reports if isinstance(reports, list) else [reports]:
+        assert report["ok"] == (code == 0 or report["ok"]) and report["cover"] in ("covered", "not covered")
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_every_shipped_program_is_canonical(capsys, path) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, "fmt", "--check", str(path))
+    assert (code, out, err) == (0, "", "")
+    code, out, _ = run_cli(capsys, "fmt", str(path))
+    assert code == 0 and out == path.read_text()  # comments and alignment kept
+
+
+def test_fmt_check_and_write(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "messy.prs"
+    f.write_bytes(b"\xef\xbb\xbf# keep me\r\n\r\n\r\nx:   0_0011,~1****  /10000 strength=0.50  # and me\r\n")
+    code, out, _ = run_cli(capsys, "fmt", "--check", str(f))
+    assert code == 1 and out == f"{f}: not in canonical form\n"
+    code, out, err = run_cli(capsys, "fmt", "--write", str(f))
+    assert code == 0 and out == "" and "reformatted" in err
+    assert f.read_text() == "# keep me\n\nwidth 5\nx:   0_0011, ~1**** / 10000 strength=0.5  # and me\n"
+    assert run_cli(capsys, "fmt", "--check", str(f))[0] == 0
+
+
+def test_check_external_adds_to_the_file_lines(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "ext.prs"
+    f.write_text("external 00**\na: 00** / 1000\nb: 11** / 0100\nc: 1000 / 0000\nd: 0*** / 0111\n")
+    code, out, _ = run_cli(capsys, "check", str(f), "--json")
+    assert [n["label"] for n in json.loads(out)["never_fire"]] == ["b"]
+    code, out, _ = run_cli(capsys, "check", str(f), "--external", "11**", "--json")
+    report = json.loads(out)
+    assert report["never_fire"] == [] and report["externals"] == ["00**", "11**"]
+    code, _, err = run_cli(capsys, "check", str(f), "--external", "1*")
+    assert code == 2 and "--external: pattern '1*' has 2 bits, expected 4" in err
+
+
+def test_contradictions_or_a_failing_cover_make_check_fail(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    covered = tmp_path / "covered.prs"
+    covered.write_text("external 0****\na: 0**** / 10011\nb: 1**** / 10011\n")
+    assert run_cli(capsys, "check", str(covered))[0] == 0
+    gap = tmp_path / "gap.prs"
+    gap.write_text("external 0****\na: 0**** / 11011\nb: 11*** / 10011\n")
+    code, out, _ = run_cli(capsys, "check", str(gap), "--json")
+    assert code == 1 and json.loads(out)["ok"] is False and json.loads(out)["cover"] == "not covered"
+    clash = tmp_path / "clash.prs"
+    clash.write_text("external 0****\na: 0**** / 10000\nb: 0**** / 10011\nc: 1**** / 10011\n")  # HALT and FAST together
+    code, out, _ = run_cli(capsys, "check", str(clash), "--json")
+    report = json.loads(out)
+    assert code == 1 and report["ok"] is False and report["covers"] is True and report["contradictory_commands"]
+
+
+def test_cover_check_is_bounded_and_reports_undecided(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    # random 3-SAT at the threshold, 600 variables: each condition fixes 3 bits (hard for any solver)
+    rnd, n = random.Random(2), 600
+    lines = []
+    for i in range(int(4.26 * n)):
+        bits = ["*"] * n
+        for v in rnd.sample(range(n), 3):
+            bits[v] = rnd.choice("01")
+        lines.append(f"r{i}: {''.join(bits)} / {'1' * n}")
+    f = tmp_path / "hard.prs"
+    f.write_text(f"external {'*' * n}\n" + "\n".join(lines) + "\n")
+    code, out, _ = run_cli(capsys, "check", str(f), "--cover-timeout", "0.2", "--json")
+    report = json.loads(out)
+    assert code == 0 and report["cover"] == "undecided" and report["covers"] is None and report["ok"] is True
+    code, out, _ = run_cli(capsys, "check", str(f), "--cover-timeout", "0.2")
+    assert "cover: undecided" in out
+    with pytest.raises(SystemExit) as info:  # argparse refuses it: exit 2
+        main(["check", str(f), "--cover-timeout", "nan"])
+    assert info.value.code == 2
+
+
+def test_check_accepts_robot_relative_programs_and_scenarios(capsys) -> None:  # type: ignore[no-untyped-def]
+    code, out, err = run_cli(capsys, "check", str(EXAMPLES / "locks-4x4.prs"))
+    assert code in (0, 1) and "34 productions" in out and err == ""
+    code, out, err = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "relay.toml"))
+    assert code in (0, 1) and "== chaser" in out or "== spotter" in out
+    code, out, _ = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "clyde-random.toml"))
+    assert code == 0 and "no productions to check" in out
+
+
+@st.composite
+def production_sets(draw: st.DrawFn) -> tuple[ProductionSet, list[str]]:
+    width = draw(st.sampled_from([3, 5, 8, 70]))
+    masks = draw(st.lists(st.text("01*", min_size=width, max_size=width), min_size=1, max_size=4))
+
+    def pattern() -> str:
+        return "".join(c if c == "*" else draw(st.sampled_from("01")) for c in draw(st.sampled_from(masks)))
+
+    prods = []
+    for i in range(draw(st.integers(1, 12))):
+        conds = tuple(Condition(pattern(), draw(st.booleans())) for _ in range(draw(st.integers(1, 3))))
+        prods.append(Production(conds, draw(st.text("01", min_size=width, max_size=width)), f"q{i}"))
+    externals = draw(st.lists(pattern(), max_size=2))
+    return ProductionSet(tuple(prods), width), externals
+
+
+@settings(max_examples=150, deadline=None)
+@given(production_sets())
+def test_blocking_conditions_agree_with_the_reference(case) -> None:  # type: ignore[no-untyped-def]
+    ps, externals = case
+    possible = possible_messages(ps, externals)
+    assert blocking_conditions(ps, externals) == [blocking_condition(p, possible) for p in ps]
