@@ -105,7 +105,7 @@ def test_check_accepts_robot_relative_programs_and_scenarios(capsys) -> None:  #
     code, out, err = run_cli(capsys, "check", str(EXAMPLES / "locks-4x4.prs"))
     assert code in (0, 1) and "34 productions" in out and err == ""
     code, out, err = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "relay.toml"))
-    assert code in (0, 1) and "== chaser" in out or "== spotter" in out
+    assert (code in (0, 1) and "== chaser" in out) or "== spotter" in out
     code, out, _ = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "clyde-random.toml"))
     assert code == 0 and "no productions to check" in out
 
@@ -122,7 +122,7 @@ def production_sets(draw: st.DrawFn) -> tuple[ProductionSet, list[str]]:
     for i in range(draw(st.integers(1, 12))):
         conds = tuple(Condition(pattern(), draw(st.booleans())) for _ in range(draw(st.integers(1, 3))))
         prods.append(Production(conds, draw(st.text("01", min_size=width, max_size=width)), f"q{i}"))
-    externals = draw(st.lists(pattern(), max_size=2))
+    externals = [pattern() for _ in range(draw(st.integers(0, 2)))]
     return ProductionSet(tuple(prods), width), externals
 
 
