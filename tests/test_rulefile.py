@@ -205,3 +205,13 @@ def test_the_core_parser_takes_a_token_hook_and_knows_no_grammar_of_its_own() ->
     # without a hook, the robot programs' references are not rule-file syntax
     with pytest.raises(RuleSyntaxError, match="expected a condition over"):
         parse_raw("@global:011 / 10000\n")
+
+
+@given(systems())
+def test_the_one_match_fast_path_reads_what_the_cursor_parser_reads(case) -> None:  # type: ignore[no-untyped-def]
+    ps, _ = case
+    if not len(ps):
+        return
+    text = format_rules(ps).replace(": ", ":   ", 1).replace(" / ", "/")
+    slow = parse_raw(text, token=lambda line, pos, one, width: None)  # a hook turns the fast path off
+    assert parse_raw(text) == slow and [r.written for r in parse_raw(text)[0]] == [r.written for r in slow[0]]

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from mrcps.errors import ConfigError
+from mrcps.errors import CheckpointError
 from mrcps.mrc.robot import RobotState
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
@@ -44,10 +44,6 @@ FORMAT = "mrcps-checkpoint"
 VERSION = 3
 _DTYPES = {"bool": np.bool_, "int8": np.int8, "int64": np.int64, "float64": np.float64}
 _MAX_BYTES = 256 << 20
-
-
-class CheckpointError(ConfigError):
-    """A checkpoint that cannot be resumed: unreadable, corrupt, from another version or run."""
 
 
 # --- values -----------------------------------------------------------------------------------

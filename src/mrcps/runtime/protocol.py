@@ -31,17 +31,13 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from mrcps.errors import MrcpsError
+from mrcps.errors import FrameError
 
 __all__ = ["MAX_FRAME", "FrameError", "Keys", "canonical_id", "decode", "encode", "short"]
 
 MAX_FRAME = 16 << 20
 """The largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)."""
 _CANONICAL = re.compile(r"[1-9][0-9]{0,8}")
-
-
-class FrameError(MrcpsError, ValueError):
-    """A network frame that is refused: malformed, stale, or not the sender's to send."""
 
 
 @dataclass(frozen=True)
