@@ -529,8 +529,11 @@ def format_text(
     if text.startswith("\ufeff"):
         text = text[1:]
     out: list[str] = []
-    width_written = False
-    for lineno, full in enumerate(text.split("\n"), 1):
+    lines = text.split("\n")
+    width_written = any(
+        (m := _HEADER.match(full.partition("#")[0].strip())) is not None and m.group(1) == "width" for full in lines
+    )
+    for lineno, full in enumerate(lines, 1):
         code, hash_, comment = full.partition("#")
         comment = (hash_ + comment).rstrip()
         code = code.rstrip("\r")
@@ -546,7 +549,6 @@ def format_text(
         elif m:
             key, value = m.group(1), m.group(2) or ""
             line = f"{key} {int(value)}" if key in ("width", "capacity") else f"{key} {value.replace('_', '')}"
-            width_written = width_written or key == "width"
         else:  # pragma: no cover - parse_raw accepted the line as one or the other
             line = code.strip()
         if not width_written and parsed.width is not None:
