@@ -24,8 +24,9 @@ from typing import TextIO
 from mrcps import __version__
 from mrcps.analysis.check import CheckReport, check_productions
 from mrcps.analysis.passthrough import expand_rules
-from mrcps.errors import ConfigError, MessageError, MrcpsError, RuleSyntaxError, WidthError, cut
+from mrcps.errors import ConfigError, LimitError, MessageError, MrcpsError, RuleSyntaxError, WidthError, cut
 from mrcps.learning import cli as learning_cli
+from mrcps.limits import MAX_ROBOTS
 from mrcps.message_list import encode_messages
 from mrcps.mrc.check import (
     CommandReader,
@@ -37,10 +38,10 @@ from mrcps.mrc.check import (
 from mrcps.mrc.commands import Codebook
 from mrcps.mrc.config import load_system, read_toml
 from mrcps.mrc.program import RobotProgram, parse_program, read_token
-from mrcps.mrc.system import MRCSystem
+from mrcps.mrc.system import MRCSystem, RobotSpec
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
-from mrcps.rulefile import format_rules, format_text, load_rules, parse_rules, read_rule_text
+from mrcps.rulefile import format_rules, format_text, parse_rules, read_rule_text
 from mrcps.runtime import cli as runtime_cli
 from mrcps.selection import POLICIES
 from mrcps.sim import cli as sim_cli
@@ -79,7 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run a production system and print its trace")
-    run.add_argument("program", help="a .prs rule file, or a multi-robot system .toml file")
+    run.add_argument(
+        "program",
+        help="a .prs rule file, a robot-relative program (run by each robot it names, at least one), "
+        "or a multi-robot system .toml file",
+    )
     run.add_argument("--init", action="append", default=[], metavar="MSG", help="an initial message (repeatable)")
     run.add_argument("--feed", metavar="FEED.jsonl", help='external messages: lines {"step": t, "messages": [...]}')
     run.add_argument("--repeat-feed", action="store_true", help="replay the feed from its start when it runs out")
@@ -198,8 +203,25 @@ def _make_system(args: argparse.Namespace) -> ProductionSystem | MRCSystem:
             seed=args.seed,
             external_first=False if args.internal_first else None,
         )
+    _, plain, program = _read_prs(args.program)
+    if program is not None:  # a robot-relative program: every robot it names runs it
+        robots, payload = _program_layout(program, 1)
+        specs = [RobotSpec(f"robot{j}", program) for j in range(1, robots + 1)]
+        try:
+            return MRCSystem(
+                specs,
+                payload=payload,
+                capacity=args.capacity if args.capacity is not None else program.capacity,
+                policy=args.policy or program.policy,
+                seed=args.seed,
+                external_first=not args.internal_first,
+                matcher=args.matcher,
+            )
+        except ConfigError as exc:
+            raise ConfigError(exc.reason if exc.path else str(exc), path=program.path) from None
+    assert plain is not None  # _read_prs returns one or the other
     return ProductionSystem(
-        load_rules(args.program),
+        plain,
         capacity=args.capacity,
         policy=args.policy,
         seed=args.seed,
@@ -254,6 +276,19 @@ def _check_patterns(patterns: Sequence[str], width: int) -> tuple[str, ...]:
     return tuple(patterns)
 
 
+def _program_layout(program: RobotProgram, least: int) -> tuple[int, int]:
+    """(robots, payload) of the smallest system a robot-relative program fits: at least ``least``
+    robots and every robot it names, a payload wide enough for its addressed content."""
+    tokens = [t.lstrip("~") for raw in program.productions for t in (*raw.conditions, raw.action)]
+    heads = [t[1:].split(":", 1) for t in tokens if t.startswith("@")]
+    named = [int(n) for head, _ in heads for n in re.findall(r"[0-9]+", head)]
+    robots = max([least, *named])
+    if robots > MAX_ROBOTS:
+        raise LimitError("robots", robots, MAX_ROBOTS, path=program.path)
+    addressed = max([0, *(len(bits) for head, bits in heads if ">" in head)])
+    return robots, max(program.payload, addressed + TagLayout(robots, 1).primary_bits)
+
+
 def _program_set(program: RobotProgram, codebook: str) -> tuple[ProductionSet, CommandReader]:
     """A program with absolute references, compiled for robot 1 of the smallest system it fits.
 
@@ -261,18 +296,16 @@ def _program_set(program: RobotProgram, codebook: str) -> tuple[ProductionSet, C
     messages), the supervisor's global messages and, when the program declares no external lines,
     its camera's external segment are assumed possible.
     """
-    tokens = [t.lstrip("~") for raw in program.productions for t in (*raw.conditions, raw.action)]
-    heads = [t[1:].split(":", 1) for t in tokens if t.startswith("@")]
-    named = [int(n) for head, _ in heads for n in re.findall(r"[0-9]+", head)]
-    robots = max([2, *named])
-    addressed = max([0, *(len(bits) for head, bits in heads if ">" in head)])
-    payload = max(program.payload, addressed + TagLayout(robots, 1).primary_bits)
-    layout = TagLayout(robots, payload)
+    robots, payload = _program_layout(program, 2)
+    try:
+        layout = TagLayout(robots, payload)
+        compiled = program.compile(layout, 1)
+    except ConfigError as exc:
+        raise ConfigError(exc.reason if exc.path else str(exc), path=program.path) from None
     i, k = layout.primary_bits, payload
     others = ["*" * i + "11" + "*" * k, "0" * (i + 2) + "*" * k]
     if not program.externals:
         others.append(layout.primary(1) + "00" + "*" * k)
-    compiled = program.compile(layout, 1)
     ps = dataclasses.replace(compiled, externals=(*compiled.externals, *others))
     if payload < (3 if codebook == "default" else 4):
         return ps, lambda _action: None
