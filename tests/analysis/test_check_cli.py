@@ -132,3 +132,10 @@ def test_blocking_conditions_agree_with_the_reference(case) -> None:  # type: ig
     ps, externals = case
     possible = possible_messages(ps, externals)
     assert blocking_conditions(ps, externals) == [blocking_condition(p, possible) for p in ps]
+
+
+def test_expand_refuses_an_expansion_past_the_production_limit(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "pt.prs"
+    f.write_text("x: " + "*" * 40 + " / " + "*" * 40 + "\n")
+    code, out, err = run_cli(capsys, "expand", str(f))
+    assert code == 2 and out == "" and "2^40 productions" in err and "1,000,000" in err

@@ -17,9 +17,10 @@ from __future__ import annotations
 from itertools import product
 from pathlib import Path
 
-from mrcps.errors import RuleSyntaxError
+from mrcps.errors import RuleSyntaxError, cut
 from mrcps.production import Production, ProductionSet
-from mrcps.rulefile import parse_raw
+from mrcps.limits import MAX_PRODUCTIONS
+from mrcps.rulefile import EMPTY_REASON, parse_raw
 
 __all__ = ["expand_passthrough", "expand_rules"]
 
@@ -39,9 +40,9 @@ def expand_passthrough(
     """
     condition, action = condition.replace("_", ""), action.replace("_", "")
     if condition.startswith("~"):
-        raise RuleSyntaxError(f"pass-through needs a plain condition; {condition!r} is negated")
+        raise RuleSyntaxError(f"pass-through needs a plain condition; {cut(condition)} is negated")
     if len(condition) != len(action):
-        raise RuleSyntaxError(f"condition {condition!r} and action {action!r} differ in width")
+        raise RuleSyntaxError(f"condition {cut(condition)} and action {cut(action)} differ in width")
     action = "".join(c if a == "*" and c != "*" else a for c, a in zip(condition, action, strict=True))
     free = [i for i, (c, a) in enumerate(zip(condition, action, strict=True)) if a == "*"]
     if not free:
@@ -63,9 +64,21 @@ def expand_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
         RuleSyntaxError: malformed text, or pass-through in a production with several conditions.
     """
     raws, parsed = parse_raw(text, path=path, allow_passthrough=True)
+    if not raws:
+        raise RuleSyntaxError(EMPTY_REASON, path=path)
     prods: list[Production] = []
+    total = 0
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
+        free = sum(1 for c, a in zip(raw.conditions[0].lstrip("~"), raw.action, strict=False) if a == "*" and c == "*")
+        total += 1 << free if free < 64 else MAX_PRODUCTIONS + 1
+        if total > MAX_PRODUCTIONS:
+            raise RuleSyntaxError(
+                f"the expansion passes {MAX_PRODUCTIONS:,} productions (mrcps.limits.MAX_PRODUCTIONS): "
+                f"this production alone has {free} pass-through bits, 2^{free} productions",
+                path=path,
+                line=raw.line,
+            )
         if "*" not in raw.action:
             prods.append(
                 Production.of(raw.conditions, raw.action, label=label, priority=raw.priority, strength=raw.strength)
