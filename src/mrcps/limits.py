@@ -49,7 +49,7 @@ MAX_CAPACITY = 1_000_000
 MAX_GRID = 256
 #: a population (classifiers of a learning system, rats of a scenario)
 MAX_POPULATION = 1_000_000
-#: a step number (in a feed, or a run's --steps)
+#: a step number (in a feed, or the last step of a run)
 MAX_STEP = 10**12
 #: the size of a rule, system or feed file read into memory, in bytes
 MAX_RULE_BYTES = 256 << 20
