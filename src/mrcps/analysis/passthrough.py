@@ -18,8 +18,8 @@ from itertools import product
 from pathlib import Path
 
 from mrcps.errors import RuleSyntaxError, cut
-from mrcps.production import Production, ProductionSet
 from mrcps.limits import MAX_PRODUCTIONS
+from mrcps.production import Production, ProductionSet
 from mrcps.rulefile import EMPTY_REASON, parse_raw
 
 __all__ = ["expand_passthrough", "expand_rules"]
