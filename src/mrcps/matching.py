@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from mrcps.errors import ConfigError, WidthError
+from mrcps.errors import ConfigError, MissingExtraError, WidthError
 from mrcps.message_list import Rows, ints_to_rows, words_for
 from mrcps.production import ProductionSet
 
@@ -169,7 +169,7 @@ class ArrayMatcher:
         use_numba: run the compiled loop (requires numba); ``None`` uses it when installed.
 
     Raises:
-        ConfigError: ``use_numba=True`` without numba installed.
+        MissingExtraError: ``use_numba=True`` without numba installed.
     """
 
     def __init__(self, compiled: CompiledSet, *, use_numba: bool | None = None) -> None:
@@ -224,7 +224,7 @@ class ArrayMatcher:
         self._action_rows = ints_to_rows(list(compiled.actions), compiled.width)
         module = _load_kernels() if use_numba in (None, True) else None
         if use_numba and module is None:
-            raise ConfigError("the numba matcher needs the 'fast' extra: pip install 'mrcps[fast]'")
+            raise MissingExtraError("fast", "numba", "the numba matcher")
         self._module = module
         self._forget()
         if module is not None:
@@ -354,7 +354,7 @@ class ArrayMatcher:
         """
         module = self._module
         if module is None:
-            raise ConfigError("ArrayMatcher.union needs numba: pip install 'mrcps[fast]'")
+            raise MissingExtraError("fast", "numba", "ArrayMatcher.union")
         if ext.dtype != np.uint64 or ext.ndim != 2 or ext.shape[1] != self.words:
             raise WidthError(
                 f"encoded messages must be a uint64 array of shape (N, {self.words}), got {ext.dtype} {ext.shape}"
