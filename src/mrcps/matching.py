@@ -349,7 +349,7 @@ class ArrayMatcher:
             array without probing its rows again.
 
         Raises:
-            ConfigError: without numba (the engine's numpy path builds lists itself).
+            MissingExtraError: without numba (the engine's numpy path builds lists itself).
             WidthError: ``ext`` is not a ``uint64`` array of this width's words.
         """
         module = self._module
