@@ -375,7 +375,7 @@ class ProductionSystem:
 
 
 #: lists the cycle detector remembers exactly (by digest) before it falls back to Brent's algorithm
-CYCLE_WINDOW = 65_536
+CYCLE_WINDOW = 16_384
 
 
 def _digest(key: bytes | tuple[int, ...]) -> bytes | tuple[int, ...]:
