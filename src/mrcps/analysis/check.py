@@ -186,9 +186,9 @@ def check_productions(
             the cover is ``undecided``.
     """
     ext = tuple(externals) if externals is not None else ps.externals
-    groups: dict[tuple[frozenset[Condition], str], list[str]] = {}
-    for p in ps:
-        groups.setdefault((frozenset(p.conditions), p.action), []).append(p.label)
+    groups: dict[tuple[frozenset[tuple[str, bool]], str], list[str]] = {}
+    for p in ps:  # same conditions as a set, same action
+        groups.setdefault((frozenset((c.pattern, c.negated) for c in p.conditions), p.action), []).append(p.label)
     duplicates = [labels for labels in groups.values() if len(labels) > 1]
     blocked = blocking_conditions(ps, ext)
     never = [(p.label, str(c)) for p, c in zip(ps, blocked, strict=True) if c is not None]

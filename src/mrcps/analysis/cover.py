@@ -25,6 +25,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from mrcps.errors import ConfigError, MrcpsError, WidthError, cut
 from mrcps.production import Condition
 
@@ -46,6 +48,33 @@ def _solver_class() -> Any:
             "covers() needs a SAT solver: the python-sat package is not installed (pip install python-sat)"
         ) from None
     return Solver
+
+
+def _clauses(patterns: list[str], n: int) -> list[list[int]] | None:
+    """One clause per distinct pattern (``None`` when one is all ``*``: everything is covered).
+
+    A string escapes a condition when it differs at a fixed position: ``x_i`` for a 0, ``-x_i``
+    for a 1. Built with arrays, a few thousand patterns at a time.
+    """
+    if not patterns:
+        return []
+    index = np.arange(1, n + 1, dtype=np.int64)
+    chunk = max(1, (1 << 22) // n)
+    distinct = np.unique(
+        np.frombuffer("".join(patterns).encode("ascii"), dtype=np.uint8).reshape(len(patterns), n), axis=0
+    )
+    clauses: list[list[int]] = []
+    for start in range(0, len(distinct), chunk):
+        block = distinct[start : start + chunk]
+        fixed = block != ord("*")
+        counts = fixed.sum(axis=1)
+        if not counts.all():
+            return None
+        rows, cols = np.nonzero(fixed)
+        flat = np.where(block[rows, cols] == ord("1"), -index[cols], index[cols]).tolist()
+        ends = np.cumsum(counts).tolist()
+        clauses += [flat[b - c : b] for b, c in zip(ends, counts.tolist(), strict=True)]
+    return clauses
 
 
 @dataclass(frozen=True)
@@ -89,9 +118,7 @@ def covers(
         ConfigError: a negated condition (a cover is made of patterns).
         MrcpsError: python-sat is not installed (and the answer needs a solver).
     """
-    clauses: set[tuple[int, ...]] = set()
-    positive = list(range(1, n + 1))
-    negative = [-i for i in positive]
+    patterns: list[str] = []
     for c in conditions:
         if isinstance(c, Condition) and c.negated:
             raise ConfigError(f"a cover is made of plain patterns; got the negated condition {c}")
@@ -102,15 +129,14 @@ def covers(
             raise WidthError(f"pattern {cut(pattern)} has {len(pattern)} bits, expected {n}")
         if not _PATTERN.fullmatch(pattern):
             Condition.parse(pattern)  # raises the usual error (a negated or malformed pattern)
-        # a string escapes the condition when it differs at a fixed position: x_i for a 0, not x_i for a 1
-        clause = tuple((negative[i] if ch == "1" else positive[i]) for i, ch in enumerate(pattern) if ch != "*")
-        if not clause:
-            return CoverResult(True)
-        clauses.add(clause)
+        patterns.append(pattern)
+    clauses = _clauses(patterns, n)
+    if clauses is None:
+        return CoverResult(True)
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
         raise ConfigError(f"the cover timeout must be a finite number of seconds > 0, got {timeout}")
     name = solver or ("cadical153" if timeout is None else "glucose4")
-    with _solver_class()(name=name, bootstrap_with=[list(c) for c in clauses]) as s:
+    with _solver_class()(name=name, bootstrap_with=clauses) as s:
         if timeout is None:
             answer: bool | None = s.solve()
         else:
