@@ -95,3 +95,17 @@ def test_limits_are_named_and_checked() -> None:
 def test_cut_keeps_messages_short() -> None:
     assert cut("01") == "'01'" and len(cut("0" * 10**6)) < 80 and "1000000 characters" in cut("0" * 10**6)
     assert errors.QUOTE_LIMIT == 40
+
+
+def test_huge_widths_are_limit_errors_not_overflows() -> None:
+    from mrcps.message_list import bits_to_rows
+    from mrcps.mrc.commands import Codebook
+    from mrcps.production import ProductionSet
+
+    for build in (
+        lambda: ProductionSet((), 10**20),
+        lambda: Codebook({"1": "HALT"}, 10**20),
+        lambda: bits_to_rows(["01"], 10**20),
+    ):
+        with pytest.raises(LimitError, match="past the limit of 1,024"):
+            build()

@@ -23,6 +23,7 @@ import numpy.typing as npt
 
 from mrcps.bits import check_message, to_bits
 from mrcps.errors import MessageError, WidthError
+from mrcps.limits import check_limit
 
 __all__ = ["MessageList", "bits_to_rows", "encode_messages", "first_bad_bits", "rows_to_ints", "words_for"]
 
@@ -68,6 +69,7 @@ def first_bad_bits(messages: Sequence[str], width: int) -> int | None:
     n = len(messages)
     if not n:
         return None
+    check_limit("width", width)
     lens = np.fromiter(map(len, messages), dtype=np.int64, count=n)
     # longer strings are truncated here, shorter ones padded with NUL: both are caught by ``lens``
     codes = np.array(messages, dtype=f"<U{width}").view(np.uint32).reshape(n, width)
