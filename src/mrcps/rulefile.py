@@ -27,12 +27,15 @@ Example:
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from mrcps.errors import MrcpsError, RuleSyntaxError
+from mrcps.errors import MrcpsError, RuleSyntaxError, cut
+from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_RULE_BYTES, MAX_WIDTH
 from mrcps.production import Condition, Production, ProductionSet
 
 __all__ = [
@@ -42,13 +45,17 @@ __all__ = [
     "TokenError",
     "TokenHook",
     "format_rules",
+    "format_text",
     "load_rules",
     "parse_raw",
     "parse_rules",
     "read_rule_text",
+    "read_text_bounded",
 ]
 
 POLICIES = ("priority", "strength", "random", "bid")
+
+EMPTY_REASON = "no productions: a production set has one or more (paper, section II: production_set ::= <production>+)"
 
 PASSTHROUGH_REASON = (
     "'*' (pass-through) is not allowed in an action: when two messages match the condition the "
@@ -60,8 +67,17 @@ _HEADER = re.compile(r"(width|capacity|policy|external)(?=\s|$)(?!\s*:)\s*(\S+)?
 _LABEL = re.compile(r"([A-Za-z_][A-Za-z0-9_.\-]*)\s*:")
 _TERNARY = re.compile(r"[01*_]+")
 _ATTR = re.compile(r"([A-Za-z_]+)(?:=(\S*))?")
+_INTEGER = re.compile(rf"[+-]?[0-9]{{1,{MAX_DIGITS}}}")
+_NATURAL = re.compile(r"[0-9]+")
 _SOURCE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
-_SPACE = re.compile(r"\s*")
+_SPACE = re.compile(r"[ \t]*")
+#: the common production line (no attributes, no '_', no extended tokens), read by one match
+_SIMPLE = re.compile(
+    r"[ \t]*(?:([A-Za-z_][A-Za-z0-9_.\-]*)[ \t]*:)?[ \t]*(~?[01*]+(?:[ \t]*,[ \t]*~?[01*]+)*)[ \t]*/[ \t]*([01]+)[ \t]*"
+)
+_COMMA = re.compile(r"[ \t]*,[ \t]*")
+#: control characters other than tab (and the CR of a CRLF line end, removed before this is applied)
+_BAD_CHAR = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]|\r(?!$)")
 
 
 class TokenError(MrcpsError, ValueError):
@@ -116,6 +132,8 @@ class RawProduction:
     line: int
     source: str = ""
     protected: bool = False
+    #: the conditions and the action as written (``_`` separators kept), for :func:`format_text`
+    written: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
 
 @dataclass
@@ -154,8 +172,12 @@ class _Line:
         start = self.pos
         m = _TERNARY.match(self.text, self.pos)
         if not m:
-            found = self.text[self.pos : self.pos + 1] or "end of line"
-            raise self.error(f"expected {what} over {{0,1,*}}, found {found!r}")
+            found = self.text[self.pos : self.pos + 1]
+            raise self.error(
+                f"expected {what} over {{0,1,*}}, found {found!r}"
+                if found
+                else f"expected {what} over {{0,1,*}}, found end of line"
+            )
         self.pos = m.end()
         bits = m.group().replace("_", "")
         if not bits:
@@ -178,7 +200,7 @@ def _token(cur: _Line, parsed: _Parsed, what: str, hook: TokenHook | None, passt
         if token is not None:
             cur.pos = token.end
             if token.width is not None and parsed.width is None:
-                parsed.width = token.width
+                _set_width(cur, parsed, token.width, start)
             return token.text, start
     bits, start = cur.ternary(what)
     if not passthrough and "*" in bits:
@@ -195,12 +217,14 @@ def _parse_production(
     if m:
         label = m.group(1)
     conditions: list[str] = []
+    written: list[str] = []
     while True:
         negated = cur.peek() == "~"
         if negated:
             cur.pos += 1
-        bits, _ = _token(cur, parsed, "a condition", hook)
+        bits, start = _token(cur, parsed, "a condition", hook)
         conditions.append(("~" if negated else "") + bits)
+        written.append(("~" if negated else "") + cur.text[start : cur.pos])
         sep = cur.peek()
         if sep == ",":
             cur.pos += 1
@@ -208,35 +232,39 @@ def _parse_production(
         if sep == "/":
             cur.pos += 1
             break
-        raise cur.error(f"expected ',' or '/' after a condition, found {sep or 'end of line'!r}")
-    action, _ = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
+        raise cur.error(f"expected ',' or '/' after a condition, found {cut(sep) if sep else 'end of line'}")
+    action, start = _token(cur, parsed, "an action", hook, passthrough=allow_passthrough)
+    written.append(cur.text[start : cur.pos])
     priority, strength, source, protected = 0, 1.0, "", False
     seen: set[str] = set()
     while cur.peek():
         attr_start = cur.pos
         m = cur.match(_ATTR)
         if not m:
-            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cur.text[cur.pos :]!r}")
+            raise cur.error(f"expected 'priority=P' or 'strength=S' after the action, found {cut(cur.text[cur.pos :])}")
         key, value = m.groups()
         if key in seen:
             raise cur.error(f"{key} given twice", attr_start)
         seen.add(key)
         value_col = m.start(2)
+        if key in ("priority", "strength", "source") and not value:
+            raise cur.error(f"{key} needs a value: write {key}={_EXAMPLE[key]}", attr_start)
         if key == "priority":
-            try:
-                priority = int(value)
-            except ValueError:
-                raise cur.error(f"priority must be an integer, found {value!r}", value_col) from None
+            if not _INTEGER.fullmatch(value or ""):
+                raise cur.error(
+                    f"priority must be an integer of at most {MAX_DIGITS} digits, found {cut(value)}", value_col
+                )
+            priority = int(value or "0")
         elif key == "strength":
             try:
-                strength = float(value)
+                strength = float(value or "") if len(value or "") <= 64 else math.nan
             except ValueError:
-                raise cur.error(f"strength must be a number, found {value!r}", value_col) from None
+                raise cur.error(f"strength must be a number, found {cut(value)}", value_col) from None
             if not (math.isfinite(strength) and strength >= 0):
-                raise cur.error(f"strength must be a finite number >= 0, found {value!r}", value_col)
+                raise cur.error(f"strength must be a finite number >= 0, found {cut(value)}", value_col)
         elif key == "source":
             if not _SOURCE.fullmatch(value or ""):
-                raise cur.error(f"source must be a name such as 'expert', found {value!r}", value_col)
+                raise cur.error(f"source must be a name such as 'expert', found {cut(value)}", value_col)
             source = value or ""
         elif key == "protected":
             if value is not None:
@@ -244,41 +272,57 @@ def _parse_production(
             protected = True
         else:
             raise cur.error(
-                f"unknown attribute {key!r}: expected priority=, strength=, source= or protected", attr_start
+                f"unknown attribute {cut(key)}: expected priority=, strength=, source= or protected", attr_start
             )
-    return RawProduction(tuple(conditions), action, label, priority, strength, cur.line, source, protected)
+    return RawProduction(
+        tuple(conditions), action, label, priority, strength, cur.line, source, protected, tuple(written)
+    )
+
+
+_EXAMPLE = {"priority": "1", "strength": "0.5", "source": "expert"}
+
+
+def _set_width(cur: _Line, parsed: _Parsed, width: int, start: int) -> None:
+    if width > MAX_WIDTH:
+        raise cur.error(f"width {width:,} is past the limit of {MAX_WIDTH:,} bits (mrcps.limits.MAX_WIDTH)", start)
+    parsed.width = width
 
 
 def _check_width(cur: _Line, parsed: _Parsed, bits: str, start: int, what: str) -> None:
     if parsed.width is None:
-        parsed.width = len(bits)
+        _set_width(cur, parsed, len(bits), start)
     elif len(bits) != parsed.width:
-        raise cur.error(f"{what} {bits!r} has {len(bits)} bits, expected {parsed.width}", start)
+        raise cur.error(f"{what} {cut(bits)} has {len(bits)} bits, expected {parsed.width}", start)
 
 
 def _parse_header(cur: _Line, parsed: _Parsed, m: re.Match[str], have_productions: bool) -> None:
     key, value = m.group(1), m.group(2)
     if m.group(3):
-        raise cur.error(f"header '{key}' takes one value, found extra text {m.group(3)!r}", m.start(3))
+        raise cur.error(f"header '{key}' takes one value, found extra text {cut(m.group(3))}", m.start(3))
     if have_productions:
         raise cur.error(f"header '{key}' must come before the first production", 0)
     if value is None:
         raise cur.error(f"header '{key}' needs a value", m.end(1))
     col = m.start(2)
     if key in ("width", "capacity"):
-        if not value.isdigit() or int(value) < 1:
-            raise cur.error(f"{key} must be a positive integer, found {value!r}", col)
+        maximum = MAX_WIDTH if key == "width" else MAX_CAPACITY
+        number = int(value) if _NATURAL.fullmatch(value) and len(value) <= MAX_DIGITS else maximum + 1
+        if not _NATURAL.fullmatch(value) or number < 1:
+            raise cur.error(f"{key} must be a positive integer, found {cut(value)}", col)
+        if number > maximum:
+            shown = f"{number:,}" if len(value) <= MAX_DIGITS else f"of {len(value):,} digits"
+            raise cur.error(f"{key} {shown} is past the limit of {maximum:,} (mrcps.limits.MAX_{key.upper()})", col)
         if getattr(parsed, key) is not None and key == "capacity":
             raise cur.error("capacity given twice", 0)
         if key == "width":
             if parsed.width is not None:
                 raise cur.error("width given twice (or after an external pattern)", 0)
-            parsed.width = int(value)
+            parsed.width = number
         else:
-            parsed.capacity = int(value)
+            parsed.capacity = number
     elif key == "policy":
         if value not in POLICIES:
-            raise cur.error(f"policy must be one of {', '.join(POLICIES)}, found {value!r}", col)
+            raise cur.error(f"policy must be one of {', '.join(POLICIES)}, found {cut(value)}", col)
         parsed.policy = value
     else:
         cur.pos = col
@@ -304,8 +348,38 @@ def parse_raw(
     """
     parsed = _Parsed()
     raws: list[RawProduction] = []
-    for lineno, full in enumerate(text.splitlines(), 1):
+    if text.startswith("\ufeff"):  # a UTF-8 byte-order mark, as some editors write
+        text = text[1:]
+    check_chars = _BAD_CHAR.search(text.replace("\r\n", "\n")) is not None
+    simple_ok = token is None
+    for lineno, full in enumerate(text.split("\n"), 1):
         line = full.split("#", 1)[0]
+        if line.endswith("\r"):  # CRLF line ends
+            line = line[:-1]
+        if simple_ok and len(raws) < MAX_PRODUCTIONS:
+            simple = _SIMPLE.fullmatch(line)
+            if simple is not None:
+                label, conds, action = simple.groups()
+                conditions = tuple(_COMMA.split(conds)) if "," in conds else (conds,)
+                width = parsed.width if parsed.width is not None else len(action)
+                if (
+                    width <= MAX_WIDTH
+                    and len(action) == width
+                    and all(len(c) == width or len(c) == width + 1 == len(c.lstrip("~")) + 1 for c in conditions)
+                    and not (check_chars and _BAD_CHAR.search(full))
+                ):
+                    parsed.width = width
+                    written = (*conditions, action)
+                    raws.append(RawProduction(conditions, action, label or "", 0, 1.0, lineno, written=written))
+                    continue
+        bad = _BAD_CHAR.search(full) if check_chars else None
+        if bad:
+            raise RuleSyntaxError(
+                f"unexpected control character {bad.group()!r}: a rule file is text",
+                path=path,
+                line=lineno,
+                column=bad.start() + 1,
+            )
         if not line.strip():
             continue
         cur = _Line(line, lineno, str(path))
@@ -314,7 +388,9 @@ def parse_raw(
             _parse_header(cur, parsed, m, bool(raws))
             continue
         cur.pos = 0
-        raws.append(_parse_production(cur, parsed, allow_passthrough, token))
+        if len(raws) >= MAX_PRODUCTIONS:
+            raise cur.error(f"more than {MAX_PRODUCTIONS:,} productions (mrcps.limits.MAX_PRODUCTIONS)", 0)
+        raws.append(_parse_production(cur, parsed, allow_passthrough, token))  # the slow path tells what is wrong
     return raws, parsed
 
 
@@ -322,36 +398,75 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
     """Parse rule text into a :class:`ProductionSet`.
 
     Raises:
-        RuleSyntaxError: when the text is malformed, including duplicate labels and an empty set
-            without a ``width`` header.
+        RuleSyntaxError: when the text is malformed, including duplicate labels and a set without
+            productions.
     """
     raws, parsed = parse_raw(text, path=path)
-    if parsed.width is None:
-        raise RuleSyntaxError("no productions and no 'width' header: cannot tell the message width", path=path)
+    if not raws or parsed.width is None:
+        raise RuleSyntaxError(EMPTY_REASON, path=path)
     seen: dict[str, int] = {}
     productions = []
+    parsed_conditions: dict[str, Condition] = {}
     for index, raw in enumerate(raws, 1):
         label = raw.label or f"p{index}"
         if label in seen:
-            raise RuleSyntaxError(f"label {label!r} already used on line {seen[label]}", path=path, line=raw.line)
+            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
-        conds = tuple(Condition.parse(c) for c in raw.conditions)
+        conds = tuple(
+            parsed_conditions.get(c) or parsed_conditions.setdefault(c, Condition.parse(c)) for c in raw.conditions
+        )
         productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
 
 
-def read_rule_text(path: str | Path) -> str:
-    """The text of a rule file.
+def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:
+    """The UTF-8 text of a file of at most ``limit`` bytes, read in chunks.
+
+    A device (``/dev/zero``) is refused unread, a file that holds a NUL byte at the first chunk
+    that holds it, a longer one as soon as it passes the limit; a leading byte-order mark is
+    kept (the parsers skip it).
 
     Raises:
-        RuleSyntaxError: when it cannot be read or is not UTF-8.
+        RuleSyntaxError: it cannot be read, is too long, holds a NUL byte, or is not UTF-8; the
+            message names line and column.
     """
+    chunks: list[bytes] = []
+    size = 0
     try:
-        return Path(path).read_text(encoding="utf-8")
+        mode = os.stat(path).st_mode
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+            raise RuleSyntaxError(f"cannot read {what}: a device, not a file", path=path)
+        with open(path, "rb") as f:
+            while chunk := f.read(1 << 20):
+                nul = chunk.find(b"\0")
+                if nul >= 0:
+                    head = b"".join(chunks) + chunk[:nul]
+                    line, column = head.count(b"\n") + 1, nul + size - head.rfind(b"\n")
+                    raise RuleSyntaxError(f"a NUL byte: a {what} is text", path=path, line=line, column=column)
+                size += len(chunk)
+                if size > limit:
+                    raise RuleSyntaxError(f"{what} longer than the limit of {limit:,} bytes", path=path)
+                chunks.append(chunk)
     except OSError as exc:
-        raise RuleSyntaxError(f"cannot read rule file: {exc.strerror}", path=path) from None
+        raise RuleSyntaxError(f"cannot read {what}: {exc.strerror or exc}", path=path) from None
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise RuleSyntaxError(f"cannot read rule file: not UTF-8 ({exc.reason})", path=path) from None
+        head = data[: exc.start]
+        line, column = head.count(b"\n") + 1, len(head) - head.rfind(b"\n")
+        raise RuleSyntaxError(
+            f"not UTF-8: byte 0x{data[exc.start]:02x} ({exc.reason})", path=path, line=line, column=column
+        ) from None
+
+
+def read_rule_text(path: str | Path) -> str:
+    """The text of a rule file (see :func:`read_text_bounded`).
+
+    Raises:
+        RuleSyntaxError: when it cannot be read, is too long, or is not UTF-8 text.
+    """
+    return read_text_bounded(path)
 
 
 def load_rules(path: str | Path) -> ProductionSet:
@@ -375,6 +490,77 @@ def format_production(p: Production) -> str:
     if p.protected:
         text += " protected"
     return text
+
+
+def _format_raw(raw: RawProduction, gap: int = 1) -> str:
+    """One raw production in canonical spacing, its label (then ``gap`` spaces) only when written."""
+    tokens = raw.written or (*raw.conditions, raw.action)
+    text = (f"{raw.label}:" + " " * gap if raw.label else "") + ", ".join(tokens[:-1]) + " / " + tokens[-1]
+    if raw.priority != 0:
+        text += f" priority={raw.priority}"
+    if raw.strength != 1.0:
+        text += f" strength={raw.strength!r}"
+    if raw.source:
+        text += f" source={raw.source}"
+    if raw.protected:
+        text += " protected"
+    return text
+
+
+def format_text(
+    text: str, *, path: str | Path = "<string>", token: TokenHook | None = None, allow_passthrough: bool = False
+) -> str:
+    """Rule text in canonical form, comments kept (``mrcps fmt``).
+
+    Each header and production is printed in canonical spacing (``label: c1, ~c2 / action`` then
+    its attributes in the order priority, strength, source, protected; a label only when written,
+    the spaces after it kept so that aligned columns stay aligned; conditions and actions as
+    written, ``_`` separators kept), a ``width`` header is added before the first item when the
+    file has none, comments are kept
+    where they are (a trailing comment at its column when the code still fits before it, else two
+    spaces after it), runs of blank lines become one, and the text ends with one newline.
+    Formatting is idempotent, and the result parses to the same productions.
+
+    Raises:
+        RuleSyntaxError: when the text is malformed (as :func:`parse_raw`).
+    """
+    raws, parsed = parse_raw(text, path=path, allow_passthrough=allow_passthrough, token=token)
+    by_line = {raw.line: raw for raw in raws}
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    out: list[str] = []
+    lines = text.split("\n")
+    width_written = any(
+        (m := _HEADER.match(full.partition("#")[0].strip())) is not None and m.group(1) == "width" for full in lines
+    )
+    for lineno, full in enumerate(lines, 1):
+        code, hash_, comment = full.partition("#")
+        comment = (hash_ + comment).rstrip()
+        code = code.rstrip("\r")
+        if not code.strip():
+            if comment or (out and out[-1] != ""):
+                out.append(comment)
+            continue
+        m = _HEADER.match(code.strip())
+        if lineno in by_line:
+            label = _LABEL.match(code, len(code) - len(code.lstrip()))
+            gap = len(code[label.end() :]) - len(code[label.end() :].lstrip(" \t")) if label else 1
+            line = _format_raw(by_line[lineno], max(1, gap))
+        elif m:
+            key, value = m.group(1), m.group(2) or ""
+            line = f"{key} {int(value)}" if key in ("width", "capacity") else f"{key} {value.replace('_', '')}"
+        else:  # pragma: no cover - parse_raw accepted the line as one or the other
+            line = code.strip()
+        if not width_written and parsed.width is not None:
+            out.append(f"width {parsed.width}")
+            width_written = True
+        if comment:
+            column = len(code.rstrip()) + (len(code) - len(code.rstrip()))
+            line = line.ljust(column) + comment if len(line) < column else f"{line}  {comment}"
+        out.append(line)
+    while out and out[-1] == "":
+        out.pop()
+    return "\n".join(out) + "\n" if out else ""
 
 
 def format_rules(ps: ProductionSet) -> str:

@@ -18,14 +18,21 @@ Example:
 
 from __future__ import annotations
 
+import math
+import re
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from mrcps.errors import ConfigError, MrcpsError, WidthError
+import numpy as np
+
+from mrcps.errors import ConfigError, MrcpsError, WidthError, cut
 from mrcps.production import Condition
 
 __all__ = ["CoverResult", "covers"]
+
+_PATTERN = re.compile(r"[01*]+")
 
 
 def _solver_class() -> Any:
@@ -43,6 +50,33 @@ def _solver_class() -> Any:
     return Solver
 
 
+def _clauses(patterns: list[str], n: int) -> list[list[int]] | None:
+    """One clause per distinct pattern (``None`` when one is all ``*``: everything is covered).
+
+    A string escapes a condition when it differs at a fixed position: ``x_i`` for a 0, ``-x_i``
+    for a 1. Built with arrays, a few thousand patterns at a time.
+    """
+    if not patterns:
+        return []
+    index = np.arange(1, n + 1, dtype=np.int64)
+    chunk = max(1, (1 << 22) // n)
+    distinct = np.unique(
+        np.frombuffer("".join(patterns).encode("ascii"), dtype=np.uint8).reshape(len(patterns), n), axis=0
+    )
+    clauses: list[list[int]] = []
+    for start in range(0, len(distinct), chunk):
+        block = distinct[start : start + chunk]
+        fixed = block != ord("*")
+        counts = fixed.sum(axis=1)
+        if not counts.all():
+            return None
+        rows, cols = np.nonzero(fixed)
+        flat = np.where(block[rows, cols] == ord("1"), -index[cols], index[cols]).tolist()
+        ends = np.cumsum(counts).tolist()
+        clauses += [flat[b - c : b] for b, c in zip(ends, counts.tolist(), strict=True)]
+    return clauses
+
+
 @dataclass(frozen=True)
 class CoverResult:
     """The answer of :func:`covers`.
@@ -50,41 +84,71 @@ class CoverResult:
     Attributes:
         covered: every n-bit string matches some condition.
         witness: when not covered, an n-bit string that no condition matches.
+        undecided: the solver ran out of time (``covered`` is then false and there is no witness).
     """
 
     covered: bool
     witness: str | None = None
+    undecided: bool = False
 
     def __bool__(self) -> bool:
         return self.covered
 
+    @property
+    def verdict(self) -> str:
+        """``"covered"``, ``"not covered"`` or ``"undecided"``."""
+        return "undecided" if self.undecided else "covered" if self.covered else "not covered"
 
-def covers(conditions: Iterable[str | Condition], n: int, *, solver: str = "cadical153") -> CoverResult:
+
+def covers(
+    conditions: Iterable[str | Condition], n: int, *, solver: str | None = None, timeout: float | None = None
+) -> CoverResult:
     """Decide whether the patterns cover {0,1}^n, with an uncovered witness when not.
 
     Args:
         conditions: patterns over {0,1,*} of width ``n`` (strings or non-negated conditions).
         n: the width.
-        solver: a python-sat solver name.
+        solver: a python-sat solver name (default ``cadical153``, or ``glucose4`` with a
+            ``timeout``: CaDiCaL cannot be interrupted).
+        timeout: seconds the solver may run (``None``: no bound); past them the result is
+            ``undecided``.
 
     Raises:
         WidthError: a pattern of another width.
         ConfigError: a negated condition (a cover is made of patterns).
         MrcpsError: python-sat is not installed (and the answer needs a solver).
     """
-    clauses: set[tuple[int, ...]] = set()
+    patterns: list[str] = []
     for c in conditions:
-        cond = Condition.parse(c) if isinstance(c, str) else c
-        if cond.negated:
-            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {cond}")
-        if cond.width != n:
-            raise WidthError(f"pattern {cond.pattern!r} has {cond.width} bits, expected {n}")
-        clause = tuple(-(i + 1) if ch == "1" else i + 1 for i, ch in enumerate(cond.pattern) if ch != "*")
-        if not clause:
-            return CoverResult(True)
-        clauses.add(clause)
-    with _solver_class()(name=solver, bootstrap_with=[list(c) for c in clauses]) as s:
-        if not s.solve():
+        if isinstance(c, Condition) and c.negated:
+            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {c}")
+        if isinstance(c, str) and c.startswith("~"):
+            raise ConfigError(f"a cover is made of plain patterns; got the negated condition {cut(c)}")
+        pattern = c.pattern if isinstance(c, Condition) else c.replace("_", "")
+        if len(pattern) != n:
+            raise WidthError(f"pattern {cut(pattern)} has {len(pattern)} bits, expected {n}")
+        if not _PATTERN.fullmatch(pattern):
+            Condition.parse(pattern)  # raises the usual error (a negated or malformed pattern)
+        patterns.append(pattern)
+    clauses = _clauses(patterns, n)
+    if clauses is None:
+        return CoverResult(True)
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise ConfigError(f"the cover timeout must be a finite number of seconds > 0, got {timeout}")
+    name = solver or ("cadical153" if timeout is None else "glucose4")
+    with _solver_class()(name=name, bootstrap_with=clauses) as s:
+        if timeout is None:
+            answer: bool | None = s.solve()
+        else:
+            timer = threading.Timer(timeout, s.interrupt)
+            timer.start()
+            try:
+                answer = s.solve_limited(expect_interrupt=True)
+            finally:
+                timer.cancel()
+        if answer is None:
+            return CoverResult(False, undecided=True)
+        if not answer:
             return CoverResult(True)
         model = {abs(lit): lit > 0 for lit in s.get_model() or ()}
     return CoverResult(False, "".join("1" if model.get(i + 1, False) else "0" for i in range(n)))
