@@ -25,10 +25,13 @@ from mrcps.xcs.params import XCSParams
 __all__ = ["XCS"]
 
 _KERNELS: Any
-try:  # the compiled roulette wheel of the deletion (the ``fast`` extra)
+_FAST: Any
+try:  # the compiled roulette wheel of the deletion, and whole multiplexer problems (the ``fast`` extra)
+    from mrcps.xcs import _fast as _FAST
     from mrcps.xcs import _kernels as _KERNELS
 except ImportError:  # pragma: no cover - numpy path
     _KERNELS = None
+    _FAST = None
 
 I64 = npt.NDArray[np.int64]
 
@@ -80,6 +83,8 @@ class XCS:
         self._index: dict[tuple[int, int, int], int] = {}  # (mask, value, action) -> live macroclassifier
         self.t = 0
         self._weights = 1 << np.arange(min(n, 62) - 1, -1, -1, dtype=np.int64)  # first bit most significant
+        # the compiled problems' own generator (splitmix64), seeded from the same seed
+        self._rs = np.random.SeedSequence(seed).generate_state(1, np.uint64)
 
     # --- population ------------------------------------------------------------------------
 
@@ -125,6 +130,9 @@ class XCS:
             a = getattr(self, name)
             a[: len(live)] = a[live]
         self.size = len(live)
+        self._reindex()
+
+    def _reindex(self) -> None:
         self._index = {
             (int(m), int(v), int(a)): i
             for i, (m, v, a) in enumerate(
@@ -337,9 +345,14 @@ class XCS:
             )
             for q in parents
         ]
-        if self.rng.random() < self.p.chi:  # two-point crossover of the conditions
-            x, y = sorted(int(v) for v in self.rng.integers(0, self.n + 1, size=2))
-            seg = ((1 << y) - 1) ^ ((1 << x) - 1)
+        if self.rng.random() < self.p.chi:  # crossover of the conditions
+            if self.p.crossover == "uniform":
+                seg = 0
+                for hit in (self.rng.random(self.n) < 0.5).tolist():
+                    seg = (seg << 1) | int(hit)
+            else:  # two-point
+                x, y = sorted(int(v) for v in self.rng.integers(0, self.n + 1, size=2))
+                seg = ((1 << y) - 1) ^ ((1 << x) - 1)
             a, b = kids
             a.mask, b.mask = (a.mask & ~seg) | (b.mask & seg), (b.mask & ~seg) | (a.mask & seg)
             a.value, b.value = (a.value & ~seg) | (b.value & seg), (b.value & ~seg) | (a.value & seg)
@@ -370,6 +383,14 @@ class XCS:
             self.delete_from_population()
 
     def _select_offspring(self, a_set: I64) -> int:
+        if self.p.selection == "tournament":  # Butz, Sastry & Goldberg 2005
+            num = self.num[a_set]
+            per = self.fit[a_set] / num
+            p_in = 1.0 - (1.0 - self.p.tau) ** num  # some of its microclassifiers enter, each with τ
+            while True:
+                inside = np.flatnonzero(self.rng.random(len(a_set)) < p_in)
+                if len(inside):
+                    return int(a_set[inside[int(np.argmax(per[inside]))]])
         f = self.fit[a_set]
         point = self.rng.random() * f.sum()
         return int(a_set[min(int(np.searchsorted(np.cumsum(f), point, side="right")), len(a_set) - 1)])
@@ -387,6 +408,50 @@ class XCS:
             kid.action = others[int(self.rng.integers(len(others)))]
 
     # --- problems --------------------------------------------------------------------------------
+
+    def run_multiplexer(self, problems: int, address_bits: int, reward: float) -> npt.NDArray[np.int8]:
+        """``problems`` explore problems of the multiplexer with ``address_bits`` address bits, each
+        followed by an exploit problem, compiled whole (the ``fast`` extra); returns 1 per exploit
+        problem answered correctly, else 0. The situations come from the compiled generator.
+
+        Raises:
+            ConfigError: numba is not installed, or the width is not a multiplexer's.
+        """
+        if _FAST is None:
+            raise ConfigError("compiled multiplexer problems need numba: pip install 'mrcps[fast]'")
+        if self.n != address_bits + (1 << address_bits):
+            raise ConfigError(f"a multiplexer of {address_bits} address bits has {address_bits + (1 << address_bits)} inputs, not {self.n}")
+        self._compact(force=True)
+        while len(self.mask) < 2 * self.p.N + 64:
+            self._grow()
+        p = self.p
+        ip = np.array(
+            [
+                p.N,
+                p.theta_GA,
+                p.theta_del,
+                p.theta_sub,
+                self.theta_mna,
+                int(p.do_GA_subsumption),
+                int(p.do_action_set_subsumption),
+                _FAST.CROSS_UNIFORM if p.crossover == "uniform" else _FAST.CROSS_TWO_POINT,
+                _FAST.SELECT_TOURNAMENT if p.selection == "tournament" else _FAST.SELECT_ROULETTE,
+            ],
+            dtype=np.int64,
+        )
+        fp = np.array(
+            [p.beta, p.alpha, p.epsilon_0, p.nu, p.chi, p.mu, p.delta, p.P_hash, p.p_I, p.epsilon_I, p.F_I, p.tau]
+        )
+        st = np.array([self.size, self.t, 0, self.numerosity], dtype=np.int64)
+        out = np.zeros(problems, dtype=np.int8)
+        _FAST.run_mux(
+            problems, self.n, address_bits, float(reward), self.k, self.mask, self.value, self.action, self.pred,
+            self.err, self.fit, self.num, self.asz, self.exp, self.ts, st, ip, fp, self._rs, out,
+        )  # fmt: skip
+        self.size, self.t, self._dead = int(st[0]), int(st[1]), int(st[2])
+        self._compact(force=True)
+        self._reindex()
+        return out
 
     def situation(self, observation: npt.ArrayLike) -> int:
         """An observation (0/1 array) as the integer situation."""
