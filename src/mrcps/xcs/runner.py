@@ -19,6 +19,7 @@ step through the environment's ``reset``/``step``.
 from __future__ import annotations
 
 from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -36,11 +37,12 @@ _EPS_CHECK = 100  # explore problems after which the reward scale is checked aga
 
 @dataclass
 class XCSRun:
-    """A finished run: the performance curve and the final system."""
+    """A finished run: the performance curve, the final system, and the measure per exploit problem."""
 
     performance: list[tuple[int, float]]
     measure: str
     xcs: XCS
+    series: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 def _episode(
@@ -169,7 +171,8 @@ def run_xcs(
         measure, series = "fraction correct", [float(bool(c)) for _, _, c in values]
     else:
         measure, series = "reward", [t for _, t, _ in values]
-    return XCSRun(_curve(np.asarray(series, dtype=float), window, every), measure, xcs)
+    values_arr = np.asarray(series, dtype=float)
+    return XCSRun(_curve(values_arr, window, every), measure, xcs, values_arr)
 
 
 def _curve(series: np.ndarray, window: int, every: int) -> list[tuple[int, float]]:
@@ -201,4 +204,5 @@ def _run_compiled(
         done += k
         if progress is not None:
             progress(k)
-    return XCSRun(_curve(flags.astype(float), window, every), "fraction correct", xcs)
+    series = flags.astype(float)
+    return XCSRun(_curve(series, window, every), "fraction correct", xcs, series)

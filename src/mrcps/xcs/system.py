@@ -81,6 +81,7 @@ class XCS:
         self.size = 0
         self._dead = 0
         self._index: dict[tuple[int, int, int], int] = {}  # (mask, value, action) -> live macroclassifier
+        self._index_stale = False  # after compiled problems: rebuilt when next needed
         self.t = 0
         self._weights = 1 << np.arange(min(n, 62) - 1, -1, -1, dtype=np.int64)  # first bit most significant
         # the compiled problems' own generator (splitmix64), seeded from the same seed
@@ -105,7 +106,8 @@ class XCS:
         self.mask[i], self.value[i], self.action[i] = mask, value, action
         self.pred[i], self.err[i], self.fit[i] = pred, err, fit
         self.num[i], self.asz[i], self.exp[i], self.ts[i] = 1, 1.0, 0, self.t
-        self._index[(mask, value, action)] = i
+        if not self._index_stale:
+            self._index[(mask, value, action)] = i
         self.size += 1
         return i
 
@@ -116,7 +118,8 @@ class XCS:
         self.fit[i] = 0.0
         self.asz[i] = 0.0
         self._dead += 1
-        self._index.pop((int(self.mask[i]), int(self.value[i]), int(self.action[i])), None)
+        if not self._index_stale:
+            self._index.pop((int(self.mask[i]), int(self.value[i]), int(self.action[i])), None)
 
     def _compact(self, force: bool = False) -> None:
         if self._dead < (1 if force else 32):  # dead entries are filtered where they matter: drop them in batches
@@ -133,20 +136,26 @@ class XCS:
         self._reindex()
 
     def _reindex(self) -> None:
+        self._index_stale = False
+        s = self.size
         self._index = {
             (int(m), int(v), int(a)): i
-            for i, (m, v, a) in enumerate(
+            for i, (m, v, a, n) in enumerate(
                 zip(
-                    self.mask[: self.size].tolist(),
-                    self.value[: self.size].tolist(),
-                    self.action[: self.size].tolist(),
+                    self.mask[:s].tolist(),
+                    self.value[:s].tolist(),
+                    self.action[:s].tolist(),
+                    self.num[:s].tolist(),
                     strict=True,
                 )
             )
+            if n > 0
         }
 
     def insert_in_population(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> None:
         """Add a classifier, or raise the numerosity of an identical one."""
+        if self._index_stale:
+            self._reindex()
         i = self._index.get((mask, value, action))
         if i is not None:
             self.num[i] += 1
@@ -421,7 +430,6 @@ class XCS:
             raise ConfigError("compiled multiplexer problems need numba: pip install 'mrcps[fast]'")
         if self.n != address_bits + (1 << address_bits):
             raise ConfigError(f"a multiplexer of {address_bits} address bits has {address_bits + (1 << address_bits)} inputs, not {self.n}")
-        self._compact(force=True)
         while len(self.mask) < 2 * self.p.N + 64:
             self._grow()
         p = self.p
@@ -442,15 +450,14 @@ class XCS:
         fp = np.array(
             [p.beta, p.alpha, p.epsilon_0, p.nu, p.chi, p.mu, p.delta, p.P_hash, p.p_I, p.epsilon_I, p.F_I, p.tau]
         )
-        st = np.array([self.size, self.t, 0, self.numerosity], dtype=np.int64)
+        st = np.array([self.size, self.t, self._dead, self.numerosity], dtype=np.int64)
         out = np.zeros(problems, dtype=np.int8)
         _FAST.run_mux(
             problems, self.n, address_bits, float(reward), self.k, self.mask, self.value, self.action, self.pred,
             self.err, self.fit, self.num, self.asz, self.exp, self.ts, st, ip, fp, self._rs, out,
         )  # fmt: skip
         self.size, self.t, self._dead = int(st[0]), int(st[1]), int(st[2])
-        self._compact(force=True)
-        self._reindex()
+        self._index_stale = True
         return out
 
     def situation(self, observation: npt.ArrayLike) -> int:
