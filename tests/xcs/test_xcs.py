@@ -172,6 +172,7 @@ def test_compiled_and_numpy_paths_give_the_same_run(monkeypatch) -> None:  # typ
 
     if system._KERNELS is None:
         pytest.skip("numba is not installed")
+    monkeypatch.setattr(system, "_FAST", None)  # the step-by-step path, with and without its compiled helpers
     compiled = run_xcs(make_env("mux6"), 800, seed=4, population=200)
     monkeypatch.setattr(system, "_KERNELS", None)
     plain = run_xcs(make_env("mux6"), 800, seed=4, population=200)
