@@ -294,7 +294,11 @@ def speed(args: argparse.Namespace) -> None:
                 out[f"{name}_us"] = round(float(np.median(secs)) / problems * 1e6, 2)
             for name in peers:
                 ratios = [b / a for a, b in zip(rows["mrcps"], rows[name], strict=True)]
-                out[f"{name}_over_mrcps"] = [round(float(np.median(ratios)), 1), round(min(ratios), 1), round(max(ratios), 1)]
+                out[f"{name}_over_mrcps"] = [
+                    round(float(np.median(ratios)), 1),
+                    round(min(ratios), 1),
+                    round(max(ratios), 1),
+                ]
             print(json.dumps(out), flush=True)
 
 

@@ -169,7 +169,9 @@ def _match_set(rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, as
         if st[ST_SIZE] >= mask.shape[0]:
             _compact(mask, value, action, pred, err, fit, num, asz, exp, ts, st)
         m = _bits_with_prob(rs, nbits, 1.0 - fp[FP_PHASH])
-        _add(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, sigma & m, a, fp[FP_PI], fp[FP_EI], fp[FP_FI])
+        _add(
+            mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, sigma & m, a, fp[FP_PI], fp[FP_EI], fp[FP_FI]
+        )
         _delete(rs, fit, num, asz, exp, st, ip, fp)
 
 
@@ -347,7 +349,26 @@ def _mux_answer(sigma, nbits, address_bits):  # type: ignore[no-untyped-def]
 
 @numba.njit(cache=True)
 def run_mux(  # type: ignore[no-untyped-def]
-    problems, nbits, address_bits, reward, k, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp, rs, out
+    problems,
+    nbits,
+    address_bits,
+    reward,
+    k,
+    mask,
+    value,
+    action,
+    pred,
+    err,
+    fit,
+    num,
+    asz,
+    exp,
+    ts,
+    st,
+    ip,
+    fp,
+    rs,
+    out,
 ):
     """``problems`` explore problems each followed by an exploit problem; ``out[i]`` is 1 when the
     i-th exploit problem was answered correctly."""
@@ -362,7 +383,9 @@ def run_mux(  # type: ignore[no-untyped-def]
             if st[ST_DEAD] > 0:
                 _compact(mask, value, action, pred, err, fit, num, asz, exp, ts, st)
             sigma = _next(rs) >> np.uint64(64 - nbits)
-            n = _match_set(rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp, mset, counts)
+            n = _match_set(
+                rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp, mset, counts
+            )
             if explore:
                 present = 0
                 for b in range(k):
@@ -399,6 +422,8 @@ def run_mux(  # type: ignore[no-untyped-def]
                 if action[mset[j]] == a:
                     aset[na] = mset[j]
                     na += 1
-            _update_set(aset, na, reward if correct else 0.0, mask, value, pred, err, fit, num, asz, exp, st, ip, fp, rs)
+            _update_set(
+                aset, na, reward if correct else 0.0, mask, value, pred, err, fit, num, asz, exp, st, ip, fp, rs
+            )
             _run_ga(rs, sigma, nbits, k, aset, na, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp)
             st[ST_T] += 1

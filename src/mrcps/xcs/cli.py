@@ -34,9 +34,7 @@ def _seed(text: str) -> int:
 def add_parser(sub: Any) -> None:
     """Add ``xcs`` to an ``argparse`` subparsers object."""
     p = sub.add_parser("xcs", help="run XCS (Butz & Wilson 2002) on an environment")
-    p.add_argument(
-        "env", help="mux6, mux11, mux20, mux37, woods2, clyde, or module:factory (a Gymnasium environment)"
-    )
+    p.add_argument("env", help="mux6, mux11, mux20, mux37, woods2, clyde, or module:factory (a Gymnasium environment)")
     p.add_argument("--problems", type=int, default=10000, metavar="N", help="explore problems (default 10000)")
     p.add_argument("--seed", type=_seed, default=0, metavar="S", help="an integer >= 0 (default 0)")
     p.add_argument("--population", type=int, metavar="N", help="N, the population size (default 400)")
@@ -55,9 +53,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--population-in", metavar="FILE", help="start from this population (.csv or .json)")
     p.add_argument("--population-out", metavar="FILE", help="write the final population (.csv or .json)")
-    p.add_argument(
-        "--evaluate", action="store_true", help="exploit problems only, no learning (with --population-in)"
-    )
+    p.add_argument("--evaluate", action="store_true", help="exploit problems only, no learning (with --population-in)")
     p.add_argument("--every", type=int, default=100, metavar="K", help="record the curve every K problems")
     p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
     p.add_argument("--json", action="store_true")

@@ -29,7 +29,7 @@ import numpy as np
 
 from mrcps.errors import ConfigError
 
-__all__ = ["WOODS2", "Binary", "Discrete", "MRCWorldGymEnv", "MultiplexerEnv", "Woods2Env", "make_env"]
+__all__ = ["WOODS2", "Binary", "Discrete", "MultiplexerEnv", "Woods2Env", "make_env"]  # and MRCWorldGymEnv, lazily
 
 MUX = {6: 2, 11: 3, 20: 4, 37: 5}
 
@@ -230,7 +230,9 @@ def make_env(name: str) -> Any:
         try:
             from mrcps.xcs.gym_envs import MRCWorldGymEnv
         except ImportError as exc:
-            raise ConfigError(f"clyde needs Gymnasium and PettingZoo ({exc}): pip install 'mrcps[pettingzoo]'") from None
+            raise ConfigError(
+                f"clyde needs Gymnasium and PettingZoo ({exc}): pip install 'mrcps[pettingzoo]'"
+            ) from None
         env = MRCWorldGymEnv("clyde")
     elif ":" in name:
         import importlib

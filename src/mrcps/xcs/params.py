@@ -87,9 +87,13 @@ class XCSParams:
         if self.theta_mna is not None and self.theta_mna < 1:
             raise ConfigError(f"XCS parameter theta_mna must be >= 1, got {self.theta_mna}")
         if self.crossover not in _CROSSOVERS:
-            raise ConfigError(f"XCS parameter crossover must be one of {', '.join(_CROSSOVERS)}, got {self.crossover!r}")
+            raise ConfigError(
+                f"XCS parameter crossover must be one of {', '.join(_CROSSOVERS)}, got {self.crossover!r}"
+            )
         if self.selection not in _SELECTIONS:
-            raise ConfigError(f"XCS parameter selection must be one of {', '.join(_SELECTIONS)}, got {self.selection!r}")
+            raise ConfigError(
+                f"XCS parameter selection must be one of {', '.join(_SELECTIONS)}, got {self.selection!r}"
+            )
 
 
 PRESETS: dict[str, XCSParams] = {

@@ -161,4 +161,3 @@ def read_population(
     xcs.t = time if time is not None else (int(xcs.ts[: xcs.size].max()) if xcs.size else 0)
     xcs._reindex()
     return xcs
-

@@ -429,7 +429,10 @@ class XCS:
         if _FAST is None:
             raise ConfigError("compiled multiplexer problems need numba: pip install 'mrcps[fast]'")
         if self.n != address_bits + (1 << address_bits):
-            raise ConfigError(f"a multiplexer of {address_bits} address bits has {address_bits + (1 << address_bits)} inputs, not {self.n}")
+            raise ConfigError(
+                f"a multiplexer of {address_bits} address bits has "
+                f"{address_bits + (1 << address_bits)} inputs, not {self.n}"
+            )
         while len(self.mask) < 2 * self.p.N + 64:
             self._grow()
         p = self.p
