@@ -1,20 +1,24 @@
 """XCS parameters, named as in Butz & Wilson, "An algorithmic description of XCS" (2002).
 
-The numeric defaults are those of their multiplexer experiments (Wilson 1995): N 400 (800 for
-the 11-multiplexer, 2,000 for the 20-multiplexer, set by the caller), β 0.2, α 0.1, ε0 10 (1 % of
-the 1,000 reward), ν 5, γ 0.71, θ_GA 25, χ 0.8, μ 0.04, θ_del 20, δ 0.1, θ_sub 20, P# 0.33,
-p_I 10, ε_I 0, F_I 0.01, p_explr 0.5 (multi-step explore trials), θ_mna = the number of actions,
-GA subsumption and action-set subsumption on.
+:data:`PRESETS` ``"butz-wilson"`` is the published configuration of their multiplexer
+experiments (Wilson 1995): N 400 (800 for the 11-multiplexer, 2,000 for the 20-multiplexer,
+set by the caller), β 0.2, α 0.1, ε0 10 (1 % of the 1,000 reward), ν 5, γ 0.71, θ_GA 25, χ 0.8
+two-point crossover, μ 0.04, θ_del 20, δ 0.1, θ_sub 20, P# 0.33, p_I 10, ε_I 0, F_I 0.01,
+p_explr 0.5 (multi-step explore trials), θ_mna = the number of actions, roulette-wheel
+selection, GA subsumption and action-set subsumption on.
 
-Two published variants are the default, each named after its paper:
+The defaults of :class:`XCSParams` (the ``"default"`` preset, what ``mrcps xcs`` runs) change three
+things, each after a paper and measured on the multiplexers (``docs/paper.md``, "XCS"):
 
-- ``selection="tournament"``: tournament selection of the parents with τ = 0.4 of the action
-  set (Butz, Sastry & Goldberg, "Strong, stable, and reliable fitness pressure in XCS due to
-  tournament selection", 2005), instead of the roulette wheel of Wilson (1995);
-- ``crossover="uniform"``: uniform crossover (each position swapped with probability 1/2, as
-  in Butz, Goldberg & Tharakunnel 2003 and Butz et al. 2005), instead of two-point crossover.
-
-:data:`PRESETS` ``"butz-wilson"`` is the published configuration (roulette, two-point).
+- ``selection="tournament"``: tournament selection of the parents, each microclassifier of the
+  action set entering with probability τ = 0.4 and the highest fitness per microclassifier
+  winning (Butz, Sastry & Goldberg, "Strong, stable, and reliable fitness pressure in XCS due
+  to tournament selection", 2005), instead of the roulette wheel;
+- ``crossover="uniform"``: uniform crossover, each position swapped with probability 1/2 (as
+  in Butz, Sastry & Goldberg 2005), instead of two-point crossover;
+- ``do_action_set_subsumption=False``: action-set subsumption is optional in Butz & Wilson
+  (2002); it absorbs accurate specific classifiers into one more general subsumer, and on the
+  multiplexers here it delays the point after which no exploit problem fails.
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ class XCSParams:
     p_explr: float = 0.5
     theta_mna: int | None = None
     do_GA_subsumption: bool = True
-    do_action_set_subsumption: bool = True
+    do_action_set_subsumption: bool = False
     crossover: str = "uniform"
     selection: str = "tournament"
     tau: float = 0.4
@@ -98,7 +102,7 @@ class XCSParams:
 
 PRESETS: dict[str, XCSParams] = {
     "default": XCSParams(),
-    "butz-wilson": XCSParams(crossover="two-point", selection="roulette"),
+    "butz-wilson": XCSParams(crossover="two-point", selection="roulette", do_action_set_subsumption=True),
 }
 
 
