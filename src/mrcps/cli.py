@@ -14,13 +14,24 @@ import gc
 import json
 import sys
 from collections.abc import Callable, Sequence
-from typing import TextIO
+from typing import Any, TextIO
 
 from mrcps import __version__
 from mrcps.analysis.check import CheckReport, check_productions
 from mrcps.analysis.passthrough import expand_rules
-from mrcps.errors import ConfigError, MessageError, MrcpsError, WidthError
+from mrcps.cli_support import (
+    OneLineParser,
+    add_seed,
+    add_steps,
+    bounded,
+    discard_reporters,
+    interrupted,
+    positive,
+    seconds,
+)
+from mrcps.errors import ConfigError, MessageError, MissingExtraError, MrcpsError, WidthError
 from mrcps.learning import cli as learning_cli
+from mrcps.limits import MAX_ROBOTS, MAX_WIDTH
 from mrcps.message_list import encode_messages
 from mrcps.mrc.check import (
     CommandReader,
@@ -45,19 +56,27 @@ from mrcps.xcs import cli as xcs_cli
 __all__ = ["build_parser", "main"]
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+#: each subcommand's example, shown at the end of its ``--help`` (one vocabulary: issue 13)
+EXAMPLES = {
+    "run": "mrcps run examples/clyde.prs --init 00110 --steps 20",
+    "check": "mrcps check examples/clyde.prs --json",
+    "tags": "mrcps tags --robots 4 --payload 3",
+    "fmt": "mrcps fmt examples/clyde.prs",
+    "expand": "mrcps expand examples/clyde.prs",
+    "bench": "mrcps bench paper --seconds 1",
+    "sim": "mrcps sim fleet --steps 200 --seed 1 --render run.gif",
+    "compare": "mrcps compare fleet fleet-nolock --seeds 5 --steps 300",
+    "learn": "mrcps learn clyde --episodes 4 --episode-steps 200 --out learned.prs",
+    "explain": "mrcps explain clyde --steps 500",
+    "supervisor": "mrcps supervisor fleet --listen tcp/127.0.0.1:7447 --steps 200",
+    "robot": "mrcps robot fleet --connect tcp/127.0.0.1:7447",
+    "xcs": "mrcps xcs mux6 --problems 2000",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mrcps``."""
-    parser = argparse.ArgumentParser(prog="mrcps", description="Production systems for multi-robot control.")
+    parser = OneLineParser(prog="mrcps", description="Production systems for multi-robot control.")
     parser.add_argument("--version", action="version", version=f"mrcps {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -66,12 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--init", action="append", default=[], metavar="MSG", help="an initial message (repeatable)")
     run.add_argument("--feed", metavar="FEED.jsonl", help='external messages: lines {"step": t, "messages": [...]}')
     run.add_argument("--repeat-feed", action="store_true", help="replay the feed from its start when it runs out")
-    run.add_argument("--steps", type=_positive, default=1000, metavar="N", help="maximum steps (default 1000)")
-    run.add_argument(
-        "--capacity", type=_positive, metavar="M", help="list capacity m (default: file header, else none)"
-    )
+    add_steps(run, 1000)
+    run.add_argument("--capacity", type=positive, metavar="M", help="list capacity m (default: file header, else none)")
     run.add_argument("--policy", choices=POLICIES, help="selection policy when the list overflows")
-    run.add_argument("--seed", type=int, metavar="S", help="seed for the strength and random policies")
+    add_seed(run, "the system file's seed, else 0")
     run.add_argument("--matcher", choices=MATCHERS, default="auto", help="matching engine (default auto)")
     run.add_argument("--internal-first", action="store_true", help="let external messages compete with internal ones")
     out = run.add_mutually_exclusive_group()
@@ -88,18 +105,22 @@ def build_parser() -> argparse.ArgumentParser:
         default="default",
         help="codebook for the command-conflict check of a robot-relative .prs program (default: default)",
     )
-    check.add_argument("--json", action="store_true")
+    check.add_argument("--json", action="store_true", help="the report as one JSON object (a list for a .toml)")
 
     tags = sub.add_parser("tags", help="print the message tag layout of a multi-robot system")
-    tags.add_argument("--robots", type=_positive, required=True, metavar="R")
-    tags.add_argument("--payload", type=_positive, required=True, metavar="K")
-    tags.add_argument("--json", action="store_true")
+    tags.add_argument(
+        "--robots", type=bounded(1, MAX_ROBOTS, "MAX_ROBOTS"), required=True, metavar="R", help="number of robots r"
+    )
+    tags.add_argument(
+        "--payload", type=bounded(1, MAX_WIDTH, "MAX_WIDTH"), required=True, metavar="K", help="payload bits k"
+    )
+    tags.add_argument("--json", action="store_true", help="the layout as one JSON object")
 
     fmt = sub.add_parser("fmt", help="print a rule file in canonical form")
-    fmt.add_argument("program")
+    fmt.add_argument("program", help="a .prs rule file")
 
     expand = sub.add_parser("expand", help="expand action pass-through ('*') into 2^k productions")
-    expand.add_argument("program")
+    expand.add_argument("program", help="a .prs rule file")
 
     sim_cli.add_parser(sub)
     runtime_cli.add_parsers(sub)
@@ -107,11 +128,31 @@ def build_parser() -> argparse.ArgumentParser:
     xcs_cli.add_parser(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
-    bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "scale", "all"), default="all")
-    bench.add_argument("--seconds", type=float, default=2.0, help="time budget per measurement (default 2)")
+    bench.add_argument(
+        "workload",
+        nargs="?",
+        choices=("paper", "cover", "fleet", "scale", "all"),
+        default="all",
+        help="which benchmark (default all)",
+    )
+    bench.add_argument("--seconds", type=seconds, default=2.0, help="time budget per measurement, seconds (default 2)")
     bench.add_argument("--no-clips", action="store_true", help="skip the CLIPS comparison")
-    bench.add_argument("--json", action="store_true")
+    bench.add_argument("--json", action="store_true", help="the figures as JSON")
+    for name, command in sub.choices.items():
+        # every subcommand: its one-line description on top and an example at the end of --help
+        command.description = command.description or _help_of(sub, name)
+        if name in EXAMPLES:
+            command.epilog = f"example:\n  {EXAMPLES[name]}"
+            command.formatter_class = argparse.RawDescriptionHelpFormatter
     return parser
+
+
+def _help_of(sub: Any, name: str) -> str:
+    """The one-line help a subcommand was added with."""
+    for action in sub._choices_actions:
+        if action.dest == name:
+            return str(action.help or "")
+    return ""
 
 
 def _format_step(r: StepRecord) -> str:
@@ -288,18 +329,83 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, TextIO], int]] = {
 }
 
 
+#: an optional library → the extra that installs it
+EXTRAS = {
+    "gymnasium": "xcs",
+    "pettingzoo": "pettingzoo",
+    "zenoh": "distributed",
+    "PIL": "render",
+    "matplotlib": "render",
+    "tqdm": "render",
+    "numba": "fast",
+    "clips": "bench",
+    "xcs": "bench",
+}
+
+
+def _missing_extra(exc: ModuleNotFoundError) -> MissingExtraError | None:
+    """A missing optional library as the extra to install (``None``: not an optional library)."""
+    top = (exc.name or "").partition(".")[0]
+    return MissingExtraError(top, EXTRAS[top]) if top in EXTRAS else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``mrcps`` with ``argv`` (default: the process arguments); return the exit status."""
+    """Run ``mrcps`` with ``argv`` (default: the process arguments); return the exit status.
+
+    The one error boundary: every project error (:class:`~mrcps.errors.MrcpsError`) and every
+    ``OSError`` is one line on stderr and exit status 2; a missing optional library names the
+    ``pip install 'mrcps[extra]'`` that brings it; Ctrl-C prints what the run has measured so
+    far (``mrcps sim``: its metrics) and exits with 130.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     out = sys.stdout
     try:
         return COMMANDS[args.command](args, out)
-    except MrcpsError as exc:
-        print(f"mrcps: error: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:
+        _quiet_stdout()
         return 0
+    except KeyboardInterrupt:
+        try:
+            interrupted()
+            out.flush()
+        except (BrokenPipeError, KeyboardInterrupt):
+            pass
+        print(f"mrcps {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except ModuleNotFoundError as exc:
+        extra = _missing_extra(exc)
+        if extra is None:
+            raise
+        print(f"mrcps: error: {extra}", file=sys.stderr)
+        return 2
+    except (MrcpsError, OSError) as exc:
+        print(f"mrcps: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    finally:
+        discard_reporters()
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error as one line: an ``OSError`` with its file, anything cut to a readable length."""
+    if isinstance(exc, OSError) and not isinstance(exc, MrcpsError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        text = f"{where}{exc.strerror or exc}"
+    else:
+        text = str(exc)
+    text = " ".join(text.split())
+    return text if len(text) <= 400 else text[:397] + "..."
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the interpreter's final flush is silent."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ Every error mrcps raises on purpose derives from :class:`MrcpsError`::
     ├── WidthError (+ ValueError)        a message or pattern has the wrong width
     ├── MessageError (+ ValueError)      a message is not a bit string
     ├── FeedError (+ ValueError)         a feed file line is malformed
-    └── ConfigError (+ ValueError)       an option or configuration value is invalid
+    ├── ConfigError (+ ValueError)       an option or configuration value is invalid
+    └── MissingExtraError (+ ImportError) an optional library is missing (names the extra)
 
 Errors carry their context as attributes, and their ``str`` is one line that
 names where and what, suitable for printing by the command-line tool.
@@ -21,6 +22,7 @@ __all__ = [
     "ConfigError",
     "FeedError",
     "MessageError",
+    "MissingExtraError",
     "MrcpsError",
     "RuleSyntaxError",
     "WidthError",
@@ -74,3 +76,18 @@ class FeedError(MrcpsError, ValueError):
 
 class ConfigError(MrcpsError, ValueError):
     """An option or configuration value is invalid."""
+
+
+# cli
+class MissingExtraError(MrcpsError, ImportError):
+    """An optional library is not installed; the message names the extra that brings it.
+
+    Attributes:
+        module: the missing module.
+        extra: the ``mrcps`` extra that installs it.
+    """
+
+    def __init__(self, module: str, extra: str) -> None:
+        self.module = module
+        self.extra = extra
+        super().__init__(f"this needs {module}, which is not installed: pip install 'mrcps[{extra}]'")

@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 from typing import Any, TextIO
 
-from mrcps.cli_support import curve_png, progress_bar, write_output
+from mrcps.cli_support import (
+    add_steps,
+    curve_png,
+    number,
+    output_path,
+    positive,
+    progress_bar,
+    seed,
+    stable_json,
+    write_output,
+)
 from mrcps.errors import ConfigError
 from mrcps.sim.cli import add_advice_options, apply_advice
 from mrcps.sim.scenario import BUILTIN, load_scenario
@@ -19,44 +28,46 @@ def add_parsers(sub: Any) -> None:
     """Add ``learn`` and ``explain`` to an ``argparse`` subparsers object."""
     p = sub.add_parser("learn", help="train a scenario's robots (bucket brigade + GA) and write the learned set")
     p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
-    p.add_argument("--episodes", type=int, default=20, metavar="N")
-    p.add_argument("--episode-steps", type=int, default=600, metavar="N")
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--episodes", type=positive, default=20, metavar="N", help="learning episodes (default 20)")
+    p.add_argument("--episode-steps", type=positive, default=600, metavar="N", help="steps per episode (default 600)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed, an integer >= 0 (default 0)")
     start = p.add_mutually_exclusive_group()
     start.add_argument("--from", dest="start", metavar="FILE.prs", help="start from this robot-relative program")
-    start.add_argument("--random", type=int, metavar="K", help="start from K random productions")
-    p.add_argument("--capacity", type=int, default=4, metavar="M", help="list capacity while learning (default 4)")
+    start.add_argument("--random", type=positive, metavar="K", help="start from K random productions")
+    p.add_argument("--capacity", type=positive, default=4, metavar="M", help="list capacity while learning (default 4)")
     p.add_argument(
         "--restarts",
-        type=int,
+        type=positive,
         default=4,
         metavar="R",
         help="independent learning runs; the best on the validation seeds is kept (default 4)",
     )
     p.add_argument(
         "--initial-strength",
-        type=float,
+        type=number,
         default=10.0,
         metavar="S",
         help="strength given to --from productions not marked source=expert (default 10)",
     )
     p.add_argument(
         "--life-tax",
-        type=float,
+        type=number,
         default=0.01,
         metavar="T",
         help="life tax while learning (default 0.01; SCS's is 0, see docs)",
     )
-    p.add_argument("--out", metavar="LEARNED.prs", help="write robot 1's learned set here")
-    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    p.add_argument("--out", type=output_path(".prs"), metavar="LEARNED.prs", help="write robot 1's learned set here")
+    p.add_argument(
+        "--curve", type=output_path(".png"), metavar="OUT.png", help="draw the learning curve (render extra)"
+    )
     add_advice_options(p)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="one JSON line: the curve, the validation, the output")
     e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
-    e.add_argument("scenario")
+    e.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
     e.add_argument("--program", metavar="FILE.prs", help="judge this program instead of the scenario's")
-    e.add_argument("--steps", type=int, default=1000, metavar="N")
-    e.add_argument("--seed", type=int, default=0, metavar="S")
-    e.add_argument("--json", action="store_true")
+    add_steps(e, 1000)
+    e.add_argument("--seed", type=seed, default=0, metavar="S", help="seed, an integer >= 0 (default 0)")
+    e.add_argument("--json", action="store_true", help="one JSON line per production")
 
 
 def run_learn(args: argparse.Namespace, out: TextIO) -> int:
@@ -98,7 +109,7 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
         curve_png(result.curve, args.curve)
     if args.json:
         out.write(
-            json.dumps(
+            stable_json(
                 {
                     "scenario": scenario.name,
                     "episodes": args.episodes,
@@ -150,7 +161,7 @@ def run_explain(args: argparse.Namespace, out: TextIO) -> int:
     rows.sort(key=lambda x: (-x["payoff"], -x["wins"], x["robot"], x["label"]))
     if args.json:
         for row in rows:
-            out.write(json.dumps(row) + "\n")
+            out.write(stable_json(row) + "\n")
         return 0
     out.write(f"{'robot':>5} {'label':<28} {'payoff':>10} {'wins':>6} {'strength':>10}  production\n")
     for row in rows:

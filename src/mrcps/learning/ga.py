@@ -4,7 +4,8 @@ Parents are chosen by strength (roulette wheel); their condition and action stri
 conditions, binary actions) are crossed over, one-point or uniform, and mutated; offspring
 inherit the parents' mean strength and replace weak productions by De Jong crowding (each of
 ``crowding_factor`` draws of ``crowding_subpop`` productions nominates its weakest; the one
-most like the child is replaced). Protected productions (expert ones) are never replaced.
+most like the child is replaced). Protected productions (expert ones) and productions with an
+absolute reference in any condition or the action (the lock productions) are never replaced.
 Covering creates a production for an external message no production matches.
 
 No offspring acts in its robot's external segment (secondary tag ``00``), which only the camera's
@@ -37,6 +38,11 @@ class Rule:
     payoff: float = 0.0
     wins: int = 0
 
+    @property
+    def absolute(self) -> bool:
+        """Whether any condition (negated or not) or the action is an absolute reference (``@…``)."""
+        return self.action.startswith("@") or any(c.lstrip("~").startswith("@") for c in self.conditions)
+
     def genome(self) -> str:
         """Conditions then action, without negation marks."""
         return "".join(c.lstrip("~") for c in self.conditions) + self.action
@@ -62,7 +68,7 @@ def _similarity(a: str, b: str) -> int:
 
 def crowding_victim(rules: Sequence[Rule], child: Rule, params: GAParams, rng: np.random.Generator) -> int | None:
     """The index De Jong crowding replaces, or ``None`` when every production is protected."""
-    free = [i for i, r in enumerate(rules) if not r.protected and not r.conditions[0].startswith("@")]
+    free = [i for i, r in enumerate(rules) if not r.protected and not r.absolute]
     if not free:
         return None
     nominees = []
@@ -85,11 +91,7 @@ def _mutate(text: str, alphabet: str, p: float, rng: np.random.Generator) -> str
 
 def breed(rules: Sequence[Rule], params: GAParams, rng: np.random.Generator, serial: int) -> list[Rule]:
     """Two offspring of two strength-selected parents with the same shape (``[]`` if none fit)."""
-    evolvable = [
-        r
-        for r in rules
-        if not any(c.lstrip("~").startswith("@") for c in r.conditions) and not r.action.startswith("@")
-    ]
+    evolvable = [r for r in rules if not r.absolute]
     weights = np.array([max(r.strength, 0.0) for r in evolvable])
     if len(evolvable) < 2 or weights.sum() <= 0:
         return []

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 from mrcps.bits import from_bits, mask_value
 from mrcps.errors import ConfigError, MessageError, WidthError
+from mrcps.limits import MAX_ROBOTS, MAX_WIDTH
 
 __all__ = ["KINDS", "SECONDARY", "SECONDARY_BITS", "Decoded", "Segment", "TagLayout"]
 
@@ -111,7 +112,8 @@ class TagLayout:
     """The tag layout for ``robots`` robots and ``payload`` payload bits.
 
     Raises:
-        ConfigError: fewer than one robot, or fewer than one payload bit.
+        ConfigError: fewer than one robot, or fewer than one payload bit; more than
+            :data:`~mrcps.limits.MAX_ROBOTS` robots, or a width over :data:`~mrcps.limits.MAX_WIDTH`.
     """
 
     robots: int
@@ -122,6 +124,13 @@ class TagLayout:
             raise ConfigError(f"a multi-robot system needs at least one robot, got {self.robots}")
         if self.payload < 1:
             raise ConfigError(f"the payload needs at least one bit, got {self.payload}")
+        if self.robots > MAX_ROBOTS:
+            raise ConfigError(f"at most {MAX_ROBOTS} robots (the limit MAX_ROBOTS), got {self.robots}")
+        if self.width > MAX_WIDTH:
+            raise ConfigError(
+                f"the width {self.width} ({self.tag_bits} tag bits + payload {self.payload}) "
+                f"exceeds the limit MAX_WIDTH = {MAX_WIDTH}"
+            )
 
     @property
     def primary_bits(self) -> int:

@@ -17,7 +17,18 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
-from mrcps.cli_support import open_output, progress_bar
+from mrcps.cli_support import (
+    add_seed,
+    add_steps,
+    discard_reporters,
+    existing_dir,
+    on_interrupt,
+    open_output,
+    output_path,
+    positive,
+    progress_bar,
+    stable_json,
+)
 from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
 from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
@@ -34,27 +45,23 @@ def _at(text: str) -> tuple[int, int]:
     return int(robot), int(step)
 
 
-def _count(text: str) -> int:
-    if not text.isdigit():
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return int(text)
-
-
 def add_parser(sub: Any) -> None:
     """Add the ``sim`` and ``compare`` subcommands to an ``argparse`` subparsers object."""
     c = sub.add_parser("compare", help="run scenarios over many seeds and tabulate their metrics")
     c.add_argument("scenarios", nargs="+", help="built-in scenario names or scenario .toml files")
-    c.add_argument("--seeds", type=_count, default=20, metavar="N", help="seeds 0..N-1 (default 20)")
-    c.add_argument("--steps", type=_count, metavar="N", help="steps per run (default: each scenario's)")
+    c.add_argument("--seeds", type=positive, default=20, metavar="N", help="seeds 0..N-1 (default 20)")
+    add_steps(c, what="each scenario's")
     c.add_argument("--json", action="store_true", help="one JSON line per scenario")
     p = sub.add_parser("sim", help="run a simulated MRC world scenario")
     p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
-    p.add_argument("--steps", type=_count, metavar="N", help="steps to run (default: the scenario's)")
-    p.add_argument("--seed", type=int, metavar="S", help="seed (default: the scenario's)")
+    add_steps(p)
+    add_seed(p, "the scenario's, else 0")
     p.add_argument("--json", action="store_true", help="JSON lines; the last one holds the metrics")
-    p.add_argument("--trace", metavar="OUT.jsonl", help="write every step's record as JSON lines")
-    p.add_argument("--render", metavar="OUT.gif", help="write an animation of the run")
-    p.add_argument("--plot", metavar="OUT.png", help="write a trajectory plot of the run")
+    p.add_argument("--trace", type=output_path(), metavar="OUT.jsonl", help="write every step's record as JSON lines")
+    p.add_argument("--render", type=output_path(".gif"), metavar="OUT.gif", help="write an animation of the run (GIF)")
+    p.add_argument(
+        "--plot", type=output_path(".png", ".svg", ".pdf"), metavar="OUT.png", help="write a trajectory plot of the run"
+    )
     p.add_argument(
         "--show",
         type=_at,
@@ -71,7 +78,13 @@ def add_parser(sub: Any) -> None:
         metavar="R@STEP",
         help="IMAGE R: list, decoded, the image messages robot R posted at STEP",
     )
-    p.add_argument("--out-dir", default=".", metavar="DIR", help="where --show pictures go (default .)")
+    p.add_argument(
+        "--out-dir",
+        type=existing_dir,
+        default=".",
+        metavar="DIR",
+        help="an existing directory for --show pictures (default .)",
+    )
     add_advice_options(p)
     p.add_argument(
         "--program",
@@ -151,6 +164,8 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     gc.freeze()
     sim.judges += judges
     steps = scenario.steps if args.steps is None else args.steps
+    # Ctrl-C: the metrics of the steps run so far
+    on_interrupt(lambda: _emit_metrics(scenario.name, sim.step_index, sim, args.json, out))
     for robot, _ in [*args.show, *args.image]:
         if robot > sim.n:
             raise ConfigError(f"robot {robot} does not exist: the scenario has robots 1..{sim.n}")
@@ -186,12 +201,18 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
         animator.save(args.render)
     if plot is not None:
         plot.save(sim, args.plot)
-    metrics = sim.metrics_json()
-    if args.json:
-        out.write(json.dumps({"scenario": scenario.name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")
-    else:
-        _print_metrics(scenario.name, steps, sim.seed, metrics, out)
+    discard_reporters()
+    _emit_metrics(scenario.name, steps, sim, args.json, out)
     return 0
+
+
+def _emit_metrics(name: str, steps: int, sim: Simulation, as_json: bool, out: TextIO) -> None:
+    """The last line (``--json``) or the metrics table."""
+    metrics = sim.metrics_json()
+    if as_json:
+        out.write(stable_json({"scenario": name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")
+    else:
+        _print_metrics(name, steps, sim.seed, metrics, out)
 
 
 def image_report(sim: Simulation, record: StepRecord, robot: int) -> dict[str, Any]:
@@ -233,7 +254,6 @@ def _emit_image(sim: Simulation, record: StepRecord, robot: int, as_json: bool, 
 def _emit_show(sim: Simulation, robot: int, step: int, out_dir: Path, as_json: bool, out: TextIO) -> None:
     from mrcps.sim.render import show_view
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     path = show_view(sim, robot, out_dir / f"show-{robot}-{step}.png")
     out.write(
         (
@@ -289,7 +309,7 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
             rows.append({"scenario": sc.name, "seeds": args.seeds, "steps": steps, "mean": mean, "std": std})
     if args.json:
         for row in rows:
-            out.write(json.dumps(row) + "\n")
+            out.write(stable_json(row) + "\n")
         return 0
     out.write(f"{'metric (mean ± sd)':<22}" + "".join(f"{r['scenario']:>20}" for r in rows) + "\n")
     for k in keys:

@@ -23,21 +23,26 @@ and ``relay``.
 
 from __future__ import annotations
 
+import math
+import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
-from mrcps.mrc.config import SystemConfig, parse_system_tables, read_toml
+from mrcps.limits import MAX_GRID, MAX_POPULATION, MAX_ROBOTS, MAX_WIDTH
+from mrcps.mrc.config import SystemConfig, parse_system_tables
 from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.resources import example_path
 from mrcps.sim.locks import needed_payload
 from mrcps.sim.metrics import METRICS, PayoffFunction
 from mrcps.sim.world import WorldConfig
 
-__all__ = ["BUILTIN", "Scenario", "load_scenario"]
+__all__ = ["BUILTIN", "MAX_FILE_BYTES", "Scenario", "load_scenario"]
 
 BUILTIN = ("clyde", "clyde-random", "fleet", "fleet-motion", "fleet-nolock", "relay")
+#: the largest scenario or program file read (a larger one, or one that is not a regular file, is refused)
+MAX_FILE_BYTES = 64 * 2**20
 
 
 @dataclass
@@ -59,15 +64,23 @@ class Scenario:
         program's ``policy`` and ``capacity`` headers become the system's. This is what
         ``mrcps sim --program``, ``mrcps explain --program`` and a learned set's evaluation run.
 
+        A production of a combined program that ``program`` already holds (the same label, the
+        same conditions and action: a set learned on this scenario holds its lock productions) is
+        taken once, from ``program``, with the strength learned for it.
+
         Raises:
-            ConfigError: the program's payload differs from a combined program's, or a label clashes.
+            ConfigError: the program's payload differs from a combined program's, or a label clashes
+                (the same label on a different production).
         """
         robots = []
+        mine = {
+            label: (raw.conditions, raw.action) for raw, label in zip(program.productions, program.labels, strict=True)
+        }
         for spec in self.system.robots:
             if spec.controller != "program":
                 robots.append(spec)
                 continue
-            rest = [load_program(p) for p in spec.program.path.split("+")[1:]]
+            rest = [_without(load_program(p), mine) for p in spec.program.path.split("+")[1:]]
             robots.append(replace(spec, program=program.combine(*rest) if rest else program))
         options = dict(self.system.options)
         if program.policy:
@@ -75,6 +88,16 @@ class Scenario:
         if program.capacity:
             options["capacity"] = program.capacity
         return replace(self, system=replace(self.system, robots=robots, options=options))
+
+
+def _without(other: RobotProgram, mine: dict[str, tuple[tuple[str, ...], str]]) -> RobotProgram:
+    """``other`` less the productions ``mine`` (label → conditions and action) already holds."""
+    kept = tuple(
+        replace(raw, label=label)
+        for raw, label in zip(other.productions, other.labels, strict=True)
+        if mine.get(label) != (raw.conditions, raw.action)
+    )
+    return replace(other, productions=kept)
 
 
 def _world(table: Any, path: Path) -> WorldConfig:
@@ -90,6 +113,8 @@ def _world(table: Any, path: Path) -> WorldConfig:
         if key == "grid":
             if not (isinstance(value, list) and len(value) == 2 and all(type(v) is int for v in value)):
                 raise ConfigError(f"{path}: world.grid: expected two integers, got {value!r}")
+            if not all(1 <= v <= MAX_GRID for v in value):
+                raise ConfigError(f"{path}: world.grid: each side must be in 1..{MAX_GRID} (MAX_GRID), got {value}")
             value = (value[0], value[1])
         elif isinstance(expected, bool):
             if not isinstance(value, bool):
@@ -97,9 +122,15 @@ def _world(table: Any, path: Path) -> WorldConfig:
         elif isinstance(expected, int):
             if type(value) is not int:
                 raise ConfigError(f"{path}: world.{key}: expected an integer, got {value!r}")
+            if not 0 <= value <= MAX_POPULATION:
+                raise ConfigError(
+                    f"{path}: world.{key}: expected an integer in 0..{MAX_POPULATION} (MAX_POPULATION), got {value}"
+                )
         elif isinstance(expected, float):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ConfigError(f"{path}: world.{key}: expected a number, got {value!r}")
+            if not _finite(value):
+                raise ConfigError(f"{path}: world.{key}: expected a finite number, got {_short(value)}")
             value = float(value)
         values[key] = value
     try:
@@ -121,7 +152,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = Path(text)
     else:
         raise ConfigError(f"unknown scenario {text!r}: expected one of {', '.join(BUILTIN)} or a .toml file")
-    data = read_toml(path)
+    data = _read_toml(path)
     unknown = set(data) - {"scenario", "world", "system", "robot", "payoff"}
     if unknown:
         raise ConfigError(f"{path}: {sorted(unknown)[0]}: unknown table")
@@ -131,10 +162,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     steps, seed = head.get("steps", 1000), head.get("seed", 0)
     if type(steps) is not int or steps < 0:
         raise ConfigError(f"{path}: scenario.steps: expected an integer >= 0, got {steps!r}")
-    if type(seed) is not int:
-        raise ConfigError(f"{path}: scenario.seed: expected an integer, got {seed!r}")
+    if type(seed) is not int or seed < 0:
+        raise ConfigError(f"{path}: scenario.seed: expected an integer >= 0, got {seed!r}")
     world = _world(data.get("world", {}), path)
-    n_robots = sum(int(r.get("count", 1)) for r in data.get("robot", []) if isinstance(r, dict))
+    n_robots = _check_robots(data, path)
     # payload bits are reserved only for what the scenario turns on: the supervisor's messages need
     # room for an addressee, a type and a quadrant; the paper's one robot (no locks, no motion
     # detector) keeps its 3-bit payload, so its camera messages are the paper's
@@ -144,3 +175,89 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
     payoff = PayoffFunction.from_table(data.get("payoff", {}), f"{path}: payoff", METRICS)
     return Scenario(str(head.get("name", path.stem)), path, steps, seed, world, system, payoff)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    """A TOML file, read with a size bound (``/dev/zero`` is refused, not read until memory runs out).
+
+    Raises:
+        ConfigError: not a readable regular file, larger than :data:`MAX_FILE_BYTES`, or not valid TOML.
+    """
+    _check_file(path, str(path))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 ({exc.reason})") from None
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+    except ValueError as exc:  # TOMLDecodeError, and an integer of more digits than Python converts
+        raise ConfigError(f"{path}: not valid TOML: {_short(exc)}") from None
+
+
+def _check_file(path: Path, where: str) -> None:
+    """Refuse what is not a regular file of at most :data:`MAX_FILE_BYTES` (``where`` names it)."""
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot read {path}: {exc.strerror}") from None
+    import stat
+
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(f"{where}: {path} is not a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ConfigError(f"{where}: {path} has {st.st_size} bytes, more than the limit of {MAX_FILE_BYTES}")
+
+
+def _check_robots(data: dict[str, Any], path: Path) -> int:
+    """Check what the system tables would build before they build it; return the number of robots.
+
+    ``count`` an integer (at most :data:`~mrcps.limits.MAX_ROBOTS` robots in all), ``epsilon`` a
+    finite number, each program a regular file of bounded size, ``[system] payload`` within
+    :data:`~mrcps.limits.MAX_WIDTH`. The rest is :func:`~mrcps.mrc.config.parse_system_tables`'.
+    """
+    system = data.get("system", {})
+    if isinstance(system, dict):
+        payload = system.get("payload")
+        if type(payload) is int and payload > MAX_WIDTH:
+            raise ConfigError(f"{path}: system.payload: at most {MAX_WIDTH} bits (MAX_WIDTH), got {payload}")
+    entries = data.get("robot", [])
+    if not isinstance(entries, list):
+        return 1
+    total = 0
+    for n, entry in enumerate(entries, 1):
+        if not isinstance(entry, dict):
+            continue
+        where = f"{path}: robot[{n}]"
+        count = entry.get("count", 1)
+        if type(count) is not int or count < 1:
+            raise ConfigError(f"{where}.count: expected an integer >= 1, got {count!r}")
+        total += count
+        if total > MAX_ROBOTS:
+            raise ConfigError(f"{where}.count: more than {MAX_ROBOTS} robots in all (MAX_ROBOTS)")
+        eps = entry.get("epsilon", 15.0)
+        if isinstance(eps, int | float) and not isinstance(eps, bool) and not _finite(eps):
+            raise ConfigError(f"{where}.epsilon: expected a finite number of degrees, got {_short(eps)}")
+        programs = entry.get("program", [])
+        for f in programs if isinstance(programs, list) else [programs]:
+            if isinstance(f, str):
+                _check_file(path.parent / f, f"{where}.program")
+    return max(1, total)
+
+
+def _finite(value: float) -> bool:
+    """``value`` is a finite number a float can hold (``10**400`` is not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def _short(value: object, limit: int = 80) -> str:
+    """``value`` for an error message, cut to ``limit`` characters."""
+    text = value if isinstance(value, BaseException) else repr(value)
+    text = str(text)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -64,13 +64,17 @@ class Simulation:
         system_overrides: options passed on to the multi-robot system (capacity, policy, …).
 
     Raises:
-        ConfigError: with locks, fewer quadrants than robots (each starts in one of its own).
+        ConfigError: a seed that is not an integer >= 0; with locks, fewer quadrants than robots
+            (each starts in one of its own).
     """
 
     def __init__(self, scenario: Scenario, *, seed: int | None = None, **system_overrides: Any) -> None:
         self.scenario = scenario
         self.cfg: WorldConfig = scenario.world
         self.seed = scenario.seed if seed is None else seed
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
+            raise ConfigError(f"seed: expected an integer >= 0, got {self.seed!r}")
+        self.seed = int(self.seed)
         world_seq, ctrl_seq, sys_seq = np.random.SeedSequence(self.seed).spawn(3)
         self.rng = np.random.default_rng(world_seq)
         self.ctrl_rng = np.random.default_rng(ctrl_seq)
