@@ -69,7 +69,7 @@ EXAMPLES = {
     "learn": "mrcps learn clyde --episodes 4 --episode-steps 200 --out learned.prs",
     "explain": "mrcps explain clyde --steps 500",
     "supervisor": "mrcps supervisor fleet --listen tcp/127.0.0.1:7447 --steps 200",
-    "robot": "mrcps robot fleet --connect tcp/127.0.0.1:7447",
+    "robot": "mrcps robot --id 1-4 --connect tcp/127.0.0.1:7447",
     "xcs": "mrcps xcs mux6 --problems 2000",
 }
 

@@ -13,6 +13,16 @@ Episodes are truncated after ``max_steps``.
 :class:`ProgramPolicy` turns a robot-relative program into a policy for this environment,
 so a learned controller and a production-system controller can be compared on the same world.
 
+Seeding follows Gymnasium and PettingZoo: ``reset(seed=s)`` builds the world of seed ``s`` and
+reseeds the environment's generator with ``s``; ``reset()`` without a seed draws the next
+world's seed from that generator, so the stream of episodes continues (the constructor seeds
+it with the scenario's seed: an environment never seeded is still reproducible).
+
+:func:`register_envs` (run when this module is imported) registers the single-robot
+Gymnasium environments: ``gymnasium.make("mrcps/Clyde-v0")`` and the multiplexers
+``"mrcps/Mux6-v0"``, ``"mrcps/Mux11-v0"``, ``"mrcps/Mux20-v0"``, ``"mrcps/Mux37-v0"`` (or, without
+importing this module first, ``gymnasium.make("mrcps.sim.env:mrcps/Clyde-v0")``).
+
 Example:
     >>> env = MRCWorldEnv("clyde", max_steps=5)
     >>> obs, infos = env.reset(seed=1)
@@ -35,7 +45,24 @@ from mrcps.sim.scenario import Scenario, load_scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.system import ProductionSystem
 
-__all__ = ["MRCWorldEnv", "ProgramPolicy"]
+__all__ = ["GYM_ENVS", "MRCWorldEnv", "ProgramPolicy", "register_envs"]
+
+#: Gymnasium id → (entry point, keyword arguments). The entry points are strings: the XCS
+#: environments live in :mod:`mrcps.xcs.envs`, a layer above this one, and load only when made.
+GYM_ENVS: dict[str, tuple[str, dict[str, Any]]] = {
+    "mrcps/Clyde-v0": ("mrcps.xcs.envs:MRCWorldGymEnv", {"scenario": "clyde"}),
+    **{f"mrcps/Mux{n}-v0": ("mrcps.xcs.envs:MultiplexerEnv", {"bits": n}) for n in (6, 11, 20, 37)},
+}
+
+
+def register_envs() -> list[str]:
+    """Register :data:`GYM_ENVS` with Gymnasium (again: a no-op); return their ids."""
+    import gymnasium
+
+    for env_id, (entry_point, kwargs) in GYM_ENVS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point, kwargs=kwargs)
+    return list(GYM_ENVS)
 
 
 class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
@@ -60,6 +87,7 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
         self.max_steps = max_steps
         self.render_mode = render_mode
         self.sim = Simulation(self.scenario)
+        self._stream = np.random.default_rng(self.sim.seed)
         self.possible_agents = [spec.name for spec in self.sim.mrc.specs]
         self.agents: list[str] = []
         self._index = {name: j for j, name in enumerate(self.possible_agents, 1)}
@@ -89,8 +117,16 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """A new world (seeded), every agent alive."""
-        self.sim = Simulation(self.scenario, seed=seed)
+        """A new world, every agent alive: of seed ``seed``, or the next of the environment's stream.
+
+        Raises:
+            ConfigError: a seed that is not an integer >= 0.
+        """
+        given = seed is not None
+        world = Simulation(self.scenario, seed=seed if given else int(self._stream.integers(2**63)))
+        if given:
+            self._stream = np.random.default_rng(seed)
+        self.sim = world
         self.agents = list(self.possible_agents)
         self._t = 0
         return {a: self._observe(self._index[a]) for a in self.agents}, {a: {} for a in self.agents}
@@ -158,3 +194,6 @@ class ProgramPolicy:
                 if cmd in self.commands:
                     bits[self.commands.index(cmd)] = 1
         return bits
+
+
+register_envs()
