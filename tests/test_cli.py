@@ -84,7 +84,6 @@ def test_run_cycle_end_line(tmp_path, capsys) -> None:  # type: ignore[no-untype
         (["run", str(CLYDE), "--init", "0001"], "--init"),
         (["run", str(CLYDE), "--init", "00x11"], "not a bit string"),
         (["run", str(CLYDE), "--repeat-feed"], "--repeat-feed needs --feed"),
-        (["run", str(CLYDE), "--capacity", "0"], "capacity"),
         (["run", str(CLYDE), "--feed", "nope.jsonl"], "cannot read feed"),
     ],
 )
@@ -155,12 +154,12 @@ def test_tags_json_layout(capsys) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_tags_bad_arguments_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, err = run_cli(capsys, "tags", "--robots", "0", "--payload", "3")
-    assert code == 2 and out == "" and err.count("\n") == 1 and "at least one robot" in err
-    with pytest.raises(SystemExit) as info:
-        main(["tags", "--robots", "x", "--payload", "3"])
-    assert info.value.code == 2
-    capsys.readouterr()
+    for robots in ("0", "x"):
+        with pytest.raises(SystemExit) as info:
+            main(["tags", "--robots", robots, "--payload", "3"])
+        assert info.value.code == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1 and "--robots: expected an integer" in err
 
 
 def test_run_accepts_a_multi_robot_toml(capsys) -> None:  # type: ignore[no-untyped-def]

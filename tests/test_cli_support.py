@@ -67,6 +67,10 @@ def test_every_cli_reports_an_unwritable_output_file_the_same_way(tmp_path: Path
         (["learn", "clyde", "--episodes", "1", "--episode-steps", "5", "--restarts", "1"], "--out"),
     ):
         extra = ["--out", str(missing / "learned.prs")] if option == "--out" else []
-        assert main(argv + extra) == 2
-        err = capsys.readouterr().err
-        assert err.startswith(f"mrcps: error: {option}: cannot write {missing}"), err
+        with pytest.raises(SystemExit) as exc:  # refused while the arguments are parsed: before the run
+            main(argv + extra)
+        assert exc.value.code == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1
+        assert err.startswith(f"mrcps {argv[0]}: error: argument {option}: '{missing}/"), err
+        assert f"the directory '{missing}' does not exist" in err and not missing.exists()

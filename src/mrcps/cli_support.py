@@ -146,15 +146,14 @@ def output_path(*suffixes: str) -> Callable[[str], str]:
 
     def parse(text: str) -> str:
         path = Path(text)
+        shown = _cut(text, 300)
         if suffixes and path.suffix.lower() not in suffixes:
-            raise argparse.ArgumentTypeError(
-                f"{_cut(text)!r}: unsupported file type (expected {' or '.join(suffixes)})"
-            )
+            raise argparse.ArgumentTypeError(f"{shown!r}: unsupported file type (expected {' or '.join(suffixes)})")
         parent = path.parent
         if not parent.is_dir():
-            raise argparse.ArgumentTypeError(f"{_cut(text)!r}: the directory {str(parent)!r} does not exist")
+            raise argparse.ArgumentTypeError(f"{shown!r}: the directory {_cut(str(parent), 300)!r} does not exist")
         if path.is_dir():
-            raise argparse.ArgumentTypeError(f"{_cut(text)!r} is a directory")
+            raise argparse.ArgumentTypeError(f"{shown!r} is a directory")
         return text
 
     parse.__name__ = "output path"
@@ -164,7 +163,7 @@ def output_path(*suffixes: str) -> Callable[[str], str]:
 def existing_dir(text: str) -> str:
     """An ``argparse`` type: a directory that exists (output directories are never created)."""
     if not Path(text).is_dir():
-        raise argparse.ArgumentTypeError(f"{_cut(text)!r} is not an existing directory")
+        raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r} is not an existing directory")
     return text
 
 

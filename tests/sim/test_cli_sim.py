@@ -14,7 +14,10 @@ from mrcps.cli import main
 
 
 def cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
-    code = main(list(args))
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # a usage error: refused while the arguments are parsed
+        code = int(exc.code or 0)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -84,7 +87,7 @@ def test_image_show_render_plot_trace(tmp_path, capsys) -> None:  # type: ignore
     [
         (["sim", "nowhere"], "unknown scenario"),
         (["sim", "clyde", "--image", "2@3"], "robots 1..1"),
-        (["sim", "clyde", "--trace", "/nonexistent/dir/t.jsonl", "--steps", "1"], "--trace: cannot write"),
+        (["sim", "clyde", "--trace", "/nonexistent/dir/t.jsonl", "--steps", "1"], "--trace: '/nonexistent/dir/t.jsonl': the directory"),
         (["compare", "clyde", "--seeds", "0"], "--seeds"),
     ],
 )
