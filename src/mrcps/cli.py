@@ -40,7 +40,7 @@ from mrcps.mrc.check import (
     contradictory_productions,
     program_command_reader,
 )
-from mrcps.mrc.config import load_system
+from mrcps.mrc.config import load_system, read_system_config
 from mrcps.mrc.system import MRCSystem
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
@@ -185,8 +185,9 @@ def _make_system(args: argparse.Namespace) -> ProductionSystem | MRCSystem:
     if args.capacity == 0:
         raise ConfigError("--capacity must be >= 1")
     if args.program.endswith(".toml"):
-        return load_system(
-            args.program,
+        config = read_system_config(args.program)
+        config.options.setdefault("seed", 0)  # --seed's one default: the file's seed, else 0
+        return config.build(
             capacity=args.capacity,
             policy=args.policy,
             seed=args.seed,
@@ -196,7 +197,7 @@ def _make_system(args: argparse.Namespace) -> ProductionSystem | MRCSystem:
         load_rules(args.program),
         capacity=args.capacity,
         policy=args.policy,
-        seed=args.seed,
+        seed=0 if args.seed is None else args.seed,
         external_first=not args.internal_first,
         matcher=args.matcher,
     )
