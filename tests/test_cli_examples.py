@@ -51,9 +51,7 @@ def test_every_program_is_checked_formatted_and_run(path: Path, capsys: pytest.C
 
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=name)
-def test_every_program_drives_its_scenario_and_seeds_learning(
-    path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_every_program_drives_its_scenario_and_seeds_learning(path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scenario = SCENARIO_OF.get(path.name, "clyde")
     code, out, err = cli(capsys, "sim", scenario, "--program", str(path), "--steps", "10", "--json")
     assert code == 0 and err == "", err
@@ -79,8 +77,10 @@ def test_every_scenario_is_simulated_learned_and_explained(path: Path, capsys: p
     args = ["--episodes", "1", "--episode-steps", "10", "--restarts", "1", "--json"]
     code, out, err = cli(capsys, "learn", str(path), *args)
     assert code == 0 and err == "", err
+    assert json.loads(out)["episodes"] == 1
     code, out, err = cli(capsys, "explain", str(path), "--steps", "10", "--json")
     assert code == 0 and err == "", err
+    assert all("label" in json.loads(line) for line in out.splitlines())
 
 
 @pytest.mark.parametrize("path", FEEDS, ids=name)

@@ -60,9 +60,7 @@ def test_every_option_has_help_text() -> None:
 
 @pytest.mark.parametrize("name", ["run", "sim", "learn", "explain"])
 @pytest.mark.parametrize("value", ["-1", "1.5", "x", "9" * 5000])
-def test_seed_is_an_integer_at_least_zero_everywhere(
-    name: str, value: str, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_seed_is_an_integer_at_least_zero_everywhere(name: str, value: str, capsys: pytest.CaptureFixture[str]) -> None:
     target = {"run": str(ROOT / "examples" / "clyde.prs")}.get(name, "clyde")
     err = refused([name, target, "--seed", value, "--policy", "strength"][: 4 if name != "run" else 6], capsys)
     assert "--seed" in err and "expected an integer" in err
@@ -138,7 +136,9 @@ def test_a_missing_extra_names_the_pip_install(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
     assert proc.stdout == ""
-    assert proc.stderr.splitlines() == ["mrcps: error: this needs gymnasium, which is not installed: pip install 'mrcps[xcs]'"]
+    assert proc.stderr.splitlines() == [
+        "mrcps: error: this needs gymnasium, which is not installed: pip install 'mrcps[xcs]'"
+    ]
 
 
 def test_ctrl_c_prints_the_metrics_so_far_and_exits_130(tmp_path: Path) -> None:

@@ -87,7 +87,10 @@ def test_image_show_render_plot_trace(tmp_path, capsys) -> None:  # type: ignore
     [
         (["sim", "nowhere"], "unknown scenario"),
         (["sim", "clyde", "--image", "2@3"], "robots 1..1"),
-        (["sim", "clyde", "--trace", "/nonexistent/dir/t.jsonl", "--steps", "1"], "--trace: '/nonexistent/dir/t.jsonl': the directory"),
+        (
+            ["sim", "clyde", "--trace", "/nonexistent/dir/t.jsonl", "--steps", "1"],
+            "--trace: '/nonexistent/dir/t.jsonl': the directory",
+        ),
         (["compare", "clyde", "--seeds", "0"], "--seeds"),
     ],
 )
