@@ -94,6 +94,9 @@ def test_the_seed_help_and_default_are_the_same() -> None:
         (["bench", "--seconds", "0"], "seconds > 0"),
         (["compare", "clyde", "--seeds", "0"], ">= 1"),
         (["run", "x.prs", "--capacity", "0"], ">= 1"),
+        (["sim", "clyde", "--program", "/dev/zero"], "not a regular file"),
+        (["learn", "clyde", "--from", "/missing/x.prs"], "cannot read"),
+        (["explain", "clyde", "--program", "/"], "not a regular file"),
     ],
 )
 def test_bad_options_are_refused_before_the_run(

@@ -13,6 +13,7 @@ counts                 :func:`count` (>= 0), :func:`positive` (>= 1), :func:`bou
 numbers                :func:`number`: a finite number
 output files           :func:`output_path`: the directory exists (never created), the
                        extension is one the command writes
+input files            :func:`input_file`: a regular file of bounded size
 =====================  ==========================================================
 
 :func:`add_seed`, :func:`add_steps` add the shared options with their shared help.
@@ -42,6 +43,7 @@ __all__ = [
     "curve_png",
     "discard_reporters",
     "existing_dir",
+    "input_file",
     "interrupted",
     "number",
     "on_interrupt",
@@ -158,6 +160,23 @@ def output_path(*suffixes: str) -> Callable[[str], str]:
 
     parse.__name__ = "output path"
     return parse
+
+
+def input_file(text: str) -> str:
+    """An ``argparse`` type: a regular file to read, of bounded size (``/dev/zero`` is refused, not read)."""
+    import stat
+
+    from mrcps.sim.scenario import MAX_FILE_BYTES
+
+    try:
+        st = Path(text).stat()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot read {_cut(text, 300)!r}: {exc.strerror}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r} is not a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r} has more than {MAX_FILE_BYTES} bytes")
+    return text
 
 
 def existing_dir(text: str) -> str:

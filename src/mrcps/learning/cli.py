@@ -9,6 +9,7 @@ from typing import Any, TextIO
 from mrcps.cli_support import (
     add_steps,
     curve_png,
+    input_file,
     number,
     output_path,
     positive,
@@ -32,7 +33,9 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--episode-steps", type=positive, default=600, metavar="N", help="steps per episode (default 600)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed, an integer >= 0 (default 0)")
     start = p.add_mutually_exclusive_group()
-    start.add_argument("--from", dest="start", metavar="FILE.prs", help="start from this robot-relative program")
+    start.add_argument(
+        "--from", dest="start", type=input_file, metavar="FILE.prs", help="start from this robot-relative program"
+    )
     start.add_argument("--random", type=positive, metavar="K", help="start from K random productions")
     p.add_argument("--capacity", type=positive, default=4, metavar="M", help="list capacity while learning (default 4)")
     p.add_argument(
@@ -64,7 +67,9 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="one JSON line: the curve, the validation, the output")
     e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
     e.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
-    e.add_argument("--program", metavar="FILE.prs", help="judge this program instead of the scenario's")
+    e.add_argument(
+        "--program", type=input_file, metavar="FILE.prs", help="judge this program instead of the scenario's"
+    )
     add_steps(e, 1000)
     e.add_argument("--seed", type=seed, default=0, metavar="S", help="seed, an integer >= 0 (default 0)")
     e.add_argument("--json", action="store_true", help="one JSON line per production")

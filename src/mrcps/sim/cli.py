@@ -22,6 +22,7 @@ from mrcps.cli_support import (
     add_steps,
     discard_reporters,
     existing_dir,
+    input_file,
     on_interrupt,
     open_output,
     output_path,
@@ -88,6 +89,7 @@ def add_parser(sub: Any) -> None:
     add_advice_options(p)
     p.add_argument(
         "--program",
+        type=input_file,
         metavar="FILE.prs",
         help="run this robot-relative program for the scenario's "
         "robots (beside the fleet's lock productions), with the policy and capacity its header names",
