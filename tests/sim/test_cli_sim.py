@@ -75,7 +75,8 @@ def test_image_show_render_plot_trace(tmp_path, capsys) -> None:  # type: ignore
     show = next(x for x in lines if "show" in x)
     assert Path(show["png"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert gif.read_bytes()[:6] == b"GIF89a" and png.read_bytes()[:4] == b"\x89PNG"
-    records = [json.loads(x) for x in trace.read_text().splitlines()]
+    head, *records = [json.loads(x) for x in trace.read_text().splitlines()]
+    assert "step" not in head and head["scenario"] == "clyde"
     assert [r["step"] for r in records] == list(range(41)) and "world" in records[0] and "robots" in records[0]
 
 

@@ -168,6 +168,8 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
         trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
+        if trace is not None:
+            trace.write(json.dumps(sim.trace_header(steps)) + "\n")
         bar = stack.enter_context(progress_bar(steps))
         for record in sim.run(steps):
             t = record.step

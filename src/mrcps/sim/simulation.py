@@ -94,6 +94,8 @@ class Simulation:
             robot.state = replace(robot.state, heading=heading, course=heading)
         self.locks = self._start_locks()
         self.metrics = Metrics(self.n)
+        #: the metric counts before the last step (the trace's per-step events are the difference)
+        self.counts_before = self.metrics.snapshot()
         self.collisions_total = 0
         self._colliding = np.zeros(0, dtype=np.int64)
         self._contact = np.zeros(self.n, dtype=bool)
@@ -298,6 +300,7 @@ class Simulation:
 
     def _score(self, before: np.ndarray, record: StepRecord | None) -> None:
         """This step's payoff per robot: the scenario's payoff function plus any judges."""
+        self.counts_before = before
         pay = self.scenario.payoff.step(before, self.metrics.counts)
         if record is not None:
             for judge in self.judges:
@@ -542,11 +545,16 @@ class Simulation:
             yield record
 
     def trace_line(self, record: StepRecord) -> dict[str, Any]:
-        """A ``--trace`` line: the step record plus every robot's position (``"world"``)."""
-        line = record.to_json()
-        xs, ys = self.bodies.x.tolist(), self.bodies.y.tolist()
-        line["world"] = {str(j): [round(x, 3), round(y, 3)] for j, (x, y) in enumerate(zip(xs, ys, strict=True), 1)}
-        return line
+        """A ``--trace`` step line of ``record`` (:func:`mrcps.sim.tracefile.step_line`)."""
+        from mrcps.sim.tracefile import step_line
+
+        return step_line(self, record)
+
+    def trace_header(self, steps: int | None = None) -> dict[str, Any]:
+        """The ``--trace`` header line (:func:`mrcps.sim.tracefile.header`)."""
+        from mrcps.sim.tracefile import header
+
+        return header(self, steps)
 
     def metrics_json(self) -> dict[str, Any]:
         """Run totals and per-robot metrics."""

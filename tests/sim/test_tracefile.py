@@ -1,0 +1,85 @@
+"""The versioned ``--trace`` file: a header, then one complete step line per list, valid against the shipped schema."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import jsonschema
+import pytest
+
+from mrcps.cli import main
+from mrcps.sim.scenario import load_scenario
+from mrcps.sim.simulation import Simulation
+from mrcps.sim.tracefile import VERSION, header, is_header, schema, step_line
+
+
+def _trace(tmp_path, capsys, *args: str) -> list[dict[str, Any]]:  # type: ignore[no-untyped-def]
+    path = tmp_path / "t.jsonl"
+    assert main(["sim", *args, "--trace", str(path)]) == 0
+    capsys.readouterr()
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+@pytest.fixture(scope="module")
+def validator() -> jsonschema.protocols.Validator:
+    cls = jsonschema.validators.validator_for(schema())
+    cls.check_schema(schema())
+    return cls(schema())
+
+
+def test_a_trace_is_a_header_then_steps_0_to_n_and_every_line_fits_the_schema(tmp_path, capsys, validator) -> None:  # type: ignore[no-untyped-def]
+    lines = _trace(tmp_path, capsys, "fleet", "--steps", "40", "--seed", "3")
+    head, steps = lines[0], lines[1:]
+    assert is_header(head) and "step" not in head and head["version"] == VERSION
+    assert (head["scenario"], head["seed"], head["steps"], head["robots"]) == ("fleet", 3, 40, 4)
+    assert [s["step"] for s in steps] == list(range(41))
+    for line in lines:
+        validator.validate(line)
+    for s in steps:
+        assert len(s["world"]["robots"]) == head["robots"] and len(s["world"]["occupants"]) == head["occupants"]
+        assert len(s["world"]["locks"]) == head["arena"]["quadrants"]
+        for key in ("messages", "external", "dropped"):
+            assert s[key] == sorted(s[key]) and all(isinstance(m, str) for m in s[key])
+        assert [d["message"] for d in s["list"]] == s["messages"]
+        assert [d["message"] for d in s["dropped_decoded"]] == s["dropped"]
+
+
+def test_a_line_breaks_the_schema_when_a_key_is_missing_or_mistyped(tmp_path, capsys, validator) -> None:  # type: ignore[no-untyped-def]
+    line = _trace(tmp_path, capsys, "clyde", "--steps", "2")[2]
+    for bad in ({k: v for k, v in line.items() if k != "world"}, {**line, "messages": "0101"}):
+        with pytest.raises(jsonschema.ValidationError):
+            validator.validate(bad)
+
+
+def test_the_decoded_views_agree_with_the_raw_keys(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    lines = _trace(tmp_path, capsys, "fleet", "--steps", "60", "--seed", "1")
+    head, steps = lines[0], lines[1:]
+    seen_lock, final = set(), steps[-1]["metrics"]
+    events: dict[str, int] = {}
+    for s in steps:
+        for d in s["list"]:
+            if d["kind"] == "external":
+                assert d["meaning"].split(",")[0] in ("human", "duck", "rat", "elephant")
+            if d["kind"] == "control":  # the command the robot issued, or lost in a conflict
+                me = s["world"]["robots"][d["robot"] - 1]
+                assert d["meaning"] in {*me["commands"], *me["conflicts_lost"], "(no command)"}, d
+        fired = {j: r["fired"] for j, r in s["robots"].items() if r["fired"]}
+        assert s["fired_by"] == fired and sorted(x for v in fired.values() for x in v) == sorted(s["fired"])
+        for r in s["world"]["robots"]:
+            assert r["commands"] == s["robots"][str(r["robot"])]["commands"]
+            assert all(0 <= o < head["occupants"] for o in r["sees"])
+        seen_lock |= {e["event"] for e in s["lock_events"]}
+        for e in s["events"]:
+            events[e["kind"]] = events.get(e["kind"], 0) + e["count"]
+    assert {"NEED", "REQUEST", "GRANT"} <= seen_lock
+    assert events.get("rats_caught", 0) == final["rats_caught"]
+    assert events.get("elephant_contacts", 0) == final["elephant_contacts"]
+
+
+def test_the_simulations_trace_line_is_the_builder_the_supervisor_calls() -> None:
+    sim = Simulation(load_scenario("relay"), seed=4)
+    twin = Simulation(load_scenario("relay"), seed=4)
+    assert header(sim, 10) == twin.trace_header(10)
+    for a, b in zip(sim.run(10), twin.run(10), strict=True):
+        assert json.dumps(step_line(sim, a)) == json.dumps(twin.trace_line(b))
