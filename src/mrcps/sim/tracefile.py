@@ -38,6 +38,7 @@ Example:
 from __future__ import annotations
 
 import json
+import weakref
 from collections.abc import Sequence
 from functools import cache
 from importlib import resources
@@ -58,6 +59,7 @@ __all__ = [
     "EVENT_METRICS",
     "FORMAT",
     "VERSION",
+    "decode_list",
     "decode_message",
     "header",
     "is_header",
@@ -150,8 +152,9 @@ def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, A
     "commands", "refused", "conflicts_lost"}``: ``motion`` is ``halted``, ``move`` or ``fast``;
     ``sees`` the occupants behind its camera messages on the list; ``commands`` the commands its
     control messages gave, ``refused`` those its state model refused (``{"command", "reason"}``)
-    and ``conflicts_lost`` those that lost an interpretation conflict. An occupant is ``{"id",
-    "kind", "x", "y", "heading"}``; ``locks[q]`` the holder of quadrant ``q`` (0: free).
+    and ``conflicts_lost`` those that lost an interpretation conflict. Occupant ``i`` is the row
+    ``[kind, x, y, heading]`` at ``occupants[i]`` (rows, not objects: a world of 20,000 occupants
+    is written every step); ``locks[q]`` the holder of quadrant ``q`` (0: free).
     """
     b, o = sim.bodies, sim.occupants
     states = [r.state for r in sim.mrc.robots]
@@ -186,10 +189,7 @@ def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, A
             )
         robots.append(row)
     kinds = [KINDS[k] for k in o.kind.tolist()]
-    occupants = [
-        {"id": i, "kind": k, "x": x, "y": y, "heading": h}
-        for i, (k, x, y, h) in enumerate(zip(kinds, _round(o.x), _round(o.y), _round(o.heading), strict=True))
-    ]
+    occupants = list(zip(kinds, _round(o.x), _round(o.y), _round(o.heading), strict=True))  # JSON writes tuples as rows
     locks = sim.locks.holder.tolist() if sim.locks is not None else []
     return {"robots": robots, "occupants": occupants, "locks": locks}
 
@@ -212,6 +212,25 @@ def events_json(sim: Simulation) -> list[dict[str, Any]]:
         {"robot": r + 1, "kind": EVENT_METRICS[c], "count": int(delta[r, c])}
         for r, c in zip(rows.tolist(), cols.tolist(), strict=True)
     ]
+
+
+_DECODED: weakref.WeakKeyDictionary[Simulation, dict[str, dict[str, Any]]] = weakref.WeakKeyDictionary()
+_LOCKS: weakref.WeakKeyDictionary[Simulation, dict[str, dict[str, Any] | None]] = weakref.WeakKeyDictionary()
+
+
+def decode_list(sim: Simulation, messages: Sequence[str]) -> list[dict[str, Any]]:
+    """:func:`decode_message` of every message (each distinct message decoded once per simulation;
+    the dicts are shared between lines: do not change them)."""
+    cache = _DECODED.get(sim)
+    if cache is None:
+        cache = _DECODED[sim] = {}
+    out = []
+    for m in messages:
+        d = cache.get(m)
+        if d is None:
+            d = cache[m] = decode_message(sim, m)
+        out.append(d)
+    return out
 
 
 def decode_message(sim: Simulation, message: str) -> dict[str, Any]:
@@ -275,14 +294,24 @@ def _meaning(sim: Simulation, robot: int, kind: str, payload: str) -> str:
     return payload
 
 
-def lock_events(sim: Simulation, decoded: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The lock protocol's messages among ``decoded``: ``{"event", "robot", "quadrant"}`` (NEED, GRANT,
+def lock_events(sim: Simulation, messages: Sequence[str]) -> list[dict[str, Any]]:
+    """The lock protocol's messages among ``messages``: ``{"event", "robot", "quadrant"}`` (NEED, GRANT,
     LEFT from the supervisor to ``robot``; REQUEST, UNLOCK from ``robot``; MOTION reports left out)."""
+    if sim._codec is None:
+        return []
+    cache = _LOCKS.get(sim)
+    if cache is None:
+        cache = _LOCKS[sim] = {}
     out = []
-    for d in decoded:
-        lock = _lock(sim, d["robot"] or 0, d["kind"], d["payload"]) if d["kind"] else None
-        if lock is not None and lock[0] != "MOTION":
-            out.append({"event": lock[0], "robot": lock[1], "quadrant": lock[2]})
+    for m in messages:
+        if m not in cache:
+            d = decode_message(sim, m)
+            lock = _lock(sim, d["robot"] or 0, d["kind"], d["payload"]) if d["kind"] else None
+            keep = lock is not None and lock[0] != "MOTION"
+            cache[m] = {"event": lock[0], "robot": lock[1], "quadrant": lock[2]} if lock is not None and keep else None
+        event = cache[m]
+        if event is not None:
+            out.append(event)
     return out
 
 
@@ -291,12 +320,12 @@ def step_line(sim: Simulation, record: StepRecord) -> dict[str, Any]:
     line = record.to_json()
     line["world"] = world_json(sim, record)
     line["metrics"] = metrics_json(sim)
-    decoded = [decode_message(sim, m) for m in line["messages"]]
+    decoded = decode_list(sim, line["messages"])
     line["list"] = decoded
     robots = line.get("robots", {})
     line["fired_by"] = {j: r["fired"] for j, r in robots.items() if r["fired"]}
-    line["dropped_decoded"] = [decode_message(sim, m) for m in line["dropped"]]
-    line["lock_events"] = lock_events(sim, decoded)
+    line["dropped_decoded"] = decode_list(sim, line["dropped"])
+    line["lock_events"] = lock_events(sim, line["messages"])
     line["events"] = events_json(sim)
     return line
 
