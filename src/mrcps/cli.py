@@ -280,6 +280,8 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, TextIO], int]] = {
     "bench": _cmd_bench,
     "sim": sim_cli.run_sim,
     "compare": sim_cli.run_compare,
+    "replay": sim_cli.run_replay,
+    "export": sim_cli.run_export,
     "supervisor": runtime_cli.run_supervisor,
     "robot": runtime_cli.run_robot,
     "learn": learning_cli.run_learn,

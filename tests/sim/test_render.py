@@ -87,7 +87,7 @@ def test_the_trajectory_plot_is_a_png_of_the_expected_size(tmp_path) -> None:  #
     sim.observers.append(plot)
     for _ in sim.run(10):
         pass
-    path = plot.save(sim, tmp_path / "traj.png", dpi=50)
+    path = plot.save(tmp_path / "traj.png", dpi=50)
     with Image.open(path) as png:
         assert png.format == "PNG"
         assert png.size == (430, 350)  # 8.6 x 7.0 inches at 50 dpi
@@ -123,14 +123,17 @@ def test_without_pillow_the_animation_is_one_clear_error(monkeypatch) -> None:  
 
 def test_the_display_says_how_many_messages_did_not_fit() -> None:
     from mrcps.sim.render import _list_lines
+    from mrcps.sim.tracefile import decode_list as decoded
 
     sim = Simulation(load_scenario("clyde"), seed=0)
     layout = sim.layout
-    messages = sorted(layout.encode_padded(1, "external", p) for p in ("000", "001", "010", "011", "110", "111"))
-    full = _list_lines(sim, messages, 20, compact=False)
+    messages = decoded(
+        sim, sorted(layout.encode_padded(1, "external", p) for p in ("000", "001", "010", "011", "110", "111"))
+    )
+    full = _list_lines(messages, 20, compact=False)
     assert full[0][0] == "robot1.external" and len(full) == 5 and full[-1][0] == "+3 more"
-    short = _list_lines(sim, messages, 3, compact=False)
+    short = _list_lines(messages, 3, compact=False)
     assert len(short) == 3 and short[-1][0] == "… 5 more messages"
-    assert _list_lines(sim, [], 5, compact=True)[0][0].startswith("(empty")
-    (line,) = _list_lines(sim, messages[:2], 5, compact=True)
+    assert _list_lines([], 5, compact=True)[0][0].startswith("(empty")
+    (line,) = _list_lines(messages[:2], 5, compact=True)
     assert line[0] == "robot1.external (2): human, close; human, far"

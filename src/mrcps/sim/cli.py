@@ -24,7 +24,7 @@ from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
 from mrcps.sim.simulation import METRICS, Simulation
 from mrcps.trace import StepRecord
 
-__all__ = ["add_parser", "run_compare", "run_sim"]
+__all__ = ["add_parser", "run_compare", "run_export", "run_replay", "run_sim"]
 
 
 def _at(text: str) -> tuple[int, int]:
@@ -47,6 +47,8 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--seeds", type=_count, default=20, metavar="N", help="seeds 0..N-1 (default 20)")
     c.add_argument("--steps", type=_count, metavar="N", help="steps per run (default: each scenario's)")
     c.add_argument("--json", action="store_true", help="one JSON line per scenario")
+    c.add_argument("--plot", metavar="OUT.png", help="bars of each metric's mean, error bars ±1 sd (PNG/SVG/PDF)")
+    c.add_argument("--csv", action="store_true", help="with --plot: the plotted numbers beside it (OUT.csv)")
     p = sub.add_parser("sim", help="run a simulated MRC world scenario")
     p.add_argument("scenario", help=f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario .toml file")
     p.add_argument("--steps", type=_count, metavar="N", help="steps to run (default: the scenario's)")
@@ -55,6 +57,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--trace", metavar="OUT.jsonl", help="write every step's record as JSON lines")
     p.add_argument("--render", metavar="OUT.gif", help="write an animation of the run")
     p.add_argument("--plot", metavar="OUT.png", help="write a trajectory plot of the run")
+    add_view_options(p)
     p.add_argument(
         "--show",
         type=_at,
@@ -79,6 +82,29 @@ def add_parser(sub: Any) -> None:
         help="run this robot-relative program for the scenario's "
         "robots (beside the fleet's lock productions), with the policy and capacity its header names",
     )
+    add_replay_parsers(sub)
+
+
+def add_view_options(p: Any) -> None:
+    """``sim``'s ``--mcap OUT.mcap`` and ``--csv``."""
+    p.add_argument("--mcap", metavar="OUT.mcap", help="write the run as MCAP for Foxglove (viz extra)")
+    p.add_argument("--csv", action="store_true", help="with --plot: the robots' paths beside it (OUT.csv)")
+
+
+def add_replay_parsers(sub: Any) -> None:
+    """The ``replay`` and ``export`` subcommands (they read a ``--trace`` file)."""
+    r = sub.add_parser("replay", help="draw a run from its --trace file, without running it again")
+    r.add_argument("trace", metavar="TRACE.jsonl", help="a trace written by mrcps sim --trace")
+    r.add_argument("--render", metavar="OUT.gif", help="write the animation (the run's --render GIF)")
+    r.add_argument("--plot", metavar="OUT.png", help="write the trajectory plot (PNG/SVG/PDF)")
+    r.add_argument("--csv", action="store_true", help="with --plot: the robots' paths beside it (OUT.csv)")
+    r.add_argument("--from", dest="start", type=_count, default=0, metavar="T", help="first step drawn (default 0)")
+    r.add_argument("--to", dest="end", type=_count, metavar="T", help="last step drawn (default: the last)")
+    e = sub.add_parser("export", help="convert a --trace file (to MCAP for Foxglove)")
+    e.add_argument("trace", metavar="TRACE.jsonl", help="a trace written by mrcps sim --trace")
+    e.add_argument("--mcap", metavar="OUT.mcap", required=True, help="the MCAP file to write (viz extra)")
+    e.add_argument("--from", dest="start", type=_count, default=0, metavar="T", help="first step (default 0)")
+    e.add_argument("--to", dest="end", type=_count, metavar="T", help="last step (default: the last)")
 
 
 def add_advice_options(p: Any) -> None:
@@ -154,22 +180,11 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     for robot, _ in [*args.show, *args.image]:
         if robot > sim.n:
             raise ConfigError(f"robot {robot} does not exist: the scenario has robots 1..{sim.n}")
-    animator = plot = None
-    if args.render:
-        from mrcps.sim.render import Animator
-
-        animator = Animator(every=max(1, steps // 200), steps=steps)
-        sim.observers.append(animator)
-    if args.plot:
-        from mrcps.sim.render import TrajectoryPlot
-
-        plot = TrajectoryPlot()
-        sim.observers.append(plot)
+    views = _Views.check(args)
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
         trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
-        if trace is not None:
-            trace.write(json.dumps(sim.trace_header(steps)) + "\n")
+        views.start(sim, steps, trace, stack)
         bar = stack.enter_context(progress_bar(steps))
         for record in sim.run(steps):
             t = record.step
@@ -179,20 +194,168 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
             for robot, at in sorted(shows):
                 if at == t:
                     _emit_show(sim, robot, t, Path(args.out_dir), args.json, out)
-            if trace is not None:
-                line = sim.trace_line(record)
-                trace.write(json.dumps(line) + "\n")
+            views.step(sim, record)
             if bar is not None:
                 bar.update(1)
-    if animator is not None:
-        animator.save(args.render)
-    if plot is not None:
-        plot.save(sim, args.plot)
+        views.finish()
     metrics = sim.metrics_json()
     if args.json:
         out.write(json.dumps({"scenario": scenario.name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")
     else:
         _print_metrics(scenario.name, steps, sim.seed, metrics, out)
+    return 0
+
+
+def _check_output(path: str | None, option: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse, before any work, an output file of another type or in a directory that does not exist."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise ConfigError(f"{option}: cannot write {path}: expected a {' or '.join(suffixes)} file")
+    if not p.parent.is_dir():
+        raise ConfigError(f"{option}: cannot write {path}: the directory {str(p.parent)!r} does not exist")
+    if p.is_dir():
+        raise ConfigError(f"{option}: cannot write {path}: it is a directory")
+
+
+class _Views:
+    """What ``sim`` and ``replay`` draw and write from the trace lines: ``--trace``, ``--render``,
+    ``--plot`` and ``--mcap``. Each step line is built once (:func:`mrcps.sim.tracefile.step_line`)
+    and given to all of them, so a replay of the trace draws what the run drew."""
+
+    def __init__(self, render: str | None, plot: str | None, mcap: str | None, csv: bool) -> None:
+        self.render, self.plot, self.mcap, self.csv = render, plot, mcap, csv
+        self.animator: Any = None
+        self.trajectories: Any = None
+        self.export: Any = None
+        self.trace: TextIO | None = None
+        self.head: dict[str, Any] = {}
+
+    @classmethod
+    def check(cls, args: argparse.Namespace) -> _Views:
+        """The outputs ``args`` ask for, their paths checked and their libraries found (before the run).
+
+        Raises:
+            ConfigError: a path that cannot be written, or a missing extra.
+        """
+        from mrcps.sim.figures import FORMATS
+
+        render, plot, mcap = getattr(args, "render", None), getattr(args, "plot", None), getattr(args, "mcap", None)
+        _check_output(render, "--render", (".gif",))
+        _check_output(plot, "--plot", FORMATS)
+        _check_output(mcap, "--mcap", (".mcap",))
+        if render:
+            from mrcps.sim.render import _pil
+
+            _pil()
+        if plot:
+            from mrcps.sim.render import _matplotlib
+
+            _matplotlib()
+        if mcap:
+            from mrcps.sim.mcap_export import _writer_class
+
+            _writer_class()
+        return cls(render, plot, mcap, bool(getattr(args, "csv", False)))
+
+    @property
+    def wanted(self) -> bool:
+        return bool(self.render or self.plot or self.mcap or self.trace)
+
+    def open(self, head: dict[str, Any], stack: ExitStack, *, start: int = 0, end: int | None = None) -> None:
+        """Start the outputs for a run (or a replay of steps ``start..end``) described by ``head``."""
+        self.head = head
+        last = head["steps"] if end is None else end
+        if self.render:
+            from mrcps.sim.render import Animator
+
+            every = max(1, (last - start) // 200)
+            self.animator = Animator(every=every, steps=head["steps"], start=start)
+            self.animator.head = head
+        if self.plot:
+            from mrcps.sim.render import TrajectoryPlot
+
+            self.trajectories = TrajectoryPlot()
+            self.trajectories.head = head
+        if self.mcap:
+            from mrcps.sim.mcap_export import McapExport
+
+            self.export = stack.enter_context(McapExport(self.mcap, head))
+
+    def start(self, sim: Simulation, steps: int, trace: TextIO | None, stack: ExitStack) -> None:
+        """Start the outputs of a run of ``sim``: the header goes first into the trace."""
+        from mrcps.sim.tracefile import header
+
+        head = header(sim, steps)
+        self.trace = trace
+        if trace is not None:
+            trace.write(json.dumps(head) + "\n")
+        self.open(head, stack)
+
+    def step(self, sim: Simulation, record: StepRecord) -> None:
+        """One step of a run."""
+        if self.wanted:
+            from mrcps.sim.tracefile import step_line
+
+            line = step_line(sim, record)
+            if self.trace is not None:
+                self.trace.write(json.dumps(line) + "\n")
+            self.add(line)
+
+    def add(self, line: dict[str, Any], *, drawn: bool = True) -> None:
+        """One step line (``drawn=False``: before the replayed window, it only feeds the animation's trails and
+        events)."""
+        if self.animator is not None:
+            self.animator.add(line)
+        if drawn and self.trajectories is not None:
+            self.trajectories.add(line)
+        if drawn and self.export is not None:
+            self.export.add(line)
+
+    def finish(self) -> None:
+        """Write the pictures (the MCAP file is finished by the exit stack)."""
+        if self.animator is not None:
+            self.animator.save(self.render)
+        if self.trajectories is not None:
+            self.trajectories.save(self.plot, csv=self.csv)
+
+
+def run_replay(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps replay``: draw a run from its trace alone; print what was written."""
+    return _from_trace(args, out, "replay")
+
+
+def run_export(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps export``: convert a trace to MCAP; print what was written."""
+    return _from_trace(args, out, "export")
+
+
+def _from_trace(args: argparse.Namespace, out: TextIO, command: str) -> int:
+    from mrcps.sim.tracefile import read_trace
+
+    views = _Views.check(args)
+    if command == "replay" and not (views.render or views.plot):
+        raise ConfigError("replay: nothing to draw (give --render OUT.gif and/or --plot OUT.png)")
+    if args.end is not None and args.end < args.start:
+        raise ConfigError(f"--to {args.end} is before --from {args.start}")
+    head, lines = read_trace(args.trace)
+    first = last = None
+    with ExitStack() as stack:
+        views.open(head, stack, start=args.start, end=args.end)
+        for line in lines:
+            t = line["step"]
+            if args.end is not None and t > args.end:
+                break
+            views.add(line, drawn=t >= args.start)
+            if t >= args.start:
+                first = t if first is None else first
+                last = t
+        if first is None:
+            raise ConfigError(f"{args.trace}: no steps from {args.start} on")
+        views.finish()
+    written = [p for p in (views.render, views.plot, views.mcap) if p]
+    out.write(json.dumps({"trace": args.trace, "from": first, "to": last, "wrote": written}) + "\n")
     return 0
 
 
@@ -268,8 +431,15 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     """
     import numpy as np
 
+    from mrcps.sim.figures import FORMATS
+
     if args.seeds < 1:
         raise ConfigError("--seeds must be >= 1")
+    _check_output(args.plot, "--plot", FORMATS)
+    if args.plot:
+        from mrcps.sim.render import _matplotlib
+
+        _matplotlib()
     scenarios = [load_scenario(s) for s in args.scenarios]
     keys = [*METRICS, "lock_grants", "payoff"]
     rows = []
@@ -289,6 +459,10 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
             mean = {k: round(float(np.mean(v)), 2) for k, v in values.items()}
             std = {k: round(float(np.std(v)), 2) for k, v in values.items()}
             rows.append({"scenario": sc.name, "seeds": args.seeds, "steps": steps, "mean": mean, "std": std})
+    if args.plot:
+        from mrcps.sim.figures import compare_bars
+
+        compare_bars(rows, args.plot, csv=args.csv)
     if args.json:
         for row in rows:
             out.write(json.dumps(row) + "\n")

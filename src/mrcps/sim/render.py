@@ -33,12 +33,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mrcps.errors import ConfigError, MrcpsError
-from mrcps.sim.camera import decode_image
-from mrcps.sim.metrics import METRICS
+from mrcps.errors import ConfigError
 
 if TYPE_CHECKING:
-    from mrcps.mrc.system import MRCStepRecord
     from mrcps.sim.simulation import Simulation
     from mrcps.trace import StepRecord
 
@@ -71,8 +68,6 @@ EVENT_LABELS = {
     "elephant_contacts": "Clyde!",
     "robot_collisions": "bump!",
 }
-_EVENT_COLUMNS = [METRICS.index(k) for k in EVENTS]
-_EVENT_NAMES = list(EVENTS)
 #: the trajectory plot records the occupants' paths only up to this many occupants
 PATH_LIMIT = 500
 
@@ -114,6 +109,28 @@ def robot_colour(index: int) -> tuple[int, int, int]:
     return ROBOTS[(index - 1) % len(ROBOTS)]
 
 
+# --- what a picture is drawn from ----------------------------------------------------------
+
+
+def _positions(line: dict[str, Any]) -> np.ndarray:
+    """The robots' positions in a step line, shape ``(robots, 2)``."""
+    robots = line["world"]["robots"]
+    return np.array([(r["x"], r["y"]) for r in robots], dtype=np.float64).reshape(len(robots), 2)
+
+
+class _Trail:
+    """The robots' positions over the last ``keep`` steps (every step if ``keep`` is ``None``)."""
+
+    def __init__(self, keep: int | None = None) -> None:
+        self.keep = keep
+        self.points: list[np.ndarray] = []
+
+    def add(self, line: dict[str, Any]) -> None:
+        self.points.append(_positions(line))
+        if self.keep is not None and len(self.points) > self.keep:
+            del self.points[0]
+
+
 # --- events ----------------------------------------------------------------------------------
 
 
@@ -134,7 +151,7 @@ class Event:
 
 
 class EventLog:
-    """An observer that turns each step's metric changes into :class:`Event` records.
+    """The events of a run, from its step lines' ``events`` (or, as an observer, from the simulation).
 
     Example:
         >>> from mrcps.sim.scenario import load_scenario
@@ -148,23 +165,32 @@ class EventLog:
 
     def __init__(self) -> None:
         self.events: list[Event] = []
-        self._before: np.ndarray | None = None
 
     def __call__(self, sim: Simulation, record: StepRecord) -> None:
         """Observe one step."""
-        counts = sim.metrics.counts[:, _EVENT_COLUMNS]
-        before = self._before if self._before is not None else np.zeros_like(counts)
-        delta = counts - before
-        if delta.any():
-            b = sim.bodies
-            for row, col in zip(*np.nonzero(delta), strict=True):
-                r, c = int(row), int(col)
-                event = Event(sim.step_index, r + 1, _EVENT_NAMES[c], float(b.x[r]), float(b.y[r]))
-                self.events.extend([event] * int(delta[r, c]))
-        self._before = counts.copy()
+        from mrcps.sim.tracefile import events_json, world_json
+
+        events = events_json(sim)
+        if events:
+            self.add({"step": sim.step_index, "events": events, "world": world_json(sim)})
+
+    def add(self, line: dict[str, Any]) -> None:
+        """Take the events of one step line (each at its robot's position in that line)."""
+        robots = line["world"]["robots"]
+        for e in line["events"]:
+            r = robots[e["robot"] - 1]
+            self.events.extend([Event(line["step"], e["robot"], e["kind"], r["x"], r["y"])] * e["count"])
 
 
 # --- the list, decoded -----------------------------------------------------------------------
+
+
+def segments(decoded: Sequence[dict[str, Any]]) -> list[tuple[str, list[tuple[str, str]]]]:
+    """Decoded messages (a step line's ``list``) grouped by segment: ``[(segment, [(message, meaning), …]), …]``."""
+    groups: dict[str, list[tuple[str, str]]] = {}
+    for d in decoded:
+        groups.setdefault(d["segment"], []).append((d["message"], d["meaning"]))
+    return list(groups.items())
 
 
 def decode_list(sim: Simulation, messages: Sequence[str]) -> list[tuple[str, list[tuple[str, str]]]]:
@@ -172,36 +198,13 @@ def decode_list(sim: Simulation, messages: Sequence[str]) -> list[tuple[str, lis
 
     Segments come in list order (global, then each robot's external, internal, control and
     posted-global segments). Camera messages read as the occupant and its range, control
-    messages as the robot's command (through its codebook), addressed messages as their
-    addressee and content.
+    messages as the robot's command (through its codebook), lock messages as their type and
+    quadrant, addressed messages as their addressee and content
+    (:func:`mrcps.sim.tracefile.decode_message`).
     """
-    layout = sim.layout
-    groups: dict[str, list[tuple[str, str]]] = {}
-    for m in messages:
-        try:
-            d = layout.decode(m)
-        except MrcpsError:
-            groups.setdefault("?", []).append((m, "in no segment"))
-            continue
-        name = "global" if d.robot is None else f"robot{d.robot}.{d.kind}"
-        groups.setdefault(name, []).append((m, _meaning(sim, d.robot, d.kind, d.payload, d.addressee)))
-    return list(groups.items())
+    from mrcps.sim.tracefile import decode_list as decoded
 
-
-def _meaning(sim: Simulation, robot: int | None, kind: str, payload: str, addressee: int | None) -> str:
-    if kind == "external" and len(payload) >= 3:
-        image = decode_image(payload[:3])
-        return f"{image['object']}, {image['range']}"
-    if kind == "control" and robot is not None:
-        command = sim.mrc.codebooks[robot - 1].command(payload)
-        return str(command) if command is not None else "(no command)"
-    if kind in ("global", "posted-global") and addressee is not None:
-        content = payload[sim.layout.primary_bits :]
-        to = "supervisor" if kind == "posted-global" and addressee == 0 else f"robot {addressee}"
-        if kind == "global" and addressee == 0:
-            to = "all"
-        return f"to {to}: {content}" if content else f"to {to}"
-    return payload
+    return segments(decoded(sim, messages))
 
 
 # --- the arena -------------------------------------------------------------------------------
@@ -210,10 +213,9 @@ def _meaning(sim: Simulation, robot: int | None, kind: str, payload: str, addres
 class _Canvas:
     """World coordinates → pixels for an arena drawn ``size`` pixels across its longer side."""
 
-    def __init__(self, sim: Simulation, size: int, origin: tuple[int, int] = (0, 0)) -> None:
-        cfg = sim.cfg
-        self.scale = size / max(cfg.width, cfg.height)
-        self.w, self.h = int(cfg.width * self.scale), int(cfg.height * self.scale)
+    def __init__(self, arena: dict[str, Any], size: int, origin: tuple[int, int] = (0, 0)) -> None:
+        self.scale = size / max(arena["width"], arena["height"])
+        self.w, self.h = int(arena["width"] * self.scale), int(arena["height"] * self.scale)
         self.ox, self.oy = origin
 
     def pt(self, x: float, y: float) -> tuple[float, float]:
@@ -240,62 +242,80 @@ def draw_world(
     Raises:
         ConfigError: Pillow is not installed.
     """
+    from mrcps.sim.tracefile import header, world_json
+
     image_mod, draw_mod = _pil()
-    c = _Canvas(sim, size)
+    head = header(sim)
+    c = _Canvas(head["arena"], size)
     img = image_mod.new("RGB", (c.w, c.h), (255, 255, 255))
-    _draw_arena(draw_mod.Draw(img, "RGBA"), sim, c, trails, events, recent)
+    snaps = sim.bodies.snapshots
+    keep = len(snaps) if trails is True else int(trails)
+    trail = snaps[-keep:] if keep > 1 else []
+    line = {"step": sim.step_index, "world": world_json(sim)}
+    _draw_arena(draw_mod.Draw(img, "RGBA"), head, line, c, trail, events, recent, thin=trails is True)
     return img
 
 
-def _draw_arena(d: Any, sim: Simulation, c: _Canvas, trails: bool | int, events: Sequence[Event], recent: int) -> None:
-    cfg, pt = sim.cfg, c.pt
-    gx, gy = cfg.grid
-    if sim.locks is not None:
-        for q, holder in sim.locks.holders().items():
+def _draw_arena(
+    d: Any,
+    head: dict[str, Any],
+    line: dict[str, Any],
+    c: _Canvas,
+    trail: Sequence[np.ndarray],
+    events: Sequence[Event],
+    recent: int,
+    *,
+    thin: bool = False,
+) -> None:
+    """The arena of one step line: ``trail`` holds the robots' recent positions, oldest first."""
+    arena, world, pt = head["arena"], line["world"], c.pt
+    width, height = arena["width"], arena["height"]
+    gx, gy = arena["grid"]
+    for q, holder in enumerate(world["locks"]):
+        if holder:
             col, row = q % gx, q // gx
-            x0, y0 = pt(col * cfg.width / gx, (row + 1) * cfg.height / gy)
-            x1, y1 = pt((col + 1) * cfg.width / gx, row * cfg.height / gy)
+            x0, y0 = pt(col * width / gx, (row + 1) * height / gy)
+            x1, y1 = pt((col + 1) * width / gx, row * height / gy)
             d.rectangle([x0, y0, x1, y1], fill=(*robot_colour(holder), 35))
     for i in range(1, gx):
-        d.line([pt(i * cfg.width / gx, 0), pt(i * cfg.width / gx, cfg.height)], fill=(200, 200, 200))
+        d.line([pt(i * width / gx, 0), pt(i * width / gx, height)], fill=(200, 200, 200))
     for i in range(1, gy):
-        d.line([pt(0, i * cfg.height / gy), pt(cfg.width, i * cfg.height / gy)], fill=(200, 200, 200))
-    robots = list(zip(sim.bodies, sim.mrc.robots, strict=True))
-    snapshots = sim.bodies.snapshots
-    keep = len(snapshots) if trails is True else int(trails)
-    for body, robot in robots:
-        colour, st = robot_colour(body.index), robot.state
-        cx, cy = pt(body.x, body.y)
-        rr = cfg.vision_range * c.scale
-        start, end = -(st.heading + cfg.cone_half_angle), -(st.heading - cfg.cone_half_angle)
-        d.pieslice([cx - rr, cy - rr, cx + rr, cy + rr], start, end, fill=(*colour, 28))
-        if keep > 1 and len(snapshots) > 1:
-            i = body.index - 1
-            path = [pt(float(s[i, 0]), float(s[i, 1])) for s in snapshots[-keep:]]
-            d.line(path, fill=(*colour, 140), width=2 if trails is not True else 1)
-    for o in sim.occupants:
-        x, y = pt(o.x, o.y)
-        r = max(2.0, o.radius * c.scale)
-        d.ellipse([x - r, y - r, x + r, y + r], fill=COLOURS[o.kind])
-        if o.kind == "elephant" and len(sim.physics.elephants) == 1:
+        d.line([pt(0, i * height / gy), pt(width, i * height / gy)], fill=(200, 200, 200))
+    robots, occupants, radius = world["robots"], world["occupants"], arena["occupant_radius"]
+    half, rr = arena["cone_half_angle"], arena["vision_range"] * c.scale
+    for r in robots:
+        colour = robot_colour(r["robot"])
+        cx, cy = pt(r["x"], r["y"])
+        d.pieslice([cx - rr, cy - rr, cx + rr, cy + rr], -(r["heading"] + half), -(r["heading"] - half),
+                   fill=(*colour, 28))  # fmt: skip
+        if len(trail) > 1:
+            i = r["robot"] - 1
+            d.line([pt(float(s[i, 0]), float(s[i, 1])) for s in trail], fill=(*colour, 140), width=1 if thin else 2)
+    elephants = sum(o[0] == "elephant" for o in occupants)
+    for kind, ox, oy, _heading in occupants:
+        x, y = pt(ox, oy)
+        rad = max(2.0, radius[kind] * c.scale)
+        d.ellipse([x - rad, y - rad, x + rad, y + rad], fill=COLOURS[kind])
+        if kind == "elephant" and elephants == 1:
             tx = min(max(x - 14, c.ox + 2), c.ox + c.w - 32)
-            ty = y + r + 1 if y + r + 14 <= c.oy + c.h else y - r - 13
+            ty = y + rad + 1 if y + rad + 14 <= c.oy + c.h else y - rad - 13
             d.text((tx, ty), "Clyde", fill=_GREY, font=_font(10))
-    log = sim.camera_log
-    for body, _robot in robots:
-        colour = robot_colour(body.index)
-        for _message, seen in log.get(body.index, []):
-            x, y = pt(seen.occupant.x, seen.occupant.y)
-            r = max(2.0, seen.occupant.radius * c.scale) + 3
-            d.ellipse([x - r, y - r, x + r, y + r], outline=colour, width=2)
-    _draw_events(d, c, events, sim.step_index, recent)
-    for body, robot in robots:
-        colour = robot_colour(body.index)
-        x, y = pt(body.x, body.y)
-        r = max(3.0, body.radius * c.scale)
-        d.ellipse([x - r, y - r, x + r, y + r], fill=colour, outline=(0, 0, 0))
-        hx = x + 2 * r * math.cos(math.radians(robot.state.heading))
-        hy = y - 2 * r * math.sin(math.radians(robot.state.heading))
+    for r in robots:
+        colour = robot_colour(r["robot"])
+        for i in r["sees"]:
+            kind, ox, oy, _heading = occupants[i]
+            x, y = pt(ox, oy)
+            rad = max(2.0, radius[kind] * c.scale) + 3
+            d.ellipse([x - rad, y - rad, x + rad, y + rad], outline=colour, width=2)
+    _draw_events(d, c, events, line["step"], recent)
+    body = arena["robot_radius"]
+    for r in robots:
+        colour = robot_colour(r["robot"])
+        x, y = pt(r["x"], r["y"])
+        rad = max(3.0, body * c.scale)
+        d.ellipse([x - rad, y - rad, x + rad, y + rad], fill=colour, outline=(0, 0, 0))
+        hx = x + 2 * rad * math.cos(math.radians(r["heading"]))
+        hy = y - 2 * rad * math.sin(math.radians(r["heading"]))
         d.line([(x, y), (hx, hy)], fill=(0, 0, 0), width=2)
     d.rectangle([c.ox, c.oy, c.ox + c.w - 1, c.oy + c.h - 1], outline=(0, 0, 0))
 
@@ -373,27 +393,25 @@ class _Panel:
 
 
 def _draw_hud(
-    d: Any, sim: Simulation, record: MRCStepRecord, p: _Panel, events: Sequence[Event], total: int | None
+    d: Any, head: dict[str, Any], line: dict[str, Any], p: _Panel, events: Sequence[Event], total: int | None
 ) -> None:
-    metrics = sim.metrics.totals()
-    p.line(f"{sim.scenario.name} · seed {sim.seed}", bold=True)
-    p.line(f"step {record.step}" + (f" / {total}" if total is not None else ""), bold=True)
+    metrics = line["metrics"]
+    p.line(f"{head['scenario']} · seed {head['seed']}", bold=True)
+    p.line(f"step {line['step']}" + (f" / {total}" if total is not None else ""), bold=True)
     p.line(f"rats caught {metrics['rats_caught'] + metrics['rats_grasped']} · Clyde contacts "
            f"{metrics['elephant_contacts']}", _GREY)  # fmt: skip
     p.rule()
-    shown = record.robots[:8]
-    for step in shown:
-        st = sim.mrc.robots[step.index - 1].state
-        state = "halted" if st.motion is None else st.motion
-        p.line(f"robot {step.index} {step.name} · {state} · heading {st.heading:.0f}°", robot_colour(step.index))
-        p.line("commands: " + (", ".join(step.commands) or "—"), _INK, 14)
-    if len(record.robots) > len(shown):
-        p.line(f"(+{len(record.robots) - len(shown)} more robots)", _GREY)
+    robots, world = line["robots"], line["world"]["robots"]
+    for r in world[:8]:
+        j = r["robot"]
+        p.line(f"robot {j} {robots[str(j)]['name']} · {r['motion']} · heading {r['heading']:.0f}°", robot_colour(j))
+        p.line("commands: " + (", ".join(robots[str(j)]["commands"]) or "—"), _INK, 14)
+    if len(world) > 8:
+        p.line(f"(+{len(world) - 8} more robots)", _GREY)
     p.rule()
-    messages = record.messages
-    p.line(f"message list ({len(messages)})", bold=True)
+    p.line(f"message list ({len(line['messages'])})", bold=True)
     budget = (p.bottom - p.y - 4 * _LINE - 9) // _LINE  # leave room for the events
-    for text, colour, indent in _list_lines(sim, messages, budget, compact=len(record.robots) > 1):
+    for text, colour, indent in _list_lines(line["list"], budget, compact=len(world) > 1):
         p.line(text, colour, indent)
     p.rule()
     p.line("events", bold=True)
@@ -404,15 +422,15 @@ def _draw_hud(
 
 
 def _list_lines(
-    sim: Simulation, messages: Sequence[str], budget: int, *, compact: bool
+    decoded: Sequence[dict[str, Any]], budget: int, *, compact: bool
 ) -> list[tuple[str, tuple[int, int, int], int]]:
-    """The decoded list as at most ``budget`` lines: a heading per segment and its messages (or, ``compact``, one line
-    per segment), ending with how many messages did not fit."""
-    if not messages:
+    """The decoded list (a step line's ``list``) as at most ``budget`` lines: a heading per segment and its messages
+    (or, ``compact``, one line per segment), ending with how many messages did not fit."""
+    if not decoded:
         return [("(empty: nothing fires)", _GREY, 14)]
     lines: list[tuple[str, tuple[int, int, int], int]] = []
     shown = 0
-    for segment, rows in decode_list(sim, messages):
+    for segment, rows in segments(decoded):
         if compact:
             block = [(f"{segment} ({len(rows)}): " + "; ".join(m for _, m in rows), _INK, 0)]
         else:
@@ -420,7 +438,7 @@ def _list_lines(
             block = [(segment, _GREY, 0)] + [(f"{bits}  {meaning}", _INK, 14) for bits, meaning in keep]
             if len(keep) < len(rows):
                 block.append((f"+{len(rows) - len(keep)} more", _GREY, 14))
-        last = shown + len(rows) == len(messages)
+        last = shown + len(rows) == len(decoded)
         room = budget - len(lines) - (0 if last else 1)  # keep a line to say what did not fit
         if len(block) > room:
             room = budget - len(lines) - 1
@@ -430,59 +448,82 @@ def _list_lines(
             break
         lines += block
         shown += len(rows)
-    if shown < len(messages):
-        lines.append((f"… {len(messages) - shown} more messages", _GREY, 0))
+    if shown < len(decoded):
+        lines.append((f"… {len(decoded) - shown} more messages", _GREY, 0))
     return lines
 
 
 class Animator:
-    """Collects a frame every ``every`` steps (an observer of a :class:`Simulation`) and writes a GIF.
+    """Collects a frame every ``every`` steps and writes a GIF, from a run's trace lines.
 
-    Each frame is the arena (``size`` pixels across, the robots' last 60 steps as a trail) with
-    a heads-up display beside it (``panel`` pixels wide). A frame is drawn as its step is
-    observed; events between frames are kept and marked on later frames.
+    Feed it the trace's header and step lines (:meth:`add`: ``mrcps sim --render`` and ``mrcps
+    replay --render`` both do, so a replay's GIF is the run's), or make it an observer of a
+    :class:`Simulation` (it builds the lines itself). Each frame is the arena (``size`` pixels
+    across, the robots' last 60 steps as a trail) with a heads-up display beside it (``panel``
+    pixels wide). Frames are taken at steps ``start``, ``start + every``, …; events between
+    frames are kept and marked on later frames.
 
     Args:
         every: a frame every this many steps.
         size: the arena's size in pixels.
         steps: the run's length, shown as ``step t / steps``.
         panel: the display's width in pixels (0: no display).
+        start: the first step drawn (earlier lines only feed the trails and events).
 
     Raises:
         ConfigError: Pillow is not installed.
     """
 
-    def __init__(self, every: int = 1, size: int = 400, *, steps: int | None = None, panel: int = 330) -> None:
+    TRAIL = 60
+
+    def __init__(
+        self, every: int = 1, size: int = 400, *, steps: int | None = None, panel: int = 330, start: int = 0
+    ) -> None:
         _pil()
         self.every = max(1, every)
         self.size = size
         self.steps = steps
         self.panel = panel
+        self.start = start
         self.frames: list[Any] = []
         self.log = EventLog()
+        self.head: dict[str, Any] | None = None
+        self._trail = _Trail(self.TRAIL)
 
     def __call__(self, sim: Simulation, record: StepRecord) -> None:
         """Observe one step."""
-        self.log(sim, record)
-        if sim.step_index % self.every == 0:
-            self.frames.append(self.frame(sim, record))
+        from mrcps.sim.tracefile import header, step_line
 
-    def frame(self, sim: Simulation, record: StepRecord) -> Any:
-        """This step's picture: the arena and, beside it, the heads-up display."""
-        from mrcps.mrc.system import MRCStepRecord
+        if self.head is None:
+            self.head = header(sim, self.steps)
+        self.add(step_line(sim, record))
 
+    def add(self, line: dict[str, Any], head: dict[str, Any] | None = None) -> None:
+        """Take one step line (``head``: the trace's header, needed with the first line)."""
+        if head is not None:
+            self.head = head
+        self.log.add(line)
+        self._trail.add(line)
+        t = line["step"]
+        if t >= self.start and (t - self.start) % self.every == 0:
+            self.frames.append(self.frame(line))
+
+    def frame(self, line: dict[str, Any]) -> Any:
+        """One step line's picture: the arena and, beside it, the heads-up display."""
+        if self.head is None:
+            raise ConfigError("the animator needs the trace's header before its first step line")
         image_mod, draw_mod = _pil()
-        c = _Canvas(sim, self.size, (0, 0))
+        c = _Canvas(self.head["arena"], self.size, (0, 0))
         height = max(c.h, 380 if self.panel else 0)
         img = image_mod.new("RGB", (c.w + self.panel, height), (255, 255, 255))
         d = draw_mod.Draw(img, "RGBA")
-        _draw_arena(d, sim, c, 60, self.log.events, 6 * self.every)
+        _draw_arena(d, self.head, line, c, self._trail.points, self.log.events, 6 * self.every)
         if self.panel:
             d.rectangle([c.w, 0, c.w + self.panel, height], fill=(250, 250, 248))
             d.line([(c.w, 0), (c.w, height)], fill=(0, 0, 0))
-            if isinstance(record, MRCStepRecord):
+            if "robots" in line:
                 panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 24)  # the key below
-                _draw_hud(d, sim, record, panel, self.log.events, self.steps)
+                _draw_hud(d, self.head, line, panel, self.log.events, self.steps)
             _draw_key(d, c.w + 10, height - 20)
         return img
 
@@ -506,11 +547,11 @@ class Animator:
 
 
 class TrajectoryPlot:
-    """An observer that records a run's occupants and events, and draws its trajectory plot (matplotlib).
+    """Records a run's paths and events from its trace lines, and draws its trajectory plot (matplotlib).
 
-    The robots' paths come from the simulation's trails; the occupants' paths are recorded
-    here every step (for up to :data:`PATH_LIMIT` occupants), broken where a caught rat
-    reappears elsewhere.
+    Feed it the trace's lines (:meth:`add`) or make it an observer of a :class:`Simulation`.
+    The occupants' paths are recorded for up to :data:`PATH_LIMIT` occupants, broken where a
+    caught rat reappears elsewhere. The figure is drawn by :func:`mrcps.sim.figures.trajectories`.
 
     Raises:
         ConfigError: matplotlib is not installed.
@@ -519,99 +560,59 @@ class TrajectoryPlot:
     def __init__(self) -> None:
         _matplotlib()
         self.log = EventLog()
-        self._x: list[np.ndarray] = []
-        self._y: list[np.ndarray] = []
+        self.head: dict[str, Any] | None = None
+        self.robots = _Trail()
+        self.occupant_x: list[list[float]] = []
+        self.occupant_y: list[list[float]] = []
+        self.last: dict[str, Any] | None = None
 
     def __call__(self, sim: Simulation, record: StepRecord) -> None:
         """Observe one step."""
-        self.log(sim, record)
-        o = sim.occupants
-        if len(o) <= PATH_LIMIT:
-            self._x.append(o.x.copy())
-            self._y.append(o.y.copy())
+        from mrcps.sim.tracefile import header, step_line
 
-    def save(self, sim: Simulation, path: str | Path, *, dpi: int = 110) -> Path:
-        """Draw the plot of the run so far as a PNG at ``path``."""
-        figure = _matplotlib()
-        cfg = sim.cfg
-        fig = figure(figsize=(8.6, 7.0), layout="constrained")
-        ax = fig.add_subplot()
-        ax.set_xlim(0, cfg.width)
-        ax.set_ylim(0, cfg.height)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (world units)")
-        ax.set_ylabel("y (world units)")
-        ax.set_title(f"{sim.scenario.name}, seed {sim.seed}, {sim.step_index} steps")
-        gx, gy = cfg.grid
-        for i in range(1, gx):
-            ax.axvline(i * cfg.width / gx, color="0.75", lw=0.8, ls="--", zorder=0)
-        for i in range(1, gy):
-            ax.axhline(i * cfg.height / gy, color="0.75", lw=0.8, ls="--", zorder=0)
-        self._occupant_paths(ax, sim)
-        self._robot_paths(ax, sim)
-        self._events(ax)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
-        path = Path(path)
-        fig.savefig(path, dpi=dpi)
-        return path
+        if self.head is None:
+            self.head = header(sim)
+        self.add(step_line(sim, record))
 
-    def _occupant_paths(self, ax: Any, sim: Simulation) -> None:
-        if not self._x:
-            return
-        xs, ys = np.stack(self._x), np.stack(self._y)  # (steps, occupants)
-        kinds = sim.occupants.kind
-        from mrcps.sim.world import KINDS
+    def add(self, line: dict[str, Any], head: dict[str, Any] | None = None) -> None:
+        """Take one step line (``head``: the trace's header, needed with the first line)."""
+        if head is not None:
+            self.head = head
+        self.log.add(line)
+        self.robots.add(line)
+        occupants = line["world"]["occupants"]
+        if len(occupants) <= PATH_LIMIT:
+            self.occupant_x.append([o[1] for o in occupants])
+            self.occupant_y.append([o[2] for o in occupants])
+        self.last = line
 
-        jump = 4 * max(sim.cfg.rat_flee_speed, sim.cfg.stroll_speed, sim.cfg.elephant_speed, 1.0)
-        for k, kind in enumerate(KINDS):
-            ids = np.flatnonzero(kinds == k)
-            colour = tuple(v / 255 for v in COLOURS[kind])
-            alpha, lw = (0.45, 1.6) if kind == "elephant" else (0.18, 0.8)
-            for n, i in enumerate(ids.tolist()):
-                x, y = xs[:, i].astype(float), ys[:, i].astype(float)
-                breaks = np.flatnonzero(np.hypot(np.diff(x), np.diff(y)) > jump) + 1
-                x, y = np.insert(x, breaks, np.nan), np.insert(y, breaks, np.nan)
-                label = ("Clyde (path)" if kind == "elephant" else f"{kind}s (paths)") if n == 0 else None
-                ax.plot(x, y, color=colour, alpha=alpha, lw=lw, label=label, zorder=1)
-            if len(ids):
-                size = 60 if kind == "elephant" else 10
-                ax.scatter(sim.occupants.x[ids], sim.occupants.y[ids], s=size, color=colour, alpha=0.7, zorder=2)
+    def save(self, path: str | Path, *, dpi: int = 110, csv: bool = False) -> Path:
+        """Draw the plot of the lines so far at ``path`` (PNG, SVG or PDF by its extension; ``csv``:
+        the robots' paths beside it, ``OUT.csv``).
 
-    def _robot_paths(self, ax: Any, sim: Simulation) -> None:
-        snaps = sim.bodies.snapshots
-        if not snaps:
-            return
-        trail = np.stack(snaps)  # (steps, robots, 2)
-        for j in range(trail.shape[1]):
-            colour = tuple(v / 255 for v in robot_colour(j + 1))
-            name = sim.mrc.specs[j].name
-            label = f"robot {j + 1} ({name})" if j < 8 else None
-            ax.plot(trail[:, j, 0], trail[:, j, 1], color=colour, lw=1.6, label=label, zorder=3)
-            ax.plot(*trail[0, j], "o", ms=8, mfc="white", mec=colour, mew=2, zorder=4)
-            ax.plot(*trail[-1, j], "s", ms=8, color=colour, mec="black", mew=0.8, zorder=4)
-        ax.plot([], [], "o", ms=8, mfc="white", mec="0.3", mew=2, ls="none", label="start")
-        ax.plot([], [], "s", ms=8, color="0.3", ls="none", label="end")
+        Raises:
+            ConfigError: no step line was given, or matplotlib is missing.
+        """
+        from mrcps.sim.figures import trajectories
 
-    def _events(self, ax: Any) -> None:
-        style = {"rats": ("*", 13), "elephant_contacts": ("X", 10), "robot_collisions": ("P", 10)}
-        for kind, (name, colour) in EVENTS.items():
-            pts = [(e.x, e.y) for e in self.log.events if e.kind == kind]
-            if not pts:
-                continue
-            marker, size = style["rats" if kind.startswith("rats") else kind]
-            x, y = zip(*pts, strict=True)
-            c = tuple(v / 255 for v in colour)
-            label = f"{name} ({len(pts)})"
-            ax.plot(x, y, marker, ms=size, color=c, mec="black", mew=0.6, ls="none", label=label, zorder=5)
+        if self.head is None or self.last is None:
+            raise ConfigError("no steps to plot")
+        return trajectories(self.head, self, path, dpi=dpi, csv=csv)
 
 
 def save_trajectories(sim: Simulation, path: str | Path, plot: TrajectoryPlot | None = None) -> Path:
-    """The trajectory plot of ``sim``'s run as a PNG (events and occupants' paths need ``plot`` to have observed it).
+    """The trajectory plot of ``sim``'s run (events and paths need ``plot`` to have observed it).
 
     Raises:
         ConfigError: matplotlib is not installed.
     """
-    return (plot or TrajectoryPlot()).save(sim, path)
+    from mrcps.sim.tracefile import header, world_json
+
+    if plot is None:
+        plot = TrajectoryPlot()
+        plot.add({"step": sim.step_index, "events": [], "world": world_json(sim)}, header(sim))
+        plot.robots.points = list(sim.bodies.snapshots)
+    return plot.save(path)
 
 
 # --- SHOW R ----------------------------------------------------------------------------------

@@ -39,13 +39,15 @@ from __future__ import annotations
 
 import json
 import weakref
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from functools import cache
 from importlib import resources
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
 from mrcps.sim.locks import GRANT, LEFT, MOTION, NEED, REQUEST, UNLOCK
 from mrcps.sim.metrics import METRICS
@@ -63,6 +65,7 @@ __all__ = [
     "decode_message",
     "header",
     "is_header",
+    "read_trace",
     "schema",
     "step_line",
     "world_json",
@@ -110,6 +113,7 @@ def header(sim: Simulation, steps: int | None = None) -> dict[str, Any]:
             "vision_range": cfg.vision_range,
             "cone_half_angle": cfg.cone_half_angle,
             "close_distance": cfg.close_distance,
+            "occupant_speed": max(cfg.rat_flee_speed, cfg.stroll_speed, cfg.elephant_speed),
             "occupant_radius": {k: float(r) for k, r in zip(KINDS, KIND_RADIUS.tolist(), strict=True)},
         },
         "metrics": [*METRICS, "lock_grants", "payoff", "step_payoff"],
@@ -328,6 +332,47 @@ def step_line(sim: Simulation, record: StepRecord) -> dict[str, Any]:
     line["lock_events"] = lock_events(sim, line["messages"])
     line["events"] = events_json(sim)
     return line
+
+
+def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any]]]:
+    """A trace file's header and an iterator over its step lines (read as they are asked for).
+
+    Raises:
+        ConfigError: the file cannot be read, its first line is not a header of a version this
+            package reads, or a line is not JSON or not a step line (naming the file and line).
+    """
+    p = Path(path)
+    try:
+        f = p.open(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the trace: {exc.strerror}") from None
+    first = f.readline()
+    try:
+        head = json.loads(first) if first.strip() else None
+    except json.JSONDecodeError:
+        head = None
+    if not isinstance(head, dict) or not is_header(head):
+        f.close()
+        raise ConfigError(f"{path}:1: not an mrcps trace (the first line is not a {FORMAT} header; "
+                          f"write one with mrcps sim --trace)")  # fmt: skip
+    if head.get("version") != VERSION:
+        f.close()
+        raise ConfigError(f"{path}:1: trace version {head.get('version')!r}; this mrcps reads version {VERSION}")
+
+    def lines() -> Iterator[dict[str, Any]]:
+        with f:
+            for n, text in enumerate(f, 2):
+                if not text.strip():
+                    continue
+                try:
+                    line = json.loads(text)
+                except json.JSONDecodeError as exc:
+                    raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
+                if not isinstance(line, dict) or not isinstance(line.get("step"), int) or "world" not in line:
+                    raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
+                yield line
+
+    return head, lines()
 
 
 @cache
