@@ -346,10 +346,10 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any
         f = p.open(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the trace: {exc.strerror}") from None
-    first = f.readline()
     try:
+        first = f.readline()
         head = json.loads(first) if first.strip() else None
-    except json.JSONDecodeError:
+    except (json.JSONDecodeError, UnicodeDecodeError):
         head = None
     if not isinstance(head, dict) or not is_header(head):
         f.close()
@@ -361,16 +361,20 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any
 
     def lines() -> Iterator[dict[str, Any]]:
         with f:
-            for n, text in enumerate(f, 2):
-                if not text.strip():
-                    continue
-                try:
-                    line = json.loads(text)
-                except json.JSONDecodeError as exc:
-                    raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
-                if not isinstance(line, dict) or not isinstance(line.get("step"), int) or "world" not in line:
-                    raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
-                yield line
+            n = 1
+            try:
+                for n, text in enumerate(f, 2):
+                    if not text.strip():
+                        continue
+                    try:
+                        line = json.loads(text)
+                    except json.JSONDecodeError as exc:
+                        raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
+                    if not isinstance(line, dict) or not isinstance(line.get("step"), int) or "world" not in line:
+                        raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
+                    yield line
+            except UnicodeDecodeError:
+                raise ConfigError(f"{path}:{n + 1}: not UTF-8 text") from None
 
     return head, lines()
 
