@@ -7,7 +7,7 @@ import copy
 import json
 from typing import Any, TextIO
 
-from mrcps.cli_support import curve_png, progress_bar, write_output
+from mrcps.cli_support import progress_bar, write_output
 from mrcps.errors import ConfigError
 from mrcps.sim.cli import add_advice_options, apply_advice
 from mrcps.sim.scenario import BUILTIN, load_scenario
@@ -48,7 +48,8 @@ def add_parsers(sub: Any) -> None:
         help="life tax while learning (default 0.01; SCS's is 0, see docs)",
     )
     p.add_argument("--out", metavar="LEARNED.prs", help="write robot 1's learned set here")
-    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve, PNG/SVG/PDF (render extra)")
+    p.add_argument("--csv", action="store_true", help="with --curve: the plotted numbers beside it (OUT.csv)")
     add_advice_options(p)
     p.add_argument("--json", action="store_true")
     e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
@@ -68,6 +69,10 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
 
     if args.episodes < 1 or args.episode_steps < 1:
         raise ConfigError("--episodes and --episode-steps must be >= 1")
+    if args.curve:
+        from mrcps.sim.figures import check_figure_path
+
+        check_figure_path(args.curve, "--curve")
     scenario, judges = apply_advice(load_scenario(args.scenario), args)
     start = None
     if args.start:
@@ -95,7 +100,10 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     if args.out:
         write_output(args.out, text, "--out")
     if args.curve:
-        curve_png(result.curve, args.curve)
+        from mrcps.sim.figures import learning_curve
+
+        learning_curve(result.curve, args.curve, restarts=args.restarts, validation=result.validation,
+                       scenario=scenario.name, csv=args.csv)  # fmt: skip
     if args.json:
         out.write(
             json.dumps(

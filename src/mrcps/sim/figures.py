@@ -138,21 +138,21 @@ def learning_curve(
     """
     check_figure_path(path)
     curves, points = split_restarts(curve, validation, restarts)
-    fig = _figure(7.5, 4.2)
+    fig = _figure(9.0, 4.2)
     ax = fig.add_subplot()
     colours = [f"C{k}" for k in range(len(curves))]
     for k, (c, colour) in enumerate(zip(curves, colours, strict=True)):
         ax.plot(np.arange(1, len(c) + 1), c, color=colour, lw=1.2, label=f"restart {k + 1}: training episodes")
         if k < len(points) and points[k]:
             e, v = zip(*points[k], strict=True)
-            ax.plot(e, v, "o", color=colour, mec="black", mew=0.6, label=f"restart {k + 1}: validation")
+            ax.plot(e, v, "o", color=colour, mec="black", mew=0.6, label=f"restart {k + 1}: validation (frozen set)")
     episodes = len(curves[0]) if curves else 0
     ax.set_xlabel("episode (within its restart)")
     ax.set_ylabel("payoff per episode (all robots)")
     where = f"{scenario}: " if scenario else ""
     ax.set_title(f"{where}learning curve, {len(curves)} restart{'s' * (len(curves) != 1)} × {episodes} episodes")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize="small", loc="best")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     if csv:
         rows: list[list[object]] = [[k + 1, e + 1, "train", v] for k, c in enumerate(curves) for e, v in enumerate(c)]
         rows += [[k + 1, e, "validation", v] for k, ps in enumerate(points) for e, v in ps]

@@ -11,7 +11,7 @@ import argparse
 import json
 from typing import Any, TextIO
 
-from mrcps.cli_support import curve_png, progress_bar
+from mrcps.cli_support import progress_bar
 from mrcps.errors import ConfigError
 
 __all__ = ["add_parser", "run"]
@@ -25,7 +25,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="S")
     p.add_argument("--population", type=int, metavar="N", help="N, the population size (default 400)")
     p.add_argument("--every", type=int, default=100, metavar="K", help="record the curve every K problems")
-    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve, PNG/SVG/PDF (render extra)")
+    p.add_argument("--csv", action="store_true", help="with --curve: the plotted numbers beside it (OUT.csv)")
     p.add_argument("--json", action="store_true")
 
 
@@ -38,6 +39,10 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         raise ConfigError("--problems and --every must be >= 1")
     if args.population is not None and args.population < 1:
         raise ConfigError("--population must be >= 1")
+    if args.curve:
+        from mrcps.sim.figures import check_figure_path
+
+        check_figure_path(args.curve, "--curve")
     env = make_env(args.env)
     with progress_bar(args.problems, "problem") as bar:
         result = run_xcs(
@@ -49,7 +54,9 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
             progress=(lambda i: bar.update(1)) if bar is not None else None,
         )
     if args.curve:
-        curve_png([v for _, v in result.performance], args.curve, title=result.measure, unit="records")
+        from mrcps.sim.figures import xcs_curve
+
+        xcs_curve(result.performance, result.measure, args.curve, env=args.env, csv=args.csv)
     perf = [[i, round(v, 6)] for i, v in result.performance]
     if args.json:
         out.write(
