@@ -231,6 +231,10 @@ class McapExport:
             self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         self._cone = self._cone_points()
         self._grid = self._grid_points()
+        self._occupant = self._occupant_templates()
+        # constant point lists are written once as text and put in place of their marks
+        self._cone_text = json.dumps(self._cone, separators=(",", ":"))
+        self._grid_text = json.dumps(self._grid, separators=(",", ":"))
         self.steps = 0
 
     def __enter__(self) -> McapExport:
@@ -272,6 +276,41 @@ class McapExport:
 
     def scene(self, line: dict[str, Any]) -> dict[str, Any]:
         """The ``foxglove.SceneUpdate`` of one step line."""
+        out: dict[str, Any] = json.loads(self.scene_json(line))
+        return out
+
+    def scene_json(self, line: dict[str, Any]) -> str:
+        """The ``foxglove.SceneUpdate`` of one step line, as JSON text.
+
+        The occupants' entities (21,504 at 1,024 robots) are written from one template per kind,
+        with only their id and position filled in: the same JSON as ``json.dumps`` of the entity.
+        """
+        head = self._scene(line)
+        t = json.dumps(head["entities"][0]["timestamp"], separators=(",", ":"))
+        occupants = ",".join(
+            self._occupant[kind] % (t, i, x, y) for i, (kind, x, y, _h) in enumerate(line["world"]["occupants"])
+        )
+        text = json.dumps(head, separators=(",", ":"))
+        text = text.replace('"@CONE@"', self._cone_text).replace('"@GRID@"', self._grid_text)
+        return text[:-2] + ("," + occupants if occupants else "") + "]}"
+
+    def _occupant_templates(self) -> dict[str, str]:
+        """Per kind, an occupant's entity as JSON text with ``%s`` (timestamp), ``%d`` (id), ``%r`` (x, y) holes."""
+        out = {}
+        for kind, radius in self.head["arena"]["occupant_radius"].items():
+            disc = _cylinder(0.0, 0.0, 2 * radius, 0.6, _colour(_KIND_RGB[kind]))
+            disc["pose"]["position"] |= {"x": "@X@", "y": "@Y@"}
+            entity = _entity({"sec": 0, "nsec": 0}, "occupant/@I@", cylinders=[disc])
+            entity["timestamp"] = "@T@"
+            entity["metadata"] = [{"key": "kind", "value": kind}]
+            text = json.dumps(entity, separators=(",", ":")).replace("%", "%%")
+            for hole, fill in (('"@T@"', "%s"), ("@I@", "%d"), ('"@X@"', "%r"), ('"@Y@"', "%r")):
+                text = text.replace(hole, fill)
+            out[kind] = text
+        return out
+
+    def _scene(self, line: dict[str, Any]) -> dict[str, Any]:
+        """The arena's and the robots' entities (the occupants' are added as text)."""
         step = line["step"]
         t = {"sec": step * STEP_NS // 1_000_000_000, "nsec": step * STEP_NS % 1_000_000_000}
         arena, world, names = self.head["arena"], line["world"], self.head["names"]
@@ -287,7 +326,7 @@ class McapExport:
             if holder
         ]
         grid = {"type": 2, "pose": _pose(0.0, 0.0), "thickness": 0.3, "scale_invariant": False}
-        grid |= {"points": self._grid, "color": _colour((150, 150, 150)), "colors": [], "indices": []}
+        grid |= {"points": "@GRID@", "color": _colour((150, 150, 150)), "colors": [], "indices": []}
         quadrants = [{"key": "quadrants", "value": str(arena["quadrants"])}]
         locks = [{"key": f"quadrant {q}", "value": f"robot {r}"} for q, r in enumerate(world["locks"]) if r]
         entities = [_entity(t, "arena", lines=[grid], cubes=held, metadata=quadrants + locks)]
@@ -296,7 +335,7 @@ class McapExport:
             j, rgb, x, y = r["robot"], _robot_rgb(r["robot"]), r["x"], r["y"]
             label = f"{j} {names[j - 1]}: {r['motion']}" + (f" {', '.join(r['commands'])}" if r["commands"] else "")
             fired = robots.get(str(j), {}).get("fired", [])
-            cone = {"pose": _pose(x, y, 0.0, r["heading"]), "points": self._cone, "color": _colour(rgb, 0.12)}
+            cone = {"pose": _pose(x, y, 0.0, r["heading"]), "points": "@CONE@", "color": _colour(rgb, 0.12)}
             entities.append(
                 _entity(
                     t,
@@ -308,21 +347,16 @@ class McapExport:
                     metadata=[{"key": "motion", "value": r["motion"]}, {"key": "fired", "value": ", ".join(fired)}],
                 )
             )
-        occ_r = arena["occupant_radius"]
-        for i, (kind, x, y, _heading) in enumerate(world["occupants"]):
-            disc = _cylinder(x, y, 2 * occ_r[kind], 0.6, _colour(_KIND_RGB[kind]))
-            entities.append(_entity(t, f"occupant/{i}", cylinders=[disc], metadata=[{"key": "kind", "value": kind}]))
         return {"deletions": [], "entities": entities}
 
     def messages(self, line: dict[str, Any]) -> dict[str, dict[str, Any]]:
-        """Topic → message of one step line."""
+        """Topic → message of one step line, but ``/scene`` (:meth:`scene_json`)."""
         step = line["step"]
         segments: dict[str, list[dict[str, str]]] = {}
         for d in line["list"]:
             segments.setdefault(d["segment"], []).append({"message": d["message"], "meaning": d["meaning"]})
         robots = line.get("robots", {})
         return {
-            "/scene": self.scene(line),
             "/list": {
                 "step": step,
                 "count": len(line["messages"]),
@@ -352,8 +386,10 @@ class McapExport:
     def add(self, line: dict[str, Any]) -> None:
         """Write one step line's messages."""
         at = line["step"] * STEP_NS
-        for topic, message in self.messages(line).items():
-            data = json.dumps(message, separators=(",", ":")).encode()
+        texts = {"/scene": self.scene_json(line)}
+        texts |= {topic: json.dumps(m, separators=(",", ":")) for topic, m in self.messages(line).items()}
+        for topic, text in texts.items():
+            data = text.encode()
             self._writer.add_message(
                 self._channels[topic], log_time=at, data=data, publish_time=at, sequence=line["step"]
             )
