@@ -83,3 +83,11 @@ def test_the_simulations_trace_line_is_the_builder_the_supervisor_calls() -> Non
     assert header(sim, 10) == twin.trace_header(10)
     for a, b in zip(sim.run(10), twin.run(10), strict=True):
         assert json.dumps(step_line(sim, a)) == json.dumps(twin.trace_line(b))
+
+
+def test_a_line_in_memory_is_the_line_read_back() -> None:
+    """Only JSON types: the web view given the dict and a reader of the file see the same line."""
+    sim = Simulation(load_scenario("fleet"), seed=0)
+    for record in sim.run(5):
+        line = step_line(sim, record)
+        assert json.loads(json.dumps(line)) == line

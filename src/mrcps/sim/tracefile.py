@@ -193,7 +193,7 @@ def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, A
             )
         robots.append(row)
     kinds = [KINDS[k] for k in o.kind.tolist()]
-    occupants = list(zip(kinds, _round(o.x), _round(o.y), _round(o.heading), strict=True))  # JSON writes tuples as rows
+    occupants = [[k, x, y, h] for k, x, y, h in zip(kinds, _round(o.x), _round(o.y), _round(o.heading), strict=True)]
     locks = sim.locks.holder.tolist() if sim.locks is not None else []
     return {"robots": robots, "occupants": occupants, "locks": locks}
 
