@@ -162,6 +162,7 @@ def apply_advice(scenario: Scenario, args: argparse.Namespace) -> tuple[Scenario
 
 def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps sim``; return the exit status."""
+    views = _Views.check(args)  # an output that cannot be written is refused before any work
     scenario = load_scenario(args.scenario)
     if args.program:
         from mrcps.mrc.program import load_program
@@ -180,7 +181,6 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     for robot, _ in [*args.show, *args.image]:
         if robot > sim.n:
             raise ConfigError(f"robot {robot} does not exist: the scenario has robots 1..{sim.n}")
-    views = _Views.check(args)
     shows, images = set(args.show), set(args.image)
     with ExitStack() as stack:
         trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None

@@ -1,21 +1,25 @@
 """Pictures of the world: frames with a heads-up display, animations, trajectory plots, SHOW R views.
 
+Every picture of a run is drawn from its trace lines (:mod:`mrcps.sim.tracefile`: the header and
+one step line per list), never from the live simulation, so ``mrcps sim --render`` and ``mrcps
+replay --render`` share one drawing code and a replay's GIF is the run's byte for byte.
+
 * :func:`draw_world` draws the arena now (Pillow): quadrants tinted by their lock holder,
   occupants, robots with their vision cones, what each camera posted ringed in the robot's
   colour, and the run's events where they happened.
-* :class:`Animator` observes a :class:`~mrcps.sim.simulation.Simulation` and writes an animated
-  GIF whose frames carry a heads-up display beside the arena: the step, each robot's commands,
-  the message list decoded by segment (:meth:`~mrcps.mrc.tags.TagLayout.decode`; camera payloads
-  through :func:`~mrcps.sim.camera.decode_image`, control payloads through the robot's codebook)
-  and the events (a rat caught or grasped, a contact with Clyde, a collision), marked on the
-  arena when they happen.
-* :class:`TrajectoryPlot` observes a run and draws its trajectory plot with matplotlib (Agg,
-  no display): axes in world units, every robot's path with start (circle) and end (square)
-  markers, the events on the paths, the occupants' paths faint.
+* :class:`Animator` takes a run's step lines (or observes a
+  :class:`~mrcps.sim.simulation.Simulation`) and writes an animated GIF whose frames carry a
+  heads-up display beside the arena: the step, each robot's commands, the message list decoded
+  by segment (the line's ``list``: camera payloads as the occupant and its range, control
+  payloads through the robot's codebook, lock messages as their type and quadrant) and the
+  events (a rat caught or grasped, a contact with Clyde, a collision), marked on the arena when
+  they happen.
+* :class:`TrajectoryPlot` records a run's paths and events from its lines and draws the
+  trajectory plot (:func:`mrcps.sim.figures.trajectories`, matplotlib).
 * :func:`show_view` is SHOW R: one robot's vision-cone view as a PNG.
 
-Events come from the per-step changes of the run's metrics (:class:`EventLog`), so they are
-exactly what ``mrcps sim`` counts.
+Events are the line's ``events``: the per-step increments of the run's metrics
+(:class:`EventLog`), so they are exactly what ``mrcps sim`` counts.
 
 Needs the ``render`` extra (``pip install 'mrcps[render]'``: Pillow, matplotlib); without it
 the constructors and functions raise :class:`~mrcps.errors.ConfigError` saying so in one line.
