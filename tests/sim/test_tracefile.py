@@ -91,3 +91,27 @@ def test_a_line_in_memory_is_the_line_read_back() -> None:
     for record in sim.run(5):
         line = step_line(sim, record)
         assert json.loads(json.dumps(line)) == line
+
+
+@pytest.mark.parametrize("scenario", ["fleet", "relay"])
+def test_what_each_robot_sees_is_its_camera_log(scenario: str) -> None:
+    """``sees`` (all robots from the image's arrays at once) against the camera log (one robot at a time)."""
+    sim = Simulation(load_scenario(scenario), seed=1)
+    for record in sim.run(40):
+        line = step_line(sim, record)
+        for r in line["world"]["robots"]:
+            assert r["sees"] == [s.occupant.id for _, s in sim.camera_log.get(r["robot"], [])]
+
+
+def test_a_robot_that_scanned_sees_all_around_it() -> None:
+    from mrcps.mrc.commands import Command, RobotCommand
+    from mrcps.sim.tracefile import world_json
+
+    sim = Simulation(load_scenario("fleet-nolock"), seed=2)
+    list(sim.run(1))
+    sim.drive({j: [RobotCommand(Command.HALT)] for j in range(1, sim.n + 1)})
+    sim.drive({2: [RobotCommand(Command.SCAN)]})
+    sim.post(sim.step_index + 1)
+    assert sim._panorama is not None and 2 in sim._panorama[1]
+    for r in world_json(sim)["robots"]:
+        assert r["sees"] == [s.occupant.id for _, s in sim.camera_log.get(r["robot"], [])]
