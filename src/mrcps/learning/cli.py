@@ -8,7 +8,6 @@ from typing import Any, TextIO
 
 from mrcps.cli_support import (
     add_steps,
-    curve_png,
     input_file,
     number,
     output_path,
@@ -61,8 +60,12 @@ def add_parsers(sub: Any) -> None:
     )
     p.add_argument("--out", type=output_path(".prs"), metavar="LEARNED.prs", help="write robot 1's learned set here")
     p.add_argument(
-        "--curve", type=output_path(".png"), metavar="OUT.png", help="draw the learning curve (render extra)"
+        "--curve",
+        type=output_path(".png", ".svg", ".pdf"),
+        metavar="OUT.png",
+        help="draw the learning curve, PNG/SVG/PDF (render extra)",
     )
+    p.add_argument("--csv", action="store_true", help="with --curve: the plotted numbers beside it (OUT.csv)")
     add_advice_options(p)
     p.add_argument("--json", action="store_true", help="one JSON line: the curve, the validation, the output")
     e = sub.add_parser("explain", help="rank productions by their contribution to payoff over a run")
@@ -84,6 +87,10 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
 
     if args.episodes < 1 or args.episode_steps < 1:
         raise ConfigError("--episodes and --episode-steps must be >= 1")
+    if args.curve:
+        from mrcps.sim.figures import check_figure_path
+
+        check_figure_path(args.curve, "--curve")
     scenario, judges = apply_advice(load_scenario(args.scenario), args)
     start = None
     if args.start:
@@ -111,7 +118,10 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     if args.out:
         write_output(args.out, text, "--out")
     if args.curve:
-        curve_png(result.curve, args.curve)
+        from mrcps.sim.figures import learning_curve
+
+        learning_curve(result.curve, args.curve, restarts=args.restarts, validation=result.validation,
+                       scenario=scenario.name, csv=args.csv)  # fmt: skip
     if args.json:
         out.write(
             stable_json(

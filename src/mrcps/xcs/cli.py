@@ -15,7 +15,7 @@ import json
 import sys
 from typing import Any, TextIO
 
-from mrcps.cli_support import curve_png, progress_bar
+from mrcps.cli_support import progress_bar
 from mrcps.errors import ConfigError
 
 __all__ = ["add_parser", "run"]
@@ -55,7 +55,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--population-out", metavar="FILE", help="write the final population (.csv or .json)")
     p.add_argument("--evaluate", action="store_true", help="exploit problems only, no learning (with --population-in)")
     p.add_argument("--every", type=int, default=100, metavar="K", help="record the curve every K problems")
-    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve (render extra)")
+    p.add_argument("--curve", metavar="OUT.png", help="draw the learning curve, PNG/SVG/PDF (render extra)")
+    p.add_argument("--csv", action="store_true", help="with --curve: the plotted numbers beside it (OUT.csv)")
     p.add_argument("--json", action="store_true")
 
 
@@ -70,6 +71,10 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         raise ConfigError("--problems and --every must be >= 1")
     if args.population is not None and args.population < 1:
         raise ConfigError("--population must be >= 1")
+    if args.curve:
+        from mrcps.sim.figures import check_figure_path
+
+        check_figure_path(args.curve, "--curve")
     if args.evaluate and not args.population_in:
         raise ConfigError("--evaluate needs --population-in FILE (a population to evaluate)")
     params = parse_param(PRESETS[args.preset], args.param)
@@ -99,8 +104,9 @@ def run(args: argparse.Namespace, out: TextIO) -> int:
         )
     optimum = float(env.optimum()) if callable(getattr(env, "optimum", None)) else None
     if args.curve:
-        title = result.measure if optimum is None else f"{result.measure} (optimum {optimum:.3f})"
-        curve_png([v for _, v in result.performance], args.curve, title=title, unit="records")
+        from mrcps.sim.figures import xcs_curve
+
+        xcs_curve(result.performance, result.measure, args.curve, env=args.env, optimum=optimum, csv=args.csv)
     if args.population_out:
         write_population(result.xcs, args.population_out)
     perf = [[i, round(v, 6)] for i, v in result.performance]
