@@ -57,6 +57,11 @@ def add_parsers(sub: Any) -> None:
     e.add_argument("--steps", type=int, default=1000, metavar="N")
     e.add_argument("--seed", type=int, default=0, metavar="S")
     e.add_argument("--json", action="store_true")
+    # (matches) and (agenda) of one step (issue 14 item 5; mrcps.sim.explain)
+    e.add_argument("--production", metavar="LABEL", help="which condition of LABEL matched which message at --step T")
+    e.add_argument("--step", type=int, metavar="T", help="the step --production asks about")
+    e.add_argument("--agenda", type=int, metavar="T", help="every satisfied production at step T and what capacity did")
+    e.add_argument("--capacity", type=int, metavar="M", help="with --production/--agenda: run with list capacity M")
 
 
 def run_learn(args: argparse.Namespace, out: TextIO) -> int:
@@ -124,6 +129,8 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
 
 def run_explain(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps explain``: credit assignment on, GA off, one run; rank by payoff received."""
+    if args.production or args.step is not None or args.agenda is not None or args.capacity is not None:
+        return _explain_step(args, out)
     from mrcps.learning.adaptive import AdaptiveSimulation
     from mrcps.learning.ga import GAParams
     from mrcps.mrc.program import load_program
@@ -158,4 +165,27 @@ def run_explain(args: argparse.Namespace, out: TextIO) -> int:
             f"{row['robot']:>5} {row['label'][:28]:<28} {row['payoff']:>10.2f} {row['wins']:>6} "
             f"{row['strength']:>10.2f}  {row['production']}\n"
         )
+    return 0
+
+
+def _explain_step(args: argparse.Namespace, out: TextIO) -> int:
+    """``--production LABEL --step T`` (CLIPS's ``(matches)``) or ``--agenda T``."""
+    from mrcps.analysis.explain import format_agenda, format_matches
+    from mrcps.mrc.program import load_program
+    from mrcps.sim.explain import explain_agenda, explain_production
+
+    if (args.production is None) != (args.step is None) or (args.production is None) == (args.agenda is None):
+        raise ConfigError("explain: give --production LABEL --step T, or --agenda T")
+    if args.capacity is not None and args.capacity < 1:
+        raise ConfigError(f"--capacity must be >= 1, got {args.capacity}")
+    scenario = load_scenario(args.scenario)
+    if args.program:
+        scenario = scenario.with_program(load_program(args.program))
+    over = {} if args.capacity is None else {"capacity": args.capacity}
+    if args.production is not None:
+        m, fired = explain_production(scenario, args.production, args.step, seed=args.seed, **over)
+        out.write(json.dumps({**m.to_json(), "fired": fired}) + "\n" if args.json else format_matches(m))
+        return 0
+    a = explain_agenda(scenario, args.agenda, seed=args.seed, **over)
+    out.write(json.dumps(a.to_json()) + "\n" if args.json else format_agenda(a))
     return 0
