@@ -39,6 +39,7 @@ from mrcps.selection import POLICIES
 from mrcps.sim import cli as sim_cli
 from mrcps.system import MATCHERS, ProductionSystem
 from mrcps.trace import EndRecord, StepRecord
+from mrcps.view import cli as view_cli
 from mrcps.world import Feed, OutsideWorld, Silence
 from mrcps.xcs import cli as xcs_cli
 
@@ -105,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     runtime_cli.add_parsers(sub)
     learning_cli.add_parsers(sub)
     xcs_cli.add_parser(sub)
+    view_cli.add_parser(sub)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("workload", nargs="?", choices=("paper", "cover", "fleet", "scale", "all"), default="all")
@@ -285,6 +287,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, TextIO], int]] = {
     "learn": learning_cli.run_learn,
     "explain": learning_cli.run_explain,
     "xcs": xcs_cli.run,
+    "view": view_cli.run_view,
 }
 
 

@@ -1,0 +1,132 @@
+"""The web view's HTTP server (aiohttp): the page, its assets, and the frames pushed as server-sent events.
+
+Routes (all on 127.0.0.1):
+
+==========================  ==================================================================
+``GET /``                   the page (``?step=K`` opens step K)
+``GET /static/<file>``      the page's script and style, shipped in the package (nothing is
+                            fetched from elsewhere)
+``GET /api/header``         the run's header (JSON)
+``GET /api/frames?from=N``  the frames from the ``N``-th on (JSON array)
+``GET /api/events?from=N``  server-sent events: one ``frame`` event per frame from the ``N``-th
+                            on, as they come, then ``done`` when the source has no more
+==========================  ==================================================================
+
+aiohttp is one well-kept library that is at once the server and its event loop, with streamed
+responses for server-sent events: no ASGI server beside it, and no thread per open page.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import Callable
+from importlib import resources
+from typing import Any
+
+from aiohttp import web
+
+from mrcps.errors import ConfigError
+from mrcps.view.sources import FrameStore
+
+__all__ = ["make_app", "serve"]
+
+_TYPES = {".js": "text/javascript", ".css": "text/css", ".html": "text/html"}
+_POLL = 0.05  # seconds between looks at the store while a page waits for frames
+
+
+def _asset(name: str) -> bytes:
+    return resources.files("mrcps.view").joinpath("static", name).read_bytes()
+
+
+def _from(request: web.Request) -> int:
+    try:
+        return max(0, int(request.query.get("from", "0")))
+    except ValueError:
+        raise web.HTTPBadRequest(text="from must be an integer") from None
+
+
+def make_app(store: FrameStore) -> web.Application:
+    """The application serving ``store``."""
+    assets = {name: _asset(name) for name in ("index.html", "view.js", "view.css")}
+
+    async def index(request: web.Request) -> web.Response:
+        return web.Response(body=assets["index.html"], content_type="text/html", charset="utf-8")
+
+    async def static(request: web.Request) -> web.Response:
+        name = request.match_info["name"]
+        if name not in assets:
+            raise web.HTTPNotFound()
+        kind = _TYPES[name[name.rindex(".") :]]
+        return web.Response(body=assets[name], content_type=kind, charset="utf-8")
+
+    async def header(request: web.Request) -> web.Response:
+        return web.json_response({**store.header, "error": store.error})
+
+    async def frames(request: web.Request) -> web.Response:
+        return web.json_response(store.since(_from(request)))
+
+    async def events(request: web.Request) -> web.StreamResponse:
+        n = _from(request)
+        resp = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-cache"})
+        await resp.prepare(request)
+        while True:
+            done = store.done.is_set()
+            new = store.since(n)
+            for frame in new:
+                await resp.write(b"event: frame\ndata: " + json.dumps(frame).encode() + b"\n\n")
+            n += len(new)
+            if done and not new:
+                await resp.write(b"event: done\ndata: {}\n\n")
+                break
+            if not new:
+                await asyncio.sleep(_POLL)
+        return resp
+
+    async def favicon(request: web.Request) -> web.Response:
+        return web.Response(status=204)
+
+    app = web.Application()
+    app.router.add_get("/", index)
+    app.router.add_get("/favicon.ico", favicon)
+    app.router.add_get("/static/{name}", static)
+    app.router.add_get("/api/header", header)
+    app.router.add_get("/api/frames", frames)
+    app.router.add_get("/api/events", events)
+    return app
+
+
+async def _serve(store: FrameStore, port: int, ready: Callable[[str], None], stop: asyncio.Event) -> None:
+    runner = web.AppRunner(make_app(store), handle_signals=False, access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", port)
+    try:
+        await site.start()
+    except OSError as exc:
+        await runner.cleanup()
+        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{port}: {exc.strerror or exc}") from None
+    server: Any = site._server
+    bound = server.sockets[0].getsockname()[1]
+    ready(f"http://127.0.0.1:{bound}/")
+    try:
+        await stop.wait()
+    finally:
+        await runner.cleanup()
+
+
+def serve(store: FrameStore, port: int, ready: Callable[[str], None]) -> None:
+    """Serve ``store`` on 127.0.0.1:``port`` (0: any free port) until interrupted; ``ready(url)`` once listening.
+
+    Raises:
+        ConfigError: the port cannot be listened on.
+    """
+    import signal
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        await _serve(store, port, ready, stop)
+
+    asyncio.run(main())
