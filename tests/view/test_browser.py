@@ -1,0 +1,100 @@
+"""The web view in a real headless browser: Debian's chromium driven by Playwright."""
+
+from __future__ import annotations
+
+import io
+import shutil
+from pathlib import Path
+
+import pytest
+
+from mrcps.cli import main
+from tests.view.conftest import serving, trace_lines
+
+pytestmark = pytest.mark.browser
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+@pytest.fixture(scope="module")
+def browser():  # type: ignore[no-untyped-def]
+    if not Path(CHROMIUM).exists():
+        pytest.skip("no chromium found (apt-get install chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the test extra)")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def _rows(page) -> list[str]:  # type: ignore[no-untyped-def]
+    return [r.get_attribute("data-bits") for r in page.query_selector_all("#list tr[data-bits]")]
+
+
+def _step(page) -> int:  # type: ignore[no-untyped-def]
+    return int(page.text_content("#step"))
+
+
+def test_the_page_plays_pauses_steps_and_shows_the_list_of_each_step(browser, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    trace = tmp_path / "clyde.jsonl"
+    assert main(["sim", "clyde", "--steps", "40", "--trace", str(trace)]) == 0
+    lines = trace_lines(trace)
+    with serving("clyde", "--steps", "40", log=tmp_path / "view.log") as url:
+        page = browser.new_page(viewport={"width": 1200, "height": 800})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(url)
+        page.wait_for_function("document.getElementById('last').textContent === '40'")
+        page.click("#pause")
+        page.click("#play")
+        start = _step(page)
+        page.wait_for_function(f"Number(document.getElementById('step').textContent) > {start}")
+        page.click("#pause")
+        paused = _step(page)
+        page.wait_for_timeout(300)
+        assert _step(page) == paused  # pausing stops the playback
+        if paused == 40:
+            page.click("#prev")
+            paused = 39
+        page.click("#next")
+        assert _step(page) == paused + 1
+        assert _rows(page) == lines[paused + 1]["messages"]
+        assert page.text_content("#robots") == "1"
+        page.fill("#scrubber", "7")
+        assert _step(page) == 7 and _rows(page) == lines[7]["messages"]
+        png = page.screenshot()
+        assert not errors
+    _assert_not_blank(png)
+
+
+def test_step_k_in_the_address_opens_step_k_of_a_trace(browser, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    trace = tmp_path / "fleet.jsonl"
+    assert main(["sim", "fleet", "--steps", "30", "--trace", str(trace)]) == 0
+    lines = trace_lines(trace)
+    with serving(str(trace), "--scenario", "fleet", log=tmp_path / "view.log") as url:
+        page = browser.new_page()
+        page.goto(url + "?step=23")
+        page.wait_for_function("document.getElementById('step').textContent === '23'")
+        assert _rows(page) == lines[23]["messages"]
+        assert page.text_content("#robots") == "4"
+        kinds = page.eval_on_selector_all("#list tr[data-bits] td:nth-child(2)", "tds => tds.map(t => t.textContent)")
+        assert "global" in kinds  # the supervisor's lock notices, decoded by segment
+        page.wait_for_timeout(300)
+        assert _step(page) == 23  # opened paused
+
+
+def _assert_not_blank(png: bytes) -> None:
+    from PIL import Image, ImageStat
+
+    image = Image.open(io.BytesIO(png)).convert("L")
+    assert image.size[0] > 600
+    assert ImageStat.Stat(image).var[0] > 100  # a blank page has (almost) no variance
