@@ -65,7 +65,9 @@ def test_the_agenda_says_which_messages_lost_to_capacity_and_why() -> None:
         assert [e.label for e in a.entries] == r.fired
         kept_ranks, dropped_ranks = [], []
         for e in a.entries:
-            assert e.status == ("external" if e.message in r.external else "kept" if e.message in r.messages else "dropped")
+            assert e.status == (
+                "external" if e.message in r.external else "kept" if e.message in r.messages else "dropped"
+            )
             if e.status == "dropped":
                 assert e.message in r.dropped and e.reason.startswith("list full: capacity 3")
                 assert "policy priority" in e.reason or "no place left" in e.reason
@@ -92,7 +94,7 @@ def test_explain_runs_the_scenario_to_the_step() -> None:
 
 def test_a_bare_label_names_its_robot_s_production_unless_several_robots_have_it() -> None:
     assert resolve_label(["a.go", "b.stop"], "go") == "a.go"
-    with pytest.raises(ConfigError, match="several robots: a.go, b.go"):
+    with pytest.raises(ConfigError, match=r"several robots: a\.go, b\.go"):
         resolve_label(["a.go", "b.go"], "go")
     with pytest.raises(ConfigError, match="no production labelled 'x'"):
         resolve_label(["a.go"], "x")

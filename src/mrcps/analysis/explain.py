@@ -293,7 +293,11 @@ def _why_dropped(
     place = f"ranked {ranked.get(c.message, 0)} of {len(ranked)} candidates"
     if policy == "priority":
         rank = f"(priority {c.priority}, strength {c.strength:g}, file order)"
-        than = "" if weakest is None else f"; the weakest kept: (priority {weakest.priority}, strength {weakest.strength:g})"
+        than = (
+            ""
+            if weakest is None
+            else f"; the weakest kept: (priority {weakest.priority}, strength {weakest.strength:g})"
+        )
         return f"{head}; policy priority: {rank} {place}{than}"
     if policy == "bid":
         than = "" if weakest is None else f"; the lowest kept bid is {weakest.strength:.4g}"

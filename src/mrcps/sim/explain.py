@@ -18,10 +18,14 @@ from mrcps.trace import StepRecord
 __all__ = ["explain_agenda", "explain_production", "resolve_label"]
 
 
-def _run_to(scenario: Scenario, step: int, seed: int | None, overrides: dict[str, Any]) -> tuple[Simulation, StepRecord, list[str]]:
+def _run_to(
+    scenario: Scenario, step: int, seed: int | None, overrides: dict[str, Any]
+) -> tuple[Simulation, StepRecord, list[str]]:
     """The simulation right after step ``step``, that step's record, and list ``step - 1``."""
     if step < 1:
-        raise ConfigError(f"step {step}: productions fire from step 1 on (step 0 is the initial list, posted by the world)")
+        raise ConfigError(
+            f"step {step}: productions fire from step 1 on (step 0 is the initial list, posted by the world)"
+        )
     sim = Simulation(scenario, seed=seed, **overrides)
     listed: list[str] = []
     last: StepRecord | None = None

@@ -30,11 +30,15 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--connect", metavar="ENDPOINT", help="watch a running supervisor, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--system", default="*", help="with --connect: the system name (default: any)")
-    p.add_argument("--scenario", metavar="SCENARIO", help="with a trace or --connect: decode messages as this scenario's")
+    p.add_argument(
+        "--scenario", metavar="SCENARIO", help="with a trace or --connect: decode messages as this scenario's"
+    )
     p.add_argument("--port", type=int, default=0, metavar="P", help="port on 127.0.0.1 (default: any free one)")
     p.add_argument("--steps", type=int, metavar="N", help="with a scenario: steps to run (default: the scenario's)")
     p.add_argument("--seed", type=int, metavar="S", help="with a scenario: seed (default: the scenario's)")
-    p.add_argument("--rate", type=float, metavar="R", help="with a scenario: at most R steps a second (default: no limit)")
+    p.add_argument(
+        "--rate", type=float, metavar="R", help="with a scenario: at most R steps a second (default: no limit)"
+    )
 
 
 def _is_trace(target: str) -> bool:

@@ -128,11 +128,11 @@ def frame_of(sim: Simulation, record: StepRecord, decoder: Decoder) -> dict[str,
     b, occ = sim.bodies, sim.occupants
     headings = [r.state.heading for r in sim.mrc.robots]
     robots = [
-        [round(x, 3), round(y, 3), round(h, 2)]
-        for x, y, h in zip(b.x.tolist(), b.y.tolist(), headings, strict=True)
+        [round(x, 3), round(y, 3), round(h, 2)] for x, y, h in zip(b.x.tolist(), b.y.tolist(), headings, strict=True)
     ]
     occupants = [
-        [KINDS[k], round(x, 3), round(y, 3)] for k, x, y in zip(occ.kind.tolist(), occ.x.tolist(), occ.y.tolist(), strict=True)
+        [KINDS[k], round(x, 3), round(y, 3)]
+        for k, x, y in zip(occ.kind.tolist(), occ.x.tolist(), occ.y.tolist(), strict=True)
     ]
     metrics: dict[str, Any] = sim.metrics.totals()
     metrics["robot_collisions"] = sim.collisions_total
