@@ -44,6 +44,10 @@ def _step(page) -> int:  # type: ignore[no-untyped-def]
     return int(page.text_content("#step"))
 
 
+def _wait_step(page, k: int) -> None:  # type: ignore[no-untyped-def]
+    page.wait_for_function(f"document.getElementById('step').textContent === '{k}'")
+
+
 def test_the_page_plays_pauses_steps_and_shows_the_list_of_each_step(browser, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     trace = tmp_path / "clyde.jsonl"
     assert main(["sim", "clyde", "--steps", "40", "--trace", str(trace)]) == 0
@@ -64,13 +68,17 @@ def test_the_page_plays_pauses_steps_and_shows_the_list_of_each_step(browser, tm
         assert _step(page) == paused  # pausing stops the playback
         if paused == 40:
             page.click("#prev")
+            _wait_step(page, 39)
             paused = 39
         page.click("#next")
-        assert _step(page) == paused + 1
+        _wait_step(page, paused + 1)
         assert _rows(page) == lines[paused + 1]["messages"]
         assert page.text_content("#robots") == "1"
         page.fill("#scrubber", "7")
-        assert _step(page) == 7 and _rows(page) == lines[7]["messages"]
+        _wait_step(page, 7)
+        assert _rows(page) == lines[7]["messages"]
+        cells = page.eval_on_selector_all("#list tr[data-bits] td:nth-child(4)", "tds => tds.map(t => t.textContent)")
+        assert cells == [d["meaning"] for d in lines[7]["list"]]  # decoded, as the trace decodes it
         png = page.screenshot()
         assert not errors
     _assert_not_blank(png)
@@ -86,8 +94,10 @@ def test_step_k_in_the_address_opens_step_k_of_a_trace(browser, tmp_path: Path) 
         page.wait_for_function("document.getElementById('step').textContent === '23'")
         assert _rows(page) == lines[23]["messages"]
         assert page.text_content("#robots") == "4"
-        kinds = page.eval_on_selector_all("#list tr[data-bits] td:nth-child(2)", "tds => tds.map(t => t.textContent)")
-        assert "global" in kinds  # the supervisor's lock notices, decoded by segment
+        segments = page.eval_on_selector_all(
+            "#list tr[data-bits] td:nth-child(2)", "tds => tds.map(t => t.textContent)"
+        )
+        assert segments == [d["segment"] for d in lines[23]["list"]] and "global" in segments  # the lock notices
         page.wait_for_timeout(300)
         assert _step(page) == 23  # opened paused
 

@@ -7,17 +7,17 @@ import socket
 import time
 import urllib.error
 import urllib.request
+import zlib
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 from mrcps.cli import main
-from mrcps.sim.locks import GRANT, NEED
 from mrcps.sim.scenario import load_scenario
 from mrcps.sim.simulation import Simulation
-from mrcps.view.frames import Decoder, frame_of
+from mrcps.sim.tracefile import step_line
+from mrcps.view.frames import frame_from_trace, frame_of, frame_of_list
 from tests.view.conftest import serving, trace_lines
 
 
@@ -26,32 +26,16 @@ def _get(url: str) -> Any:
         return json.loads(r.read())
 
 
-def test_a_frame_keeps_the_trace_line_and_decodes_every_message() -> None:
+def test_a_frame_is_the_trace_step_line_and_a_bare_list_is_decoded_by_the_scenario() -> None:
     sim = Simulation(load_scenario("clyde"))
-    decoder = Decoder.of(sim)
-    book = {code: str(cmd) for code, cmd in sim.mrc.codebooks[0].items()}
-    for record in sim.run(25):
-        line, frame = sim.trace_line(record), frame_of(sim, record, decoder)
-        for key in ("step", "messages", "fired", "dropped", "external"):
-            assert frame[key] == line[key]
-        assert [r[:2] for r in frame["world"]["robots"]] == list(line["world"].values())
-        assert len(frame["world"]["occupants"]) == len(sim.occupants)
-        for bits, d in zip(frame["messages"], frame["decoded"], strict=True):
-            assert sim.layout.decode(bits).kind == d["kind"]
-            if d["kind"] == "control":
-                assert d["meaning"] == book[d["payload"]]
-            if d["kind"] == "external":
-                assert d["meaning"].startswith("camera: ")
-
-
-def test_the_supervisor_s_lock_notices_are_decoded() -> None:
-    sim = Simulation(load_scenario("fleet"))
-    decoder = Decoder.of(sim)
-    need, grant = sim.codec.encode(np.array([2, 3]), np.array([NEED, GRANT]), np.array([5, 1])).tolist()
-    width = sim.layout.width
-    assert decoder.decode(format(need, f"0{width}b"))["meaning"] == "supervisor to robot 2: NEED quadrant 5"
-    assert decoder.decode(format(grant, f"0{width}b"))["meaning"] == "supervisor to robot 3: GRANT quadrant 1"
-    assert decoder.decode("1" * width)["kind"] == "unknown"
+    twin = Simulation(load_scenario("clyde"))
+    for record, other in zip(sim.run(5), twin.run(5), strict=True):
+        assert frame_of(sim, record) == step_line(twin, other)
+    frame = frame_of_list(3, ["110011", "100001"], twin)
+    assert frame["messages"] == ["100001", "110011"] and frame["list"][1]["meaning"] == "FAST"
+    legacy = frame_from_trace({"step": 2, "messages": ["110011"], "world": {"2": [3.0, 4.0], "1": [1.0, 2.0]}}, twin)
+    assert [(r["robot"], r["x"]) for r in legacy["world"]["robots"]] == [(1, 1.0), (2, 3.0)]
+    assert legacy["list"][0]["segment"] == "robot1.control"
 
 
 def test_the_api_serves_every_frame_of_a_trace(tmp_path: Path) -> None:
@@ -61,12 +45,19 @@ def test_the_api_serves_every_frame_of_a_trace(tmp_path: Path) -> None:
     with serving(str(trace), "--scenario", "fleet", log=tmp_path / "view.log") as url:
         header = _get(url + "api/header")
         assert header["robots"] == 4 and header["source"] == "trace" and header["arena"]["grid"] == [4, 4]
-        frames = _get(url + "api/frames")
-        assert [f["messages"] for f in frames] == [x["messages"] for x in lines]
-        assert [f["fired"] for f in frames] == [x["fired"] for x in lines]
+        summaries = _get(url + "api/steps")
+        assert [s["step"] for s in summaries] == list(range(21))
+        assert [s["metrics"]["payoff"] for s in summaries] == [x["metrics"]["payoff"] for x in lines]
+        for x in lines[::7]:
+            assert _get(url + f"api/frame?step={x['step']}") == x
+        request = urllib.request.Request(url + "api/frame?step=3", headers={"Accept-Encoding": "deflate"})
+        with urllib.request.urlopen(request, timeout=30) as r:
+            assert r.headers["Content-Encoding"] == "deflate" and json.loads(zlib.decompress(r.read())) == lines[3]
+        with pytest.raises(urllib.error.HTTPError, match="404"):
+            urllib.request.urlopen(url + "api/frame?step=99", timeout=30)
         with urllib.request.urlopen(url + "api/events?from=19", timeout=30) as r:
             events = r.read().decode()  # the source is done: the stream ends
-        assert events.count("event: frame") == 2 and events.endswith("event: done\ndata: {}\n\n")
+        assert events.count("event: step") == 2 and events.endswith("event: done\ndata: {}\n\n")
         with urllib.request.urlopen(url, timeout=30) as r:
             page = r.read().decode()
         assert 'id="list"' in page and 'src="/static/view.js"' in page and "http" not in page.replace(url, "")
@@ -116,15 +107,16 @@ def test_connect_shows_the_lists_a_supervisor_publishes(tmp_path: Path) -> None:
     try:
         with serving("--connect", f"tcp/127.0.0.1:{port}", "--scenario", "clyde", log=tmp_path / "view.log") as url:
             deadline = time.monotonic() + 60
-            frames: list[dict[str, Any]] = []
-            while time.monotonic() < deadline and len(frames) < 2:
+            seen: list[dict[str, Any]] = []
+            while time.monotonic() < deadline and len(seen) < 2:
                 for step, msgs in lists.items():  # published again until the viewer's subscription is up
                     body = encode_list(keys.system, step, width, [int(m, 2) for m in msgs])
                     publisher.put(keys.list, supervisor_frame({1: b"k" * 32}, keys.list, body))
                 time.sleep(0.2)
-                frames = _get(url + "api/frames")
+                seen = _get(url + "api/steps")
+            frames = [_get(url + f"api/frame?step={s['step']}") for s in seen]
             assert [(f["step"], f["messages"]) for f in frames] == sorted(lists.items())
-            assert frames[0]["decoded"][1]["meaning"] == "FAST"
+            assert frames[0]["list"][1]["meaning"] == "FAST"
             assert _get(url + "api/header")["robots"] == 1
     finally:
         publisher.close()

@@ -59,7 +59,7 @@ def run_view(args: argparse.Namespace, out: TextIO) -> int:
         from mrcps.view.server import serve
     except ImportError as exc:  # aiohttp missing
         raise ConfigError(f"mrcps view needs the view extra (pip install 'mrcps[view]'): {exc}") from None
-    from mrcps.view.frames import Decoder, header_of
+    from mrcps.view.frames import header_of
     from mrcps.view.sources import FrameStore, ListSubscriber, read_trace, simulate
 
     if not 0 <= args.port <= 65535:
@@ -73,22 +73,19 @@ def run_view(args: argparse.Namespace, out: TextIO) -> int:
     stop = threading.Event()
     closers: list[Any] = []
     if args.connect is not None or _is_trace(args.target):
-        # a scenario only decodes what is shown: its layout, codebooks and arena
+        # a scenario only decodes what is shown (a versioned trace's header holds the arena already)
         sim = Simulation(load_scenario(args.scenario)) if args.scenario else None
-        decoder = Decoder.of(sim) if sim is not None else None
-        source = "zenoh" if args.connect else "trace"
-        header = header_of(sim, source) if sim is not None else {"source": source, "robots": None, "metrics": []}
-        store = FrameStore(header)
+        store = FrameStore(header_of(sim, "zenoh" if args.connect else "trace"))
         if args.connect is not None:
             if not args.connect.startswith("tcp/127.0.0.1:"):
                 raise ConfigError(f"--connect {args.connect!r}: only loopback endpoints tcp/127.0.0.1:PORT")
-            closers.append(ListSubscriber(args.connect, args.system, store, decoder, _log))
+            closers.append(ListSubscriber(args.connect, args.system, store, sim, _log))
         else:
-            read_trace(Path(args.target), store, decoder)
+            read_trace(Path(args.target), store, sim)
     else:
         sim = Simulation(load_scenario(args.target), seed=args.seed)
-        store = FrameStore(header_of(sim, "simulation"))
         steps = sim.scenario.steps if args.steps is None else args.steps
+        store = FrameStore(header_of(sim, "simulation", steps))
         thread = threading.Thread(target=simulate, args=(sim, steps, store, stop, args.rate), daemon=True)
         thread.start()
 

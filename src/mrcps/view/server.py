@@ -6,11 +6,16 @@ Routes (all on 127.0.0.1):
 ``GET /``                   the page (``?step=K`` opens step K)
 ``GET /static/<file>``      the page's script and style, shipped in the package (nothing is
                             fetched from elsewhere)
-``GET /api/header``         the run's header (JSON)
-``GET /api/frames?from=N``  the frames from the ``N``-th on (JSON array)
-``GET /api/events?from=N``  server-sent events: one ``frame`` event per frame from the ``N``-th
-                            on, as they come, then ``done`` when the source has no more
+``GET /api/header``         the run's header (the trace's header line, and ``source``)
+``GET /api/frame?step=K``   step K's frame (a trace step line), deflated
+``GET /api/steps?from=N``   the summaries ``{"step", "messages", "metrics"}`` of the frames from
+                            the ``N``-th on (JSON array)
+``GET /api/events?from=N``  server-sent events: one ``step`` event (a summary) per frame from the
+                            ``N``-th on, as they come, then ``done`` when the source has no more
 ==========================  ==================================================================
+
+The page keeps only the summaries (its scrubber and metric plots) and fetches the frame it
+shows: a run of 1,024 robots (a few megabytes a frame) never sits whole in the browser.
 
 aiohttp is one well-kept library that is at once the server and its event loop, with streamed
 responses for server-sent events: no ASGI server beside it, and no thread per open page.
@@ -20,6 +25,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import zlib
 from collections.abc import Callable
 from importlib import resources
 from typing import Any
@@ -63,8 +69,21 @@ def make_app(store: FrameStore) -> web.Application:
     async def header(request: web.Request) -> web.Response:
         return web.json_response({**store.header, "error": store.error})
 
-    async def frames(request: web.Request) -> web.Response:
+    async def steps(request: web.Request) -> web.Response:
         return web.json_response(store.since(_from(request)))
+
+    async def frame(request: web.Request) -> web.Response:
+        try:
+            step = int(request.query.get("step", ""))
+        except ValueError:
+            raise web.HTTPBadRequest(text="step must be an integer") from None
+        data = store.frame(step)
+        if data is None:
+            raise web.HTTPNotFound(text=f"no frame for step {step} (yet)")
+        if "deflate" not in request.headers.get("Accept-Encoding", ""):
+            return web.Response(body=zlib.decompress(data), content_type="application/json")
+        headers = {"Content-Encoding": "deflate", "Content-Type": "application/json"}
+        return web.Response(body=data, headers=headers)
 
     async def events(request: web.Request) -> web.StreamResponse:
         n = _from(request)
@@ -73,8 +92,8 @@ def make_app(store: FrameStore) -> web.Application:
         while True:
             done = store.done.is_set()
             new = store.since(n)
-            for frame in new:
-                await resp.write(b"event: frame\ndata: " + json.dumps(frame).encode() + b"\n\n")
+            for summary in new:
+                await resp.write(b"event: step\ndata: " + json.dumps(summary).encode() + b"\n\n")
             n += len(new)
             if done and not new:
                 await resp.write(b"event: done\ndata: {}\n\n")
@@ -91,7 +110,8 @@ def make_app(store: FrameStore) -> web.Application:
     app.router.add_get("/favicon.ico", favicon)
     app.router.add_get("/static/{name}", static)
     app.router.add_get("/api/header", header)
-    app.router.add_get("/api/frames", frames)
+    app.router.add_get("/api/steps", steps)
+    app.router.add_get("/api/frame", frame)
     app.router.add_get("/api/events", events)
     return app
 

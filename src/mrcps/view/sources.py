@@ -16,6 +16,7 @@ import json
 import struct
 import threading
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -26,13 +27,18 @@ from mrcps.runtime.frames import HEADER, decode_list
 from mrcps.runtime.protocol import FrameError
 from mrcps.runtime.session import SUPERVISOR_TAG
 from mrcps.sim.simulation import Simulation
-from mrcps.view.frames import Decoder, frame_from_trace, frame_of, frame_of_list
+from mrcps.sim.tracefile import is_header
+from mrcps.view.frames import frame_from_trace, frame_of, frame_of_list
 
 __all__ = ["FrameStore", "ListSubscriber", "list_body", "read_trace", "simulate"]
 
 
 class FrameStore:
-    """The frames seen so far, in step order of arrival; a frame for a step already held replaces it.
+    """The frames seen so far, each kept as compressed JSON, and a small summary of each for the plots.
+
+    Frames arrive in step order; a frame for a step already held replaces it (a list published
+    on several keys is merged step by step). A frame of 1,024 robots is a few megabytes of JSON:
+    the store keeps it deflated (level 1) and serves it as it is kept.
 
     Attributes:
         header: the run's header (:func:`mrcps.view.frames.header_of`).
@@ -44,39 +50,53 @@ class FrameStore:
         self.header = header
         self.done = threading.Event()
         self.error: str | None = None
-        self._frames: list[dict[str, Any]] = []
+        self._summaries: list[dict[str, Any]] = []
+        self._frames: dict[int, bytes] = {}
         self._where: dict[int, int] = {}
         self._lock = threading.Lock()
-        self.version = 0
 
     def add(self, frame: dict[str, Any]) -> None:
-        """Append ``frame`` (or replace the frame of its step)."""
+        """Keep ``frame`` (replacing the frame of its step, if any)."""
+        step = int(frame["step"])
+        data = zlib.compress(json.dumps(frame).encode(), 1)
+        metrics = {k: v for k, v in (frame.get("metrics") or {}).items() if isinstance(v, int | float)}
+        summary = {"step": step, "messages": len(frame.get("messages", ())), "metrics": metrics}
         with self._lock:
-            k = self._where.get(frame["step"])
+            k = self._where.get(step)
             if k is None:
-                self._where[frame["step"]] = len(self._frames)
-                self._frames.append(frame)
+                self._where[step] = len(self._summaries)
+                self._summaries.append(summary)
             else:
-                self._frames[k] = frame
-            self.version += 1
+                self._summaries[k] = summary
+            self._frames[step] = data
 
     def since(self, n: int) -> list[dict[str, Any]]:
-        """The frames from the ``n``-th on."""
+        """The summaries (``{"step", "messages", "metrics"}``) of the frames from the ``n``-th on."""
         with self._lock:
-            return self._frames[n:]
+            return self._summaries[n:]
+
+    def frame(self, step: int) -> bytes | None:
+        """The deflated JSON of step ``step``'s frame, or ``None``."""
+        with self._lock:
+            return self._frames.get(step)
+
+    def first(self) -> dict[str, Any] | None:
+        """The first frame, parsed."""
+        with self._lock:
+            data = self._frames.get(self._summaries[0]["step"]) if self._summaries else None
+        return None if data is None else dict(json.loads(zlib.decompress(data)))
 
     def __len__(self) -> int:
         with self._lock:
-            return len(self._frames)
+            return len(self._summaries)
 
 
 def simulate(sim: Simulation, steps: int, store: FrameStore, stop: threading.Event, rate: float | None) -> None:
     """Run ``sim`` for ``steps`` steps into ``store`` (at most ``rate`` steps a second), until ``stop``."""
-    decoder = Decoder.of(sim)
     delay = 1.0 / rate if rate else 0.0
     try:
         for record in sim.run(steps):
-            store.add(frame_of(sim, record, decoder))
+            store.add(frame_of(sim, record))
             if stop.is_set():
                 break
             if delay:
@@ -87,8 +107,9 @@ def simulate(sim: Simulation, steps: int, store: FrameStore, stop: threading.Eve
         store.done.set()
 
 
-def read_trace(path: Path, store: FrameStore, decoder: Decoder | None) -> None:
-    """Load the step lines of trace ``path`` into ``store`` (a first line without ``step`` is its header).
+def read_trace(path: Path, store: FrameStore, sim: Simulation | None = None) -> None:
+    """Load trace ``path`` into ``store``: its header line (if any) and its step lines (an unversioned
+    trace's messages decoded as ``sim``'s, when given).
 
     Raises:
         ConfigError: a line that is not a JSON object with an integer ``step``, naming the line.
@@ -103,18 +124,17 @@ def read_trace(path: Path, store: FrameStore, decoder: Decoder | None) -> None:
                 raise ConfigError(f"{path}:{n}: not JSON ({exc.msg})") from None
             if not isinstance(line, dict):
                 raise ConfigError(f"{path}:{n}: expected a JSON object")
-            if "step" not in line and n == 1:
-                store.header.update({k: v for k, v in line.items() if k in ("version", "scenario", "seed")})
+            if n == 1 and is_header(line):
+                store.header.update(line)
                 continue
             if not isinstance(line.get("step"), int):
                 raise ConfigError(f"{path}:{n}: a step line needs an integer 'step'")
-            store.add(frame_from_trace(line, decoder))
-    if not len(store):
+            store.add(frame_from_trace(line, sim))
+    first = store.first()
+    if first is None:
         raise ConfigError(f"{path}: no step lines")
-    robots = store.since(0)[0]["world"]["robots"]
-    store.header.setdefault("robots", len(robots))
     if not store.header.get("robots"):
-        store.header["robots"] = len(robots)
+        store.header["robots"] = len(first["world"]["robots"])
     store.done.set()
 
 
@@ -140,7 +160,7 @@ class ListSubscriber:
         endpoint: the Zenoh endpoint to connect to (``tcp/127.0.0.1:PORT``).
         system: the system name (``*``: any).
         store: where frames go.
-        decoder: decodes the messages (a scenario given), or ``None`` (raw bits).
+        sim: a simulation of the scenario whose messages these are (to decode them), or ``None`` (raw bits).
         log: where refused frames are reported.
     """
 
@@ -149,12 +169,12 @@ class ListSubscriber:
         endpoint: str,
         system: str,
         store: FrameStore,
-        decoder: Decoder | None,
+        sim: Simulation | None,
         log: Callable[[str], None],
     ) -> None:
         from mrcps.runtime.zenoh_transport import ZenohTransport
 
-        self.store, self.decoder, self.log = store, decoder, log
+        self.store, self.sim, self.log = store, sim, log
         self._lists: dict[int, set[str]] = {}
         self._lock = threading.Lock()
         self.transport = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])
@@ -178,7 +198,7 @@ class ListSubscriber:
             messages = sorted(merged)
             for old in [s for s in self._lists if s < step - 8]:
                 del self._lists[old]  # a step's segments arrive together: keep only the recent ones
-        self.store.add(frame_of_list(step, messages, self.decoder))
+        self.store.add(frame_of_list(step, messages, self.sim))
 
     def close(self) -> None:
         """Close the session."""
