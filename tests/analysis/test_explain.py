@@ -81,6 +81,20 @@ def test_the_agenda_says_which_messages_lost_to_capacity_and_why() -> None:
     assert lost > 0  # capacity 3 does bite in these steps
 
 
+def test_with_fair_shares_a_dropped_message_is_ranked_among_its_robot_s_candidates() -> None:
+    sim = Simulation(load_scenario("fleet"), capacity=12)
+    assert sim.mrc.fairness
+    previous: list[str] = []
+    reasons = []
+    for record in sim.run(15):
+        if record.step:
+            a = agenda(sim.mrc, record, previous)
+            assert {e.message for e in a.entries if e.status == "dropped"} <= set(record.dropped)
+            reasons += [(e.robot, e.reason) for e in a.entries if e.status == "dropped"]
+        previous = record.messages
+    assert reasons and all(f"of robot {j}'s" in r or "no place left" in r for j, r in reasons)
+
+
 def test_explain_runs_the_scenario_to_the_step() -> None:
     scenario = load_scenario("clyde")
     _, records, agendas = _run(3, steps=12)

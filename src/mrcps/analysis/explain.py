@@ -219,8 +219,11 @@ def agenda(system: ProductionSystem, record: StepRecord, listed: Sequence[str]) 
     best = {(c.group if by_group else 0, c.message): c for c in cands}
     owner = getattr(system, "owner", None)
     kept, dropped, external = set(record.messages), set(record.dropped), set(record.external)
-    ranked = _ranks(cands, system.policy)
-    weakest = _weakest_kept(cands, kept, external, system.policy)
+    ranked = _ranks(cands, system.policy, by_group)
+    weakest = _weakest_kept(cands, kept, external, system.policy, by_group)
+    is_protected = getattr(system, "_protected", None) if getattr(system, "_protect", None) else None
+    internal = [v for v, m in zip(record.values, record.messages, strict=True) if m not in external]
+    protected = sum(is_protected(internal)) if is_protected is not None else 0  # the robots' protected ones
     entries = []
     for i in sat:
         p = ps[i]
@@ -233,7 +236,12 @@ def agenda(system: ProductionSystem, record: StepRecord, listed: Sequence[str]) 
             status, reason = "kept", ""
         else:
             status = "dropped"
-            reason = _why_dropped(system, c, ranked, weakest, len(external & (kept | dropped)))
+            g = c.group if by_group else 0
+            reason = _why_dropped(system, c, ranked[g, c.message], weakest.get(g), len(external & (kept | dropped)))
+            if protected:
+                reason = reason.replace(
+                    "; policy", f", {protected} protected message{'s' * (protected != 1)} kept first; policy", 1
+                )
         j = int(owner[i]) + 1 if owner is not None else None
         entries.append(
             AgendaEntry(
@@ -265,20 +273,36 @@ def _key(c: Candidate, policy: str) -> tuple[float, ...]:
     return (-c.strength, c.order) if policy == "bid" else (-c.priority, -c.strength, c.order)
 
 
-def _ranks(cands: Sequence[Candidate], policy: str) -> dict[int, int]:
-    """Each candidate message's place (1 = best) in the deterministic ranking of ``policy``."""
-    ordered = sorted(cands, key=lambda c: _key(c, policy))
-    return {c.message: k for k, c in enumerate(ordered, 1)}
+def _ranks(cands: Sequence[Candidate], policy: str, by_group: bool) -> dict[tuple[int, int], tuple[int, int, int]]:
+    """(group, message) → (its place, 1 = best, in the deterministic ranking of ``policy``; the number of
+    candidates ranked; the group, -1 for all) — among its robot's candidates when space is dealt by robot."""
+    out: dict[tuple[int, int], tuple[int, int, int]] = {}
+    groups: dict[int, list[Candidate]] = {}
+    for c in cands:
+        groups.setdefault(c.group if by_group else 0, []).append(c)
+    for g, members in groups.items():
+        for k, c in enumerate(sorted(members, key=lambda c: _key(c, policy)), 1):
+            out[g, c.message] = (k, len(members), g if by_group else -1)
+    return out
 
 
-def _weakest_kept(cands: Sequence[Candidate], kept: set[str], external: set[str], policy: str) -> Candidate | None:
+def _weakest_kept(
+    cands: Sequence[Candidate], kept: set[str], external: set[str], policy: str, by_group: bool
+) -> dict[int, Candidate]:
+    """Per group (0 for all), its kept internal candidate that ranks last."""
     width = max((len(m) for m in kept), default=0)
-    on = [c for c in cands if to_bits(c.message, width) in kept and to_bits(c.message, width) not in external]
-    return max(on, key=lambda c: _key(c, policy)) if on else None
+    out: dict[int, Candidate] = {}
+    for c in cands:
+        bits = to_bits(c.message, width) if width else ""
+        if bits in kept and bits not in external:
+            g = c.group if by_group else 0
+            if g not in out or _key(c, policy) > _key(out[g], policy):
+                out[g] = c
+    return out
 
 
 def _why_dropped(
-    system: ProductionSystem, c: Candidate, ranked: dict[int, int], weakest: Candidate | None, externals: int
+    system: ProductionSystem, c: Candidate, place: tuple[int, int, int], weakest: Candidate | None, externals: int
 ) -> str:
     m, policy = system.capacity, system.policy
     head = f"list full: capacity {m}"
@@ -286,22 +310,23 @@ def _why_dropped(
         head += f", the outside world's {externals} message{'s' * (externals != 1)} go first"
         if m is not None and externals >= m:
             return head + ": no place left for the productions' messages"
-    if getattr(system, "_protect", None):
-        head += ", protected messages are kept first"
-    if getattr(system, "fairness", False):
-        head += ", places dealt round-robin between robots"
-    place = f"ranked {ranked.get(c.message, 0)} of {len(ranked)} candidates"
+    k, n, group = place
+    among = (
+        f"of robot {group + 1}'s {n} candidates (places are dealt round-robin by robot)"
+        if group >= 0
+        else f"of {n} candidates"
+    )
+    rank = f"ranked {k} {among}"
     if policy == "priority":
-        rank = f"(priority {c.priority}, strength {c.strength:g}, file order)"
         than = (
             ""
             if weakest is None
             else f"; the weakest kept: (priority {weakest.priority}, strength {weakest.strength:g})"
         )
-        return f"{head}; policy priority: {rank} {place}{than}"
+        return f"{head}; policy priority: (priority {c.priority}, strength {c.strength:g}, file order) {rank}{than}"
     if policy == "bid":
         than = "" if weakest is None else f"; the lowest kept bid is {weakest.strength:.4g}"
-        return f"{head}; policy bid: effective bid {c.strength:.4g} {place}{than}"
+        return f"{head}; policy bid: effective bid {c.strength:.4g} {rank}{than}"
     if policy == "strength":
         return f"{head}; policy strength: lost the seeded draw weighted by strength (its strength {c.strength:g})"
     return f"{head}; policy random: lost the seeded uniform draw"
