@@ -120,3 +120,43 @@ def test_connect_shows_the_lists_a_supervisor_publishes(tmp_path: Path) -> None:
             assert _get(url + "api/header")["robots"] == 1
     finally:
         publisher.close()
+
+
+@pytest.mark.network
+@pytest.mark.slow
+def test_connect_follows_a_real_supervisor_s_run(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    port = _free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    trace = tmp_path / "sup.jsonl"
+    run = ["--system", "vw", "--steps", "40", "--step-timeout", "15000", "--trace", str(trace)]
+    mrcps = [sys.executable, "-m", "mrcps.cli"]
+    with (tmp_path / "sup.err").open("wb") as err:
+        sup = subprocess.Popen(
+            [*mrcps, "supervisor", "clyde", "--listen", endpoint, *run], stdout=subprocess.DEVNULL, stderr=err
+        )
+    robot = None
+    try:
+        with serving("--connect", endpoint, "--system", "vw", "--scenario", "clyde", log=tmp_path / "view.log") as url:
+            with (tmp_path / "robot.err").open("wb") as err:
+                robot = subprocess.Popen(
+                    [*mrcps, "robot", "--id", "1", "--connect", endpoint, "--system", "vw"], stderr=err
+                )
+            assert sup.wait(120) == 0, (tmp_path / "sup.err").read_text()
+            lines = {x["step"]: x for x in trace_lines(trace)}
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and len(_get(url + "api/steps")) < 40:
+                time.sleep(0.2)
+            seen = _get(url + "api/steps")
+            assert len(seen) >= 30  # all lists published once the viewer was subscribed
+            for s in seen[:: max(1, len(seen) // 8)]:
+                frame = _get(url + f"api/frame?step={s['step']}")
+                assert frame["messages"] == lines[s["step"]]["messages"]
+                assert frame["list"] == lines[s["step"]]["list"]
+    finally:
+        for p in (sup, robot):
+            if p is not None and p.poll() is None:
+                p.terminate()
+                p.wait(30)
