@@ -72,6 +72,7 @@ def test_the_api_serves_every_frame_of_a_trace(tmp_path: Path) -> None:
         (["clyde", "--port", "70000"], "--port must be in 0..65535"),
         (["--connect", "tcp/10.0.0.1:7447"], "only loopback endpoints"),
         (["no-such-scenario"], "no-such-scenario"),
+        (["missing.jsonl"], "trace missing.jsonl: no such file"),
     ],
 )
 def test_bad_input_is_one_line(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -43,6 +43,8 @@ def add_parser(sub: Any) -> None:
 
 def _is_trace(target: str) -> bool:
     path = Path(target)
+    if path.suffix in (".jsonl", ".json") and not path.is_file():
+        raise ConfigError(f"trace {target}: no such file")
     if target in BUILTIN or path.suffix == ".toml" or not path.is_file():
         return False
     with path.open("rb") as f:
