@@ -124,7 +124,8 @@ async def _serve(store: FrameStore, port: int, ready: Callable[[str], None], sto
         await site.start()
     except OSError as exc:
         await runner.cleanup()
-        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{port}: {exc.strerror or str(exc).rsplit(": ", 1)[-1]}") from None
+        reason = exc.strerror or str(exc).rsplit(": ", 1)[-1]
+        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{port}: {reason}") from None
     server: Any = site._server
     bound = server.sockets[0].getsockname()[1]
     ready(f"http://127.0.0.1:{bound}/")
