@@ -170,6 +170,8 @@ def run_explain(args: argparse.Namespace, out: TextIO) -> int:
 
 def _explain_step(args: argparse.Namespace, out: TextIO) -> int:
     """``--production LABEL --step T`` (CLIPS's ``(matches)``) or ``--agenda T``."""
+    import json  # (kept local: this block merges apart from the rest of the module)
+
     from mrcps.analysis.explain import format_agenda, format_matches
     from mrcps.mrc.program import load_program
     from mrcps.sim.explain import explain_agenda, explain_production
