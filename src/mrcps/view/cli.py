@@ -61,6 +61,7 @@ def run_view(args: argparse.Namespace, out: TextIO) -> int:
         from mrcps.view.server import serve
     except ImportError as exc:  # aiohttp missing
         raise ConfigError(f"mrcps view needs the view extra (pip install 'mrcps[view]'): {exc}") from None
+    from mrcps.runtime.protocol import Keys
     from mrcps.view.frames import header_of
     from mrcps.view.sources import FrameStore, ListSubscriber, read_trace, simulate
 
@@ -81,6 +82,8 @@ def run_view(args: argparse.Namespace, out: TextIO) -> int:
         if args.connect is not None:
             if not args.connect.startswith("tcp/127.0.0.1:"):
                 raise ConfigError(f"--connect {args.connect!r}: only loopback endpoints tcp/127.0.0.1:PORT")
+            if args.system != "*":
+                Keys(args.system)  # one key chunk, or a one-line error
             closers.append(ListSubscriber(args.connect, args.system, store, sim, _log))
         else:
             read_trace(Path(args.target), store, sim)
