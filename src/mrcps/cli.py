@@ -13,7 +13,6 @@ import argparse
 import dataclasses
 import gc
 import json
-import math
 import os
 import re
 import sys

@@ -80,8 +80,12 @@ def add_parsers(sub: Any) -> None:
     # (matches) and (agenda) of one step (issue 14 item 5; mrcps.sim.explain)
     e.add_argument("--production", metavar="LABEL", help="which condition of LABEL matched which message at --step T")
     e.add_argument("--step", type=count, metavar="T", help="the step --production asks about")
-    e.add_argument("--agenda", type=count, metavar="T", help="every satisfied production at step T and what capacity did")
-    e.add_argument("--capacity", type=positive, metavar="M", help="with --production/--agenda: run with list capacity M")
+    e.add_argument(
+        "--agenda", type=count, metavar="T", help="every satisfied production at step T and what capacity did"
+    )
+    e.add_argument(
+        "--capacity", type=positive, metavar="M", help="with --production/--agenda: run with list capacity M"
+    )
 
 
 def run_learn(args: argparse.Namespace, out: TextIO) -> int:

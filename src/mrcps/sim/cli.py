@@ -20,6 +20,7 @@ from typing import Any, TextIO
 from mrcps.cli_support import (
     add_seed,
     add_steps,
+    count,
     discard_reporters,
     existing_dir,
     input_file,
@@ -113,13 +114,13 @@ def add_replay_parsers(sub: Any) -> None:
     r.add_argument("--render", metavar="OUT.gif", help="write the animation (the run's --render GIF)")
     r.add_argument("--plot", metavar="OUT.png", help="write the trajectory plot (PNG/SVG/PDF)")
     r.add_argument("--csv", action="store_true", help="with --plot: the robots' paths beside it (OUT.csv)")
-    r.add_argument("--from", dest="start", type=_count, default=0, metavar="T", help="first step drawn (default 0)")
-    r.add_argument("--to", dest="end", type=_count, metavar="T", help="last step drawn (default: the last)")
+    r.add_argument("--from", dest="start", type=count, default=0, metavar="T", help="first step drawn (default 0)")
+    r.add_argument("--to", dest="end", type=count, metavar="T", help="last step drawn (default: the last)")
     e = sub.add_parser("export", help="convert a --trace file (to MCAP for Foxglove)")
     e.add_argument("trace", metavar="TRACE.jsonl", help="a trace written by mrcps sim --trace")
     e.add_argument("--mcap", metavar="OUT.mcap", required=True, help="the MCAP file to write (viz extra)")
-    e.add_argument("--from", dest="start", type=_count, default=0, metavar="T", help="first step (default 0)")
-    e.add_argument("--to", dest="end", type=_count, metavar="T", help="last step (default: the last)")
+    e.add_argument("--from", dest="start", type=count, default=0, metavar="T", help="first step (default 0)")
+    e.add_argument("--to", dest="end", type=count, metavar="T", help="last step (default: the last)")
 
 
 def add_advice_options(p: Any) -> None:
