@@ -55,7 +55,7 @@ def test_layer_contracts_hold() -> None:
         pytest.skip("import-linter is not installed (test extra)")
     proc = subprocess.run([lint], capture_output=True, text=True, cwd=ROOT, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "Contracts: 4 kept, 0 broken." in proc.stdout
+    assert "Contracts: 5 kept, 0 broken." in proc.stdout
 
 
 def test_every_cli_reports_an_unwritable_output_file_the_same_way(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
