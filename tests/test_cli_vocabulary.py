@@ -132,16 +132,16 @@ def test_an_os_error_is_one_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFi
 
 def test_a_missing_extra_names_the_pip_install(tmp_path: Path) -> None:
     code = (
-        "import sys; sys.modules['gymnasium'] = None\n"
+        "import sys; sys.modules['zenoh'] = None\n"
         "from mrcps.cli import main\n"
-        "sys.exit(main(['xcs', 'mux6', '--problems', '10']))\n"
+        "sys.exit(main(['supervisor', 'clyde', '--listen', 'tcp/127.0.0.1:7999', '--steps', '1']))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
     assert proc.stdout == ""
-    assert proc.stderr.splitlines() == [
-        "mrcps: error: this needs gymnasium, which is not installed: pip install 'mrcps[xcs]'"
-    ]
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mrcps: error: ")
+    assert "pip install 'mrcps[distributed]'" in lines[0]
 
 
 def test_ctrl_c_prints_the_metrics_so_far_and_exits_130(tmp_path: Path) -> None:

@@ -11,7 +11,10 @@ PROGRAMS = sorted((ROOT / "examples").glob("*.prs"))
 
 
 def run_cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
-    code = main(list(args))
+    try:
+        code = main(list(args))
+    except SystemExit as exit:  # a usage error, refused while parsing
+        code = int(exit.code or 0)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -31,7 +34,7 @@ def test_a_robot_relative_program_runs_as_each_robot_it_names(capsys) -> None:  
 @pytest.mark.parametrize(
     ("args", "fragment"),
     [
-        (("tags", "--robots", "10000000", "--payload", "3"), "robots 10,000,000 is past the limit of 4,096"),
+        (("tags", "--robots", "10000000", "--payload", "3"), "10000000 is past the limit of 4,096"),
         (("tags", "--robots", "3", "--payload", "99999999"), "is past the limit of 1,024"),
     ],
 )

@@ -54,7 +54,7 @@ from mrcps.mrc.check import (
     program_command_reader,
 )
 from mrcps.mrc.commands import Codebook
-from mrcps.mrc.config import load_system, read_system_config, read_toml
+from mrcps.mrc.config import SystemConfig, load_system, read_system_config, read_toml
 from mrcps.mrc.program import RobotProgram, parse_program, read_token
 from mrcps.mrc.system import MRCSystem, RobotSpec
 from mrcps.mrc.tags import TagLayout
@@ -87,6 +87,9 @@ EXAMPLES = {
     "supervisor": "mrcps supervisor fleet --listen tcp/127.0.0.1:7447 --steps 200",
     "robot": "mrcps robot --id 1-4 --connect tcp/127.0.0.1:7447",
     "xcs": "mrcps xcs mux6 --problems 2000",
+    "replay": "mrcps replay run.jsonl --render run.gif --from 100 --to 200",
+    "export": "mrcps export run.jsonl --mcap run.mcap",
+    "view": "mrcps view fleet --port 8765",
 }
 
 
@@ -234,7 +237,7 @@ def _make_system(args: argparse.Namespace) -> ProductionSystem | MRCSystem:
     if args.capacity == 0:
         raise ConfigError("--capacity must be >= 1")
     if args.program.endswith(".toml"):
-        config = read_system_config(args.program)
+        config = _toml_config(args.program)
         config.options.setdefault("seed", 0)  # --seed's one default: the file's seed, else 0
         return config.build(
             capacity=args.capacity,
@@ -350,6 +353,20 @@ def _program_set(program: RobotProgram, codebook: str) -> tuple[ProductionSet, C
         return ps, lambda _action: None
     prefix = layout.segment(1, "control").pattern[: layout.tag_bits]
     return ps, command_reader(prefix, Codebook.named(codebook, payload), payload)
+
+
+def _toml_config(path: str) -> SystemConfig:
+    """The system tables of a system file, or of a scenario file (its world left out: ``run``
+    has no simulated world, its outside world is ``--init`` and ``--feed``)."""
+    data = read_toml(Path(path))
+    if {"scenario", "world", "payoff"} & set(data):
+        from mrcps.sim.scenario import load_scenario
+
+        scenario = load_scenario(path)
+        config = scenario.system
+        config.options.setdefault("seed", scenario.seed)
+        return config
+    return read_system_config(path)
 
 
 def _toml_system(path: str) -> MRCSystem:
@@ -524,6 +541,8 @@ EXTRAS = {
     "numba": "fast",
     "clips": "bench",
     "xcs": "bench",
+    "aiohttp": "view",
+    "mcap": "viz",
 }
 
 

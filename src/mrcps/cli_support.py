@@ -99,6 +99,8 @@ def bounded(lo: int, hi: int, limit: str = "") -> Callable[[str], int]:
 
     def parse(text: str) -> int:
         value = _integer(text)
+        if value > hi and limit:
+            raise argparse.ArgumentTypeError(f"{_cut(str(value))} is past the limit of {hi:,} ({limit})")
         if not lo <= value <= hi:
             named = f" ({limit})" if limit else ""
             raise argparse.ArgumentTypeError(f"expected an integer in {lo}..{hi}{named}, got {_cut(str(value))}")

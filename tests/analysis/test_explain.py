@@ -130,13 +130,17 @@ def test_explain_cli_prints_matches_and_agenda(capsys: pytest.CaptureFixture[str
     [
         (["--production", "chase_rats"], "give --production LABEL --step T, or --agenda T"),
         (["--agenda", "3", "--step", "3"], "give --production LABEL --step T, or --agenda T"),
-        (["--agenda", "3", "--capacity", "0"], "--capacity must be >= 1"),
+        (["--agenda", "3", "--capacity", "0"], "--capacity: expected an integer >= 1"),
         (["--production", "nope", "--step", "3"], "no production labelled 'nope'"),
     ],
 )
 def test_explain_cli_refuses_bad_questions_in_one_line(
     argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["explain", "clyde", *argv]) == 2
+    try:
+        code = main(["explain", "clyde", *argv])
+    except SystemExit as exit:  # refused while parsing (the shared option types)
+        code = exit.code
+    assert code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1

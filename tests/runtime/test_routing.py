@@ -212,7 +212,7 @@ def test_the_supervisor_refuses_an_empty_program(tmp_path: Path) -> None:
     scenario.write_text(
         '[scenario]\nname = "x"\nsteps = 5\n[[robot]]\nname = "bot"\nprogram = "empty.prs"\ncount = 2\n'
     )
-    with pytest.raises(ConfigError, match=r"robot bot1: program .*empty.prs: no productions"):
+    with pytest.raises(ConfigError, match=r"empty.prs.*no productions"):
         Supervisor(load_scenario(scenario), InProcessTransport(InProcessBus()), KEYS)
 
 

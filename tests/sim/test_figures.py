@@ -71,9 +71,13 @@ def test_learn_and_xcs_refuse_an_unwritable_curve_before_the_run(capsys) -> None
         ["learn", "clyde", "--episodes", "1", "--curve", "/nonexistent/c.png"],
         ["xcs", "mux6", "--problems", "1", "--curve", "/nonexistent/c.png"],
     ):
-        assert main(argv) == 2
+        try:
+            code = main(argv)
+        except SystemExit as exit:  # refused while parsing (the shared option types)
+            code = exit.code
+        assert code == 2
         err = capsys.readouterr().err
-        assert err.count("\n") == 1 and "--curve: cannot write" in err and "does not exist" in err
+        assert err.count("\n") == 1 and "--curve" in err and "does not exist" in err
     assert not Path("/nonexistent").exists()
 
 

@@ -50,8 +50,8 @@ __all__ = ["GYM_ENVS", "MRCWorldEnv", "ProgramPolicy", "register_envs"]
 #: Gymnasium id → (entry point, keyword arguments). The entry points are strings: the XCS
 #: environments live in :mod:`mrcps.xcs.envs`, a layer above this one, and load only when made.
 GYM_ENVS: dict[str, tuple[str, dict[str, Any]]] = {
-    "mrcps/Clyde-v0": ("mrcps.xcs.envs:MRCWorldGymEnv", {"scenario": "clyde"}),
-    **{f"mrcps/Mux{n}-v0": ("mrcps.xcs.envs:MultiplexerEnv", {"bits": n}) for n in (6, 11, 20, 37)},
+    "mrcps/Clyde-v0": ("mrcps.xcs.gym_envs:MRCWorldGymEnv", {"scenario": "clyde"}),
+    **{f"mrcps/Mux{n}-v0": ("mrcps.xcs.gym_envs:MultiplexerGymEnv", {"bits": n}) for n in (6, 11, 20, 37)},
 }
 
 
