@@ -4,7 +4,7 @@
 15,000, ten seeds each, explore and exploit problems alternating; performance is the fraction
 correct over the last 50 exploit problems, recorded every 50 explore problems.
 
-    python benchmarks/xcs_mux.py [--seeds 10]
+    python benchmarks/xcs_mux.py [--seeds 10] [--preset butz-wilson]
 """
 
 from __future__ import annotations
@@ -15,17 +15,19 @@ import json
 import numpy as np
 
 from mrcps.xcs.envs import make_env
+from mrcps.xcs.params import PRESETS
 from mrcps.xcs.runner import run_xcs
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="butz-wilson")
     args = parser.parse_args()
     for env, n, problems in (("mux6", 400, 2500), ("mux11", 800, 15000)):
         curves = []
         for seed in range(args.seeds):
-            run = run_xcs(make_env(env), problems, seed=seed, population=n, every=50)
+            run = run_xcs(make_env(env), problems, seed=seed, population=n, every=50, params=PRESETS[args.preset])
             curves.append([v for _, v in run.performance])
         mean = np.mean(curves, axis=0)
         points = [i * 50 for i in range(1, len(mean) + 1)]
@@ -34,6 +36,7 @@ def main() -> int:
             json.dumps(
                 {
                     "env": env,
+                    "preset": args.preset,
                     "N": n,
                     "seeds": args.seeds,
                     "problems": problems,
