@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import xcs_peers  # noqa: E402
+import xcs_peers
 
 
 def test_first_point_after_which_the_curve_stays_full() -> None:
