@@ -48,6 +48,11 @@ CASES = {
     "rats_1e8": (scenario(world="rats = 100000000"), f"{MAX_POPULATION}"),
     "program_dev_zero": (scenario(program="/dev/zero"), "not a regular file"),
     "program_directory": (scenario(program="/tmp"), "not a regular file"),
+    "population": (scenario(world="rats = 600000\nducks = 600000"), "MAX_POPULATION"),
+    "locks_quadrant_smaller_than_a_robot": (
+        scenario(world="locks = true").replace("[2, 2]", "[256, 256]"),
+        "with locks a quadrant must be wider than a robot",
+    ),
     "seed_negative": (scenario().replace("steps = 5", "steps = 5\nseed = -1"), "scenario.seed"),
 }
 

@@ -35,6 +35,8 @@ RESPAWN_DISTANCE = 25.0
 ELEPHANT_CLEARANCE = 15.0
 #: rejection-sampling rounds before a point is taken anyway
 ROUNDS = 1000
+#: and redraws in all, so that a world crowded with elephants (no clear place left) starts in bounded time
+REDRAWS = 100_000
 #: a robot starts facing the arena's centre, give or take up to this many degrees (seeded)
 START_JITTER = 15.0
 
@@ -154,14 +156,17 @@ class Physics:
         x, y = self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)
         if len(self.elephants):
             ex, ey = self.occupants.x[self.elephants], self.occupants.y[self.elephants]
+            grid = Grid(ex, ey, ELEPHANT_CLEARANCE, cfg.width, cfg.height)  # the elephants stay put: built once
+            todo = np.arange(n)  # only a robot redrawn can be too close now (the same draws as testing all)
+            spent = 0
             for _ in range(ROUNDS):
-                qi, _pi, _d2 = Grid(ex, ey, ELEPHANT_CLEARANCE, cfg.width, cfg.height).within(
-                    x, y, ELEPHANT_CLEARANCE, strict=True
-                )
-                bad = np.unique(qi)
-                if not len(bad):
+                qi, _pi, _d2 = grid.within(x[todo], y[todo], ELEPHANT_CLEARANCE, strict=True)
+                bad = todo[np.unique(qi)]
+                spent += len(bad)
+                if not len(bad) or spent > REDRAWS:
                     break
                 x[bad], y[bad] = self.rng.uniform(x0[bad], x1[bad]), self.rng.uniform(y0[bad], y1[bad])
+                todo = bad
         return x, y
 
     def _face_centre(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:

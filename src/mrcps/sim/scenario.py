@@ -134,9 +134,23 @@ def _world(table: Any, path: Path) -> WorldConfig:
             value = float(value)
         values[key] = value
     try:
-        return WorldConfig(**values).check()
+        world = WorldConfig(**values).check()
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    population = world.humans + world.ducks + world.rats + world.n_elephants
+    if population > MAX_POPULATION:
+        raise ConfigError(
+            f"{path}: world: {population} occupants in all (humans, ducks, rats, elephants), "
+            f"more than the limit MAX_POPULATION = {MAX_POPULATION}"
+        )
+    gx, gy = world.grid
+    if world.locks and 2 * world.robot_radius >= min(world.width / gx, world.height / gy):
+        # each robot starts holding the quadrants its disc is in: they must be its own
+        raise ConfigError(
+            f"{path}: world.grid: with locks a quadrant must be wider than a robot "
+            f"({world.width / gx:g} x {world.height / gy:g} quadrants, robot_radius {world.robot_radius:g})"
+        )
+    return world
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
