@@ -147,7 +147,15 @@ def test_a_missing_extra_names_the_pip_install(tmp_path: Path) -> None:
 def test_ctrl_c_prints_the_metrics_so_far_and_exits_130(tmp_path: Path) -> None:
     trace = tmp_path / "t.jsonl"
     cmd = [sys.executable, "-m", "mrcps.cli", "sim", "fleet", "--steps", "1000000", "--json", "--trace", str(trace)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        # a shell's background job ignores SIGINT, and the child would inherit that: Ctrl-C's default
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         for _ in range(600):  # the run has started once its trace has a few steps
             if trace.exists() and trace.stat().st_size > 20_000:

@@ -9,8 +9,10 @@ from typing import Any, TextIO
 from mrcps.cli_support import (
     add_steps,
     curve_png,
+    discard_reporters,
     input_file,
     number,
+    on_interrupt,
     output_path,
     positive,
     progress_bar,
@@ -92,6 +94,22 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
             if r.source != "expert":
                 r.strength = args.initial_strength
         start = [copy.deepcopy(rules) for _ in scenario.system.robots]
+    curve: list[float] = []  # the payoff of every episode so far: what Ctrl-C prints
+
+    def so_far() -> None:
+        done = {"scenario": scenario.name, "interrupted": True, "episodes_done": len(curve)}
+        if args.json:
+            out.write(stable_json({**done, "curve": [round(v, 6) for v in curve]}) + "\n")
+        else:
+            last = f"; last episode payoff {curve[-1]:.2f}" if curve else ""
+            out.write(f"interrupted after {len(curve)} episodes{last}\n")
+
+    def progress(e: int, v: float) -> None:
+        curve.append(v)
+        if bar is not None:
+            bar.update(1)
+
+    on_interrupt(so_far)
     with progress_bar(args.episodes * args.restarts, "episode") as bar:
         result = train(
             scenario,
@@ -104,8 +122,9 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
             random_count=args.random,
             episode_steps=args.episode_steps,
             capacity=args.capacity,
-            progress=(lambda e, v: bar.update(1)) if bar is not None else None,
+            progress=progress,
         )
+    discard_reporters()
     payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
     text = format_program(result.rules[0], payload, capacity=result.capacity)
     if args.out:
