@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from mrcps.cli_support import curve_png, open_output, progress_bar, write_output
+from mrcps.cli_support import open_output, progress_bar, write_output
 from mrcps.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,16 +26,6 @@ def test_open_output_names_the_option_and_path_when_it_cannot_write(tmp_path: Pa
 def test_progress_bar_is_none_when_stderr_is_not_a_terminal() -> None:
     with progress_bar(10) as bar:  # pytest captures stderr: not a terminal
         assert bar is None
-
-
-def test_curve_png_draws_a_picture(tmp_path: Path) -> None:
-    pytest.importorskip("PIL")
-    from PIL import Image
-
-    path = tmp_path / "curve.png"
-    curve_png([0.0, 2.0, 1.0, 3.5], path, title="fraction correct", unit="records")
-    with Image.open(path) as img:
-        assert img.size == (480, 240)
 
 
 def test_learn_and_xcs_share_the_curve_helper(tmp_path: Path) -> None:

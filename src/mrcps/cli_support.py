@@ -27,7 +27,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
@@ -40,7 +40,6 @@ __all__ = [
     "add_steps",
     "bounded",
     "count",
-    "curve_png",
     "discard_reporters",
     "existing_dir",
     "input_file",
@@ -272,39 +271,3 @@ def progress_bar(total: int, unit: str = "step") -> Iterator[Any]:
     finally:
         if bar is not None:
             bar.close()
-
-
-def curve_png(
-    curve: Sequence[float],
-    path: str | Path,
-    *,
-    title: str = "payoff per episode",
-    unit: str = "episodes",
-    option: str = "--curve",
-) -> None:
-    """Draw a learning curve (one value per episode or per record) as a PNG (``render`` extra).
-
-    Raises:
-        ConfigError: Pillow is missing, or the file cannot be written.
-    """
-    try:
-        from PIL import Image, ImageDraw
-    except ImportError:
-        raise ConfigError(f"{option} needs Pillow: pip install 'mrcps[render]'") from None
-    w, h, pad = 480, 240, 30
-    img = Image.new("RGB", (w, h), "white")
-    d = ImageDraw.Draw(img)
-    lo, hi = min([*curve, 0.0]), max([*curve, 1.0])
-    span = (hi - lo) or 1.0
-    pts = [
-        (pad + i * (w - 2 * pad) / max(1, len(curve) - 1), h - pad - (v - lo) / span * (h - 2 * pad))
-        for i, v in enumerate(curve)
-    ]
-    d.rectangle([pad, pad, w - pad, h - pad], outline=(0, 0, 0))
-    if len(pts) > 1:
-        d.line(pts, fill=(200, 40, 40), width=2)
-    d.text((pad, 8), f"{title} ({len(curve)} {unit}): {lo:.1f} .. {hi:.1f}", fill=(0, 0, 0))
-    try:
-        img.save(path)
-    except OSError as exc:
-        raise ConfigError(f"{option}: cannot write {path}: {exc.strerror}") from None
