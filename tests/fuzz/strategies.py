@@ -53,6 +53,7 @@ RULE_SEEDS = [
     b"00011 / 10000\n10000 / 10001\n",
 ]
 TOML_SEEDS = [*_seeds("*.toml")]
+SCENARIO_SEEDS = [*_seeds("scenarios/*.toml")]
 FEED_SEEDS = [
     *_seeds("*.jsonl"),
     b'{"step": 0, "messages": ["00011"]}\n{"step": 3, "messages": ["00010", "00011"]}\n',
@@ -188,6 +189,40 @@ def toml_files() -> st.SearchStrategy[bytes]:
             lambda parts: b'[[robot]]\nprogram = "clyde.prs"\n' + b"".join(parts)
         ),
     )
+
+
+#: adversarial fragments spliced into scenario files (the world's and the run's values)
+SCENARIO_FRAGMENTS = [
+    b"width = nan\n",
+    b"height = inf\n",
+    b"width = -1.0\n",
+    b"width = 1e400\n",
+    b"grid = [100000, 100000]\n",
+    b"grid = [0, 4]\n",
+    b'grid = "x"\n',
+    b"rats = 100000000\n",
+    b"rats = -3\n",
+    b"humans = " + b"9" * 5000 + b"\n",
+    b"robot_speed = nan\n",
+    b"robot_fast_speed = inf\n",
+    b"elephant_speed = nan\n",
+    b"steps = -1\n",
+    b"steps = 100000000000000000000\n",
+    b"seed = -1\n",
+    b'lock_mode = "quadrant"\n',
+    b"locks = 3\n",
+    b"rats_caught = nan\n",
+    b"[payoff]\nrats_caught = inf\n",
+    b"[world]\n[world]\n",
+    b"[scenario]\n",
+    b"x = " + b"[" * 3000 + b"]" * 3000 + b"\n",
+    *TOML_FRAGMENTS,
+]
+
+
+def scenario_files() -> st.SearchStrategy[bytes]:
+    """Malformed (and some valid) scenario files."""
+    return mutated(SCENARIO_SEEDS, SCENARIO_FRAGMENTS)
 
 
 def feed_files() -> st.SearchStrategy[bytes]:

@@ -4,7 +4,8 @@ Each test runs a fixed budget of generated inputs (``derandomize``: the same one
 a failure reproduces) through the code that reads them, and checks the property: success, or a
 project error (:class:`~mrcps.errors.MrcpsError`) whose one-line message names the file (and,
 for rule files and feeds, the line); never another exception, never a case past 5 s. Budgets:
-2,000 rule files, 1,000 system files, 500 feeds, 1,000 frames.
+2,000 rule files, 1,000 system files, 500 scenario files (loaded, built and run two steps),
+500 feeds, 1,000 frames.
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ from mrcps.runtime.protocol import decode
 from mrcps.selection import Candidate
 from mrcps.world import Feed
 
-from .strategies import EXAMPLES, bounded, feed_files, rule_files, toml_files
+from .strategies import EXAMPLES, bounded, feed_files, rule_files, scenario_files, toml_files
 
-RULE_FILES, TOML_FILES, FEEDS, FRAMES = 2000, 1000, 500, 1000
+RULE_FILES, TOML_FILES, SCENARIO_FILES, FEEDS, FRAMES = 2000, 1000, 500, 500, 1000
 
 FUZZ = settings(
     derandomize=True,
@@ -103,6 +104,24 @@ def test_fuzz_system_files_through_check(workdir: Path, data: bytes) -> None:
             _located(exc, path)
         else:
             assert code in (0, 1)
+
+
+@settings(FUZZ, max_examples=SCENARIO_FILES)
+@given(data=scenario_files())
+def test_fuzz_scenario_files(workdir: Path, data: bytes) -> None:
+    from mrcps.sim.scenario import load_scenario
+    from mrcps.sim.simulation import Simulation
+
+    (workdir / "scenarios").mkdir(exist_ok=True)
+    path = workdir / "scenarios" / "case.toml"  # its programs ("../clyde.prs") are in workdir
+    path.write_bytes(data)
+    with bounded():
+        try:
+            sim = Simulation(load_scenario(path))
+            for _ in sim.run(2):
+                pass
+        except MrcpsError as exc:
+            _located(exc, path)
 
 
 @settings(FUZZ, max_examples=FEEDS)
