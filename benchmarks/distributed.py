@@ -75,8 +75,11 @@ def worker(ids: list[int], endpoint: str, system: str) -> None:
 
         profiler = cProfile.Profile()
         profiler.enable()
+    warm = False
     while not w.ended:
-        time.sleep(0.05)
+        time.sleep(0.01)
+        if not warm and min(p.steps for p in w.procs.values()) >= WARM_UP:
+            warm, cpu = True, time.process_time()  # the kernels compiled, the clock starts
     if profile:
         profiler.disable()
         profiler.dump_stats(f"{profile}-worker-{ids[0]}.prof")
@@ -205,7 +208,7 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
             for p in procs:
                 p.wait(timeout=60)
             transport.close()
-        # the workers' CPU time, warm-up and joins included (they print it as they exit)
+        # the workers' CPU time after the warm-up, all of them (they print it as they exit)
         workers_cpu = sum(float(p.stdout.read() or 0) for p in procs if p.stdout is not None)
         same = sup.sim.metrics_json() == in_metrics
     return {
@@ -219,10 +222,11 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
         "bytes_out_per_step": round(out_bytes / steps),
         "bytes_in_per_step": round(in_bytes / steps),
         "supervisor_cpu_ms_per_step": round(cpu / steps * 1000, 2),
-        "workers_cpu_ms_per_step": round(workers_cpu / (steps + WARM_UP) * 1000, 2),
+        "workers_cpu_ms_per_step": round(workers_cpu / steps * 1000, 2),
         "p50_ms": round(percentile(latencies, 0.5) * 1000, 2),
         "p99_ms": round(percentile(latencies, 0.99) * 1000, 2),
         "same_metrics": same,
+        "absences": [list(a) for a in sup.absent_log[:3]],
     }
 
 

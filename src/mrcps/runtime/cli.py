@@ -169,7 +169,14 @@ def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
     for user in users:
         k = canonical_id(user[5:]) if user.startswith("robot") else None
         if k is not None:
-            acl[user] = [keys.key("robot", k, "**"), keys.key("alive", k, "**"), keys.list, keys.end]
+            acl[user] = [
+                keys.key("robot", k, "**"),
+                keys.key("alive", k, "**"),
+                keys.list,
+                keys.end,
+                keys.key("route", "**"),  # supervisor-only, like list and end: no robot user publishes them
+                keys.key("cmd", "**"),
+            ]
     return acl
 
 

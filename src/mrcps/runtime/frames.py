@@ -41,12 +41,12 @@ labels)`` under robot ``k``'s session key: each robot's post is signed by its ow
 
 from __future__ import annotations
 
-import dataclasses
 import hmac
 import math
 import struct
 import zlib
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -188,8 +188,7 @@ def _cand_dtype(words: int) -> np.dtype:
     return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
 
 
-@dataclasses.dataclass(frozen=True)
-class Section:
+class Section(NamedTuple):
     """One robot's post inside a batched post frame (not yet checked against its session)."""
 
     robot: int
@@ -202,8 +201,9 @@ class Section:
     start: int = 0  # where its candidates begin in the frame's array of all candidates
 
 
-def _section_tag(key: bytes, where: str, signed: bytes) -> bytes:
-    return hmac.digest(key, where.encode() + b"\0" + signed, "sha256")[:16]
+def _section_tag(key: bytes, where: str | bytes, signed: bytes) -> bytes:
+    prefix = where if isinstance(where, bytes) else where.encode() + b"\0"
+    return hmac.digest(key, prefix + signed, "sha256")[:16]
 
 
 def encode_batch(
@@ -231,11 +231,12 @@ def encode_batch(
         arr["o"] = [c.order for c in every]
     all_bytes, size = arr.tobytes(), dtype.itemsize
     heads, label_parts, at = [], [], 0
+    prefix = where.encode() + b"\0"
     for robot, nonce, key, cands, labels in sections:
         cand_bytes, label_bytes = all_bytes[at * size : (at + len(cands)) * size], labels.encode("utf-8")
         at += len(cands)
         head = SECTION.pack(robot, step, _nonce(nonce), len(cands), len(label_bytes), bytes(16))[:-16]
-        heads.append(head + _section_tag(key, where, head + cand_bytes + label_bytes))
+        heads.append(head + _section_tag(key, prefix, head + cand_bytes + label_bytes))
         label_parts.append(label_bytes)
     body = b"".join(heads) + all_bytes + b"".join(label_parts)
     return _frame(BATCH, system, step, worker, None, width, len(sections), body)
@@ -276,8 +277,9 @@ def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, lis
     return step, worker, out, cands
 
 
-def check_section(key: bytes, where: str, section: Section) -> bool:
-    """Whether ``section`` is signed with session key ``key`` for key expression ``where``."""
+def check_section(key: bytes, where: str | bytes, section: Section) -> bool:
+    """Whether ``section`` is signed with session key ``key`` for key expression ``where`` (or
+    the bytes ``where · 0x00``, computed once for a whole batch)."""
     return hmac.compare_digest(section.tag, _section_tag(key, where, section.signed))
 
 

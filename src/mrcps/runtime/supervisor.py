@@ -268,12 +268,14 @@ class Supervisor:
         )
         bad = bad_candidates(cands, posters, self.sim.layout)
         tuples = candidate_tuples(cands)
+        prefix = where.encode() + b"\0"
+        bad_at = set(np.flatnonzero(bad).tolist())
         for section in sections:
             n = len(section.candidates)
-            ok = not bad[section.start : section.start + n].any()
-            self._section(where, section, tuple(tuples[section.start : section.start + n]) if ok else None)
+            ok = not bad_at or not any(i in bad_at for i in range(section.start, section.start + n))
+            self._section(prefix, section, tuple(tuples[section.start : section.start + n]) if ok else None)
 
-    def _section(self, where: str, section: Section, cands: tuple[Candidate, ...] | None) -> None:
+    def _section(self, where: bytes, section: Section, cands: tuple[Candidate, ...] | None) -> None:
         """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
         k = section.robot
         if not 1 <= k <= self.n:
