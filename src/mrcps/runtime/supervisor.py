@@ -491,16 +491,14 @@ class Supervisor:
         self._pending_posts = {}
         start = time.monotonic()
         deadline = start + self.step_timeout
-        resent = False
+        resend = start + self.step_timeout / 4
         while not self.live <= set(self._pending_posts) and time.monotonic() < deadline:
-            if not resent and time.monotonic() - start > self.step_timeout / 2:
-                self._publish_list()  # once, for a processor that missed it (its answer is idempotent)
-                resent = True
-            self._drain(
-                min(deadline, start + self.step_timeout / 2) - time.monotonic()
-                if not resent
-                else deadline - time.monotonic()
-            )
+            if time.monotonic() >= resend:
+                # again, at each quarter of the timeout, for a worker whose list or post was lost
+                # (Zenoh drops frames under congestion; answering a list again is idempotent)
+                self._publish_list()
+                resend += self.step_timeout / 4
+            self._drain(min(deadline, resend) - time.monotonic())
         while not self._events.empty():  # handle what already arrived (deaths, late joins)
             self._drain(0)
         for k in sorted(k for k, s in self.sessions.items() if s.suspect is not None and k not in self._pending_posts):
