@@ -538,8 +538,11 @@ class Supervisor:
             if record.step % self.checkpoint_every == 0 or record.step == steps:
                 self._save()
             yield record
-        end = encode({"step": self.step, "metrics": sim.metrics_json()})
-        self.transport.put(self.keys.end, self._signed(self.keys.end, end))
+        end = self._signed(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
+        for again in range(3):  # three times: Zenoh drops frames under congestion, and nothing follows it
+            if again:
+                time.sleep(0.05)
+            self.transport.put(self.keys.end, end)
 
     def trace_line(self, record: MRCStepRecord, world: _GatheringWorld | None = None) -> dict[str, Any]:
         """The simulation's trace line of ``record``, with ``"absent"`` (robot, reason) for the robots
