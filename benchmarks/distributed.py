@@ -189,7 +189,7 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
             if profile:
                 import cProfile
 
-                profiler = cProfile.Profile(time.process_time)
+                profiler = cProfile.Profile()
                 profiler.enable()
             start = last = time.perf_counter()
             cpu = time.process_time()
