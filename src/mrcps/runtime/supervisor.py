@@ -268,12 +268,14 @@ class Supervisor:
         )
         bad = bad_candidates(cands, posters, self.sim.layout)
         tuples = candidate_tuples(cands)
+        prefix = where.encode() + b"\0"
+        bad_at = set(np.flatnonzero(bad).tolist())
         for section in sections:
             n = len(section.candidates)
-            ok = not bad[section.start : section.start + n].any()
-            self._section(where, section, tuple(tuples[section.start : section.start + n]) if ok else None)
+            ok = not bad_at or not any(i in bad_at for i in range(section.start, section.start + n))
+            self._section(prefix, section, tuple(tuples[section.start : section.start + n]) if ok else None)
 
-    def _section(self, where: str, section: Section, cands: tuple[Candidate, ...] | None) -> None:
+    def _section(self, where: bytes, section: Section, cands: tuple[Candidate, ...] | None) -> None:
         """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
         k = section.robot
         if not 1 <= k <= self.n:
@@ -489,16 +491,14 @@ class Supervisor:
         self._pending_posts = {}
         start = time.monotonic()
         deadline = start + self.step_timeout
-        resent = False
+        resend = start + self.step_timeout / 4
         while not self.live <= set(self._pending_posts) and time.monotonic() < deadline:
-            if not resent and time.monotonic() - start > self.step_timeout / 2:
-                self._publish_list()  # once, for a processor that missed it (its answer is idempotent)
-                resent = True
-            self._drain(
-                min(deadline, start + self.step_timeout / 2) - time.monotonic()
-                if not resent
-                else deadline - time.monotonic()
-            )
+            if time.monotonic() >= resend:
+                # again, at each quarter of the timeout, for a worker whose list or post was lost
+                # (Zenoh drops frames under congestion; answering a list again is idempotent)
+                self._publish_list()
+                resend += self.step_timeout / 4
+            self._drain(min(deadline, resend) - time.monotonic())
         while not self._events.empty():  # handle what already arrived (deaths, late joins)
             self._drain(0)
         for k in sorted(k for k, s in self.sessions.items() if s.suspect is not None and k not in self._pending_posts):
@@ -538,8 +538,11 @@ class Supervisor:
             if record.step % self.checkpoint_every == 0 or record.step == steps:
                 self._save()
             yield record
-        end = encode({"step": self.step, "metrics": sim.metrics_json()})
-        self.transport.put(self.keys.end, self._signed(self.keys.end, end))
+        end = self._signed(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
+        for again in range(3):  # three times: Zenoh drops frames under congestion, and nothing follows it
+            if again:
+                time.sleep(0.05)
+            self.transport.put(self.keys.end, end)
 
     def trace_line(self, record: MRCStepRecord, world: _GatheringWorld | None = None) -> dict[str, Any]:
         """The simulation's trace line of ``record``, with ``"absent"`` (robot, reason) for the robots
