@@ -36,6 +36,8 @@ def test_the_learning_curve_draws_each_restart_and_its_validation_points(tmp_pat
 
 def test_the_xcs_curve_names_its_measure(tmp_path: Path) -> None:
     perf = [(100, 0.5), (200, 0.75), (300, 0.9)]
+    text = _svg_text(xcs_curve(perf, "steps", tmp_path / "w.svg", env="woods2", optimum=1.7))
+    assert "steps to food" in text and "optimum (1.700)" in text
     text = _svg_text(xcs_curve(perf, "fraction correct", tmp_path / "x.svg", env="mux6", csv=True))
     assert "fraction correct" in text and "payoff per episode" not in text and "explore problems" in text
     assert (tmp_path / "x.csv").read_text().splitlines() == [

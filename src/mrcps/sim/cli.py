@@ -20,6 +20,7 @@ from typing import Any, TextIO
 from mrcps.cli_support import open_output, progress_bar
 from mrcps.errors import ConfigError
 from mrcps.sim.camera import decode_image
+from mrcps.sim.outputs import Outputs
 from mrcps.sim.scenario import BUILTIN, Scenario, load_scenario
 from mrcps.sim.simulation import METRICS, Simulation
 from mrcps.trace import StepRecord
@@ -162,7 +163,7 @@ def apply_advice(scenario: Scenario, args: argparse.Namespace) -> tuple[Scenario
 
 def run_sim(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps sim``; return the exit status."""
-    views = _Views.check(args)  # an output that cannot be written is refused before any work
+    views = Outputs.check(args.render, args.plot, args.mcap, args.csv)  # refused before any work
     scenario = load_scenario(args.scenario)
     if args.program:
         from mrcps.mrc.program import load_program
@@ -203,159 +204,6 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
         out.write(json.dumps({"scenario": scenario.name, "steps": steps, "seed": sim.seed, "metrics": metrics}) + "\n")
     else:
         _print_metrics(scenario.name, steps, sim.seed, metrics, out)
-    return 0
-
-
-def _check_output(path: str | None, option: str, suffixes: tuple[str, ...]) -> None:
-    """Refuse, before any work, an output file of another type or in a directory that does not exist."""
-    if path is None:
-        return
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise ConfigError(f"{option}: cannot write {path}: expected a {' or '.join(suffixes)} file")
-    if not p.parent.is_dir():
-        raise ConfigError(f"{option}: cannot write {path}: the directory {str(p.parent)!r} does not exist")
-    if p.is_dir():
-        raise ConfigError(f"{option}: cannot write {path}: it is a directory")
-
-
-class _Views:
-    """What ``sim`` and ``replay`` draw and write from the trace lines: ``--trace``, ``--render``,
-    ``--plot`` and ``--mcap``. Each step line is built once (:func:`mrcps.sim.tracefile.step_line`)
-    and given to all of them, so a replay of the trace draws what the run drew."""
-
-    def __init__(self, render: str | None, plot: str | None, mcap: str | None, csv: bool) -> None:
-        self.render, self.plot, self.mcap, self.csv = render, plot, mcap, csv
-        self.animator: Any = None
-        self.trajectories: Any = None
-        self.export: Any = None
-        self.trace: TextIO | None = None
-        self.head: dict[str, Any] = {}
-
-    @classmethod
-    def check(cls, args: argparse.Namespace) -> _Views:
-        """The outputs ``args`` ask for, their paths checked and their libraries found (before the run).
-
-        Raises:
-            ConfigError: a path that cannot be written, or a missing extra.
-        """
-        from mrcps.sim.figures import FORMATS
-
-        render, plot, mcap = getattr(args, "render", None), getattr(args, "plot", None), getattr(args, "mcap", None)
-        _check_output(render, "--render", (".gif",))
-        _check_output(plot, "--plot", FORMATS)
-        _check_output(mcap, "--mcap", (".mcap",))
-        if render:
-            from mrcps.sim.render import _pil
-
-            _pil()
-        if plot:
-            from mrcps.sim.render import _matplotlib
-
-            _matplotlib()
-        if mcap:
-            from mrcps.sim.mcap_export import _writer_class
-
-            _writer_class()
-        return cls(render, plot, mcap, bool(getattr(args, "csv", False)))
-
-    @property
-    def wanted(self) -> bool:
-        return bool(self.render or self.plot or self.mcap or self.trace)
-
-    def open(self, head: dict[str, Any], stack: ExitStack, *, start: int = 0, end: int | None = None) -> None:
-        """Start the outputs for a run (or a replay of steps ``start..end``) described by ``head``."""
-        self.head = head
-        last = head["steps"] if end is None else end
-        if self.render:
-            from mrcps.sim.render import Animator
-
-            every = max(1, (last - start) // 200)
-            self.animator = Animator(every=every, steps=head["steps"], start=start)
-            self.animator.head = head
-        if self.plot:
-            from mrcps.sim.render import TrajectoryPlot
-
-            self.trajectories = TrajectoryPlot()
-            self.trajectories.head = head
-        if self.mcap:
-            from mrcps.sim.mcap_export import McapExport
-
-            self.export = stack.enter_context(McapExport(self.mcap, head))
-
-    def start(self, sim: Simulation, steps: int, trace: TextIO | None, stack: ExitStack) -> None:
-        """Start the outputs of a run of ``sim``: the header goes first into the trace."""
-        from mrcps.sim.tracefile import header
-
-        head = header(sim, steps)
-        self.trace = trace
-        if trace is not None:
-            trace.write(json.dumps(head) + "\n")
-        self.open(head, stack)
-
-    def step(self, sim: Simulation, record: StepRecord) -> None:
-        """One step of a run."""
-        if self.wanted:
-            from mrcps.sim.tracefile import step_line
-
-            line = step_line(sim, record)
-            if self.trace is not None:
-                self.trace.write(json.dumps(line) + "\n")
-            self.add(line)
-
-    def add(self, line: dict[str, Any], *, drawn: bool = True) -> None:
-        """One step line (``drawn=False``: before the replayed window, it only feeds the animation's trails and
-        events)."""
-        if self.animator is not None:
-            self.animator.add(line)
-        if drawn and self.trajectories is not None:
-            self.trajectories.add(line)
-        if drawn and self.export is not None:
-            self.export.add(line)
-
-    def finish(self) -> None:
-        """Write the pictures (the MCAP file is finished by the exit stack)."""
-        if self.animator is not None:
-            self.animator.save(self.render)
-        if self.trajectories is not None:
-            self.trajectories.save(self.plot, csv=self.csv)
-
-
-def run_replay(args: argparse.Namespace, out: TextIO) -> int:
-    """Run ``mrcps replay``: draw a run from its trace alone; print what was written."""
-    return _from_trace(args, out, "replay")
-
-
-def run_export(args: argparse.Namespace, out: TextIO) -> int:
-    """Run ``mrcps export``: convert a trace to MCAP; print what was written."""
-    return _from_trace(args, out, "export")
-
-
-def _from_trace(args: argparse.Namespace, out: TextIO, command: str) -> int:
-    from mrcps.sim.tracefile import read_trace
-
-    views = _Views.check(args)
-    if command == "replay" and not (views.render or views.plot):
-        raise ConfigError("replay: nothing to draw (give --render OUT.gif and/or --plot OUT.png)")
-    if args.end is not None and args.end < args.start:
-        raise ConfigError(f"--to {args.end} is before --from {args.start}")
-    head, lines = read_trace(args.trace)
-    first = last = None
-    with ExitStack() as stack:
-        views.open(head, stack, start=args.start, end=args.end)
-        for line in lines:
-            t = line["step"]
-            if args.end is not None and t > args.end:
-                break
-            views.add(line, drawn=t >= args.start)
-            if t >= args.start:
-                first = t if first is None else first
-                last = t
-        if first is None:
-            raise ConfigError(f"{args.trace}: no steps from {args.start} on")
-        views.finish()
-    written = [p for p in (views.render, views.plot, views.mcap) if p]
-    out.write(json.dumps({"trace": args.trace, "from": first, "to": last, "wrote": written}) + "\n")
     return 0
 
 
@@ -431,15 +279,9 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     """
     import numpy as np
 
-    from mrcps.sim.figures import FORMATS
-
     if args.seeds < 1:
         raise ConfigError("--seeds must be >= 1")
-    _check_output(args.plot, "--plot", FORMATS)
-    if args.plot:
-        from mrcps.sim.render import _matplotlib
-
-        _matplotlib()
+    Outputs.check(plot=args.plot)
     scenarios = [load_scenario(s) for s in args.scenarios]
     keys = [*METRICS, "lock_grants", "payoff"]
     rows = []
@@ -471,4 +313,24 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     for k in keys:
         cells = "".join(f"{r['mean'][k]:>12.2f} ± {r['std'][k]:<5.1f}" for r in rows)
         out.write(f"{k:<22}{cells}\n")
+    return 0
+
+
+def run_replay(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps replay``: draw a run from its trace alone; print ``{"trace", "from", "to", "wrote"}``."""
+    from mrcps.sim.outputs import replay
+
+    outputs = Outputs.check(args.render, args.plot, csv=args.csv)
+    if not (args.render or args.plot):
+        raise ConfigError("replay: nothing to draw (give --render OUT.gif and/or --plot OUT.png)")
+    out.write(json.dumps(replay(args.trace, outputs, start=args.start, end=args.end)) + "\n")
+    return 0
+
+
+def run_export(args: argparse.Namespace, out: TextIO) -> int:
+    """Run ``mrcps export``: a trace as MCAP; print ``{"trace", "from", "to", "wrote"}``."""
+    from mrcps.sim.outputs import replay
+
+    outputs = Outputs.check(mcap=args.mcap)
+    out.write(json.dumps(replay(args.trace, outputs, start=args.start, end=args.end)) + "\n")
     return 0

@@ -176,11 +176,12 @@ def xcs_curve(
     *,
     env: str = "",
     window: int = 50,
+    optimum: float | None = None,
     csv: bool = False,
     dpi: int = 110,
 ) -> Path:
     """``mrcps xcs``'s curve: the measure averaged over the last ``window`` exploit problems,
-    against the explore problems seen.
+    against the explore problems seen (``optimum``: the best possible value, dashed).
 
     Raises:
         ConfigError: matplotlib is missing, or the file cannot be written.
@@ -190,7 +191,10 @@ def xcs_curve(
     ax = fig.add_subplot()
     if performance:
         x, y = zip(*performance, strict=True)
-        ax.plot(x, y, "-o", ms=3, lw=1.4)
+        ax.plot(x, y, "-o", ms=3, lw=1.4, label=measure)
+    if optimum is not None:
+        ax.axhline(optimum, color="0.4", ls="--", lw=1.0, label=f"optimum ({optimum:.3f})")
+        ax.legend(fontsize="small", loc="best")
     ax.set_xlabel("explore problems")
     ax.set_ylabel(f"{_MEASURE_AXIS.get(measure, measure)} (mean of last {window} exploit problems)")
     if measure == "fraction correct":
