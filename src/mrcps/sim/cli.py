@@ -58,7 +58,6 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--trace", metavar="OUT.jsonl", help="write every step's record as JSON lines")
     p.add_argument("--render", metavar="OUT.gif", help="write an animation of the run")
     p.add_argument("--plot", metavar="OUT.png", help="write a trajectory plot of the run")
-    add_view_options(p)
     p.add_argument(
         "--show",
         type=_at,
@@ -83,6 +82,7 @@ def add_parser(sub: Any) -> None:
         help="run this robot-relative program for the scenario's "
         "robots (beside the fleet's lock productions), with the policy and capacity its header names",
     )
+    add_view_options(p)
     add_replay_parsers(sub)
 
 
