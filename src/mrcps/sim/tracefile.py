@@ -353,7 +353,7 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any
         head = None
     if not isinstance(head, dict) or not is_header(head):
         f.close()
-        raise ConfigError(f"{path}:1: not an mrcps trace (the first line is not a {FORMAT} header; "
+        raise ConfigError(f"{path}:1: not an mrcps trace (the first line is not an {FORMAT} header; "
                           f"write one with mrcps sim --trace)")  # fmt: skip
     if head.get("version") != VERSION:
         f.close()
