@@ -181,8 +181,7 @@ def xcs_curve(
     dpi: int = 110,
 ) -> Path:
     """``mrcps xcs``'s curve: the measure averaged over the last ``window`` exploit problems,
-    against the explore problems seen (with ``optimum``, a dashed line at it: a multi-step
-    environment's mean shortest path).
+    against the explore problems seen (``optimum``: the best possible value, dashed).
 
     Raises:
         ConfigError: matplotlib is missing, or the file cannot be written.
@@ -192,14 +191,14 @@ def xcs_curve(
     ax = fig.add_subplot()
     if performance:
         x, y = zip(*performance, strict=True)
-        ax.plot(x, y, "-o", ms=3, lw=1.4)
+        ax.plot(x, y, "-o", ms=3, lw=1.4, label=measure)
+    if optimum is not None:
+        ax.axhline(optimum, color="0.4", ls="--", lw=1.0, label=f"optimum ({optimum:.3f})")
+        ax.legend(fontsize="small", loc="best")
     ax.set_xlabel("explore problems")
     ax.set_ylabel(f"{_MEASURE_AXIS.get(measure, measure)} (mean of last {window} exploit problems)")
     if measure == "fraction correct":
         ax.set_ylim(0, 1.02)
-    if optimum is not None:
-        ax.axhline(optimum, ls="--", color="0.4", lw=1, label=f"optimum {optimum:.3f}")
-        ax.legend(loc="best")
     where = f"XCS on {env}: " if env else "XCS: "
     ax.set_title(f"{where}{measure} over explore problems")
     ax.grid(alpha=0.3)
