@@ -110,7 +110,11 @@ def test_the_mcap_file_has_every_topic_with_foxgloves_schemas_and_one_message_pe
 )
 def test_outputs_that_cannot_be_written_are_refused_before_any_work(run: Path, capsys, args, fragment) -> None:  # type: ignore[no-untyped-def]
     argv = [a.format(t=run / "t.jsonl", d=run) for a in args]
-    assert main(argv) == 2
+    try:
+        code = main(argv)
+    except SystemExit as exit:  # refused while parsing (the shared option types)
+        code = exit.code
+    assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err, err
     assert not Path("/nonexistent").exists()

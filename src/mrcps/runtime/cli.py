@@ -219,6 +219,8 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         )
         sup.wait_for_robots(args.join_timeout)
         sup.trace = trace
+        if trace is not None and not args.resume:  # the header line, as mrcps sim --trace writes it
+            trace.write(json.dumps(sup.sim.trace_header(steps)) + "\n")
         for _ in sup.run(steps):
             pass
         metrics = sup.sim.metrics_json()

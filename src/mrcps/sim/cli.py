@@ -67,7 +67,6 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--plot", type=output_path(".png", ".svg", ".pdf"), metavar="OUT.png", help="write a trajectory plot of the run"
     )
-    add_view_options(p)
     p.add_argument(
         "--show",
         type=_at,
@@ -105,7 +104,9 @@ def add_parser(sub: Any) -> None:
 
 def add_view_options(p: Any) -> None:
     """``sim``'s ``--mcap OUT.mcap`` and ``--csv``."""
-    p.add_argument("--mcap", metavar="OUT.mcap", help="write the run as MCAP for Foxglove (viz extra)")
+    p.add_argument(
+        "--mcap", type=output_path(".mcap"), metavar="OUT.mcap", help="write the run as MCAP for Foxglove (viz extra)"
+    )
     p.add_argument("--csv", action="store_true", help="with --plot: the robots' paths beside it (OUT.csv)")
 
 
