@@ -36,6 +36,13 @@ def spawn(*args: str, log: Path, cwd: Path = ROOT) -> subprocess.Popen[bytes]:
         return subprocess.Popen([*MRCPS, *args], cwd=cwd, stdout=out, stderr=err)
 
 
+def trace_lines(path: Path) -> list[str]:
+    """A supervisor's trace without its header line (checked to be one: no ``step`` key)."""
+    head, *lines = path.read_text().splitlines()
+    assert "step" not in json.loads(head) and json.loads(head)["format"] == "mrcps-trace"
+    return lines
+
+
 def wait_lines(path: Path, n: int, timeout: float = 60) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -79,7 +86,7 @@ def test_distributed_run_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     result = json.loads(out.decode().splitlines()[-1])
     sim = Simulation(load_scenario("fleet"), seed=7)
     expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
-    assert trace.read_text().splitlines() == expected
+    assert trace_lines(trace) == expected
     metrics = sim.metrics_json()
     assert {
         k: v for k, v in result["metrics"].items() if k not in ("absent", "refused_frames", "dropped_events")
@@ -111,7 +118,7 @@ def test_bid_policy_over_zenoh_equals_in_process(tmp_path: Path) -> None:
     assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
     sim = Simulation(scenario, seed=3)
     expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(120)]
-    assert trace.read_text().splitlines() == expected
+    assert trace_lines(trace) == expected
     assert json.loads(out.decode().splitlines()[-1])["metrics"]["refused_frames"] == 0
 
 
@@ -160,7 +167,7 @@ def test_killing_a_robot_processor_mid_run(tmp_path: Path) -> None:
     err = (tmp_path / "sup.err").read_text()
     assert sup.returncode == 0, err
     result = json.loads(out.decode().splitlines()[-1])
-    records = [json.loads(x) for x in trace.read_text().splitlines()]
+    records = [json.loads(x) for x in trace_lines(trace)]
     assert len(records) == 121  # the run finished
     absent = result["metrics"]["absent"]
     assert absent and {a["robot"] for a in absent} == {2}  # the killed robot's absence is recorded
@@ -378,7 +385,7 @@ def test_an_attacker_on_the_network_cannot_forge_take_over_or_kill(tmp_path: Pat
     assert codes == [0, 0, 0, 0]
     result = json.loads(out.decode().splitlines()[-1])
     sim = Simulation(load_scenario("fleet"), seed=7)
-    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(300)]
+    assert trace_lines(trace) == [json.dumps(sim.trace_line(rec)) for rec in sim.run(300)]
     assert result["metrics"]["absent"] == [] and result["metrics"]["refused_frames"] > 0
     assert "refused a second process claiming robot 2" in err and "bad tag" in err
 
@@ -402,7 +409,7 @@ def test_robots_rejoin_a_resumed_supervisor_after_it_is_killed(tmp_path: Path) -
         first.send_signal(signal.SIGKILL)
         first.communicate(timeout=30)
         step = json.loads(ck.read_text())["body"]["step"]
-        written = t1.read_text().splitlines()
+        written = trace_lines(t1)
         assert len(written) >= step + 1  # every line up to the checkpoint was on disk
         second = spawn("supervisor", "fleet", *common, "--resume", str(ck), "--trace", str(t2), "--json",
                        log=tmp_path / "s2.err")  # fmt: skip
@@ -459,7 +466,7 @@ def test_many_robots_in_one_process_over_one_session_equal_in_process(tmp_path: 
     assert [w.wait(timeout=30) for w in workers] == [0, 0]
     assert sup.returncode == 0, (tmp_path / "sup.err").read_text()
     sim = Simulation(load_scenario("fleet"), seed=5)
-    assert trace.read_text().splitlines() == [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
+    assert trace_lines(trace) == [json.dumps(sim.trace_line(rec)) for rec in sim.run(60)]
     assert "robot 3: run ended after 60 steps" in (tmp_path / "w1.err").read_text()
 
 
@@ -574,5 +581,5 @@ def test_256_robots_over_4_worker_processes_equal_the_in_process_run(tmp_path: P
     assert sup.returncode == 0, (tmp_path / "sup.err").read_text()[-2000:]
     sim = Simulation(load_scenario(scenario), seed=0)
     expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(12)]
-    assert trace.read_text().splitlines() == expected
+    assert trace_lines(trace) == expected
     assert json.loads(out.decode().splitlines()[-1])["metrics"]["absent"] == []
