@@ -170,3 +170,28 @@ def test_ctrl_c_prints_the_metrics_so_far_and_exits_130(tmp_path: Path) -> None:
     assert last["scenario"] == "fleet" and 0 < last["steps"] < 1000000
     assert sorted(last["metrics"]["robots"]) == ["1", "2", "3", "4"]
     assert "Traceback" not in err and err.splitlines() == ["mrcps sim: interrupted"]
+
+
+def test_ctrl_c_in_compare_prints_the_seeds_done_so_far(tmp_path: Path) -> None:
+    """compare fleet over 50 seeds of 300 steps, interrupted after some: exit 130 and a line for
+    the seeds done, with their count."""
+    cmd = [sys.executable, "-m", "mrcps.cli", "compare", "fleet", "--seeds", "50", "--steps", "300", "--json"]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        time.sleep(10)  # the set-up and a few seeds (one takes well under a second)
+        os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert len(lines) == 1 and "Traceback" not in err
+    assert lines[0]["scenario"] == "fleet" and 1 <= lines[0]["seeds"] < 50
+    assert set(lines[0]["mean"]) == set(lines[0]["std"])

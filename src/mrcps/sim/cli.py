@@ -309,11 +309,25 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
     Outputs.check(plot=args.plot)
     scenarios = [load_scenario(s) for s in args.scenarios]
     keys = [*METRICS, "lock_grants", "payoff"]
-    rows = []
+    rows: list[dict[str, Any]] = []
+    current: list[Any] = []  # the scenario being run, its steps and its values so far
+
+    def row(name: str, steps: int, values: dict[str, list[float]]) -> dict[str, Any]:
+        seeds = len(values[keys[0]])
+        mean = {k: round(float(np.mean(v)), 2) for k, v in values.items()}
+        std = {k: round(float(np.std(v)), 2) for k, v in values.items()}
+        return {"scenario": name, "seeds": seeds, "steps": steps, "mean": mean, "std": std}
+
+    def so_far() -> None:  # Ctrl-C: the scenarios done, and the seeds done of the one running
+        partial = [row(*current)] if current and current[2][keys[0]] else []
+        _emit_compare([*rows, *partial], keys, args.json, out)
+
+    on_interrupt(so_far)
     with progress_bar(args.seeds * len(scenarios)) as bar:
         for sc in scenarios:
             steps = sc.steps if args.steps is None else args.steps
             values = {k: [] for k in keys}  # type: dict[str, list[float]]
+            current[:] = [sc.name, steps, values]
             for seed in range(args.seeds):
                 sim = Simulation(sc, seed=seed)
                 for _ in sim.run(steps):
@@ -323,22 +337,27 @@ def run_compare(args: argparse.Namespace, out: TextIO) -> int:
                     values[k].append(m[k])
                 if bar is not None:
                     bar.update(1)
-            mean = {k: round(float(np.mean(v)), 2) for k, v in values.items()}
-            std = {k: round(float(np.std(v)), 2) for k, v in values.items()}
-            rows.append({"scenario": sc.name, "seeds": args.seeds, "steps": steps, "mean": mean, "std": std})
+            rows.append(row(sc.name, steps, values))
+            current.clear()
+    discard_reporters()
     if args.plot:
         from mrcps.sim.figures import compare_bars
 
         compare_bars(rows, args.plot, csv=args.csv)
-    if args.json:
-        for row in rows:
-            out.write(stable_json(row) + "\n")
-        return 0
+    _emit_compare(rows, keys, args.json, out)
+    return 0
+
+
+def _emit_compare(rows: list[dict[str, Any]], keys: list[str], as_json: bool, out: TextIO) -> None:
+    """``compare``'s lines (``--json``) or table."""
+    if as_json:
+        for r in rows:
+            out.write(stable_json(r) + "\n")
+        return
     out.write(f"{'metric (mean ± sd)':<22}" + "".join(f"{r['scenario']:>20}" for r in rows) + "\n")
     for k in keys:
         cells = "".join(f"{r['mean'][k]:>12.2f} ± {r['std'][k]:<5.1f}" for r in rows)
         out.write(f"{k:<22}{cells}\n")
-    return 0
 
 
 def run_replay(args: argparse.Namespace, out: TextIO) -> int:
