@@ -43,7 +43,7 @@ from collections.abc import Iterator, Sequence
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -65,6 +65,7 @@ __all__ = [
     "decode_message",
     "header",
     "is_header",
+    "json_lines",
     "read_trace",
     "schema",
     "step_line",
@@ -361,22 +362,35 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any
 
     def lines() -> Iterator[dict[str, Any]]:
         with f:
-            n = 1
-            try:
-                for n, text in enumerate(f, 2):
-                    if not text.strip():
-                        continue
-                    try:
-                        line = json.loads(text)
-                    except json.JSONDecodeError as exc:
-                        raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
-                    if not isinstance(line, dict) or not isinstance(line.get("step"), int) or "world" not in line:
-                        raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
-                    yield line
-            except UnicodeDecodeError:
-                raise ConfigError(f"{path}:{n + 1}: not UTF-8 text") from None
+            for n, line in json_lines(f, path, first=2):
+                if not isinstance(line.get("step"), int) or "world" not in line:
+                    raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
+                yield line
 
     return head, lines()
+
+
+def json_lines(f: TextIO, path: str | Path, *, first: int = 1) -> Iterator[tuple[int, dict[str, Any]]]:
+    """``(line number, object)`` for each non-blank line of the open trace ``f`` (its first line
+    numbered ``first``), read as it is asked for.
+
+    Raises:
+        ConfigError: a line that is not JSON, not a JSON object or not UTF-8, naming the file and line.
+    """
+    n = first - 1
+    try:
+        for n, text in enumerate(f, first):
+            if not text.strip():
+                continue
+            try:
+                line = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
+            if not isinstance(line, dict):
+                raise ConfigError(f"{path}:{n}: expected a JSON object")
+            yield n, line
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}:{n + 1}: not UTF-8 text") from None
 
 
 @cache

@@ -27,7 +27,7 @@ from mrcps.runtime.frames import HEADER, decode_list
 from mrcps.runtime.protocol import FrameError
 from mrcps.runtime.session import SUPERVISOR_TAG
 from mrcps.sim.simulation import Simulation
-from mrcps.sim.tracefile import is_header
+from mrcps.sim.tracefile import is_header, json_lines
 from mrcps.view.frames import frame_from_trace, frame_of, frame_of_list
 
 __all__ = ["FrameStore", "ListSubscriber", "list_body", "read_trace", "simulate"]
@@ -115,15 +115,7 @@ def read_trace(path: Path, store: FrameStore, sim: Simulation | None = None) -> 
         ConfigError: a line that is not a JSON object with an integer ``step``, naming the line.
     """
     with path.open(encoding="utf-8") as f:
-        for n, text in enumerate(f, 1):
-            if not text.strip():
-                continue
-            try:
-                line = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise ConfigError(f"{path}:{n}: not JSON ({exc.msg})") from None
-            if not isinstance(line, dict):
-                raise ConfigError(f"{path}:{n}: expected a JSON object")
+        for n, line in json_lines(f, path):
             if n == 1 and is_header(line):
                 store.header.update(line)
                 continue
