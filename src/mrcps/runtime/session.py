@@ -158,27 +158,12 @@ def open_supervisor_frame(robot: int, key: bytes | None, where: str, payload: by
     Raises:
         FrameError: malformed, no entry for ``robot``, or a wrong tag.
     """
-    if len(payload) < 4:
-        raise FrameError("a supervisor frame needs its tag count")
-    (count,) = struct.unpack_from(">I", payload)
-    start = 4 + count * _ENTRY.size
-    if start > len(payload):
-        raise FrameError(f"a supervisor frame announces {count} tags but has {len(payload)} bytes")
-    lo, hi = 0, count
-    while lo < hi:  # the entries are sorted by robot
-        mid = (lo + hi) // 2
-        k, _ = _ENTRY.unpack_from(payload, 4 + mid * _ENTRY.size)
-        if k < robot:
-            lo = mid + 1
-        else:
-            hi = mid
-    if lo == count or _ENTRY.unpack_from(payload, 4 + lo * _ENTRY.size)[0] != robot:
+    frame = SignedFrame(where, payload)
+    if robot not in frame.tags:
         raise FrameError(f"a supervisor frame without a tag for robot {robot}")
-    tag = _ENTRY.unpack_from(payload, 4 + lo * _ENTRY.size)[1]
-    body = payload[start:]
-    if key is None or not hmac.compare_digest(tag, _supervisor_tag(key, _digest(where, body))):
+    if not frame.signed_for(robot, key):
         raise FrameError("bad tag: not signed by the supervisor of this session")
-    return body
+    return frame.body
 
 
 class SignedFrame:
