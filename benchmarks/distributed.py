@@ -192,14 +192,14 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
                 profiler = cProfile.Profile()
                 profiler.enable()
             start = last = time.perf_counter()
-            cpu = time.process_time()
+            cpu, main_cpu = time.process_time(), time.thread_time()
             latencies = []
             for _ in run:
                 now = time.perf_counter()
                 latencies.append(now - last)
                 last = now
             distributed = steps / (time.perf_counter() - start)
-            cpu = time.process_time() - cpu
+            cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
             if profiler is not None:
                 profiler.disable()
                 profiler.dump_stats(f"{profile}-{robots}-{workers}.prof")
@@ -222,6 +222,7 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
         "bytes_out_per_step": round(out_bytes / steps),
         "bytes_in_per_step": round(in_bytes / steps),
         "supervisor_cpu_ms_per_step": round(cpu / steps * 1000, 2),
+        "supervisor_main_thread_cpu_ms_per_step": round(main_cpu / steps * 1000, 2),
         "workers_cpu_ms_per_step": round(workers_cpu / steps * 1000, 2),
         "p50_ms": round(percentile(latencies, 0.5) * 1000, 2),
         "p99_ms": round(percentile(latencies, 0.99) * 1000, 2),

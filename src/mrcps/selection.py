@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import itertools
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -50,9 +50,12 @@ from mrcps.production import ProductionSet
 __all__ = [
     "POLICIES",
     "Candidate",
+    "CandidateArrays",
+    "CandidateColumns",
     "Producers",
     "Selection",
     "best_per_message",
+    "candidate_arrays",
     "candidates",
     "check_policy",
     "select",
@@ -121,6 +124,103 @@ class Producers:
         )
 
 
+class CandidateArrays(NamedTuple):
+    """Candidates as arrays, one entry per candidate (what :func:`candidates` makes tuples of):
+    ``action`` indexes :attr:`Producers.actions`; the rest as :class:`Candidate`'s fields."""
+
+    action: npt.NDArray[np.int64]
+    priority: npt.NDArray[np.int64]
+    strength: npt.NDArray[np.float64]
+    order: npt.NDArray[np.int64]
+    group: npt.NDArray[np.int64]
+
+
+class CandidateColumns(Sequence[Candidate]):
+    """Candidates of at most 64-bit messages held as columns (what robot processors post, merged
+    by the supervisor): the new list is made from :attr:`message` alone when it fits, and the
+    :class:`Candidate` tuples are made only when something asks for them (selection over
+    capacity, command priorities, a trace).
+
+    Args:
+        message, priority, strength, order, group: one entry per candidate.
+        policy: when given, the tuples are :func:`best_per_message` of the candidates under it.
+    """
+
+    def __init__(
+        self,
+        message: npt.NDArray[np.uint64],
+        priority: npt.NDArray[np.int64],
+        strength: npt.NDArray[np.float64],
+        order: npt.NDArray[np.uint64] | npt.NDArray[np.int64],
+        group: npt.NDArray[np.int64],
+        *,
+        policy: str | None = None,
+    ) -> None:
+        self.message, self.priority, self.strength, self.order, self.group = message, priority, strength, order, group
+        self._policy = policy
+        self._tuples: list[Candidate] | None = None
+
+    def tuples(self) -> list[Candidate]:
+        """The candidates as tuples (made once)."""
+        if self._tuples is None:
+            made = [
+                Candidate(*c)
+                for c in zip(
+                    self.message.tolist(),
+                    self.priority.tolist(),
+                    self.strength.tolist(),
+                    self.order.tolist(),
+                    self.group.tolist(),
+                    strict=True,
+                )
+            ]
+            self._tuples = best_per_message(made, self._policy) if self._policy is not None else made
+        return self._tuples
+
+    def __len__(self) -> int:
+        return len(self.tuples())
+
+    def __getitem__(self, i):  # type: ignore[no-untyped-def]
+        return self.tuples()[i]
+
+    def __iter__(self) -> Iterator[Candidate]:
+        return iter(self.tuples())
+
+
+def candidate_arrays(
+    producers: Producers,
+    satisfied: Sequence[int] | npt.NDArray[np.int64],
+    policy: str,
+    *,
+    strengths: npt.NDArray[np.float64] | None = None,
+    bid_params: BidParams | None = None,
+    noise: np.random.Generator | None = None,
+    by_group: bool = False,
+) -> CandidateArrays:
+    """:func:`candidates` as arrays (the same candidates in the same order, no tuples made): what
+    a robot processor hosting many robots puts on the wire in one piece."""
+    sat = np.asarray(satisfied, dtype=np.int64)
+    if not len(sat):
+        empty = np.zeros(0, dtype=np.int64)
+        return CandidateArrays(empty, empty, np.zeros(0, dtype=np.float64), empty, empty)
+    act = producers.action[sat]
+    pri = producers.priority[sat]
+    s = (producers.strength if strengths is None else strengths)[sat]
+    if policy == "bid":
+        s = effective_bids(s, producers.specificity[sat], bid_params or BidParams(), noise)
+        first_key = np.zeros(len(sat), dtype=np.int64)
+    else:
+        first_key = pri
+    grp = producers.group[sat] if by_group else np.zeros(len(sat), dtype=np.int64)
+    order = producers.order[sat]
+    idx = np.lexsort((order, -s, -first_key, act, grp))
+    head = np.ones(len(idx), dtype=np.bool_)
+    head[1:] = (act[idx[1:]] != act[idx[:-1]]) | (grp[idx[1:]] != grp[idx[:-1]])
+    best = idx[head]
+    best = best[np.argsort(order[best], kind="stable")]
+    return CandidateArrays(act[best], pri[best], s[best], order[best], producers.group[sat][best])
+
+
 def candidates(
     producers: Producers,
     satisfied: Sequence[int] | npt.NDArray[np.int64],
@@ -149,33 +249,18 @@ def candidates(
         >>> [(c.message, c.priority, c.order) for c in candidates(Producers.of(ps), [0, 1, 2], "priority")]
         [(3, 2, 1), (1, 0, 2)]
     """
-    sat = np.asarray(satisfied, dtype=np.int64)
-    if not len(sat):
-        return []
-    act = producers.action[sat]
-    pri = producers.priority[sat]
-    s = (producers.strength if strengths is None else strengths)[sat]
-    if policy == "bid":
-        s = effective_bids(s, producers.specificity[sat], bid_params or BidParams(), noise)
-        first_key = np.zeros(len(sat), dtype=np.int64)
-    else:
-        first_key = pri
-    grp = producers.group[sat] if by_group else np.zeros(len(sat), dtype=np.int64)
-    order = producers.order[sat]
-    idx = np.lexsort((order, -s, -first_key, act, grp))
-    head = np.ones(len(idx), dtype=np.bool_)
-    head[1:] = (act[idx[1:]] != act[idx[:-1]]) | (grp[idx[1:]] != grp[idx[:-1]])
-    best = idx[head]
-    best = best[np.argsort(order[best], kind="stable")]
+    arrays = candidate_arrays(
+        producers, satisfied, policy, strengths=strengths, bid_params=bid_params, noise=noise, by_group=by_group
+    )
     actions = producers.actions
     return [
         Candidate(actions[a], p, w, o, g)
         for a, p, w, o, g in zip(
-            act[best].tolist(),
-            pri[best].tolist(),
-            s[best].tolist(),
-            order[best].tolist(),
-            producers.group[sat][best].tolist(),
+            arrays.action.tolist(),
+            arrays.priority.tolist(),
+            arrays.strength.tolist(),
+            arrays.order.tolist(),
+            arrays.group.tolist(),
             strict=True,
         )
     ]

@@ -39,7 +39,7 @@ from mrcps.errors import ConfigError
 from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
 from mrcps.message_list import MessageList, Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
 from mrcps.production import ProductionSet
-from mrcps.selection import Candidate, Producers, Selection, candidates, check_policy, select
+from mrcps.selection import Candidate, CandidateColumns, Producers, Selection, candidates, check_policy, select
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import OutsideWorld, Posting, Silence
 
@@ -82,6 +82,12 @@ class _IntBackend:
 
     def key(self, state: tuple[int, ...]) -> tuple[int, ...]:
         return state
+
+    def union_values(self, ext: list[int], values: np.ndarray, capacity: int | None) -> tuple[int, ...] | None:
+        new = {*ext, *values.tolist()}
+        if capacity is not None and len(new) > capacity:
+            return None
+        return tuple(sorted(new))
 
     def fast_union(self, sat: list[int], ext: list[int], capacity: int | None) -> tuple[int, ...] | None:
         new = set(ext)
@@ -146,6 +152,13 @@ class _ArrayBackend:
             hit = np.zeros(len(self.action_rows), dtype=np.bool_)
             hit[self.prod_action[sat]] = True
             new = _unique_rows(np.concatenate([ext_rows, self.action_rows[hit]]))
+        if capacity is not None and len(new) > capacity:
+            return None
+        return new
+
+    def union_values(self, ext: Rows | list[int], values: np.ndarray, capacity: int | None) -> Rows | None:
+        """``ext`` and one-word message ``values`` as a list, or ``None`` over ``capacity``."""
+        new = np.unique(np.concatenate([self._rows(ext)[:, 0], values.astype(np.uint64, copy=False)])).reshape(-1, 1)
         if capacity is not None and len(new) > capacity:
             return None
         return new
@@ -320,8 +333,11 @@ class ProductionSystem:
         dropped: list[int] = []
         drew = False
         state: Any = None
-        cands: list[Candidate] | None = None
-        if posted is not None:
+        cands: Sequence[Candidate] | None = None
+        if isinstance(posted, CandidateColumns) and self.width <= 64:
+            cands = posted  # its tuples are made only if something asks (over capacity, priorities)
+            state = backend.union_values(ext, posted.message, self.capacity)
+        elif posted is not None:
             cands = list(posted)
             union = {*_as_ints(ext), *(c.message for c in cands)}
             if self.capacity is None or len(union) <= self.capacity:
@@ -346,7 +362,7 @@ class ProductionSystem:
         return select(external, cands, self.capacity, self.policy, self.rng, external_first=self.external_first)
 
     def _record(
-        self, state: Any, sat: Any, dropped: list[int], ext: Any, drew: bool, cands: list[Candidate] | None
+        self, state: Any, sat: Any, dropped: list[int], ext: Any, drew: bool, cands: Sequence[Candidate] | None
     ) -> StepRecord:
         backend = self._backend
         record = self._record_type(
@@ -365,7 +381,7 @@ class ProductionSystem:
 
     _record_type: type[StepRecord] = StepRecord
 
-    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: list[Candidate] | None) -> None:
+    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> None:
         """Add to a step's record (the multi-robot system interprets its commands here)."""
 
     def state_key(self) -> bytes | tuple[int, ...]:

@@ -83,7 +83,8 @@ class StepRecord:
     @cached_property
     def satisfied(self) -> list[int]:
         """Indices (ascending) of the productions the previous list satisfied, in the system's set."""
-        return list(self._fired())
+        made_elsewhere = self.__dict__.get("_satisfied")  # a step merged from robot processors' posts
+        return list(made_elsewhere() if made_elsewhere is not None else self._fired())
 
     @cached_property
     def fired(self) -> list[str]:

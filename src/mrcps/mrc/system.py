@@ -56,6 +56,7 @@ from mrcps.mrc.tags import TagLayout
 from mrcps.production import Condition, ProductionSet
 from mrcps.selection import (
     Candidate,
+    CandidateColumns,
     Selection,
     best_per_message,
     candidates,
@@ -104,7 +105,7 @@ class RobotSpec:
 class RobotPosting:
     """What one robot processor posts for a step: its candidate messages and the labels that fired."""
 
-    candidates: tuple[Candidate, ...]
+    candidates: tuple[Candidate, ...] | np.ndarray  # tuples, or a batched post's structured array
     fired: tuple[str, ...]
 
 
@@ -341,15 +342,20 @@ class MRCSystem(ProductionSystem):
         ext = self._backend.encode(external, self.width)  # checked as step() checks it
         self.step_index += 1
         # a processor's candidates are its robot's: group and the order's robot bits are set here
-        low = (1 << 32) - 1
-        cands = [
-            c._replace(group=j, order=j << 32 | c.order & low)
-            for j, p in enumerate(postings)
-            if p
-            for c in p.candidates
-        ]
-        if not self.fairness:
-            cands = best_per_message(cands, self.policy)
+        policy = None if self.fairness else self.policy
+        cands: Sequence[Candidate]
+        if self.width <= 64:
+            cands = _posted_columns(postings, policy)
+        else:
+            low = (1 << 32) - 1
+            cands = [
+                c._replace(group=j, order=j << 32 | c.order & low)
+                for j, p in enumerate(postings)
+                if p
+                for c in _posted_tuples(p.candidates)
+            ]
+            if policy is not None:
+                cands = best_per_message(cands, policy)
         self._posted_fired = [list(p.fired) if p else [] for p in postings]
         try:
             record = self._build(ext, None, cands)
@@ -418,7 +424,7 @@ class MRCSystem(ProductionSystem):
 
     _record_type = MRCStepRecord
 
-    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: list[Candidate] | None) -> None:
+    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> None:
         assert isinstance(record, MRCStepRecord)
         posted = self._posted_fired
         if posted is not None:
@@ -428,15 +434,23 @@ class MRCSystem(ProductionSystem):
             record._fired_by = lambda: posted
             # indices into the whole set of the labels the processors reported (a processor running a
             # program of its own reports labels the set does not have: they are left out)
-            index = self._label_index
-            record.__dict__["satisfied"] = sorted(
-                index[label] for j, f in enumerate(posted) for label in f if self.owner_of_label(label) == j
-            )
+            record.__dict__["_satisfied"] = lambda: self._posted_satisfied(posted)
         else:
             fired_idx = record._fired
             record._fired_by = lambda: self._fired_by_robot(fired_idx())
         record._names = self._names
         record.acted = self._interpret(state, sat, cands)
+
+    def _posted_satisfied(self, posted: list[list[str]]) -> list[int]:
+        """Indices into the whole set of the labels the processors reported, each its own robot's."""
+        index, owner = self._label_index, self.owner
+        out = []
+        for j, labels in enumerate(posted):
+            for label in labels:
+                i = index.get(label)
+                if i is not None and owner[i] == j:
+                    out.append(i)
+        return sorted(out)
 
     def _fired_by_robot(self, fired: Any) -> list[list[str]]:
         idx = [int(i) for i in fired]
@@ -496,7 +510,7 @@ class MRCSystem(ProductionSystem):
                 out[j + 1] = plan.kept
         return out
 
-    def _interpret(self, state: Any, sat: Any, cands: list[Candidate] | None) -> dict[int, RobotStep]:
+    def _interpret(self, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> dict[int, RobotStep]:
         acted: dict[int, RobotStep] = {}
         priority_of: dict[int, int] | None = None
         plans, book_of, robots, names, env = self._plans, self._book_of, self.robots, self._names, self.surroundings
@@ -544,7 +558,7 @@ class MRCSystem(ProductionSystem):
         kept, conflicts = resolve(commands, self.conflicts, priorities or None)
         return _Plan(tuple(kept), tuple(unknown), tuple(conflicts), [str(c) for c in kept])
 
-    def _command_priorities(self, sat: Any, cands: list[Candidate] | None) -> dict[int, int]:
+    def _command_priorities(self, sat: Any, cands: Sequence[Candidate] | None) -> dict[int, int]:
         """Each posted message's priority: its best candidate's (as selection ranks them)."""
         if cands is None:  # the ranks without bid noise: interpreting draws no random numbers
             sat_idx = self._backend.sat_indices(sat) if sat is not None else []
@@ -563,6 +577,57 @@ class _Plan:
     conflicts: tuple[Conflict, ...]
     names: list[str]
     cacheable: bool = True
+
+
+def _posted_columns(postings: Sequence[RobotPosting | None], policy: str | None) -> CandidateColumns:
+    """Every posting's candidates (one-word messages) as columns, each robot's group and order set."""
+    parts, groups = [], []
+    structured = [p.candidates for p in postings if p and isinstance(p.candidates, np.ndarray)]
+    if structured and len(structured) == sum(1 for p in postings if p):  # batched posts only: one concatenation
+        dtypes = {c.dtype for c in structured}
+        whole = (  # one dtype (the usual case): joined as bytes, which skips numpy's field promotion
+            np.frombuffer(b"".join(c.tobytes() for c in structured), dtype=structured[0].dtype)
+            if len(dtypes) == 1
+            else np.concatenate(structured)
+        )
+        parts.append((whole["m"][:, 0], whole["p"], whole["s"], whole["o"]))
+        groups = [(j, len(p.candidates)) for j, p in enumerate(postings) if p]
+    else:
+        for j, p in enumerate(postings):
+            if not p:
+                continue
+            c = p.candidates
+            if isinstance(c, np.ndarray):  # a batched post's structured array (message words, p, s, o)
+                parts.append((c["m"][:, 0], c["p"], c["s"], c["o"]))
+            else:
+                parts.append(
+                    (
+                        np.array([x.message for x in c], dtype=np.uint64),
+                        np.array([x.priority for x in c], dtype=np.int64),
+                        np.array([x.strength for x in c], dtype=np.float64),
+                        np.array([x.order for x in c], dtype=np.uint64),
+                    )
+                )
+            groups.append((j, len(c)))
+    message, priority, strength, order = (np.concatenate(col) for col in zip(*parts, strict=True))
+    group = np.repeat(np.array([j for j, _ in groups], dtype=np.int64), [n for _, n in groups])
+    order = (group.astype(np.uint64) << np.uint64(32)) | (order.astype(np.uint64) & np.uint64((1 << 32) - 1))
+    return CandidateColumns(
+        message.astype(np.uint64, copy=False),
+        priority.astype(np.int64, copy=False),
+        strength.astype(np.float64, copy=False),
+        order,
+        group,
+        policy=policy,
+    )
+
+
+def _posted_tuples(c: Sequence[Candidate] | np.ndarray) -> Sequence[Candidate]:
+    """A posting's candidates as tuples (a batched post's structured array converted)."""
+    if not isinstance(c, np.ndarray):
+        return c
+    messages = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
+    return [Candidate(*t) for t in zip(messages, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
 
 
 def _default_codebook(payload: int) -> Codebook:

@@ -34,13 +34,14 @@ A **batched post** (``worker/<w>/post``, :func:`encode_batch`) carries the posts
 robots hosted by one worker process: ``count`` section heads of 44 bytes (robot uint32, step
 int64, session id 8 bytes, candidates uint32 ``c``, label bytes uint32 ``l``, tag 16 bytes), then
 every section's candidates (as in a post), then every section's fired labels (UTF-8, joined by
-``\n``), sections in the same order. A section's tag is the first 16 bytes of
-``HMAC-SHA256(K_k, key expression · 0x00 · section head without its tag · its candidates · its
-labels)`` under robot ``k``'s session key: each robot's post is signed by its own session.
+``\n``), sections in the same order. A section's tag is ``BLAKE2b-128(key=K_k, key expression ·
+0x00 · section head without its tag · its candidates · its labels)`` (BLAKE2b's keyed mode, a
+MAC) under robot ``k``'s session key: each robot's post is signed by its own session.
 """
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import math
 import struct
@@ -60,6 +61,8 @@ __all__ = [
     "SECTION",
     "Section",
     "bad_candidates",
+    "cand_dtype",
+    "candidate_array",
     "candidate_tuples",
     "check_section",
     "decode_batch",
@@ -67,6 +70,7 @@ __all__ = [
     "decode_post",
     "decode_route",
     "encode_batch",
+    "encode_batch_array",
     "encode_list",
     "encode_post",
     "encode_route",
@@ -184,7 +188,7 @@ def decode_route(payload: bytes, system: str, width: int) -> tuple[int, int, np.
     return step, total, np.ascontiguousarray(rows[:, ::-1]).astype(np.uint64)
 
 
-def _cand_dtype(words: int) -> np.dtype:
+def cand_dtype(words: int) -> np.dtype:
     return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
 
 
@@ -203,7 +207,24 @@ class Section(NamedTuple):
 
 def _section_tag(key: bytes, where: str | bytes, signed: bytes) -> bytes:
     prefix = where if isinstance(where, bytes) else where.encode() + b"\0"
-    return hmac.digest(key, prefix + signed, "sha256")[:16]
+    return hashlib.blake2b(prefix + signed, key=key, digest_size=16).digest()
+
+
+def candidate_array(candidates: Sequence[Candidate], width: int) -> np.ndarray:
+    """Candidates as the structured array a batched post carries (message words least
+    significant first, priority, strength, order)."""
+    words = _words(width)
+    arr = np.zeros(len(candidates), dtype=cand_dtype(words))
+    if len(candidates):
+        mask = (1 << 64) - 1
+        if words == 1:
+            arr["m"][:, 0] = [c.message for c in candidates]
+        else:
+            arr["m"] = [[(c.message >> (64 * w)) & mask for w in range(words)] for c in candidates]
+        arr["p"] = [c.priority for c in candidates]
+        arr["s"] = [c.strength for c in candidates]
+        arr["o"] = [c.order for c in candidates]
+    return arr
 
 
 def encode_batch(
@@ -216,28 +237,35 @@ def encode_batch(
 ) -> bytes:
     """A batched post frame: per section (robot, session id, session key, candidates, labels
     joined by ``\n``), every candidate of the step in one array."""
-    words = _words(width)
-    dtype = _cand_dtype(words)
     every = [c for section in sections for c in section[3]]
-    arr = np.zeros(len(every), dtype=dtype)  # every candidate of the batch in one array
-    if every:
-        mask = (1 << 64) - 1
-        if words == 1:
-            arr["m"][:, 0] = [c.message for c in every]
-        else:
-            arr["m"] = [[(c.message >> (64 * w)) & mask for w in range(words)] for c in every]
-        arr["p"] = [c.priority for c in every]
-        arr["s"] = [c.strength for c in every]
-        arr["o"] = [c.order for c in every]
-    all_bytes, size = arr.tobytes(), dtype.itemsize
+    heads = [(robot, nonce, key, len(cands), labels) for robot, nonce, key, cands, labels in sections]
+    return encode_batch_array(system, step, worker, width, where, heads, candidate_array(every, width))
+
+
+def encode_batch_array(
+    system: str,
+    step: int,
+    worker: int,
+    width: int,
+    where: str,
+    sections: Sequence[tuple[int, str, bytes, int, str]],
+    candidates: np.ndarray,
+) -> bytes:
+    """A batched post frame from every section's candidates in one structured array
+    (:func:`candidate_array`'s, sections in order): per section (robot, session id, session
+    key, its number of candidates, labels joined by ``\n``)."""
+    arr = np.ascontiguousarray(candidates, dtype=cand_dtype(_words(width)))
+    all_bytes, size = arr.tobytes(), arr.dtype.itemsize
     heads, label_parts, at = [], [], 0
     prefix = where.encode() + b"\0"
-    for robot, nonce, key, cands, labels in sections:
-        cand_bytes, label_bytes = all_bytes[at * size : (at + len(cands)) * size], labels.encode("utf-8")
-        at += len(cands)
-        head = SECTION.pack(robot, step, _nonce(nonce), len(cands), len(label_bytes), bytes(16))[:-16]
+    for robot, nonce, key, count, labels in sections:
+        cand_bytes, label_bytes = all_bytes[at * size : (at + count) * size], labels.encode("utf-8")
+        at += count
+        head = SECTION.pack(robot, step, _nonce(nonce), count, len(label_bytes), bytes(16))[:-16]
         heads.append(head + _section_tag(key, prefix, head + cand_bytes + label_bytes))
         label_parts.append(label_bytes)
+    if at != len(arr):
+        raise ValueError(f"sections of {at} candidates in all, given {len(arr)}")
     body = b"".join(heads) + all_bytes + b"".join(label_parts)
     return _frame(BATCH, system, step, worker, None, width, len(sections), body)
 
@@ -250,7 +278,7 @@ def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, lis
     """
     step, worker, _, count, body = _header(payload, BATCH, system, width)
     words = _words(width)
-    dtype = _cand_dtype(words)
+    dtype = cand_dtype(words)
     if count * SECTION.size > len(body):
         raise FrameError(f"a batched post of {count} sections cannot fit in {len(body)} bytes")
     heads = [SECTION.unpack_from(body, i * SECTION.size) for i in range(count)]

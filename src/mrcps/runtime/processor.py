@@ -291,15 +291,16 @@ class RobotProcessor:
             flush=True,
         )
 
-    def ready(self, frame: SignedFrame) -> bool:
+    def ready(self, frame: SignedFrame, authentic: bool = False) -> bool:
         """Whether this robot answers a routed list: joined, configured, not rejoining, and the
-        frame signed for it under its session key."""
+        frame signed for it under its session key (or, when ``authentic``, the frame already
+        checked under another hosted robot's session key and naming this robot among its own)."""
         # a list can overtake the welcome's handling (Zenoh runs callbacks on several threads)
         if not self.welcomed.is_set() and not (self._configuring and self.welcomed.wait(10)):
             return False  # not joined (yet); a welcome being handled on another thread is waited for
         if self._previous is not None or self.production_set is None or self.layout is None:
             return False  # rejoining, or not configured
-        if not frame.signed_for(self.robot, self.key):
+        if not (authentic and self.robot in frame.tags) and not frame.signed_for(self.robot, self.key):
             if self.robot in frame.tags:
                 self.refused_lists += 1  # not signed for this session: never answered, never echoed
             return False

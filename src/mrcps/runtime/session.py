@@ -2,19 +2,20 @@
 
 A robot processor and the supervisor agree on a per-session key at join with a Diffie-Hellman
 exchange over the 2048-bit MODP group of RFC 3526 (group 14): each side sends only its public
-value, so no secret ever crosses the network. Every frame of a session then carries an
-HMAC-SHA256 tag under that key, bound to the key expression it is published on:
+value, so no secret ever crosses the network. Every frame of a session then carries a
+MAC tag under that key, bound to the key expression it is published on:
 
 * a robot's frame (``post``, a rejoin): ``tag (32 bytes) || body``;
 * a supervisor's frame (``list``, ``end``, ``cmd``, ``welcome``, ``notice``): ``count (u32, big
-  endian) || count x (robot u32 || tag, 16 bytes) || body``, one truncated tag per live robot,
-  sorted by robot, so a robot processor verifies its own entry with a binary search and no
-  robot can forge a frame another robot accepts.
+  endian) || count x (robot u32 || tag, 16 bytes) || body``, one tag per live robot, sorted by
+  robot, so a robot processor verifies its own entry and no robot can forge a frame another
+  robot accepts.
 
 ``tag = HMAC-SHA256(key, key_expression || 0x00 || body)`` for a robot's frame; for a supervisor's,
-``tag = HMAC-SHA256(key, SHA-256(key_expression || 0x00 || body))``: the body is hashed once
-however many robots it is signed for (a list for 1,024 robots is hashed once, not 1,024 times),
-which is as strong as long as SHA-256 is collision resistant.
+``tag = BLAKE2b-128(key=key, BLAKE2b-256(key_expression || 0x00 || body))`` (BLAKE2b's keyed
+mode is a MAC, RFC 7693): the body is hashed once however many robots it is signed for (a list
+for 1,024 robots is hashed once, not 1,024 times), which is as strong as long as BLAKE2b-256 is
+collision resistant.
 """
 
 from __future__ import annotations
@@ -136,11 +137,13 @@ def open_robot_frame(key: bytes | None, where: str, payload: bytes) -> bytes:
 
 
 def _digest(where: str, body: bytes) -> bytes:
-    return hashlib.sha256(where.encode() + b"\0" + body).digest()
+    return hashlib.blake2b(where.encode() + b"\0" + body, digest_size=32).digest()
 
 
 def _supervisor_tag(key: bytes, digest: bytes) -> bytes:
-    return hmac.digest(key, digest, "sha256")[:SUPERVISOR_TAG]
+    # keyed BLAKE2b (RFC 7693's MAC mode): one pass, about 3x cheaper than an HMAC-SHA256 here,
+    # which matters with a tag per robot per step
+    return hashlib.blake2b(digest, key=key, digest_size=SUPERVISOR_TAG).digest()
 
 
 def supervisor_frame(keys: Mapping[int, bytes], where: str, body: bytes) -> bytes:

@@ -39,7 +39,6 @@ from mrcps.runtime.frames import (
     HEADER,
     Section,
     bad_candidates,
-    candidate_tuples,
     check_section,
     decode_batch,
     encode_list,
@@ -50,7 +49,6 @@ from mrcps.runtime.frames import (
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
 from mrcps.runtime.session import ROBOT_TAG, KeyPair, open_robot_frame, supervisor_frame
 from mrcps.runtime.transport import Transport
-from mrcps.selection import Candidate
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 from mrcps.trace import StepRecord
@@ -263,27 +261,26 @@ class Supervisor:
             self._refuse(f"refused a batched post on {short(key)}: {exc}")
             return
         # every candidate of the batch checked at once; a section with a bad one is refused alone
-        posters = np.repeat(
-            np.array([s.robot for s in sections], dtype=np.int64), [len(s.candidates) for s in sections]
-        )
+        counts = [len(s.candidates) for s in sections]
+        posters = np.repeat(np.array([s.robot for s in sections], dtype=np.int64), counts)
         bad = bad_candidates(cands, posters, self.sim.layout)
-        tuples = candidate_tuples(cands)
+        bad_sections = set()
+        if bad.any():
+            bounds = np.cumsum([0, *counts])
+            bad_sections = set((np.searchsorted(bounds, np.flatnonzero(bad), side="right") - 1).tolist())
         prefix = where.encode() + b"\0"
-        bad_at = set(np.flatnonzero(bad).tolist())
-        for section in sections:
-            n = len(section.candidates)
-            ok = not bad_at or not any(i in bad_at for i in range(section.start, section.start + n))
-            self._section(prefix, section, tuple(tuples[section.start : section.start + n]) if ok else None)
+        for i, section in enumerate(sections):
+            self._section(prefix, section, i not in bad_sections)
 
-    def _section(self, where: bytes, section: Section, cands: tuple[Candidate, ...] | None) -> None:
-        """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`."""
+    def _section(self, where: bytes, section: Section, good: bool) -> None:
+        """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`
+        (``good``: its candidates passed the batch's checks)."""
         k = section.robot
-        if not 1 <= k <= self.n:
-            self._refuse(f"refused a post in a batch for robot {k}: unknown robot id (the system has 1..{self.n})")
-            return
-        session = self.sessions.get(k)
+        session = self.sessions.get(k) if 1 <= k <= self.n else None
         if session is None or section.nonce != session.nonce or not check_section(session.key, where, section):
-            if not self._notify_expired(k, section.nonce, lambda key: check_section(key, where, section)):
+            if not 1 <= k <= self.n:
+                self._refuse(f"refused a post in a batch for robot {k}: unknown robot id (the system has 1..{self.n})")
+            elif not self._notify_expired(k, section.nonce, lambda key: check_section(key, where, section)):
                 self._refuse(f"refused a post from robot {k}: not signed by its live session")
             return
         try:
@@ -292,13 +289,14 @@ class Supervisor:
                 raise FrameError(f"{stale} step {section.step} (expected {self._expected})")
             if len(section.labels) > 1 << 16 or max(map(len, section.labels), default=0) > 256:
                 raise FrameError("too many or too long fired labels")
-            if cands is None:  # the reason, found again for this section alone
+            if not good:  # the reason, found again for this section alone
                 validate_candidates(section.candidates, k, self.sim.layout)
                 raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
         except FrameError as exc:
             self._refuse(f"refused a post from robot {k}: {exc}")
             return
-        self._accept(k, session, RobotPosting(cands, section.labels))
+        # the candidates stay the frame's structured array: the merge takes them as columns
+        self._accept(k, session, RobotPosting(section.candidates, section.labels))
 
     def _join(self, k: int, payload: bytes) -> None:
         where = self.keys.robot(k, "join")

@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -25,11 +26,11 @@ import numpy as np
 from mrcps.bidding import BidParams
 from mrcps.message_list import rows_to_ints
 from mrcps.production import ProductionSet
-from mrcps.runtime.frames import decode_route, encode_batch
+from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
 from mrcps.runtime.protocol import FrameError, Keys, short
 from mrcps.runtime.session import SignedFrame
 from mrcps.runtime.transport import Transport
-from mrcps.selection import Candidate
+from mrcps.selection import Candidate, candidate_arrays
 from mrcps.system import ProductionSystem
 
 if TYPE_CHECKING:
@@ -59,6 +60,7 @@ class HostedSet(ProductionSystem):
         prods = tuple(p for _, ps in sets for p in ps.productions)
         super().__init__(ProductionSet(prods, width), policy=policy)
         self.bid_params = bid_params
+        self.hosts = frozenset(int(k) for k in self.robot_ids.tolist())
 
     def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
         super()._load(productions, self._group, self._local)
@@ -66,20 +68,68 @@ class HostedSet(ProductionSystem):
     def answer(self, rows: np.ndarray, total: int) -> tuple[dict[int, list[Candidate]], dict[int, list[str]]]:
         """Per robot k, the candidates its productions post on a list holding ``rows`` (all the
         messages those productions can match) out of ``total``, and the labels that fired."""
+        sat = self._satisfied(rows, total)
         cands: dict[int, list[Candidate]] = {int(k): [] for k in self.robot_ids.tolist()}
-        fired: dict[int, list[str]] = {int(k): [] for k in self.robot_ids.tolist()}
+        for c in self.candidates(sat, by_group=True):
+            cands[c.group + 1].append(c)
+        return cands, self._fired(sat)
+
+    def answer_arrays(
+        self, rows: np.ndarray, total: int, robots: Sequence[int]
+    ) -> tuple[np.ndarray, list[int], list[str]]:
+        """What :meth:`answer` gives, for ``robots`` (ascending, hosted here) and in the batched
+        post's form: every candidate in one structured array (:func:`~mrcps.runtime.frames.cand_dtype`,
+        robot by robot, each robot's in order), each robot's number of candidates, and each
+        robot's fired labels joined by newlines."""
+        sat = self._satisfied(rows, total)
+        arrays = candidate_arrays(
+            self._producers, sat, self.policy, strengths=self.strengths, bid_params=self.bid_params, by_group=True
+        )
+        words = self._action_rows.shape[1]
+        out = np.zeros(len(arrays.order), dtype=cand_dtype(words))
+        out["m"] = self._action_rows[arrays.action]
+        out["p"], out["s"], out["o"] = arrays.priority, arrays.strength, arrays.order
+        # candidates come in order (robot << 32 | index): each robot's are one slice
+        wanted = np.asarray(robots, dtype=np.int64) - 1
+        lo = np.searchsorted(arrays.group, wanted, side="left")
+        hi = np.searchsorted(arrays.group, wanted, side="right")
+        if len(wanted) != len(self.robot_ids) or not np.array_equal(wanted, self.robot_ids - 1):
+            out = out[np.concatenate([np.arange(a, b) for a, b in zip(lo.tolist(), hi.tolist(), strict=True)])]
+        fired = self._fired(sat)
+        return out, (hi - lo).tolist(), ["\n".join(fired.get(int(k), ())) for k in robots]
+
+    def _satisfied(self, rows: np.ndarray, total: int) -> list[int]:
         if total == 0 or not len(self.productions):
-            return cands, fired  # "nothing fires on an empty list" (the whole list, not the routed part)
+            return []  # "nothing fires on an empty list" (the whole list, not the routed part)
         backend: Any = self._backend  # either backend: rows for the vectorised one, ints for the hash one
         array = self.matcher_name in ("numpy", "numba")
         state = backend.from_ints(rows if array else rows_to_ints(rows))
-        sat: list[int] = backend.sat_indices(backend.satisfied(state))
-        for c in self.candidates(sat, by_group=True):
-            cands[c.group + 1].append(c)
-        labels, group = self._labels, self._group
-        for i in sat:
-            fired[int(group[i]) + 1].append(labels[i])
-        return cands, fired
+        return list(backend.sat_indices(backend.satisfied(state)))
+
+    def _fired(self, sat: Sequence[int]) -> dict[int, list[str]]:
+        """Each hosted robot's fired labels (satisfied productions come robot by robot)."""
+        fired: dict[int, list[str]] = {int(k): [] for k in self.robot_ids.tolist()}
+        if not len(sat):
+            return fired
+        idx = np.asarray(sat, dtype=np.int64)
+        labels = self._labels
+        names = [labels[i] for i in idx.tolist()]
+        group = self._group[idx]
+        cuts = [0, *(np.flatnonzero(np.diff(group)) + 1).tolist(), len(names)]
+        for a, b, g in zip(cuts, cuts[1:], group[cuts[:-1]].tolist(), strict=False):
+            fired[g + 1] = names[a:b]
+        return fired
+
+    @cached_property
+    def _action_rows(self) -> np.ndarray:
+        """Each distinct action as the wire's words (least significant first)."""
+        width = self.productions.width
+        words = max(1, -(-width // 64))
+        mask = (1 << 64) - 1
+        actions = self._producers.actions
+        return np.array([[(a >> (64 * w)) & mask for w in range(words)] for a in actions], dtype=np.uint64).reshape(
+            len(actions), words
+        )
 
 
 class Worker:
@@ -173,7 +223,13 @@ class Worker:
             except FrameError:
                 self.refused_routes += 1
                 return
-            ready = [p for p in self.procs.values() if p.ready(frame)]
+            # one good tag shows the body is the supervisor's (only it and that robot hold the key):
+            # the other robots it names answer without checking their own (one HMAC, not one each)
+            ready, authentic = [], False
+            for p in self.procs.values():
+                if p.ready(frame, authentic):
+                    ready.append(p)
+                    authentic = True
             if not ready:
                 self.refused_routes += 1  # not signed for any of our sessions: never answered, never echoed
                 return
@@ -185,13 +241,19 @@ class Worker:
             except FrameError as exc:
                 self._say(f"robots {short(sorted(self.procs), 40)}: refused a routed list: {short(exc, 200)}")
                 return
-            cands, fired = self._hosted_set(configured).answer(rows, total)
+            robots = sorted(p.robot for p in ready)
+            hosted = self._hosted_set(configured)
+            robots = [k for k in robots if k in hosted.hosts]  # a robot not yet configured posts nothing
+            # (its section is empty: the array holds the others' candidates in section order)
+            cands, counts, fired = hosted.answer_arrays(rows, total, robots)
             where = self.keys.key("worker", self.batch, "post")
             sections = []
-            for p in ready:
+            got = dict(zip(robots, zip(counts, fired, strict=True), strict=True))
+            for p in sorted(ready, key=lambda p: p.robot):
                 assert p.key is not None
-                sections.append((p.robot, p.nonce, p.key, cands.get(p.robot, []), "\n".join(fired.get(p.robot, []))))
+                count, labels = got.get(p.robot, (0, ""))
+                sections.append((p.robot, p.nonce, p.key, count, labels))
                 if p.answered != step:  # a list sent again is answered again, but counted once
                     p.answered, p.steps = step, p.steps + 1
-            post = encode_batch(self.keys.system, step + 1, self.batch, layout.width, where, sections)
+            post = encode_batch_array(self.keys.system, step + 1, self.batch, layout.width, where, sections, cands)
             self.transport.put(where, post)
