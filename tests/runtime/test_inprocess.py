@@ -65,7 +65,9 @@ def test_a_dead_processor_is_marked_absent_halts_and_can_rejoin() -> None:
         rec = next(run)
     assert sup.sim.mrc.robots[1].state.motion is None
     assert all(not lbl.startswith("bot2.") for lbl in rec.fired)
-    assert "robot 2 (bot2) marked absent at step 20: its processor died" in log.getvalue()
+    # list 20 went out as soon as it was made (the in-process bus delivers at once), so robot 2 had
+    # answered it before it died: its post for step 21 counts, it is absent from step 22
+    assert "robot 2 (bot2) marked absent at step 21: its processor died" in log.getvalue()
     again = RobotProcessor(InProcessTransport(bus), KEYS, 2, log=io.StringIO())
     again.begin()
     rest = list(run)
@@ -238,13 +240,13 @@ def test_every_absence_is_recorded_in_the_trace_with_its_reason() -> None:
         next(run)
     bus._subs = [
         (e, h) for e, h in bus._subs if getattr(h, "__self__", None) not in (procs[3], procs[3].worker)
-    ]  # 3 stops answering
+    ]  # 3 stops answering (list 10 went out, and was answered, as soon as it was made)
     list(run)
     got = [json.loads(x) for x in trace.getvalue().splitlines()]
     sim = Simulation(load_scenario("fleet-nolock"), seed=3)
     want = [sim.trace_line(r) for r in sim.run(30)]
-    assert len(got) == 31 and got[:11] == want[:11]  # before the absence: the in-process run, byte for byte
-    assert all("absent" not in line for line in got[:11])
-    for line in got[11:]:  # from then on every step says who was absent and why
-        assert line["absent"] == [{"robot": 3, "reason": "stalled: no post for step 11 within 0.05 s"}]
-    assert sup.absent_log == [(10, 3, "stalled: no post for step 11 within 0.05 s")]
+    assert len(got) == 31 and got[:12] == want[:12]  # before the absence: the in-process run, byte for byte
+    assert all("absent" not in line for line in got[:12])
+    for line in got[12:]:  # from then on every step says who was absent and why
+        assert line["absent"] == [{"robot": 3, "reason": "stalled: no post for step 12 within 0.05 s"}]
+    assert sup.absent_log == [(11, 3, "stalled: no post for step 12 within 0.05 s")]

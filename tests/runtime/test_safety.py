@@ -246,7 +246,8 @@ def test_a_stalled_robot_is_told_why_it_is_refused_and_rejoins() -> None:
     bus._subs += subs  # it wakes up and posts with its old session
     records = list(run)
     assert "told it to join again" in log.getvalue()
-    assert "marked absent at step 9: its processor died (liveliness lost)" in p3.log.getvalue()  # type: ignore[attr-defined]
+    # list 9 was answered as soon as it went out: robot 3's session ends at the gather after it
+    assert "marked absent at step 10: its processor died (liveliness lost)" in p3.log.getvalue()  # type: ignore[attr-defined]
     assert p3.nonce != old and sup.accepted[3] == p3.nonce
     assert any(lbl.startswith("bot3.") for r in records[-20:] for lbl in r.fired)
 

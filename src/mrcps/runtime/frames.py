@@ -59,13 +59,16 @@ from mrcps.selection import Candidate
 __all__ = [
     "HEADER",
     "SECTION",
+    "BatchColumns",
     "Section",
     "bad_candidates",
     "cand_dtype",
     "candidate_array",
     "candidate_tuples",
     "check_section",
+    "check_tag",
     "decode_batch",
+    "decode_batch_columns",
     "decode_list",
     "decode_post",
     "decode_route",
@@ -270,39 +273,100 @@ def encode_batch_array(
     return _frame(BATCH, system, step, worker, None, width, len(sections), body)
 
 
+class BatchColumns(NamedTuple):
+    """A batched post frame taken apart as columns, one entry per section (not yet checked
+    against the sessions): :func:`decode_batch_columns`."""
+
+    step: int
+    worker: int
+    robot: np.ndarray  # int64
+    section_step: np.ndarray  # int64
+    nonce: np.ndarray  # uint64: the session id's 8 bytes, big endian (its 16 hex digits' value)
+    tag: list[bytes]
+    start: np.ndarray  # int64: where each section's candidates begin in ``candidates``
+    stop: np.ndarray
+    candidates: np.ndarray  # structured: every section's, in section order
+    body: bytes
+    cand_at: int  # where the candidates begin in ``body``
+    label_bounds: np.ndarray  # int64, count + 1: where each section's labels begin in ``body``
+
+    def signed(self, i: int) -> bytes:
+        """What section ``i``'s tag covers (after the key expression)."""
+        size = self.candidates.dtype.itemsize
+        body, at = self.body, i * SECTION.size
+        return (
+            body[at : at + SECTION.size - 16]
+            + body[self.cand_at + int(self.start[i]) * size : self.cand_at + int(self.stop[i]) * size]
+            + body[int(self.label_bounds[i]) : int(self.label_bounds[i + 1])]
+        )
+
+    def labels(self, i: int) -> tuple[str, ...]:
+        """Section ``i``'s fired labels.
+
+        Raises:
+            FrameError: not UTF-8.
+        """
+        raw = self.body[int(self.label_bounds[i]) : int(self.label_bounds[i + 1])]
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise FrameError(f"robot {int(self.robot[i])}'s fired labels are not UTF-8") from None
+        return tuple(text.split("\n")) if text else ()
+
+
+_SECTION_DTYPE = np.dtype(
+    [("robot", "<u4"), ("step", "<i8"), ("nonce", ">u8"), ("c", "<u4"), ("l", "<u4"), ("tag", "V16")]
+)
+
+
+def decode_batch_columns(payload: bytes, system: str, width: int) -> BatchColumns:
+    """A batched post frame as columns (every section's head at once, no object per section).
+
+    Raises:
+        FrameError: malformed, of another system or width, a wrong length or checksum.
+    """
+    step, worker, _, count, body = _header(payload, BATCH, system, width)
+    dtype = cand_dtype(_words(width))
+    if count * SECTION.size > len(body):
+        raise FrameError(f"a batched post of {count} sections cannot fit in {len(body)} bytes")
+    heads = np.frombuffer(body, dtype=_SECTION_DTYPE, count=count)
+    nc, nl = heads["c"].astype(np.int64), heads["l"].astype(np.int64)
+    stop = np.cumsum(nc)
+    cand_at = count * SECTION.size
+    label_at = cand_at + int(stop[-1] if count else 0) * dtype.itemsize
+    label_bounds = np.concatenate([[label_at], label_at + np.cumsum(nl)]).astype(np.int64)
+    if int(label_bounds[-1]) != len(body):
+        raise FrameError(f"a batched post announces {int(label_bounds[-1])} bytes, has {len(body)}")
+    cands = np.frombuffer(body, dtype=dtype, offset=cand_at, count=int(stop[-1]) if count else 0)
+    return BatchColumns(
+        step, worker, heads["robot"].astype(np.int64), heads["step"].astype(np.int64),
+        heads["nonce"].astype(np.uint64), heads["tag"].tolist(), stop - nc, stop, cands, body, cand_at,
+        label_bounds,
+    )  # fmt: skip
+
+
 def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, list[Section], np.ndarray]:
     """A batched post frame's step, worker, sections and all their candidates (one array).
 
     Raises:
         FrameError: malformed, of another system or width, a wrong length or checksum.
     """
-    step, worker, _, count, body = _header(payload, BATCH, system, width)
-    words = _words(width)
-    dtype = cand_dtype(words)
-    if count * SECTION.size > len(body):
-        raise FrameError(f"a batched post of {count} sections cannot fit in {len(body)} bytes")
-    heads = [SECTION.unpack_from(body, i * SECTION.size) for i in range(count)]
-    ncand = sum(h[3] for h in heads)
-    nlab = sum(h[4] for h in heads)
-    cand_at = count * SECTION.size
-    label_at = cand_at + ncand * dtype.itemsize
-    if label_at + nlab != len(body):
-        raise FrameError(f"a batched post announces {label_at + nlab} bytes, has {len(body)}")
-    cands = np.frombuffer(body, dtype=dtype, offset=cand_at, count=ncand)
-    out, c, pos = [], 0, label_at
-    for i, (robot, sstep, nonce, nc, nl, tag) in enumerate(heads):
-        head = body[i * SECTION.size : (i + 1) * SECTION.size - 16]
-        cand_bytes = body[cand_at + c * dtype.itemsize : cand_at + (c + nc) * dtype.itemsize]
-        label_bytes = body[pos : pos + nl]
-        try:
-            text = label_bytes.decode("utf-8")
-        except UnicodeDecodeError:
-            raise FrameError(f"robot {robot}'s fired labels are not UTF-8") from None
-        labels = tuple(text.split("\n")) if text else ()
-        signed = head + cand_bytes + label_bytes
-        out.append(Section(robot, sstep, nonce.hex(), tag, signed, cands[c : c + nc], labels, c))
-        c, pos = c + nc, pos + nl
-    return step, worker, out, cands
+    cols = decode_batch_columns(payload, system, width)
+    out = []
+    for i, (robot, sstep, nonce, tag, a, b) in enumerate(
+        zip(
+            cols.robot.tolist(), cols.section_step.tolist(), cols.nonce.tolist(), cols.tag,
+            cols.start.tolist(), cols.stop.tolist(), strict=True,
+        )
+    ):  # fmt: skip
+        out.append(Section(robot, sstep, f"{nonce:016x}", tag, cols.signed(i), cols.candidates[a:b], cols.labels(i), a))
+    return cols.step, cols.worker, out, cols.candidates
+
+
+def check_tag(key: bytes, where: bytes, signed: bytes, tag: bytes) -> bool:
+    """Whether ``tag`` is a section's tag of ``signed`` under session key ``key`` for the key
+    expression bytes ``where · 0x00``."""
+    return hmac.compare_digest(tag, _section_tag(key, where, signed))
 
 
 def check_section(key: bytes, where: str | bytes, section: Section) -> bool:

@@ -1,9 +1,10 @@
 """The system supervisor (the paper's VAX 11/780): the message list, the world, the robots' bodies.
 
-Synchronous steps: publish list ``t``; gather each live robot processor's post for step
-``t + 1`` (or time out); merge them with capacity selection exactly as the in-process system
-does (:meth:`mrcps.mrc.system.MRCSystem.step_with`); run the commands and the world; publish
-each robot's effector commands (channel 2); checkpoint; go on.
+Synchronous steps: publish list ``t`` (as soon as it is made: the processors match it while
+the world moves); gather each live robot processor's post for step ``t + 1`` (or time out);
+merge them with capacity selection exactly as the in-process system does
+(:meth:`mrcps.mrc.system.MRCSystem.step_with`); run the commands and the world; publish each
+robot's effector commands (channel 2); checkpoint; go on.
 
 Faults: a processor that dies (its liveliness token disappears) or stalls past the step
 timeout is marked absent; its segment stays empty and its robot halts; the others go on; it
@@ -37,10 +38,10 @@ from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
 from mrcps.runtime.frames import (
     HEADER,
-    Section,
+    BatchColumns,
     bad_candidates,
-    check_section,
-    decode_batch,
+    check_tag,
+    decode_batch_columns,
     encode_list,
     encode_route,
     parse_post,
@@ -147,6 +148,7 @@ class Supervisor:
         self._everything = np.ones(tag_count(layout), dtype=np.bool_)
         self._routes: list[tuple[int, list[int], np.ndarray, dict[int, bytes]]] | None = None
         self.sessions: dict[int, _Session] = {}
+        self._nonce_of = np.zeros(self.n + 1, dtype=np.uint64)  # each live session's id as a number (0: none)
         # ended sessions: (robot, nonce) -> (key, reason, when last told, batch)
         self._expired: OrderedDict[tuple[int, str], tuple[bytes, str, float, int]] = OrderedDict()
         self.live: set[int] = set()
@@ -166,6 +168,8 @@ class Supervisor:
         self._token = transport.declare_token(keys.key("supervisor", self.id))
         self._pending_posts: dict[int, RobotPosting] = {}
         self._expected = 0
+        self._made_step = -1  # the step whose list is the current one (:meth:`_made`)
+        self._published = -1  # the step whose list went out last
 
     @property
     def last(self) -> list[str]:
@@ -254,49 +258,62 @@ class Supervisor:
             return
         where = self.keys.key("worker", w, "post")
         try:
-            _, worker, sections, cands = decode_batch(payload, self.keys.system, self.sim.layout.width)
-            if worker != w:
-                raise FrameError(f"a batched post on worker {w}'s key claims to come from worker {worker}")
+            cols = decode_batch_columns(payload, self.keys.system, self.sim.layout.width)
+            if cols.worker != w:
+                raise FrameError(f"a batched post on worker {w}'s key claims to come from worker {cols.worker}")
         except FrameError as exc:
             self._refuse(f"refused a batched post on {short(key)}: {exc}")
             return
-        # every candidate of the batch checked at once; a section with a bad one is refused alone
-        counts = [len(s.candidates) for s in sections]
-        posters = np.repeat(np.array([s.robot for s in sections], dtype=np.int64), counts)
-        bad = bad_candidates(cands, posters, self.sim.layout)
-        bad_sections = set()
+        # the sections' heads checked all at once: robot, live session, step; every candidate too
+        robot = cols.robot
+        known = (robot >= 1) & (robot <= self.n)
+        live = known & (self._nonce_of[np.where(known, robot, 0)] == cols.nonce) & (cols.nonce != 0)
+        timely = cols.section_step == self._expected
+        counts = cols.stop - cols.start
+        bad = bad_candidates(cols.candidates, np.repeat(robot, counts), self.sim.layout)
+        broken = np.zeros(len(robot), dtype=np.bool_)
         if bad.any():
-            bounds = np.cumsum([0, *counts])
-            bad_sections = set((np.searchsorted(bounds, np.flatnonzero(bad), side="right") - 1).tolist())
+            broken[np.searchsorted(cols.stop, np.flatnonzero(bad), side="right")] = True
+        fine = live & timely & ~broken
         prefix = where.encode() + b"\0"
-        for i, section in enumerate(sections):
-            self._section(prefix, section, i not in bad_sections)
+        sessions, cands, accept = self.sessions, cols.candidates, self._accept
+        for i, k, a, b_, ok in zip(
+            range(len(robot)), robot.tolist(), cols.start.tolist(), cols.stop.tolist(), fine.tolist(), strict=True
+        ):
+            session = sessions.get(k) if ok else None
+            if session is not None and check_tag(session.key, prefix, cols.signed(i), cols.tag[i]):
+                try:
+                    labels = cols.labels(i)
+                    if len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256:
+                        raise FrameError("too many or too long fired labels")
+                except FrameError as exc:
+                    self._refuse(f"refused a post from robot {k}: {exc}")
+                    continue
+                # the candidates stay the frame's structured array: the merge takes them as columns
+                accept(k, session, RobotPosting(cands[a:b_], labels))
+            else:
+                self._section_refused(prefix, cols, i, bool(live[i]))
 
-    def _section(self, where: bytes, section: Section, good: bool) -> None:
-        """One robot's post out of a batch: its session's tag, step, ownership, as :meth:`_post`
-        (``good``: its candidates passed the batch's checks)."""
-        k = section.robot
+    def _section_refused(self, where: bytes, cols: BatchColumns, i: int, live: bool) -> None:
+        """Why section ``i`` of a batch is refused (found again for it alone), said or counted."""
+        k, nonce = int(cols.robot[i]), f"{int(cols.nonce[i]):016x}"
+        signed, tag = cols.signed(i), cols.tag[i]
         session = self.sessions.get(k) if 1 <= k <= self.n else None
-        if session is None or section.nonce != session.nonce or not check_section(session.key, where, section):
+        if session is None or not live or not check_tag(session.key, where, signed, tag):
             if not 1 <= k <= self.n:
                 self._refuse(f"refused a post in a batch for robot {k}: unknown robot id (the system has 1..{self.n})")
-            elif not self._notify_expired(k, section.nonce, lambda key: check_section(key, where, section)):
+            elif not self._notify_expired(k, nonce, lambda key: check_tag(key, where, signed, tag)):
                 self._refuse(f"refused a post from robot {k}: not signed by its live session")
             return
         try:
-            if section.step != self._expected:
-                stale = "stale" if section.step < self._expected else "future"
-                raise FrameError(f"{stale} step {section.step} (expected {self._expected})")
-            if len(section.labels) > 1 << 16 or max(map(len, section.labels), default=0) > 256:
-                raise FrameError("too many or too long fired labels")
-            if not good:  # the reason, found again for this section alone
-                validate_candidates(section.candidates, k, self.sim.layout)
-                raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
+            step = int(cols.section_step[i])
+            if step != self._expected:
+                stale = "stale" if step < self._expected else "future"
+                raise FrameError(f"{stale} step {step} (expected {self._expected})")
+            validate_candidates(cols.candidates[int(cols.start[i]) : int(cols.stop[i])], k, self.sim.layout)
+            raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
         except FrameError as exc:
             self._refuse(f"refused a post from robot {k}: {exc}")
-            return
-        # the candidates stay the frame's structured array: the merge takes them as columns
-        self._accept(k, session, RobotPosting(section.candidates, section.labels))
 
     def _join(self, k: int, payload: bytes) -> None:
         where = self.keys.robot(k, "join")
@@ -331,6 +348,7 @@ class Supervisor:
         if type(batch) is not int or not 1 <= batch <= self.n:
             batch = k
         self.sessions[k] = _Session(nonce, key, welcome, batch, obj.get("program") is True)
+        self._nonce_of[k] = _nonce_value(nonce)
         self._routes = None
         self.live.add(k)
         again = " again" if current is not None else ""
@@ -427,6 +445,7 @@ class Supervisor:
 
     def _end_session(self, k: int, why: str) -> None:
         session = self.sessions.pop(k)
+        self._nonce_of[k] = 0
         self._routes = None
         self._expired[(k, session.nonce)] = (
             session.key,
@@ -521,13 +540,10 @@ class Supervisor:
         """
         sim, mrc = self.sim, self.sim.mrc
         resume = bool(self.last) or self.step > 0
-        world = _GatheringWorld(self)
+        world = _GatheringWorld(self, steps)
         for record in mrc.run((), world, max_steps=steps, step=world.step, resume=resume):
             assert isinstance(record, MRCStepRecord)
-            self.step = record.step
-            state = mrc._state  # the new list as the engine holds it (rows or sorted ints)
-            self._rows = state if isinstance(state, np.ndarray) else ints_to_rows(list(state), mrc.width)
-            self._last_strings = None
+            self._made(record)
             if record.step > 0 and record.acted:
                 self._send_commands(record)
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
@@ -541,6 +557,17 @@ class Supervisor:
             if again:
                 time.sleep(0.05)
             self.transport.put(self.keys.end, end)
+
+    def _made(self, record: MRCStepRecord) -> None:
+        """Take the list ``record`` made as the current one (once)."""
+        if self._made_step == record.step and self.step == record.step:
+            return
+        mrc = self.sim.mrc
+        self.step = record.step
+        state = mrc._state  # the new list as the engine holds it (rows or sorted ints)
+        self._rows = state if isinstance(state, np.ndarray) else ints_to_rows(list(state), mrc.width)
+        self._last_strings = None
+        self._made_step = record.step
 
     def trace_line(self, record: MRCStepRecord, world: _GatheringWorld | None = None) -> dict[str, Any]:
         """The simulation's trace line of ``record``, with ``"absent"`` (robot, reason) for the robots
@@ -605,6 +632,7 @@ class Supervisor:
 
     def _publish_list(self) -> None:
         """The whole list on ``list`` (for observers), and each worker batch's segments on ``route/<b>``."""
+        self._published = self.step
         layout, rows = self.sim.layout, self._rows
         width = layout.width
         self.transport.put(
@@ -624,20 +652,23 @@ class Supervisor:
 class _GatheringWorld:
     """The simulation as the run's outside world, with the robot processors' posts gathered first.
 
-    Before the world posts into list ``t`` the supervisor publishes list ``t - 1``, gathers the
-    processors' posts and halts the robots that are absent (so the world's motion detector already
-    sees them halted); the step then merges the gathered posts.
+    List ``t - 1`` goes out as soon as it is made (before the world moves: the processors match it
+    meanwhile); before the world posts into list ``t`` the supervisor gathers the processors' posts
+    and halts the robots that are absent (so the world's motion detector already sees them
+    halted); the step then merges the gathered posts.
     """
 
-    def __init__(self, supervisor: Supervisor) -> None:
+    def __init__(self, supervisor: Supervisor, last: int) -> None:
         self.supervisor = supervisor
         self.sim = supervisor.sim
+        self.last = last  # the run's last step: its list is not matched
         self._postings: list[RobotPosting | None] = []
 
     def post(self, step: int) -> Posting:
         if step > 0:
             sup, mrc = self.supervisor, self.sim.mrc
-            sup._publish_list()
+            if sup._published != step - 1:  # the first step (or the first after a resume)
+                sup._publish_list()
             self._postings = sup._gather(step)
             for k, p in enumerate(self._postings, 1):
                 if p is None:
@@ -652,8 +683,14 @@ class _GatheringWorld:
         return self.sim.has_more(step)
 
     def step(self, external: Posting) -> MRCStepRecord:
-        """One step made by the robot processors: merge the posts gathered for it."""
-        return self.sim.mrc.step_with(external, self._postings)
+        """One step made by the robot processors: merge the posts gathered for it, and publish the
+        new list at once, so the processors match it while the world moves (the list does not
+        depend on the world's motion: :meth:`read` follows)."""
+        record = self.sim.mrc.step_with(external, self._postings)
+        self.supervisor._made(record)
+        if record.step < self.last:
+            self.supervisor._publish_list()
+        return record
 
 
 def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
@@ -685,6 +722,15 @@ def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
             assert type(step) is int  # checked above: a line with absences has a step
             out.setdefault(step, {})[robot] = reason[:300]
     return out
+
+
+def _nonce_value(nonce: str) -> int:
+    """A session id's value as a batched post's section carries it (0 when it cannot be one)."""
+    try:
+        value = int(nonce, 16) if len(nonce) == 16 else 0
+    except ValueError:
+        return 0
+    return value if value < 1 << 64 else 0
 
 
 def _ints(rows: np.ndarray) -> list[int]:

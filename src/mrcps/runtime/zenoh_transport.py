@@ -139,7 +139,9 @@ class ZenohTransport:
     def _publisher(self, key: str) -> Any:
         pub = self._publishers.get(key)
         if pub is None and len(self._publishers) < 4096:
-            pub = self._publishers[key] = self.session.declare_publisher(key)
+            # express: sent at once, not held back to be batched with later frames (every step is
+            # a round trip whose frames nothing follows until it is answered)
+            pub = self._publishers[key] = self.session.declare_publisher(key, express=True)
         return pub
 
     def put(self, key: str, payload: bytes) -> None:
