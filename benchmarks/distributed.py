@@ -15,6 +15,7 @@ payloads, signed envelopes included) and the per-step latency percentiles (p50, 
 from __future__ import annotations
 
 import argparse
+import gc
 import io
 import json
 import math
@@ -68,6 +69,7 @@ def worker(ids: list[int], endpoint: str, system: str) -> None:
     t = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])  # one session for all the worker's robots
     w = Worker(t, Keys(system), ids, log=io.StringIO())
     w.start(120)
+    gc.freeze()  # as `mrcps robot` does once its robots joined
     cpu = time.process_time()
     profile = os.environ.get("MRCPS_PROFILE_WORKER")
     if profile:

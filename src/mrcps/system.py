@@ -28,8 +28,10 @@ Example:
 
 from __future__ import annotations
 
+import gc
 import hashlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -491,6 +493,19 @@ class CycleDetector:
         return None
 
 
+@contextmanager
+def settled_heap() -> Iterator[None]:
+    """Keep the cyclic garbage collector off the objects alive when a run starts (the compiled sets,
+    the world, the robots: with a thousand robots, a full collection walking them cost a quarter of
+    a step), and give them back to it when the run ends (:func:`gc.freeze`, :func:`gc.unfreeze`).
+    Objects made during the run are collected as usual."""
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
 def _as_ints(ext: Any) -> list[int]:
     return rows_to_ints(ext) if isinstance(ext, np.ndarray) else list(ext)
 
@@ -549,6 +564,10 @@ class Run:
         return system.reset(init), 0
 
     def _steps(self) -> Iterator[StepRecord]:
+        with settled_heap():  # what is alive when the run starts is not traversed again by the collector
+            yield from self._loop()
+
+    def _loop(self) -> Iterator[StepRecord]:
         system, world = self.system, self.world
         record, t = self._first()
         seen = self.detector

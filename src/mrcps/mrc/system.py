@@ -42,7 +42,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -101,8 +101,7 @@ class RobotSpec:
     controller: str = "program"
 
 
-@dataclass(frozen=True)
-class RobotPosting:
+class RobotPosting(NamedTuple):
     """What one robot processor posts for a step: its candidate messages and the labels that fired."""
 
     candidates: tuple[Candidate, ...] | np.ndarray  # tuples, or a batched post's structured array

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import signal
@@ -312,6 +313,7 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
         for proc in procs:
             proc.rejoin_timeout = args.rejoin_timeout
         worker.start(args.join_timeout)
+        gc.freeze()  # this process only answers lists now: its compiled set is never traversed again
         while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
             lost = [p.robot for p in procs if p.lost.is_set()]
             if lost:

@@ -161,7 +161,7 @@ def open_supervisor_frame(robot: int, key: bytes | None, where: str, payload: by
     Raises:
         FrameError: malformed, no entry for ``robot``, or a wrong tag.
     """
-    frame = SignedFrame(where, payload)
+    frame = _parsed(where, payload)
     if robot not in frame.tags:
         raise FrameError(f"a supervisor frame without a tag for robot {robot}")
     if not frame.signed_for(robot, key):
@@ -192,6 +192,21 @@ class SignedFrame:
         """Whether the frame carries a good tag for ``robot`` under session key ``key``."""
         tag = self.tags.get(robot)
         return key is not None and tag is not None and hmac.compare_digest(tag, _supervisor_tag(key, self._digest))
+
+
+_PARSED: dict[tuple[str, bytes], SignedFrame] = {}
+
+
+def _parsed(where: str, payload: bytes) -> SignedFrame:
+    """``SignedFrame(where, payload)``, taken apart once for the many robots of a worker that each
+    receive it (the end of a run for 1,024 robots is one frame with 1,024 tags)."""
+    frame = _PARSED.get((where, payload))
+    if frame is None:
+        frame = SignedFrame(where, payload)
+        if len(_PARSED) >= 16:
+            _PARSED.clear()
+        _PARSED[(where, payload)] = frame
+    return frame
 
 
 def read_public(path: Path) -> str:

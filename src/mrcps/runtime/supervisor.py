@@ -38,6 +38,7 @@ from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
 from mrcps.runtime.frames import (
     HEADER,
+    SECTION,
     BatchColumns,
     bad_candidates,
     check_tag,
@@ -276,23 +277,35 @@ class Supervisor:
             broken[np.searchsorted(cols.stop, np.flatnonzero(bad), side="right")] = True
         fine = live & timely & ~broken
         prefix = where.encode() + b"\0"
-        sessions, cands, accept = self.sessions, cols.candidates, self._accept
+        sessions, cands, accept, body = self.sessions, cols.candidates, self._accept, cols.body
+        size, cand_at, head = cands.dtype.itemsize, cols.cand_at, SECTION.size - 16
+        bounds = cols.label_bounds.tolist()
+        blob = body[bounds[0] :]
+        # the labels' bounds checked once for the batch (each section alone only if that fails)
+        short_labels = len(blob) < 1 << 16 and max(map(len, blob.split(b"\n")), default=0) <= 256
         for i, k, a, b_, ok in zip(
             range(len(robot)), robot.tolist(), cols.start.tolist(), cols.stop.tolist(), fine.tolist(), strict=True
         ):
             session = sessions.get(k) if ok else None
-            if session is not None and check_tag(session.key, prefix, cols.signed(i), cols.tag[i]):
-                try:
-                    labels = cols.labels(i)
-                    if len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256:
-                        raise FrameError("too many or too long fired labels")
-                except FrameError as exc:
-                    self._refuse(f"refused a post from robot {k}: {exc}")
+            if session is not None:
+                raw = body[bounds[i] : bounds[i + 1]]
+                signed = (
+                    body[i * SECTION.size : i * SECTION.size + head] + body[cand_at + a * size : cand_at + b_ * size]
+                )
+                if check_tag(session.key, prefix, signed + raw, cols.tag[i]):
+                    try:
+                        text = raw.decode("utf-8")
+                    except UnicodeDecodeError:
+                        self._refuse(f"refused a post from robot {k}: its fired labels are not UTF-8")
+                        continue
+                    labels = tuple(text.split("\n")) if text else ()
+                    if not short_labels and (len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256):
+                        self._refuse(f"refused a post from robot {k}: too many or too long fired labels")
+                        continue
+                    # the candidates stay the frame's structured array: the merge takes them as columns
+                    accept(k, session, RobotPosting(cands[a:b_], labels))
                     continue
-                # the candidates stay the frame's structured array: the merge takes them as columns
-                accept(k, session, RobotPosting(cands[a:b_], labels))
-            else:
-                self._section_refused(prefix, cols, i, bool(live[i]))
+            self._section_refused(prefix, cols, i, bool(live[i]))
 
     def _section_refused(self, where: bytes, cols: BatchColumns, i: int, live: bool) -> None:
         """Why section ``i`` of a batch is refused (found again for it alone), said or counted."""
