@@ -258,3 +258,14 @@ def test_satisfied_by_matches_any_list_and_leaves_the_run_as_it_was(
         assert asked.satisfied_now() == plain.satisfied_now()
         a, b = asked.step(), plain.step()
         assert (a.messages, a.fired) == (b.messages, b.fired)
+
+
+def test_a_run_keeps_the_collector_off_what_was_alive_and_gives_it_back() -> None:
+    import gc
+
+    before = gc.get_freeze_count()
+    run = ProductionSystem(parse_rules("0* / 11\n1* / 01\n")).run(["00"], max_steps=5)
+    first = next(iter(run))
+    assert first.step == 0 and gc.get_freeze_count() > before  # frozen while the run goes on
+    list(run)
+    assert gc.get_freeze_count() == 0  # everything handed back to the collector at the end

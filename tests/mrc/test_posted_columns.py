@@ -1,0 +1,76 @@
+"""Merging posts held as columns (a worker's batched post) equals merging candidate tuples, and
+both equal the in-process step: same list, same drops, same commands, under every policy."""
+
+from __future__ import annotations
+
+from conftest import CLYDE
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mrcps.mrc.program import load_program
+from mrcps.mrc.system import MRCSystem, RobotPosting, RobotSpec
+from mrcps.runtime.frames import candidate_array
+from mrcps.selection import candidates
+
+CLYDE_PROG = load_program(CLYDE)
+
+
+def fleet(n: int, **kw: object) -> MRCSystem:
+    return MRCSystem([RobotSpec(f"r{j}", CLYDE_PROG) for j in range(1, n + 1)], payload=3, **kw)  # type: ignore[arg-type]
+
+
+def postings(mrc: MRCSystem, as_arrays: bool) -> list[RobotPosting | None]:
+    """What each robot's processor would post on the current list (the in-process system's own match)."""
+    sat = mrc.satisfied_now()
+    per: list[list] = [[] for _ in mrc.specs]
+    for c in candidates(mrc._producers, sat, mrc.policy, strengths=mrc.strengths, by_group=True):
+        per[c.group].append(c)
+    fired: list[list[str]] = [[] for _ in mrc.specs]
+    for i in sat:
+        fired[mrc.robot_of(i)[0]].append(mrc._labels[i])
+    out: list[RobotPosting | None] = []
+    for j, cands in enumerate(per):
+        body = candidate_array(cands, mrc.width) if as_arrays else tuple(cands)
+        out.append(RobotPosting(body, tuple(fired[j])))
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    robots=st.integers(1, 6),
+    capacity=st.integers(1, 12),
+    policy=st.sampled_from(["priority", "strength", "random", "bid"]),
+    fairness=st.booleans(),
+    seed=st.integers(0, 2**16),
+    sightings=st.lists(st.tuples(st.integers(1, 6), st.sampled_from(["000", "001", "010", "011", "100", "110"]))),
+)
+def test_columns_merge_as_tuples_and_as_the_in_process_step(
+    robots: int, capacity: int, policy: str, fairness: bool, seed: int, sightings: list[tuple[int, str]]
+) -> None:
+    systems = [fleet(robots, capacity=capacity, policy=policy, seed=seed, fairness=fairness) for _ in range(3)]
+    layout = systems[0].layout
+    init = sorted({layout.encode(min(k, robots), "external", f) for k, f in sightings})
+    for mrc in systems:
+        mrc.reset(init)
+    for _ in range(6):
+        feed = [layout.encode(1, "external", "011")]
+        posted = [postings(systems[1], as_arrays=False), postings(systems[2], as_arrays=True)]
+        want = systems[0].step(feed)
+        got = [systems[1].step_with(feed, posted[0]), systems[2].step_with(feed, posted[1])]
+        for rec in got:
+            assert rec.messages == want.messages
+            assert rec.dropped == want.dropped
+            assert sorted(rec.satisfied) == sorted(want.satisfied)
+            assert {j: r.commands for j, r in rec.acted.items()} == {j: r.commands for j, r in want.acted.items()}
+        draws = [s.rng.random() for s in systems]  # the same random numbers were drawn in all three
+        assert draws[0] == draws[1] == draws[2]
+
+
+def test_an_absent_robot_posts_nothing_in_either_form() -> None:
+    a, b = fleet(3), fleet(3)
+    for mrc in (a, b):
+        mrc.reset([mrc.layout.encode(2, "external", "011"), mrc.layout.encode(3, "external", "010")])
+    pa, pb = postings(a, False), postings(b, True)
+    pa[1] = pb[1] = None
+    ra, rb = a.step_with([], pa), b.step_with([], pb)
+    assert ra.messages == rb.messages and not any(b.layout.decode(m).robot == 2 for m in rb.messages)
