@@ -64,8 +64,6 @@ __all__ = [
     "bad_candidates",
     "cand_dtype",
     "candidate_array",
-    "candidate_tuples",
-    "check_section",
     "check_tag",
     "decode_batch",
     "decode_batch_columns",
@@ -369,12 +367,6 @@ def check_tag(key: bytes, where: bytes, signed: bytes, tag: bytes) -> bool:
     return hmac.compare_digest(tag, _section_tag(key, where, signed))
 
 
-def check_section(key: bytes, where: str | bytes, section: Section) -> bool:
-    """Whether ``section`` is signed with session key ``key`` for key expression ``where`` (or
-    the bytes ``where · 0x00``, computed once for a whole batch)."""
-    return hmac.compare_digest(section.tag, _section_tag(key, where, section.signed))
-
-
 def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> np.ndarray:
     """Per candidate of a whole batch (``robots``: each one's poster), whether it breaks a rule of
     :func:`validate_candidates` (all at once: one pass for every robot of a worker).
@@ -401,19 +393,6 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
     bad |= (cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62)
     bad |= (cands["o"] >> np.uint64(32)).astype(np.int64) != robots - 1
     return np.asarray(bad, dtype=np.bool_)
-
-
-def candidate_tuples(cands: np.ndarray) -> list[Candidate]:
-    """A candidate array as :class:`~mrcps.selection.Candidate` tuples."""
-    if not len(cands):
-        return []
-    if cands["m"].shape[1] == 1:
-        messages = cands["m"][:, 0].tolist()
-    else:
-        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
-    return [
-        Candidate(*c) for c in zip(messages, cands["p"].tolist(), cands["s"].tolist(), cands["o"].tolist(), strict=True)
-    ]
 
 
 def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> RobotPosting:

@@ -30,7 +30,7 @@ from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
 from mrcps.runtime.protocol import FrameError, Keys, short
 from mrcps.runtime.session import SignedFrame
 from mrcps.runtime.transport import Transport
-from mrcps.selection import Candidate, candidate_arrays
+from mrcps.selection import candidate_arrays
 from mrcps.system import ProductionSystem
 
 if TYPE_CHECKING:
@@ -65,22 +65,14 @@ class HostedSet(ProductionSystem):
     def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
         super()._load(productions, self._group, self._local)
 
-    def answer(self, rows: np.ndarray, total: int) -> tuple[dict[int, list[Candidate]], dict[int, list[str]]]:
-        """Per robot k, the candidates its productions post on a list holding ``rows`` (all the
-        messages those productions can match) out of ``total``, and the labels that fired."""
-        sat = self._satisfied(rows, total)
-        cands: dict[int, list[Candidate]] = {int(k): [] for k in self.robot_ids.tolist()}
-        for c in self.candidates(sat, by_group=True):
-            cands[c.group + 1].append(c)
-        return cands, self._fired(sat)
-
     def answer_arrays(
         self, rows: np.ndarray, total: int, robots: Sequence[int]
     ) -> tuple[np.ndarray, list[int], list[str]]:
-        """What :meth:`answer` gives, for ``robots`` (ascending, hosted here) and in the batched
-        post's form: every candidate in one structured array (:func:`~mrcps.runtime.frames.cand_dtype`,
-        robot by robot, each robot's in order), each robot's number of candidates, and each
-        robot's fired labels joined by newlines."""
+        """Per robot of ``robots`` (ascending, hosted here), the candidates its productions post
+        on a list holding ``rows`` (all the messages those productions can match) out of
+        ``total``, in the batched post's form: every candidate in one structured array
+        (:func:`~mrcps.runtime.frames.cand_dtype`, robot by robot, each robot's in order), each
+        robot's number of candidates, and each robot's fired labels joined by newlines."""
         sat = self._satisfied(rows, total)
         arrays = candidate_arrays(
             self._producers, sat, self.policy, strengths=self.strengths, bid_params=self.bid_params, by_group=True
