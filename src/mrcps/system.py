@@ -493,17 +493,29 @@ class CycleDetector:
         return None
 
 
+_settled = 0  # runs going on inside one another that froze the heap (the outermost one did)
+
+
 @contextmanager
 def settled_heap() -> Iterator[None]:
     """Keep the cyclic garbage collector off the objects alive when a run starts (the compiled sets,
     the world, the robots: with a thousand robots, a full collection walking them cost a quarter of
     a step), and give them back to it when the run ends (:func:`gc.freeze`, :func:`gc.unfreeze`).
-    Objects made during the run are collected as usual."""
-    gc.freeze()
+    Objects made during the run are collected as usual. Runs inside a run leave it to the
+    outermost one; a heap someone else froze is left as it is."""
+    global _settled
+    mine = _settled > 0 or gc.get_freeze_count() == 0
+    if mine:
+        if _settled == 0:
+            gc.freeze()
+        _settled += 1
     try:
         yield
     finally:
-        gc.unfreeze()
+        if mine:
+            _settled -= 1
+            if _settled == 0:
+                gc.unfreeze()
 
 
 def _as_ints(ext: Any) -> list[int]:
