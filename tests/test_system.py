@@ -263,26 +263,15 @@ def test_satisfied_by_matches_any_list_and_leaves_the_run_as_it_was(
 def test_a_run_keeps_the_collector_off_what_was_alive_and_gives_it_back() -> None:
     import gc
 
-    before = gc.get_freeze_count()
-    run = ProductionSystem(parse_rules("0* / 11\n1* / 01\n")).run(["00"], max_steps=5)
+    ps = ProductionSystem(parse_rules("0* / 11\n1* / 01\n"))
+    abandoned = iter(ps.run(["00"], max_steps=50))
+    next(abandoned)  # left before its end: what it froze is given back when the next run starts
+    run = ps.run(["00"], max_steps=5)
     first = next(iter(run))
-    assert first.step == 0 and gc.get_freeze_count() > before  # frozen while the run goes on
+    assert first.step == 0 and gc.get_freeze_count() > 0  # frozen while the run goes on
     list(run)
     assert gc.get_freeze_count() == 0  # everything handed back to the collector at the end
-
-
-def test_a_run_inside_a_run_leaves_the_heap_to_the_outer_one_and_a_foreign_freeze_alone() -> None:
-    import gc
-
-    ps = ProductionSystem(parse_rules("0* / 11\n1* / 01\n"))
-    outer = iter(ps.run(["00"], max_steps=5))
-    next(outer)
-    frozen = gc.get_freeze_count()
-    list(ps.run(["00"], max_steps=3))  # an inner run ends: the outer run's heap stays frozen
-    assert gc.get_freeze_count() >= frozen > 0
-    list(outer)
-    assert gc.get_freeze_count() == 0
-    gc.freeze()  # someone else froze the heap: a run neither adds to it nor gives it back
+    gc.freeze()  # someone else froze the heap: a run neither refreezes it nor gives it back
     try:
         mine = gc.get_freeze_count()
         list(ps.run(["00"], max_steps=3))

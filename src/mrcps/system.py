@@ -493,7 +493,7 @@ class CycleDetector:
         return None
 
 
-_settled = 0  # runs going on inside one another that froze the heap (the outermost one did)
+_frozen_by_runs = False  # whether the heap's permanent generation is a run's doing
 
 
 @contextmanager
@@ -501,21 +501,22 @@ def settled_heap() -> Iterator[None]:
     """Keep the cyclic garbage collector off the objects alive when a run starts (the compiled sets,
     the world, the robots: with a thousand robots, a full collection walking them cost a quarter of
     a step), and give them back to it when the run ends (:func:`gc.freeze`, :func:`gc.unfreeze`).
-    Objects made during the run are collected as usual. Runs inside a run leave it to the
-    outermost one; a heap someone else froze is left as it is."""
-    global _settled
-    mine = _settled > 0 or gc.get_freeze_count() == 0
-    if mine:
-        if _settled == 0:
-            gc.freeze()
-        _settled += 1
+
+    Objects made during the run are collected as usual. Each run's start first gives back what an
+    earlier run froze (one abandoned before its end, say), so nothing stays frozen past the next
+    run; a run that ends gives everything back (a run inside a run ends the outer one's freeze,
+    which costs speed, not correctness). A heap someone else froze is left as it is."""
+    global _frozen_by_runs
+    if _frozen_by_runs or gc.get_freeze_count() == 0:
+        gc.unfreeze()
+        gc.freeze()
+        _frozen_by_runs = True
     try:
         yield
     finally:
-        if mine:
-            _settled -= 1
-            if _settled == 0:
-                gc.unfreeze()
+        if _frozen_by_runs:
+            gc.unfreeze()
+            _frozen_by_runs = False
 
 
 def _as_ints(ext: Any) -> list[int]:
