@@ -69,7 +69,7 @@ def worker(ids: list[int], endpoint: str, system: str) -> None:
     t = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])  # one session for all the worker's robots
     w = Worker(t, Keys(system), ids, log=io.StringIO())
     w.start(120)
-    gc.freeze()  # as `mrcps robot` does once its robots joined
+    gc.freeze()  # as `mrcps robot` does once its robots joined (this process does nothing else)
     cpu = time.process_time()
     profile = os.environ.get("MRCPS_PROFILE_WORKER")
     if profile:

@@ -263,6 +263,7 @@ def test_satisfied_by_matches_any_list_and_leaves_the_run_as_it_was(
 def test_a_run_keeps_the_collector_off_what_was_alive_and_gives_it_back() -> None:
     import gc
 
+    gc.unfreeze()  # whatever an earlier test left frozen
     ps = ProductionSystem(parse_rules("0* / 11\n1* / 01\n"))
     abandoned = iter(ps.run(["00"], max_steps=50))
     next(abandoned)  # left before its end: what it froze is given back when the next run starts

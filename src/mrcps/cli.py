@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import gc
 import json
 import os
 import re
@@ -276,7 +275,6 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     if args.repeat_feed and not args.feed:
         raise ConfigError("--repeat-feed needs --feed")
     system = _make_system(args)
-    gc.freeze()  # the compiled set is built: keep it out of the garbage collector's way while steps run
     width = system.width
     world: OutsideWorld = Feed.load(args.feed, width, repeat=args.repeat_feed) if args.feed else Silence()
     try:

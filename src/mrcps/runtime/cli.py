@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import math
 import signal
@@ -19,6 +18,7 @@ from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
 from mrcps.runtime.protocol import Keys, canonical_id
 from mrcps.sim.scenario import BUILTIN, load_scenario
+from mrcps.system import settled_heap
 
 __all__ = ["add_parsers", "run_robot", "run_supervisor"]
 
@@ -313,15 +313,15 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
         for proc in procs:
             proc.rejoin_timeout = args.rejoin_timeout
         worker.start(args.join_timeout)
-        gc.freeze()  # this process only answers lists now: its compiled set is never traversed again
-        while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
-            lost = [p.robot for p in procs if p.lost.is_set()]
-            if lost:
-                raise ConfigError(
-                    f"robot {', '.join(map(str, lost))}: the supervisor is gone and none answered "
-                    f"within {args.rejoin_timeout:g} s"
-                )
-            time.sleep(0.2)
+        with settled_heap():  # it only answers lists now: its compiled set need not be traversed again
+            while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
+                lost = [p.robot for p in procs if p.lost.is_set()]
+                if lost:
+                    raise ConfigError(
+                        f"robot {', '.join(map(str, lost))}: the supervisor is gone and none answered "
+                        f"within {args.rejoin_timeout:g} s"
+                    )
+                time.sleep(0.2)
         for proc in procs:
             print(f"robot {proc.robot}: run ended after {proc.steps} steps", file=sys.stderr, flush=True)
     except KeyboardInterrupt:

@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 from contextlib import ExitStack
 from pathlib import Path
@@ -192,9 +191,6 @@ def run_sim(args: argparse.Namespace, out: TextIO) -> int:
             raise ConfigError(f"--program: {exc}") from None
     scenario, judges = apply_advice(scenario, args)
     sim = Simulation(scenario, seed=args.seed)
-    # the compiled set and the world are built: take them out of the garbage collector's way, or
-    # with a thousand robots every full collection walks them again while a step allocates
-    gc.freeze()
     sim.judges += judges
     steps = scenario.steps if args.steps is None else args.steps
     # Ctrl-C: the metrics of the steps run so far

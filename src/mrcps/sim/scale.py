@@ -14,7 +14,6 @@ Example:
 
 from __future__ import annotations
 
-import gc
 import math
 import subprocess
 import sys
@@ -103,7 +102,6 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         t0 = time.perf_counter()
         sim = Simulation(load_scenario(path), seed=seed)
         setup = time.perf_counter() - t0
-        gc.freeze()  # as `mrcps sim` does: the set-up's objects stay out of the collector's way
         spent = {"world": 0.0}
         for name in ("post", "read", "nearest_in_cone", "graspable", "motion_blocked"):
             _timed(sim, name, spent)
