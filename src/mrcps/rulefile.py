@@ -480,14 +480,19 @@ def load_rules(path: str | Path) -> ProductionSet:
 
 def format_production(p: Production) -> str:
     """One production in canonical form: ``label: c1, ~c2 / action [priority=P] [strength=S]``."""
-    text = f"{p.label}: {p}"
-    if p.priority != 0:
-        text += f" priority={p.priority}"
-    if p.strength != 1.0:
-        text += f" strength={p.strength!r}"
-    if p.source:
-        text += f" source={p.source}"
-    if p.protected:
+    return f"{p.label}: {p}" + _attributes(p.priority, p.strength, p.source, p.protected)
+
+
+def _attributes(priority: int, strength: float, source: str, protected: bool) -> str:
+    """A production's attributes as written after its action (only those not at their default)."""
+    text = ""
+    if priority != 0:
+        text += f" priority={priority}"
+    if strength != 1.0:
+        text += f" strength={strength!r}"
+    if source:
+        text += f" source={source}"
+    if protected:
         text += " protected"
     return text
 
@@ -496,15 +501,7 @@ def _format_raw(raw: RawProduction, gap: int = 1) -> str:
     """One raw production in canonical spacing, its label (then ``gap`` spaces) only when written."""
     tokens = raw.written or (*raw.conditions, raw.action)
     text = (f"{raw.label}:" + " " * gap if raw.label else "") + ", ".join(tokens[:-1]) + " / " + tokens[-1]
-    if raw.priority != 0:
-        text += f" priority={raw.priority}"
-    if raw.strength != 1.0:
-        text += f" strength={raw.strength!r}"
-    if raw.source:
-        text += f" source={raw.source}"
-    if raw.protected:
-        text += " protected"
-    return text
+    return text + _attributes(raw.priority, raw.strength, raw.source, raw.protected)
 
 
 def format_text(

@@ -163,17 +163,7 @@ class CandidateColumns(Sequence[Candidate]):
     def tuples(self) -> list[Candidate]:
         """The candidates as tuples (made once)."""
         if self._tuples is None:
-            made = [
-                Candidate(*c)
-                for c in zip(
-                    self.message.tolist(),
-                    self.priority.tolist(),
-                    self.strength.tolist(),
-                    self.order.tolist(),
-                    self.group.tolist(),
-                    strict=True,
-                )
-            ]
+            made = _tuples(self.message.tolist(), self.priority, self.strength, self.order, self.group)
             self._tuples = best_per_message(made, self._policy) if self._policy is not None else made
         return self._tuples
 
@@ -253,16 +243,17 @@ def candidates(
         producers, satisfied, policy, strengths=strengths, bid_params=bid_params, noise=noise, by_group=by_group
     )
     actions = producers.actions
+    messages = [actions[a] for a in arrays.action.tolist()]
+    return _tuples(messages, arrays.priority, arrays.strength, arrays.order, arrays.group)
+
+
+def _tuples(
+    messages: list[int], priority: np.ndarray, strength: np.ndarray, order: np.ndarray, group: np.ndarray
+) -> list[Candidate]:
+    """Candidate tuples from columns (the messages already as ints)."""
     return [
-        Candidate(actions[a], p, w, o, g)
-        for a, p, w, o, g in zip(
-            arrays.action.tolist(),
-            arrays.priority.tolist(),
-            arrays.strength.tolist(),
-            arrays.order.tolist(),
-            arrays.group.tolist(),
-            strict=True,
-        )
+        Candidate(*c)
+        for c in zip(messages, priority.tolist(), strength.tolist(), order.tolist(), group.tolist(), strict=True)
     ]
 
 

@@ -301,11 +301,6 @@ class MRCSystem(ProductionSystem):
     def _label_index(self) -> dict[str, int]:
         return {label: i for i, label in enumerate(self._labels)}
 
-    def owner_of_label(self, label: str) -> int | None:
-        """The robot (0-based) whose production has label ``label``, or ``None``."""
-        i = self._label_index.get(label)
-        return None if i is None else int(self.owner[i])
-
     def robot_of(self, production: int) -> tuple[int, int]:
         """The robot (0-based) that owns production ``production`` of the whole set, and its index there."""
         j = int(self.owner[production])

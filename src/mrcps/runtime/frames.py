@@ -60,12 +60,10 @@ __all__ = [
     "HEADER",
     "SECTION",
     "BatchColumns",
-    "Section",
     "bad_candidates",
     "cand_dtype",
     "candidate_array",
     "check_tag",
-    "decode_batch",
     "decode_batch_columns",
     "decode_list",
     "decode_post",
@@ -193,19 +191,6 @@ def cand_dtype(words: int) -> np.dtype:
     return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
 
 
-class Section(NamedTuple):
-    """One robot's post inside a batched post frame (not yet checked against its session)."""
-
-    robot: int
-    step: int
-    nonce: str
-    tag: bytes
-    signed: bytes  # what the tag covers (after the key expression)
-    candidates: np.ndarray  # structured: m (words, least significant first), p, s, o
-    labels: tuple[str, ...]
-    start: int = 0  # where its candidates begin in the frame's array of all candidates
-
-
 def _section_tag(key: bytes, where: str | bytes, signed: bytes) -> bytes:
     prefix = where if isinstance(where, bytes) else where.encode() + b"\0"
     return hashlib.blake2b(prefix + signed, key=key, digest_size=16).digest()
@@ -281,21 +266,21 @@ class BatchColumns(NamedTuple):
     section_step: np.ndarray  # int64
     nonce: np.ndarray  # uint64: the session id's 8 bytes, big endian (its 16 hex digits' value)
     tag: list[bytes]
-    start: np.ndarray  # int64: where each section's candidates begin in ``candidates``
-    stop: np.ndarray
+    start: list[int]  # where each section's candidates begin in ``candidates``
+    stop: list[int]
     candidates: np.ndarray  # structured: every section's, in section order
     body: bytes
     cand_at: int  # where the candidates begin in ``body``
-    label_bounds: np.ndarray  # int64, count + 1: where each section's labels begin in ``body``
+    label_bounds: list[int]  # count + 1: where each section's labels begin in ``body``
 
     def signed(self, i: int) -> bytes:
         """What section ``i``'s tag covers (after the key expression)."""
         size = self.candidates.dtype.itemsize
-        body, at = self.body, i * SECTION.size
+        body, at, cand_at = self.body, i * SECTION.size, self.cand_at
         return (
             body[at : at + SECTION.size - 16]
-            + body[self.cand_at + int(self.start[i]) * size : self.cand_at + int(self.stop[i]) * size]
-            + body[int(self.label_bounds[i]) : int(self.label_bounds[i + 1])]
+            + body[cand_at + self.start[i] * size : cand_at + self.stop[i] * size]
+            + body[self.label_bounds[i] : self.label_bounds[i + 1]]
         )
 
     def labels(self, i: int) -> tuple[str, ...]:
@@ -304,7 +289,7 @@ class BatchColumns(NamedTuple):
         Raises:
             FrameError: not UTF-8.
         """
-        raw = self.body[int(self.label_bounds[i]) : int(self.label_bounds[i + 1])]
+        raw = self.body[self.label_bounds[i] : self.label_bounds[i + 1]]
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
@@ -338,27 +323,9 @@ def decode_batch_columns(payload: bytes, system: str, width: int) -> BatchColumn
     cands = np.frombuffer(body, dtype=dtype, offset=cand_at, count=int(stop[-1]) if count else 0)
     return BatchColumns(
         step, worker, heads["robot"].astype(np.int64), heads["step"].astype(np.int64),
-        heads["nonce"].astype(np.uint64), heads["tag"].tolist(), stop - nc, stop, cands, body, cand_at,
-        label_bounds,
+        heads["nonce"].astype(np.uint64), heads["tag"].tolist(), (stop - nc).tolist(), stop.tolist(), cands, body,
+        cand_at, label_bounds.tolist(),
     )  # fmt: skip
-
-
-def decode_batch(payload: bytes, system: str, width: int) -> tuple[int, int, list[Section], np.ndarray]:
-    """A batched post frame's step, worker, sections and all their candidates (one array).
-
-    Raises:
-        FrameError: malformed, of another system or width, a wrong length or checksum.
-    """
-    cols = decode_batch_columns(payload, system, width)
-    out = []
-    for i, (robot, sstep, nonce, tag, a, b) in enumerate(
-        zip(
-            cols.robot.tolist(), cols.section_step.tolist(), cols.nonce.tolist(), cols.tag,
-            cols.start.tolist(), cols.stop.tolist(), strict=True,
-        )
-    ):  # fmt: skip
-        out.append(Section(robot, sstep, f"{nonce:016x}", tag, cols.signed(i), cols.candidates[a:b], cols.labels(i), a))
-    return cols.step, cols.worker, out, cols.candidates
 
 
 def check_tag(key: bytes, where: bytes, signed: bytes, tag: bytes) -> bool:
@@ -395,10 +362,10 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
     return np.asarray(bad, dtype=np.bool_)
 
 
-def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> RobotPosting:
+def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> None:
     """Check a section's candidates as :func:`parse_post` does (tag ownership, the external
     segment, finite strengths, priorities in range, orders of the robot's own productions), all at
-    once, and return them as a posting without labels.
+    once (what :func:`bad_candidates` flags, with the reason).
 
     Raises:
         FrameError: naming the first thing wrong.
@@ -409,7 +376,6 @@ def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> Rob
         m = cands["m"][:, 0]
         if len(m) and width < 64 and int(m.max()) >> width:
             raise FrameError(f"a candidate is not a {width}-bit message")
-        messages = m.tolist()
         tag = (m >> np.uint64(k)).astype(np.int64)
     else:
         messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
@@ -429,13 +395,6 @@ def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> Rob
         raise FrameError(f"robot {robot}: a candidate's priority must be an integer in [-2**62, 2**62)")
     if not np.all((cands["o"] >> np.uint64(32)) == np.uint64(robot - 1)):
         raise FrameError(f"robot {robot}: a candidate's order is not one of its productions")
-    return RobotPosting(
-        tuple(
-            Candidate(*c)
-            for c in zip(messages, cands["p"].tolist(), cands["s"].tolist(), cands["o"].tolist(), strict=True)
-        ),
-        (),
-    )
 
 
 def _header(payload: bytes, kind: int, system: str, width: int) -> tuple[int, int, str, int, bytes]:

@@ -31,14 +31,13 @@ from typing import Any, TextIO
 import numpy as np
 
 from mrcps.errors import ConfigError
-from mrcps.message_list import ints_to_rows
+from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.mrc.routing import own_tags, reads, tag_count
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
 from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
 from mrcps.runtime.frames import (
     HEADER,
-    SECTION,
     BatchColumns,
     bad_candidates,
     check_tag,
@@ -177,7 +176,7 @@ class Supervisor:
         """The current list's messages as bit strings."""
         if self._last_strings is None:
             width = self.sim.layout.width
-            self._last_strings = [format(v, f"0{width}b") for v in _ints(self._rows)]
+            self._last_strings = [format(v, f"0{width}b") for v in rows_to_ints(self._rows)]
         return self._last_strings
 
     @property
@@ -270,42 +269,32 @@ class Supervisor:
         known = (robot >= 1) & (robot <= self.n)
         live = known & (self._nonce_of[np.where(known, robot, 0)] == cols.nonce) & (cols.nonce != 0)
         timely = cols.section_step == self._expected
-        counts = cols.stop - cols.start
+        start, stop = cols.start, cols.stop
+        counts = np.asarray(stop, dtype=np.int64) - np.asarray(start, dtype=np.int64)
         bad = bad_candidates(cols.candidates, np.repeat(robot, counts), self.sim.layout)
         broken = np.zeros(len(robot), dtype=np.bool_)
         if bad.any():
-            broken[np.searchsorted(cols.stop, np.flatnonzero(bad), side="right")] = True
+            broken[np.searchsorted(stop, np.flatnonzero(bad), side="right")] = True
         fine = live & timely & ~broken
         prefix = where.encode() + b"\0"
-        sessions, cands, accept, body = self.sessions, cols.candidates, self._accept, cols.body
-        size, cand_at, head = cands.dtype.itemsize, cols.cand_at, SECTION.size - 16
-        bounds = cols.label_bounds.tolist()
-        blob = body[bounds[0] :]
+        sessions, cands, accept = self.sessions, cols.candidates, self._accept
+        blob = cols.body[cols.label_bounds[0] :]
         # the labels' bounds checked once for the batch (each section alone only if that fails)
         short_labels = len(blob) < 1 << 16 and max(map(len, blob.split(b"\n")), default=0) <= 256
-        for i, k, a, b_, ok in zip(
-            range(len(robot)), robot.tolist(), cols.start.tolist(), cols.stop.tolist(), fine.tolist(), strict=True
-        ):
+        for i, (k, a, b_, ok) in enumerate(zip(robot.tolist(), start, stop, fine.tolist(), strict=True)):
             session = sessions.get(k) if ok else None
-            if session is not None:
-                raw = body[bounds[i] : bounds[i + 1]]
-                signed = (
-                    body[i * SECTION.size : i * SECTION.size + head] + body[cand_at + a * size : cand_at + b_ * size]
-                )
-                if check_tag(session.key, prefix, signed + raw, cols.tag[i]):
-                    try:
-                        text = raw.decode("utf-8")
-                    except UnicodeDecodeError:
-                        self._refuse(f"refused a post from robot {k}: its fired labels are not UTF-8")
-                        continue
-                    labels = tuple(text.split("\n")) if text else ()
-                    if not short_labels and (len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256):
-                        self._refuse(f"refused a post from robot {k}: too many or too long fired labels")
-                        continue
-                    # the candidates stay the frame's structured array: the merge takes them as columns
-                    accept(k, session, RobotPosting(cands[a:b_], labels))
-                    continue
-            self._section_refused(prefix, cols, i, bool(live[i]))
+            if session is None or not check_tag(session.key, prefix, cols.signed(i), cols.tag[i]):
+                self._section_refused(prefix, cols, i, bool(live[i]))
+                continue
+            try:
+                labels = cols.labels(i)
+                if not short_labels and (len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256):
+                    raise FrameError("too many or too long fired labels")
+            except FrameError as exc:
+                self._refuse(f"refused a post from robot {k}: {exc}")
+                continue
+            # the candidates stay the frame's structured array: the merge takes them as columns
+            accept(k, session, RobotPosting(cands[a:b_], labels))
 
     def _section_refused(self, where: bytes, cols: BatchColumns, i: int, live: bool) -> None:
         """Why section ``i`` of a batch is refused (found again for it alone), said or counted."""
@@ -323,7 +312,7 @@ class Supervisor:
             if step != self._expected:
                 stale = "stale" if step < self._expected else "future"
                 raise FrameError(f"{stale} step {step} (expected {self._expected})")
-            validate_candidates(cols.candidates[int(cols.start[i]) : int(cols.stop[i])], k, self.sim.layout)
+            validate_candidates(cols.candidates[cols.start[i] : cols.stop[i]], k, self.sim.layout)
             raise FrameError("a candidate breaks a rule of the wire")  # not reached: it raised
         except FrameError as exc:
             self._refuse(f"refused a post from robot {k}: {exc}")
@@ -573,7 +562,7 @@ class Supervisor:
 
     def _made(self, record: MRCStepRecord) -> None:
         """Take the list ``record`` made as the current one (once)."""
-        if self._made_step == record.step and self.step == record.step:
+        if self._made_step == record.step:
             return
         mrc = self.sim.mrc
         self.step = record.step
@@ -740,22 +729,9 @@ def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
 def _nonce_value(nonce: str) -> int:
     """A session id's value as a batched post's section carries it (0 when it cannot be one)."""
     try:
-        value = int(nonce, 16) if len(nonce) == 16 else 0
+        return int(nonce, 16) if len(nonce) == 16 else 0  # 16 hex digits: below 2**64
     except ValueError:
         return 0
-    return value if value < 1 << 64 else 0
-
-
-def _ints(rows: np.ndarray) -> list[int]:
-    if rows.shape[1] == 1:
-        return [int(v) for v in rows[:, 0].tolist()]
-    out = []
-    for row in rows.tolist():
-        v = 0
-        for word in row:
-            v = v << 64 | int(word)
-        out.append(v)
-    return out
 
 
 def _tags(rows: np.ndarray, payload: int) -> np.ndarray:
@@ -765,7 +741,7 @@ def _tags(rows: np.ndarray, payload: int) -> np.ndarray:
         return (rows[:, 0] >> np.uint64(payload)).astype(np.int64)
     if payload >= 64 * (words - 1):
         return (rows[:, 0] >> np.uint64(payload - 64 * (words - 1))).astype(np.int64)
-    return np.array([v >> payload for v in _ints(rows)], dtype=np.int64)
+    return np.array([v >> payload for v in rows_to_ints(rows)], dtype=np.int64)
 
 
 def _program_files(spec: Any) -> list[str]:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from mrcps.bidding import BidParams
-from mrcps.message_list import rows_to_ints
+from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.production import ProductionSet
 from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
 from mrcps.runtime.protocol import FrameError, Keys, short
@@ -114,14 +114,9 @@ class HostedSet(ProductionSystem):
 
     @cached_property
     def _action_rows(self) -> np.ndarray:
-        """Each distinct action as the wire's words (least significant first)."""
-        width = self.productions.width
-        words = max(1, -(-width // 64))
-        mask = (1 << 64) - 1
-        actions = self._producers.actions
-        return np.array([[(a >> (64 * w)) & mask for w in range(words)] for a in actions], dtype=np.uint64).reshape(
-            len(actions), words
-        )
+        """Each distinct action as the wire's words (least significant first; the engine's rows
+        are most significant first)."""
+        return np.ascontiguousarray(ints_to_rows(list(self._producers.actions), self.productions.width)[:, ::-1])
 
 
 class Worker:

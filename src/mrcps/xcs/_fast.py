@@ -92,6 +92,17 @@ def _add(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a, p,
     return i
 
 
+@numba.njit(cache=True, inline="always")
+def _vote(i, fit, num, asz, exp, av, ip, fp):  # type: ignore[no-untyped-def]
+    """Classifier ``i``'s deletion vote: action-set size times numerosity, raised for an
+    experienced one whose fitness per micro-classifier is below delta times the mean."""
+    v = asz[i] * num[i]
+    per = fit[i] / num[i]
+    if exp[i] > ip[IP_THETA_DEL] and per < fp[FP_DELTA] * av:
+        v = v * av / per if per > 0 else v * av / 1e-300
+    return v
+
+
 @numba.njit(cache=True)
 def _delete(rs, fit, num, asz, exp, st, ip, fp):  # type: ignore[no-untyped-def]
     """DELETE FROM POPULATION: while more than N microclassifiers, one goes by deletion vote."""
@@ -104,21 +115,13 @@ def _delete(rs, fit, num, asz, exp, st, ip, fp):  # type: ignore[no-untyped-def]
         vsum = 0.0
         for i in range(s):
             if num[i] > 0:
-                v = asz[i] * num[i]
-                per = fit[i] / num[i]
-                if exp[i] > ip[IP_THETA_DEL] and per < fp[FP_DELTA] * av:
-                    v = v * av / per if per > 0 else v * av / 1e-300
-                vsum += v
+                vsum += _vote(i, fit, num, asz, exp, av, ip, fp)
         point = _rand(rs) * vsum
         acc = 0.0
         pick = -1
         for i in range(s):
             if num[i] > 0:
-                v = asz[i] * num[i]
-                per = fit[i] / num[i]
-                if exp[i] > ip[IP_THETA_DEL] and per < fp[FP_DELTA] * av:
-                    v = v * av / per if per > 0 else v * av / 1e-300
-                acc += v
+                acc += _vote(i, fit, num, asz, exp, av, ip, fp)
                 pick = i
                 if acc > point:
                     break
