@@ -94,3 +94,16 @@ def reference_step(
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 CLYDE = ROOT / "examples" / "clyde.prs"
+
+
+def run_cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
+    """``mrcps ARGS`` in this process: its exit code (a usage error refused while parsing too),
+    stdout and stderr."""
+    from mrcps.cli import main
+
+    try:
+        code = main(list(args))
+    except SystemExit as exit:  # a usage error, refused while parsing
+        code = int(exit.code or 0)
+    out, err = capsys.readouterr()
+    return code, out, err

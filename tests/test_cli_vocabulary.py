@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -147,25 +148,15 @@ def test_a_missing_extra_names_the_pip_install(tmp_path: Path) -> None:
 def test_ctrl_c_prints_the_metrics_so_far_and_exits_130(tmp_path: Path) -> None:
     trace = tmp_path / "t.jsonl"
     cmd = [sys.executable, "-m", "mrcps.cli", "sim", "fleet", "--steps", "1000000", "--json", "--trace", str(trace)]
-    proc = subprocess.Popen(
-        cmd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=tmp_path,
-        # a shell's background job ignores SIGINT, and the child would inherit that: Ctrl-C's default
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-    try:
+
+    def started() -> None:
         for _ in range(600):  # the run has started once its trace has a few steps
             if trace.exists() and trace.stat().st_size > 20_000:
                 break
             time.sleep(0.1)
-        os.kill(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+
+    code, out, err = _interrupted(cmd, tmp_path, started)
+    assert code == 130, err
     last = json.loads(out.splitlines()[-1])
     assert last["scenario"] == "fleet" and 0 < last["steps"] < 1000000
     assert sorted(last["metrics"]["robots"]) == ["1", "2", "3", "4"]
@@ -176,22 +167,30 @@ def test_ctrl_c_in_compare_prints_the_seeds_done_so_far(tmp_path: Path) -> None:
     """compare fleet over 50 seeds of 300 steps, interrupted after some: exit 130 and a line for
     the seeds done, with their count."""
     cmd = [sys.executable, "-m", "mrcps.cli", "compare", "fleet", "--seeds", "50", "--steps", "300", "--json"]
+    # after the set-up and a few seeds (one takes well under a second)
+    code, out, err = _interrupted(cmd, tmp_path, lambda: time.sleep(10))
+    assert code == 130, err
+    lines = [json.loads(x) for x in out.splitlines()]
+    assert len(lines) == 1 and "Traceback" not in err
+    assert lines[0]["scenario"] == "fleet" and 1 <= lines[0]["seeds"] < 50
+    assert set(lines[0]["mean"]) == set(lines[0]["std"])
+
+
+def _interrupted(cmd: list[str], cwd: Path, wait: Callable[[], None]) -> tuple[int, str, str]:
+    """Run ``cmd``, send it Ctrl-C (SIGINT) once ``wait`` returns: its exit code, stdout, stderr."""
     proc = subprocess.Popen(
         cmd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        cwd=tmp_path,
+        cwd=cwd,
+        # a shell's background job ignores SIGINT, and the child would inherit that: Ctrl-C's default
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        time.sleep(10)  # the set-up and a few seeds (one takes well under a second)
+        wait()
         os.kill(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert proc.returncode == 130, err
-    lines = [json.loads(x) for x in out.splitlines()]
-    assert len(lines) == 1 and "Traceback" not in err
-    assert lines[0]["scenario"] == "fleet" and 1 <= lines[0]["seeds"] < 50
-    assert set(lines[0]["mean"]) == set(lines[0]["std"])
+    return proc.returncode, out, err

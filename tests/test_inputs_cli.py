@@ -3,20 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, run_cli
 
 from mrcps.cli import main
 
 PROGRAMS = sorted((ROOT / "examples").glob("*.prs"))
-
-
-def run_cli(capsys, *args: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
-    try:
-        code = main(list(args))
-    except SystemExit as exit:  # a usage error, refused while parsing
-        code = int(exit.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)

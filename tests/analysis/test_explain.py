@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import run_cli
 from hypothesis import given
 
 from mrcps.analysis.explain import agenda, format_agenda, format_matches, matches
@@ -137,10 +138,6 @@ def test_explain_cli_prints_matches_and_agenda(capsys: pytest.CaptureFixture[str
 def test_explain_cli_refuses_bad_questions_in_one_line(
     argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    try:
-        code = main(["explain", "clyde", *argv])
-    except SystemExit as exit:  # refused while parsing (the shared option types)
-        code = exit.code
+    code, _, err = run_cli(capsys, "explain", "clyde", *argv)
     assert code == 2
-    err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1

@@ -66,7 +66,12 @@ def _located(exc: MrcpsError, path: Path) -> None:
 @settings(FUZZ, max_examples=RULE_FILES // 2)
 @given(data=rule_files())
 def test_fuzz_rule_files_through_check(workdir: Path, data: bytes) -> None:
-    path = workdir / "case.prs"
+    _checks_cleanly(workdir / "case.prs", data)
+
+
+def _checks_cleanly(path: Path, data: bytes) -> None:
+    """``mrcps check`` on a file of ``data`` answers ok or not (exit 0 or 1), or fails with one
+    error that names the file."""
     path.write_bytes(data)
     with bounded():
         try:
@@ -95,15 +100,7 @@ def test_fuzz_rule_files_through_fmt(workdir: Path, data: bytes) -> None:
 @settings(FUZZ, max_examples=TOML_FILES)
 @given(data=toml_files())
 def test_fuzz_system_files_through_check(workdir: Path, data: bytes) -> None:
-    path = workdir / "case.toml"
-    path.write_bytes(data)
-    with bounded():
-        try:
-            code = _command("check", str(path), "--cover-timeout", "1")
-        except MrcpsError as exc:
-            _located(exc, path)
-        else:
-            assert code in (0, 1)
+    _checks_cleanly(workdir / "case.toml", data)
 
 
 @settings(FUZZ, max_examples=SCENARIO_FILES)

@@ -10,6 +10,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
+from conftest import run_cli
+
 from mrcps.cli import main
 from mrcps.errors import ConfigError
 from mrcps.sim.figures import compare_bars, learning_curve, split_restarts, xcs_curve
@@ -73,12 +75,8 @@ def test_learn_and_xcs_refuse_an_unwritable_curve_before_the_run(capsys) -> None
         ["learn", "clyde", "--episodes", "1", "--curve", "/nonexistent/c.png"],
         ["xcs", "mux6", "--problems", "1", "--curve", "/nonexistent/c.png"],
     ):
-        try:
-            code = main(argv)
-        except SystemExit as exit:  # refused while parsing (the shared option types)
-            code = exit.code
+        code, _, err = run_cli(capsys, *argv)
         assert code == 2
-        err = capsys.readouterr().err
         assert err.count("\n") == 1 and "--curve" in err and "does not exist" in err
     assert not Path("/nonexistent").exists()
 

@@ -9,6 +9,7 @@ import jsonschema
 import pytest
 
 pytest.importorskip("PIL")
+from conftest import run_cli
 from mcap.reader import make_reader
 from PIL import Image, ImageChops
 
@@ -110,11 +111,7 @@ def test_the_mcap_file_has_every_topic_with_foxgloves_schemas_and_one_message_pe
 )
 def test_outputs_that_cannot_be_written_are_refused_before_any_work(run: Path, capsys, args, fragment) -> None:  # type: ignore[no-untyped-def]
     argv = [a.format(t=run / "t.jsonl", d=run) for a in args]
-    try:
-        code = main(argv)
-    except SystemExit as exit:  # refused while parsing (the shared option types)
-        code = exit.code
+    code, _, err = run_cli(capsys, *argv)
     assert code == 2
-    err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err, err
     assert not Path("/nonexistent").exists()
