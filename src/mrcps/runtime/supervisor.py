@@ -637,9 +637,10 @@ class Supervisor:
         self._published = self.step
         layout, rows = self.sim.layout, self._rows
         width = layout.width
-        if self.transport.wanted(self.keys.list):  # observers only (a plain client's one subscription)
-            body = encode_list(self.keys.system, self.step, width, rows)
-            self.transport.put(self.keys.list, supervisor_frame({}, self.keys.list, body))
+        # always: Zenoh's matching status reaches a new observer's session late (lists would be
+        # missed), and a put nobody subscribes to goes nowhere
+        body = encode_list(self.keys.system, self.step, width, rows)
+        self.transport.put(self.keys.list, supervisor_frame({}, self.keys.list, body))
         tags = _tags(rows, layout.payload)
         for batch, _, need, keys in self._batches():
             where = self.keys.key("route", batch)
