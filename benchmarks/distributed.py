@@ -6,7 +6,7 @@ once in-process, once with the supervisor in this process and the robots in work
 compiled set per worker). Prints one line per size and worker count (or JSON with ``--json``);
 see README.md beside this file.
 
-    python benchmarks/distributed.py [--steps 100] [--sizes 16,64,256,1024] [--workers 1,2,4] [--json]
+    python benchmarks/distributed.py [--steps 100] [--sizes 16,64,256,1024] [--workers 1,2,4] [--repeat 1] [--json]
 
 Besides steps/s it reports the bytes the supervisor's session put and received per step (frame
 payloads, signed envelopes included) and the per-step latency percentiles (p50, p99).
@@ -21,6 +21,7 @@ import json
 import math
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -233,11 +234,35 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
     }
 
 
+def combined(runs: list[dict[str, object]]) -> dict[str, object]:
+    """One line for repeated runs: the median of each figure (the ratio is each run's own, the
+    in-process run measured just before its distributed run, so a machine whose speed drifts
+    compares like with like), the ratios' range, all metrics equal, every absence."""
+    if len(runs) == 1:
+        return runs[0]
+    out: dict[str, object] = {}
+    for key, value in runs[0].items():
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            out[key] = statistics.median(float(r[key]) for r in runs)  # type: ignore[arg-type]
+        else:
+            out[key] = value
+    ratios = [float(r["distributed_over_in_process"]) for r in runs]  # type: ignore[arg-type]
+    out["repeats"] = len(runs)
+    out["distributed_over_in_process_range"] = [min(ratios), max(ratios)]
+    out["distributed_steps_per_s_runs"] = [r["distributed_steps_per_s"] for r in runs]
+    out["same_metrics"] = all(r["same_metrics"] for r in runs)
+    out["absences"] = [a for r in runs for a in r["absences"]][:3]  # type: ignore[attr-defined]
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--sizes", default="16,64,256,1024")
     parser.add_argument("--workers", default="1,2,4", help="worker process counts, comma-separated")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="runs per size and worker count, in-process then distributed (medians)"
+    )
     parser.add_argument("--profile", metavar="PREFIX", help="cProfile the supervisor's steps into PREFIX-R-W.prof")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--world", choices=("fleet", "scale"), default="fleet", help="the world (default fleet)")
@@ -251,7 +276,8 @@ def main() -> int:
         return 0
     for size in (int(s) for s in args.sizes.split(",")):
         for workers in (int(w) for w in args.workers.split(",")):
-            result = {"world": args.world, **measure(size, args.steps, workers, args.profile)}
+            runs = [measure(size, args.steps, workers, args.profile) for _ in range(args.repeat)]
+            result = {"world": args.world, **combined(runs)}
             print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
     return 0
 

@@ -8,7 +8,15 @@ import os
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrcps.runtime.frames import check_tag, decode_batch_columns, encode_batch
+from mrcps.runtime.frames import (
+    SECTION,
+    candidate_array,
+    check_tag,
+    decode_batch_columns,
+    encode_batch,
+    encode_batch_array,
+    section_mac,
+)
 from mrcps.selection import Candidate
 
 WHERE = "mrcps/t/worker/1/post"
@@ -53,3 +61,51 @@ def test_columns_give_back_the_sections(sections, step) -> None:  # type: ignore
         flipped = bytearray(cols.signed(i))
         flipped[-1] ^= 1
         assert not check_tag(key, prefix, bytes(flipped), cols.tag[i])
+    # the fast checks agree with the one-by-one ones: copied keyed hashes, labels decoded at once
+    assert cols.tags_match([section_mac(key, prefix) for key in keys]) == [True] * len(sections)
+    wrong = [section_mac(os.urandom(32), prefix) for _ in keys]
+    assert cols.tags_match(wrong) == [False] * len(sections)
+    assert cols.tags_match([None] * len(sections)) == [False] * len(sections)
+    every = cols.all_labels()
+    ascii_only = all(x.isascii() for _, _, labels in sections for x in labels)
+    assert (every is not None) == ascii_only
+    if every is not None:
+        assert every == [cols.labels(i) for i in range(len(sections))]
+
+
+@settings(max_examples=40, deadline=None)
+@given(sections=st.lists(section, min_size=1, max_size=6), data=st.data())
+def test_every_covered_byte_breaks_only_its_own_section(sections, data) -> None:  # type: ignore[no-untyped-def]
+    """A byte changed anywhere a tag covers fails that section's fast check and no other's; the
+    keyed hashes kept between frames (``macs``) are per key expression."""
+    keys = [os.urandom(32) for _ in sections]
+    macs: dict[tuple[bytes, bytes], object] = {}
+    heads = [
+        (robot, os.urandom(8).hex(), key, len(cands), "\n".join(labels))
+        for (robot, cands, labels), key in zip(sections, keys, strict=True)
+    ]
+    every = candidate_array([Candidate(*c) for _, cands, _ in sections for c in cands], 14)
+    for where in (WHERE, "mrcps/t/worker/9/post", WHERE):  # one cache, two key expressions
+        frame = encode_batch_array("t", 3, 1, 14, where, heads, every, macs)
+        prefix = where.encode() + b"\0"
+        cols = decode_batch_columns(frame, "t", 14)
+        assert cols.tags_match([section_mac(k, prefix) for k in keys]) == [True] * len(sections)
+    i = data.draw(st.integers(0, len(sections) - 1))
+    covered = cols.signed(i)
+    j = data.draw(st.integers(0, len(covered) - 1))
+    body = bytearray(cols.body)
+    # where byte j of section i's covered bytes lies in the body
+    size, at = cols.candidates.dtype.itemsize, 0
+    parts = [
+        (i * SECTION.size, SECTION.size - 16),  # its head without the tag
+        (cols.cand_at + cols.start[i] * size, (cols.stop[i] - cols.start[i]) * size),
+        (cols.label_bounds[i], cols.label_bounds[i + 1] - cols.label_bounds[i]),
+    ]
+    for begin, length in parts:
+        if j < at + length:
+            body[begin + j - at] ^= 1
+            break
+        at += length
+    tampered = cols._replace(body=bytes(body))
+    got = tampered.tags_match([section_mac(k, WHERE.encode() + b"\0") for k in keys])
+    assert got == [n != i for n in range(len(sections))]

@@ -43,11 +43,12 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import itertools
 import math
 import struct
 import zlib
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -196,6 +197,15 @@ def _section_tag(key: bytes, where: str | bytes, signed: bytes) -> bytes:
     return hashlib.blake2b(prefix + signed, key=key, digest_size=16).digest()
 
 
+def section_mac(key: bytes, where: bytes) -> Any:
+    """The keyed hash every section tag under session key ``key`` on key expression bytes
+    ``where · 0x00`` starts from (key and key expression absorbed: copy it, then feed what the
+    tag covers). Equal to :func:`_section_tag`'s by construction (BLAKE2b is a stream)."""
+    mac = hashlib.blake2b(key=key, digest_size=16)
+    mac.update(where)
+    return mac
+
+
 def candidate_array(candidates: Sequence[Candidate], width: int) -> np.ndarray:
     """Candidates as the structured array a batched post carries (message words least
     significant first, priority, strength, order)."""
@@ -234,21 +244,35 @@ def encode_batch_array(
     worker: int,
     width: int,
     where: str,
-    sections: Sequence[tuple[int, str, bytes, int, str]],
+    sections: Sequence[tuple[int, str, bytes, int, str | bytes]],
     candidates: np.ndarray,
+    macs: dict[tuple[bytes, bytes], Any] | None = None,
 ) -> bytes:
     """A batched post frame from every section's candidates in one structured array
     (:func:`candidate_array`'s, sections in order): per section (robot, session id, session
-    key, its number of candidates, labels joined by ``\n``)."""
+    key, its number of candidates, labels joined by ``\n``, as text or UTF-8).
+
+    ``macs`` ((key expression bytes, session key) → :func:`section_mac`), when given, keeps each
+    session's keyed hash from one frame to the next (filled as needed; bound it by clearing)."""
     arr = np.ascontiguousarray(candidates, dtype=cand_dtype(_words(width)))
     all_bytes, size = arr.tobytes(), arr.dtype.itemsize
     heads, label_parts, at = [], [], 0
     prefix = where.encode() + b"\0"
+    macs = {} if macs is None else macs
+    pack, blank = SECTION.pack, bytes(16)
     for robot, nonce, key, count, labels in sections:
-        cand_bytes, label_bytes = all_bytes[at * size : (at + count) * size], labels.encode("utf-8")
+        cand_bytes = all_bytes[at * size : (at + count) * size]
+        label_bytes = labels if isinstance(labels, bytes) else labels.encode("utf-8")
         at += count
-        head = SECTION.pack(robot, step, _nonce(nonce), count, len(label_bytes), bytes(16))[:-16]
-        heads.append(head + _section_tag(key, prefix, head + cand_bytes + label_bytes))
+        head = pack(robot, step, _nonce(nonce), count, len(label_bytes), blank)[:-16]
+        mac = macs.get((prefix, key))
+        if mac is None:
+            mac = macs[prefix, key] = section_mac(key, prefix)
+        h = mac.copy()
+        h.update(head)
+        h.update(cand_bytes)
+        h.update(label_bytes)
+        heads.append(head + h.digest())
         label_parts.append(label_bytes)
     if at != len(arr):
         raise ValueError(f"sections of {at} candidates in all, given {len(arr)}")
@@ -282,6 +306,34 @@ class BatchColumns(NamedTuple):
             + body[cand_at + self.start[i] * size : cand_at + self.stop[i] * size]
             + body[self.label_bounds[i] : self.label_bounds[i + 1]]
         )
+
+    def tags_match(self, macs: Sequence[Any]) -> list[bool]:
+        """Per section, whether its tag is right under ``macs[i]`` (:func:`section_mac` of the
+        session key and the key expression, copied, not changed; ``None``: not checked, false)."""
+        size, view, cand_at = self.candidates.dtype.itemsize, memoryview(self.body), self.cand_at
+        bounds, tags, head, same = self.label_bounds, self.tag, SECTION.size - 16, hmac.compare_digest
+        out = []
+        for i, (mac, a, b) in enumerate(zip(macs, self.start, self.stop, strict=True)):
+            if mac is None:
+                out.append(False)
+                continue
+            h, at = mac.copy(), i * SECTION.size
+            h.update(view[at : at + head])
+            h.update(view[cand_at + a * size : cand_at + b * size])
+            h.update(view[bounds[i] : bounds[i + 1]])
+            out.append(same(h.digest(), tags[i]))
+        return out
+
+    def all_labels(self) -> list[tuple[str, ...]] | None:
+        """Every section's fired labels at once, when the batch's labels are all ASCII and within
+        the bounds of a post (at most 65,536 bytes a section, 256 a label); ``None`` otherwise
+        (then take each section alone: :meth:`labels`)."""
+        first = self.label_bounds[0]
+        blob = self.body[first:]
+        if not blob.isascii() or len(blob) > 1 << 16 or max(map(len, blob.split(b"\n")), default=0) > 256:
+            return None
+        text, bounds = blob.decode("ascii"), self.label_bounds
+        return [tuple(text[a - first : b - first].split("\n")) if b > a else () for a, b in itertools.pairwise(bounds)]
 
     def labels(self, i: int) -> tuple[str, ...]:
         """Section ``i``'s fired labels.

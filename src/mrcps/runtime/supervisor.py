@@ -45,6 +45,7 @@ from mrcps.runtime.frames import (
     encode_list,
     encode_route,
     parse_post,
+    section_mac,
     validate_candidates,
 )
 from mrcps.runtime.protocol import MAX_FRAME, FrameError, Keys, canonical_id, decode, encode, short
@@ -74,6 +75,16 @@ class _Session:
     batch: int  # the worker batch its routed lists and batched posts go by
     own_program: bool = False  # it runs a program of its own: it gets the whole list
     suspect: int | None = None  # the gather during which its liveliness token went away
+    _macs: dict[bytes, Any] = dataclasses.field(default_factory=dict, repr=False)
+
+    def mac(self, where: bytes) -> Any:
+        """The keyed hash its section tags on key expression bytes ``where`` start from (made once)."""
+        mac = self._macs.get(where)
+        if mac is None:
+            if len(self._macs) >= 4:  # a worker batch's key: one, or a few after regroupings
+                self._macs.clear()
+            mac = self._macs[where] = section_mac(self.key, where)
+        return mac
 
 
 class Supervisor:
@@ -278,21 +289,24 @@ class Supervisor:
         fine = live & timely & ~broken
         prefix = where.encode() + b"\0"
         sessions, cands, accept = self.sessions, cols.candidates, self._accept
-        blob = cols.body[cols.label_bounds[0] :]
-        # the labels' bounds checked once for the batch (each section alone only if that fails)
-        short_labels = len(blob) < 1 << 16 and max(map(len, blob.split(b"\n")), default=0) <= 256
-        for i, (k, a, b_, ok) in enumerate(zip(robot.tolist(), start, stop, fine.tolist(), strict=True)):
-            session = sessions.get(k) if ok else None
-            if session is None or not check_tag(session.key, prefix, cols.signed(i), cols.tag[i]):
+        every = cols.all_labels()  # the labels decoded and bounded once for the batch, when they can be
+        ks = robot.tolist()
+        held = [sessions.get(k) if ok else None for k, ok in zip(ks, fine.tolist(), strict=True)]
+        signed = cols.tags_match([s.mac(prefix) if s is not None else None for s in held])
+        for i, (k, a, b_, session, ok) in enumerate(zip(ks, start, stop, held, signed, strict=True)):
+            if session is None or not ok:
                 self._section_refused(prefix, cols, i, bool(live[i]))
                 continue
-            try:
-                labels = cols.labels(i)
-                if not short_labels and (len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256):
-                    raise FrameError("too many or too long fired labels")
-            except FrameError as exc:
-                self._refuse(f"refused a post from robot {k}: {exc}")
-                continue
+            if every is not None:
+                labels = every[i]
+            else:
+                try:
+                    labels = cols.labels(i)
+                    if len(labels) > 1 << 16 or max(map(len, labels), default=0) > 256:
+                        raise FrameError("too many or too long fired labels")
+                except FrameError as exc:
+                    self._refuse(f"refused a post from robot {k}: {exc}")
+                    continue
             # the candidates stay the frame's structured array: the merge takes them as columns
             accept(k, session, RobotPosting(cands[a:b_], labels))
 
@@ -681,6 +695,11 @@ class _GatheringWorld:
 
     def read(self, record: StepRecord) -> None:
         self.sim.read(record)
+        if record.step < self.last:
+            # the next list's camera images now, while the processors still match: they depend on
+            # the bodies and headings alone, which gathering does not change (halting an absent
+            # robot clears its motion only), and the simulation keeps them until the world moves
+            self.sim.camera()
 
     def has_more(self, step: int) -> bool:
         return self.sim.has_more(step)

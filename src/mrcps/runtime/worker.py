@@ -53,6 +53,7 @@ class HostedSet(ProductionSystem):
     def __init__(
         self, sets: Sequence[tuple[int, ProductionSet]], width: int, policy: str, bid_params: BidParams
     ) -> None:
+        sets = sorted(sets, key=lambda kv: kv[0])  # robot by robot: each robot's productions are one slice
         sizes = [len(ps) for _, ps in sets]
         self.robot_ids = np.array([k for k, _ in sets], dtype=np.int64)
         self._group = np.repeat(self.robot_ids - 1, sizes)
@@ -67,12 +68,12 @@ class HostedSet(ProductionSystem):
 
     def answer_arrays(
         self, rows: np.ndarray, total: int, robots: Sequence[int]
-    ) -> tuple[np.ndarray, list[int], list[str]]:
+    ) -> tuple[np.ndarray, list[int], list[bytes]]:
         """Per robot of ``robots`` (ascending, hosted here), the candidates its productions post
         on a list holding ``rows`` (all the messages those productions can match) out of
         ``total``, in the batched post's form: every candidate in one structured array
         (:func:`~mrcps.runtime.frames.cand_dtype`, robot by robot, each robot's in order), each
-        robot's number of candidates, and each robot's fired labels joined by newlines."""
+        robot's number of candidates, and each robot's fired labels joined by newlines (UTF-8)."""
         sat = self._satisfied(rows, total)
         arrays = candidate_arrays(
             self._producers, sat, self.policy, strengths=self.strengths, bid_params=self.bid_params, by_group=True
@@ -87,8 +88,7 @@ class HostedSet(ProductionSystem):
         hi = np.searchsorted(arrays.group, wanted, side="right")
         if len(wanted) != len(self.robot_ids) or not np.array_equal(wanted, self.robot_ids - 1):
             out = out[np.concatenate([np.arange(a, b) for a, b in zip(lo.tolist(), hi.tolist(), strict=True)])]
-        fired = self._fired(sat)
-        return out, (hi - lo).tolist(), ["\n".join(fired.get(int(k), ())) for k in robots]
+        return out, (hi - lo).tolist(), self._fired(sat, wanted)
 
     def _satisfied(self, rows: np.ndarray, total: int) -> list[int]:
         if total == 0 or not len(self.productions):
@@ -98,19 +98,21 @@ class HostedSet(ProductionSystem):
         state = backend.from_ints(rows if array else rows_to_ints(rows))
         return list(backend.sat_indices(backend.satisfied(state)))
 
-    def _fired(self, sat: Sequence[int]) -> dict[int, list[str]]:
-        """Each hosted robot's fired labels (satisfied productions come robot by robot)."""
-        fired: dict[int, list[str]] = {int(k): [] for k in self.robot_ids.tolist()}
+    def _fired(self, sat: Sequence[int], wanted: np.ndarray) -> list[bytes]:
+        """The fired labels of each robot of ``wanted`` (0-based, ascending), joined by newlines
+        (satisfied productions come robot by robot)."""
         if not len(sat):
-            return fired
-        idx = np.asarray(sat, dtype=np.int64)
-        labels = self._labels
-        names = [labels[i] for i in idx.tolist()]
-        group = self._group[idx]
-        cuts = [0, *(np.flatnonzero(np.diff(group)) + 1).tolist(), len(names)]
-        for a, b, g in zip(cuts, cuts[1:], group[cuts[:-1]].tolist(), strict=False):
-            fired[g + 1] = names[a:b]
-        return fired
+            return [b""] * len(wanted)
+        labels = self._label_bytes
+        names = [labels[i] for i in sat]
+        group = self._group[np.asarray(sat, dtype=np.int64)]
+        lo = np.searchsorted(group, wanted, side="left").tolist()
+        hi = np.searchsorted(group, wanted, side="right").tolist()
+        return [b"\n".join(names[a:b]) for a, b in zip(lo, hi, strict=True)]
+
+    @cached_property
+    def _label_bytes(self) -> list[bytes]:
+        return [label.encode("utf-8") for label in self._labels]
 
     @cached_property
     def _action_rows(self) -> np.ndarray:
@@ -148,6 +150,7 @@ class Worker:
         self._hosted: HostedSet | None = None
         self._hosted_key: tuple[tuple[int, int], ...] = ()
         self.refused_routes = 0
+        self._macs: dict[tuple[bytes, bytes], Any] = {}  # each session's keyed hash for its section tags
         self._last_log = 0.0
         for k in robots:
             RobotProcessor(transport, keys, k, program=program, log=log, supervisor_key=supervisor_key, worker=self)
@@ -238,9 +241,13 @@ class Worker:
             got = dict(zip(robots, zip(counts, fired, strict=True), strict=True))
             for p in sorted(ready, key=lambda p: p.robot):
                 assert p.key is not None
-                count, labels = got.get(p.robot, (0, ""))
+                count, labels = got.get(p.robot, (0, b""))
                 sections.append((p.robot, p.nonce, p.key, count, labels))
                 if p.answered != step:  # a list sent again is answered again, but counted once
                     p.answered, p.steps = step, p.steps + 1
-            post = encode_batch_array(self.keys.system, step + 1, self.batch, layout.width, where, sections, cands)
+            if len(self._macs) > 4 * len(self.procs) + 16:
+                self._macs.clear()  # sessions come and go: the keyed hashes of ended ones are dropped
+            post = encode_batch_array(
+                self.keys.system, step + 1, self.batch, layout.width, where, sections, cands, self._macs
+            )
             self.transport.put(where, post)
