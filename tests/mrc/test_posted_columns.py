@@ -74,3 +74,24 @@ def test_an_absent_robot_posts_nothing_in_either_form() -> None:
     pa[1] = pb[1] = None
     ra, rb = a.step_with([], pa), b.step_with([], pb)
     assert ra.messages == rb.messages and not any(b.layout.decode(m).robot == 2 for m in rb.messages)
+
+
+def test_made_sees_the_new_list_before_its_commands_are_interpreted() -> None:
+    """``step_with(made=...)`` hands over the record once the list is made: its messages are the
+    step's, the system already holds them, and no robot has acted on them yet."""
+    mrc = fleet(3)
+    mrc.reset([mrc.layout.encode(k, "external", "011") for k in (1, 2, 3)])  # every robot sees a rat
+    mrc.step_with([], postings(mrc, True))  # its sightings become control messages on the next list
+    seen: list[tuple[list[str], bool, list[object]]] = []
+
+    def made(record) -> None:  # type: ignore[no-untyped-def]
+        seen.append((record.messages, hasattr(record, "acted"), [r.state for r in mrc.robots]))
+
+    before = [r.state for r in mrc.robots]
+    rec = mrc.step_with([], postings(mrc, True), made=made)
+    assert len(seen) == 1
+    messages, acted_yet, states = seen[0]
+    assert messages == rec.messages and not acted_yet and states == before
+    assert rec.acted and [r.state for r in mrc.robots] != before  # the commands ran after
+    mrc.step_with([], postings(mrc, True))  # and the hook is for that one step only
+    assert len(seen) == 1

@@ -320,13 +320,22 @@ class MRCSystem(ProductionSystem):
         assert isinstance(record, MRCStepRecord)
         return record
 
-    def step_with(self, external: Posting, postings: Sequence[RobotPosting | None]) -> MRCStepRecord:
+    def step_with(
+        self,
+        external: Posting,
+        postings: Sequence[RobotPosting | None],
+        made: Callable[[MRCStepRecord], None] | None = None,
+    ) -> MRCStepRecord:
         """A step whose matching was done elsewhere (by robot processors): merge their postings.
 
         Args:
             external: the outside world's messages for the new list.
             postings: per robot (index order), what its processor posted, or ``None`` when it is
                 absent: its segment then gets nothing from it.
+            made: called with the step's record as soon as the new list is made, before its
+                control messages are interpreted (interpreting does not change the list: a
+                supervisor sends it out then, and the processors match it meanwhile); the
+                record's ``acted`` is filled in after.
 
         Raises:
             ConfigError: a posting list of the wrong length.
@@ -351,14 +360,16 @@ class MRCSystem(ProductionSystem):
             if policy is not None:
                 cands = best_per_message(cands, policy)
         self._posted_fired = [list(p.fired) if p else [] for p in postings]
+        self._made = made
         try:
             record = self._build(ext, None, cands)
         finally:
-            self._posted_fired = None
+            self._posted_fired = self._made = None
         assert isinstance(record, MRCStepRecord)
         return record
 
     _posted_fired: list[list[str]] | None = None
+    _made: Callable[[MRCStepRecord], None] | None = None
 
     def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
         capacity = self.capacity
@@ -433,6 +444,8 @@ class MRCSystem(ProductionSystem):
             fired_idx = record._fired
             record._fired_by = lambda: self._fired_by_robot(fired_idx())
         record._names = self._names
+        if self._made is not None:
+            self._made(record)
         record.acted = self._interpret(state, sat, cands)
 
     def _posted_satisfied(self, posted: list[list[str]]) -> list[int]:

@@ -669,10 +669,11 @@ class Supervisor:
 class _GatheringWorld:
     """The simulation as the run's outside world, with the robot processors' posts gathered first.
 
-    List ``t - 1`` goes out as soon as it is made (before the world moves: the processors match it
-    meanwhile); before the world posts into list ``t`` the supervisor gathers the processors' posts
-    and halts the robots that are absent (so the world's motion detector already sees them
-    halted); the step then merges the gathered posts.
+    List ``t - 1`` goes out as soon as it is made (before its commands are interpreted and the
+    world moves: the processors match it meanwhile, and the next camera images are made
+    meanwhile too); before the world posts into list ``t`` the supervisor gathers the
+    processors' posts and halts the robots that are absent (so the world's motion detector
+    already sees them halted); the step then merges the gathered posts.
     """
 
     def __init__(self, supervisor: Supervisor, last: int) -> None:
@@ -706,13 +707,16 @@ class _GatheringWorld:
 
     def step(self, external: Posting) -> MRCStepRecord:
         """One step made by the robot processors: merge the posts gathered for it, and publish the
-        new list at once, so the processors match it while the world moves (the list does not
-        depend on the world's motion: :meth:`read` follows)."""
-        record = self.sim.mrc.step_with(external, self._postings)
+        new list as soon as it is made, so the processors match it while the supervisor
+        interprets its commands and the world moves (the list depends on neither: :meth:`read`
+        follows)."""
+        return self.sim.mrc.step_with(external, self._postings, made=self._made)
+
+    def _made(self, record: MRCStepRecord) -> None:
+        """The new list is made (its commands are not yet interpreted): send it out."""
         self.supervisor._made(record)
         if record.step < self.last:
             self.supervisor._publish_list()
-        return record
 
 
 def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
