@@ -583,3 +583,30 @@ def test_256_robots_over_4_worker_processes_equal_the_in_process_run(tmp_path: P
     expected = [json.dumps(sim.trace_line(rec)) for rec in sim.run(12)]
     assert trace_lines(trace) == expected
     assert json.loads(out.decode().splitlines()[-1])["metrics"]["absent"] == []
+
+
+def test_wanted_follows_subscribers_as_they_come_and_go() -> None:
+    """``wanted`` (whether to send channel-2 commands at all) follows Zenoh's matching status
+    through a listener: false with nobody subscribed, true once a peer subscribes, false again
+    once it undeclares."""
+    from mrcps.runtime.zenoh_transport import ZenohTransport
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    a = ZenohTransport([endpoint])
+    b = ZenohTransport(["tcp/127.0.0.1:0"], [endpoint])
+    try:
+
+        def until(value: bool) -> bool:
+            deadline = time.monotonic() + 10
+            while a.wanted("mrcps/w/cmd/1") != value and time.monotonic() < deadline:
+                time.sleep(0.02)
+            return a.wanted("mrcps/w/cmd/1") == value
+
+        assert until(False)
+        sub = b.subscribe("mrcps/w/cmd/*", lambda k, p: None)
+        assert until(True)
+        sub.undeclare()
+        assert until(False)
+    finally:
+        b.close()
+        a.close()

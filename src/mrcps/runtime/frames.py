@@ -41,6 +41,7 @@ MAC) under robot ``k``'s session key: each robot's post is signed by its own ses
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import hmac
 import itertools
@@ -188,6 +189,7 @@ def decode_route(payload: bytes, system: str, width: int) -> tuple[int, int, np.
     return step, total, np.ascontiguousarray(rows[:, ::-1]).astype(np.uint64)
 
 
+@functools.lru_cache(maxsize=32)
 def cand_dtype(words: int) -> np.dtype:
     return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
 

@@ -293,6 +293,14 @@ class Supervisor:
         ks = robot.tolist()
         held = [sessions.get(k) if ok else None for k, ok in zip(ks, fine.tolist(), strict=True)]
         signed = cols.tags_match([s.mac(prefix) if s is not None else None for s in held])
+        if every is not None and all(signed) and self.live.issuperset(ks) and all(s.suspect is None for s in held):  # type: ignore[union-attr]
+            # the usual batch: every section fine, signed and from a live robot above suspicion
+            # (what _accept would do for each is to take its posting); the candidates stay the
+            # frame's structured array, one slice a robot: the merge takes them as columns
+            self._pending_posts.update(
+                zip(ks, map(RobotPosting, [cands[a:b] for a, b in zip(start, stop, strict=True)], every), strict=True)
+            )
+            return
         for i, (k, a, b_, session, ok) in enumerate(zip(ks, start, stop, held, signed, strict=True)):
             if session is None or not ok:
                 self._section_refused(prefix, cols, i, bool(live[i]))

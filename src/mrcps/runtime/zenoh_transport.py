@@ -135,6 +135,7 @@ class ZenohTransport:
             ) from None
         self._handles: list[Any] = []
         self._publishers: dict[str, Any] = {}
+        self._matching: dict[str, list[bool]] = {}
 
     def _publisher(self, key: str) -> Any:
         pub = self._publishers.get(key)
@@ -157,9 +158,17 @@ class ZenohTransport:
         return len(list(self.session.info.peers_zid()))
 
     def wanted(self, key: str) -> bool:
-        """Whether Zenoh knows of a subscriber matching ``key`` (its publisher's matching status)."""
-        pub = self._publisher(key)
-        return pub is None or bool(pub.matching_status.matching)
+        """Whether Zenoh knows of a subscriber matching ``key`` (its publisher's matching status,
+        kept up to date by a matching listener: asking Zenoh every step costs a round into Rust)."""
+        state = self._matching.get(key)
+        if state is None:
+            pub = self._publisher(key)
+            if pub is None:
+                return True
+            state = self._matching[key] = [False]
+            self._handles.append(pub.declare_matching_listener(lambda s: state.__setitem__(0, bool(s.matching))))
+            state[0] = bool(pub.matching_status.matching)  # read after the listener: no change is missed
+        return state[0]
 
     def subscribe(self, key_expr: str, handler: Handler) -> Any:
         """Subscribe with a callback."""
@@ -191,4 +200,5 @@ class ZenohTransport:
                 h.undeclare()
         self._handles.clear()
         self._publishers.clear()
+        self._matching.clear()
         self.session.close()
