@@ -9,7 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mrcps.runtime.frames import (
+    BATCH_TAG,
     SECTION,
+    batch_key,
     candidate_array,
     check_tag,
     decode_batch_columns,
@@ -109,3 +111,47 @@ def test_every_covered_byte_breaks_only_its_own_section(sections, data) -> None:
     tampered = cols._replace(body=bytes(body))
     got = tampered.tags_match([section_mac(k, WHERE.encode() + b"\0") for k in keys])
     assert got == [n != i for n in range(len(sections))]
+
+
+@settings(max_examples=40, deadline=None)
+@given(sections=st.lists(section, min_size=1, max_size=6), data=st.data())
+def test_the_batch_tag_needs_every_sections_key(sections, data) -> None:  # type: ignore[no-untyped-def]
+    """A batch's own tag verifies only under the key made from every section's robot and session
+    key in section order; any other key, order or changed byte fails it, while each section's
+    own tag still tells the genuine sections from the others."""
+    robots = [robot for robot, _, _ in sections]
+    keys = [os.urandom(32) for _ in sections]
+    frame = encode_batch(
+        "t",
+        7,
+        1,
+        14,
+        WHERE,
+        [
+            (robot, os.urandom(8).hex(), key, [Candidate(*c) for c in cands], "\n".join(labels))
+            for (robot, cands, labels), key in zip(sections, keys, strict=True)
+        ],
+    )
+    cols = decode_batch_columns(frame, "t", 14)
+    prefix = WHERE.encode() + b"\0"
+    assert cols.batch_signed(batch_key(robots, keys), prefix)
+    assert not cols.batch_signed(batch_key(robots, keys), b"mrcps/t/worker/2/post\0")
+    i = data.draw(st.integers(0, len(sections) - 1))
+    other = [*keys[:i], os.urandom(32), *keys[i + 1 :]]  # one key not the section's
+    assert not cols.batch_signed(batch_key(robots, other), prefix)
+    if len(set(keys)) > 1 and len(sections) > 1:
+        assert not cols.batch_signed(batch_key(robots, keys[1:] + keys[:1]), prefix)
+    shifted = [*robots[:i], robots[i] + 1, *robots[i + 1 :]]
+    assert not cols.batch_signed(batch_key(shifted, keys), prefix)
+    j = data.draw(st.integers(0, len(cols.body) - BATCH_TAG - 1))
+    body = bytearray(cols.body)
+    body[j] ^= 1
+    assert not cols._replace(body=bytes(body)).batch_signed(batch_key(robots, keys), prefix)
+    # a batch signed with one wrong section key: its own tag fails, the others' tags hold
+    mixed = encode_batch(
+        "t", 7, 1, 14, WHERE, [(robot, "00" * 8, key, [], "") for robot, key in zip(robots, other, strict=True)]
+    )
+    cols = decode_batch_columns(mixed, "t", 14)
+    assert not cols.batch_signed(batch_key(robots, keys), prefix)
+    macs = [section_mac(key, prefix) for key in keys]
+    assert cols.tags_match(macs) == [n != i or keys[n] == other[n] for n in range(len(sections))]

@@ -57,7 +57,7 @@ def test_another_robots_segments_are_still_refused_as_not_its_own() -> None:
         (post("1111111" + "1"), "not a 7-bit message"),
         (post()[:-1], "checksum mismatch"),
         (post()[:10], "shorter than its 44-byte header"),
-        (b"MRCX" + post()[4:], "not a version-1 post frame"),
+        (b"MRCX" + post()[4:], "not a version-2 post frame"),
     ],
 )
 def test_malformed_post_frames_are_refused(payload: bytes, reason: str) -> None:

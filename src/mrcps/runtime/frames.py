@@ -8,7 +8,7 @@ All integers are little-endian. The header, 44 bytes:
 offset  bytes  field
 ======  =====  ===========================================================================
 0       4      magic ``MRCF``
-4       1      version (1)
+4       1      version (2)
 5       1      kind: 1 list, 2 post, 3 routed list, 4 batched post
 6       2      reserved (0)
 8       4      system: CRC-32 of the system name (UTF-8)
@@ -36,7 +36,11 @@ int64, session id 8 bytes, candidates uint32 ``c``, label bytes uint32 ``l``, ta
 every section's candidates (as in a post), then every section's fired labels (UTF-8, joined by
 ``\n``), sections in the same order. A section's tag is ``BLAKE2b-128(key=K_k, key expression ·
 0x00 · section head without its tag · its candidates · its labels)`` (BLAKE2b's keyed mode, a
-MAC) under robot ``k``'s session key: each robot's post is signed by its own session.
+MAC) under robot ``k``'s session key: each robot's post is signed by its own session. The body
+ends with the batch's own 16-byte tag, ``BLAKE2b-128(key=K_B, key expression · 0x00 ·
+everything before it)``, whose key ``K_B`` (:func:`batch_key`) hashes every section's robot
+and session key: only whoever holds every one of those keys can make it, so when it verifies
+every section is signed (one MAC a batch), and when it does not each section is checked alone.
 """
 
 from __future__ import annotations
@@ -82,7 +86,9 @@ __all__ = [
 
 HEADER = struct.Struct("<4sBBHIqI8sHHII")
 SECTION = struct.Struct("<Iq8sII16s")
-MAGIC, VERSION, LIST, POST, ROUTE, BATCH = b"MRCF", 1, 1, 2, 3, 4
+MAGIC, VERSION, LIST, POST, ROUTE, BATCH = b"MRCF", 2, 1, 2, 3, 4
+BATCH_TAG = 16
+"""Bytes of a batched post's own tag (the end of its body)."""
 _TOTAL = struct.Struct("<I")
 _KIND_NAMES = {LIST: "list", POST: "post", ROUTE: "routed list", BATCH: "batched post"}
 _CAND_TAIL = struct.Struct("<qdQ")
@@ -279,7 +285,19 @@ def encode_batch_array(
     if at != len(arr):
         raise ValueError(f"sections of {at} candidates in all, given {len(arr)}")
     body = b"".join(heads) + all_bytes + b"".join(label_parts)
+    own = batch_key([robot for robot, _, _, _, _ in sections], [key for _, _, key, _, _ in sections])
+    body += hashlib.blake2b(prefix + body, key=own, digest_size=BATCH_TAG).digest()
     return _frame(BATCH, system, step, worker, None, width, len(sections), body)
+
+
+def batch_key(robots: Sequence[int], keys: Sequence[bytes]) -> bytes:
+    """The key of a batched post's own tag: BLAKE2b-256 of ``mrcps batch`` · 0x00 · every
+    section's robot (uint32, little-endian) · every section's session key (32 bytes each), in
+    section order."""
+    h = hashlib.blake2b(b"mrcps batch\0", digest_size=32)
+    h.update(np.asarray(robots, dtype="<u4").tobytes())
+    h.update(b"".join(keys))
+    return h.digest()
 
 
 class BatchColumns(NamedTuple):
@@ -298,6 +316,15 @@ class BatchColumns(NamedTuple):
     body: bytes
     cand_at: int  # where the candidates begin in ``body``
     label_bounds: list[int]  # count + 1: where each section's labels begin in ``body``
+
+    def batch_signed(self, key: bytes, where: bytes) -> bool:
+        """Whether the batch's own tag is right under ``key`` (:func:`batch_key` of its sections'
+        robots and their live sessions' keys) for key expression bytes ``where · 0x00``: then
+        every section is signed by its robot's session."""
+        h = hashlib.blake2b(key=key, digest_size=BATCH_TAG)
+        h.update(where)
+        h.update(memoryview(self.body)[:-BATCH_TAG])
+        return hmac.compare_digest(h.digest(), self.body[-BATCH_TAG:])
 
     def signed(self, i: int) -> bytes:
         """What section ``i``'s tag covers (after the key expression)."""
@@ -331,7 +358,7 @@ class BatchColumns(NamedTuple):
         the bounds of a post (at most 65,536 bytes a section, 256 a label); ``None`` otherwise
         (then take each section alone: :meth:`labels`)."""
         first = self.label_bounds[0]
-        blob = self.body[first:]
+        blob = self.body[first : self.label_bounds[-1]]
         if not blob.isascii() or len(blob) > 1 << 16 or max(map(len, blob.split(b"\n")), default=0) > 256:
             return None
         text, bounds = blob.decode("ascii"), self.label_bounds
@@ -372,8 +399,8 @@ def decode_batch_columns(payload: bytes, system: str, width: int) -> BatchColumn
     cand_at = count * SECTION.size
     label_at = cand_at + int(stop[-1] if count else 0) * dtype.itemsize
     label_bounds = np.concatenate([[label_at], label_at + np.cumsum(nl)]).astype(np.int64)
-    if int(label_bounds[-1]) != len(body):
-        raise FrameError(f"a batched post announces {int(label_bounds[-1])} bytes, has {len(body)}")
+    if int(label_bounds[-1]) + BATCH_TAG != len(body):
+        raise FrameError(f"a batched post announces {int(label_bounds[-1]) + BATCH_TAG} bytes, has {len(body)}")
     cands = np.frombuffer(body, dtype=dtype, offset=cand_at, count=int(stop[-1]) if count else 0)
     return BatchColumns(
         step, worker, heads["robot"].astype(np.int64), heads["step"].astype(np.int64),

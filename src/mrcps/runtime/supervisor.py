@@ -40,6 +40,7 @@ from mrcps.runtime.frames import (
     HEADER,
     BatchColumns,
     bad_candidates,
+    batch_key,
     check_tag,
     decode_batch_columns,
     encode_list,
@@ -169,6 +170,7 @@ class Supervisor:
         self._log_window, self._log_count, self._log_suppressed = 0, 0, 0
         self._events: queue.Queue[tuple[str, str, Any]] = queue.Queue(MAX_QUEUED_EVENTS)
         self._queued_bytes = 0
+        self._batch_keys: dict[tuple[int, ...], tuple[tuple[_Session, ...], bytes]] = {}
         self._bytes_lock = threading.Lock()
         self._gathering = 0
         self.id = uuid.uuid4().hex[:16]
@@ -292,15 +294,23 @@ class Supervisor:
         every = cols.all_labels()  # the labels decoded and bounded once for the batch, when they can be
         ks = robot.tolist()
         held = [sessions.get(k) if ok else None for k, ok in zip(ks, fine.tolist(), strict=True)]
-        signed = cols.tags_match([s.mac(prefix) if s is not None else None for s in held])
-        if every is not None and all(signed) and self.live.issuperset(ks) and all(s.suspect is None for s in held):  # type: ignore[union-attr]
-            # the usual batch: every section fine, signed and from a live robot above suspicion
-            # (what _accept would do for each is to take its posting); the candidates stay the
-            # frame's structured array, one slice a robot: the merge takes them as columns
+        live_held = [s for s in held if s is not None]
+        if (
+            every is not None
+            and len(live_held) == len(held)
+            and self.live.issuperset(ks)
+            and all(s.suspect is None for s in live_held)
+            and cols.batch_signed(self._batch_key(ks, live_held), prefix)
+        ):
+            # the usual batch: every section fine, from a live robot above suspicion, and signed
+            # (its own tag verifies under a key only the holder of all their session keys can
+            # make); _accept would take each posting as it is. The candidates stay the frame's
+            # structured array, one slice a robot: the merge takes them as columns
             self._pending_posts.update(
                 zip(ks, map(RobotPosting, [cands[a:b] for a, b in zip(start, stop, strict=True)], every), strict=True)
             )
             return
+        signed = cols.tags_match([s.mac(prefix) if s is not None else None for s in held])
         for i, (k, a, b_, session, ok) in enumerate(zip(ks, start, stop, held, signed, strict=True)):
             if session is None or not ok:
                 self._section_refused(prefix, cols, i, bool(live[i]))
@@ -317,6 +327,19 @@ class Supervisor:
                     continue
             # the candidates stay the frame's structured array: the merge takes them as columns
             accept(k, session, RobotPosting(cands[a:b_], labels))
+
+    def _batch_key(self, robots: list[int], sessions: list[_Session]) -> bytes:
+        """:func:`~mrcps.runtime.frames.batch_key` of these robots under these sessions (made
+        once while the batch's sessions stay the same)."""
+        key = tuple(robots)
+        cached = self._batch_keys.get(key)
+        if cached is not None and all(a is b for a, b in zip(cached[0], sessions, strict=True)):
+            return cached[1]  # (the same robots: as many sessions as robots)
+        if len(self._batch_keys) >= 64:
+            self._batch_keys.clear()
+        made = batch_key(robots, [s.key for s in sessions])
+        self._batch_keys[key] = (tuple(sessions), made)
+        return made
 
     def _section_refused(self, where: bytes, cols: BatchColumns, i: int, live: bool) -> None:
         """Why section ``i`` of a batch is refused (found again for it alone), said or counted."""
