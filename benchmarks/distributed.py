@@ -20,6 +20,7 @@ import io
 import json
 import math
 import os
+import re
 import socket
 import statistics
 import subprocess
@@ -234,6 +235,81 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
     }
 
 
+def cli_path(robots: int, steps: int, workers: int) -> dict[str, object]:
+    """The path a user runs: ``mrcps supervisor FILE --listen ... --steps N`` and ``workers`` ×
+    ``mrcps robot --id A-B --connect ...`` as processes, against ``mrcps sim FILE --steps N``.
+
+    The supervisor's rate is the one it prints itself past the first steps (the robots' kernels
+    compile on their first lists); ``mrcps sim``'s is its wall clock less that of the same command
+    for those first steps alone (start-up and compilation)."""
+    cli = [sys.executable, "-m", "mrcps.cli"]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = scenario_file(robots, Path(tmp))
+        n = steps + WARM_UP
+
+        sim_out: list[str] = []
+
+        def sim_wall(k: int) -> float:
+            t0 = time.perf_counter()
+            command = [*cli, "sim", str(path), "--steps", str(k), "--json"]
+            done = subprocess.run(command, check=True, capture_output=True)
+            sim_out.append(done.stdout.decode().splitlines()[-1])
+            return time.perf_counter() - t0
+
+        startup = min(sim_wall(WARM_UP) for _ in range(2))  # start-up and the first steps, as the supervisor's rate
+        in_rate = steps / max(1e-9, sim_wall(n) - startup)
+        in_metrics = json.loads(sim_out[-1])["metrics"]
+        endpoint, system = f"tcp/127.0.0.1:{free_port()}", f"cli{robots}"
+        options = ["--listen", endpoint, "--steps", str(n), "--system", system, "--json", "--step-timeout", "10"]
+        sup = subprocess.Popen(
+            [*cli, "supervisor", str(path), *options, "--join-timeout", "300"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # the robots connect once it listens
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", int(endpoint.rsplit(":", 1)[1]))) == 0:
+                    break
+            time.sleep(0.05)
+        size = -(-robots // workers)
+        ranges = [(1 + w * size, min(robots, (w + 1) * size)) for w in range(workers)]
+        procs = [
+            subprocess.Popen(
+                [*cli, "robot", "--id", f"{a}-{b}", "--connect", endpoint, "--system", system],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            for a, b in ranges
+            if a <= b
+        ]
+        try:
+            out, err = sup.communicate(timeout=900)
+        finally:
+            for p in procs:
+                p.wait(timeout=60)
+    found = re.search(r"; ([0-9.]+) steps/s after the first", err)
+    if sup.returncode != 0 or found is None:
+        raise SystemExit(f"mrcps supervisor failed: {err[-2000:]}")
+    rate = float(found.group(1))
+    metrics = json.loads(out.splitlines()[-1])["metrics"]
+    absent = metrics.pop("absent")
+    for extra in ("refused_frames", "dropped_events"):  # the supervisor's own counts
+        metrics.pop(extra, None)
+    return {
+        "robots": robots,
+        "steps": steps,
+        "path": "cli",
+        "worker_processes": len(procs),
+        "in_process_steps_per_s": round(in_rate, 1),
+        "distributed_steps_per_s": round(rate, 1),
+        "distributed_over_in_process": round(rate / in_rate, 2),
+        "same_metrics": metrics == in_metrics,
+        "absences": absent[:3],
+    }
+
+
 def combined(runs: list[dict[str, object]]) -> dict[str, object]:
     """One line for repeated runs: the median of each figure (the ratio is each run's own, the
     in-process run measured just before its distributed run, so a machine whose speed drifts
@@ -263,6 +339,9 @@ def main() -> int:
     parser.add_argument(
         "--repeat", type=int, default=1, help="runs per size and worker count, in-process then distributed (medians)"
     )
+    parser.add_argument(
+        "--cli", action="store_true", help="run `mrcps supervisor` and `mrcps robot` processes against `mrcps sim`"
+    )
     parser.add_argument("--profile", metavar="PREFIX", help="cProfile the supervisor's steps into PREFIX-R-W.prof")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--world", choices=("fleet", "scale"), default="fleet", help="the world (default fleet)")
@@ -276,7 +355,10 @@ def main() -> int:
         return 0
     for size in (int(s) for s in args.sizes.split(",")):
         for workers in (int(w) for w in args.workers.split(",")):
-            runs = [measure(size, args.steps, workers, args.profile) for _ in range(args.repeat)]
+            if args.cli:
+                runs = [cli_path(size, args.steps, workers) for _ in range(args.repeat)]
+            else:
+                runs = [measure(size, args.steps, workers, args.profile) for _ in range(args.repeat)]
             result = {"world": args.world, **combined(runs)}
             print(json.dumps(result) if args.json else " ".join(f"{k}={v}" for k, v in result.items()), flush=True)
     return 0

@@ -222,8 +222,12 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         sup.trace = trace
         if trace is not None and not args.resume:  # the header line, as mrcps sim --trace writes it
             trace.write(json.dumps(sup.sim.trace_header(steps)) + "\n")
+        start, warm, done = time.perf_counter(), None, 0
         for _ in sup.run(steps):
-            pass
+            done += 1
+            if done == WARM_STEPS:  # the robots' kernels compile on their first lists
+                warm = time.perf_counter()
+        _say_rate(done, start, warm)
         metrics = sup.sim.metrics_json()
         metrics["absent"] = [{"step": s, "robot": k, "reason": why} for s, k, why in sup.absent_log]
         metrics["refused_frames"] = sup.refused_frames
@@ -231,6 +235,19 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         result = {"scenario": scenario.name, "steps": steps, "seed": sup.sim.seed, "metrics": metrics}
         out.write((json.dumps(result) if args.json else _summary(result)) + "\n")
     return 0
+
+
+WARM_STEPS = 10
+"""Steps after which the supervisor's rate line counts again (kernels compile on first use)."""
+
+
+def _say_rate(done: int, start: float, warm: float | None) -> None:
+    """One line on stderr: how many steps ran in how long (and, past the first steps, how fast)."""
+    now = time.perf_counter()
+    line = f"ran {done} steps in {now - start:.2f} s ({done / max(now - start, 1e-9):.1f} steps/s"
+    if warm is not None and done > WARM_STEPS:
+        line += f"; {(done - WARM_STEPS) / max(now - warm, 1e-9):.1f} steps/s after the first {WARM_STEPS}"
+    print(line + ")", file=sys.stderr, flush=True)
 
 
 def _summary(result: dict[str, Any]) -> str:
