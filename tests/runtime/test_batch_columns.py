@@ -155,3 +155,13 @@ def test_the_batch_tag_needs_every_sections_key(sections, data) -> None:  # type
     assert not cols.batch_signed(batch_key(robots, keys), prefix)
     macs = [section_mac(key, prefix) for key in keys]
     assert cols.tags_match(macs) == [n != i or keys[n] == other[n] for n in range(len(sections))]
+
+
+def test_labels_at_the_bound_of_a_post_are_left_to_the_per_section_check() -> None:
+    """A section whose labels could exceed a post's bound (65,536 labels) is never decoded
+    batch-wise: the per-section check (which refuses it) decides."""
+    over = encode_batch("t", 1, 1, 14, WHERE, [(1, "00" * 8, bytes(32), [], "\n" * (1 << 16))])
+    cols = decode_batch_columns(over, "t", 14)
+    assert cols.all_labels() is None and len(cols.labels(0)) == (1 << 16) + 1
+    under = encode_batch("t", 1, 1, 14, WHERE, [(1, "00" * 8, bytes(32), [], "\n" * ((1 << 16) - 2))])
+    assert decode_batch_columns(under, "t", 14).all_labels() == [("",) * ((1 << 16) - 1)]

@@ -354,12 +354,13 @@ class BatchColumns(NamedTuple):
         return out
 
     def all_labels(self) -> list[tuple[str, ...]] | None:
-        """Every section's fired labels at once, when the batch's labels are all ASCII and within
-        the bounds of a post (at most 65,536 bytes a section, 256 a label); ``None`` otherwise
-        (then take each section alone: :meth:`labels`)."""
+        """Every section's fired labels at once, when the batch's labels are all ASCII, fewer
+        than 65,536 bytes in all and no run of them between newlines longer than 256 bytes (so
+        every section is within the bounds of a post: at most 65,536 labels, of at most 256
+        bytes); ``None`` otherwise (then take each section alone: :meth:`labels`)."""
         first = self.label_bounds[0]
         blob = self.body[first : self.label_bounds[-1]]
-        if not blob.isascii() or len(blob) > 1 << 16 or max(map(len, blob.split(b"\n")), default=0) > 256:
+        if not blob.isascii() or len(blob) >= 1 << 16 or max(map(len, blob.split(b"\n")), default=0) > 256:
             return None
         text, bounds = blob.decode("ascii"), self.label_bounds
         return [tuple(text[a - first : b - first].split("\n")) if b > a else () for a, b in itertools.pairwise(bounds)]

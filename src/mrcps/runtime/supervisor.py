@@ -170,7 +170,7 @@ class Supervisor:
         self._log_window, self._log_count, self._log_suppressed = 0, 0, 0
         self._events: queue.Queue[tuple[str, str, Any]] = queue.Queue(MAX_QUEUED_EVENTS)
         self._queued_bytes = 0
-        self._batch_keys: dict[tuple[int, ...], tuple[tuple[_Session, ...], bytes]] = {}
+        self._batch_keys: dict[int, tuple[tuple[int, ...], tuple[_Session, ...], bytes]] = {}
         self._bytes_lock = threading.Lock()
         self._gathering = 0
         self.id = uuid.uuid4().hex[:16]
@@ -300,7 +300,7 @@ class Supervisor:
             and len(live_held) == len(held)
             and self.live.issuperset(ks)
             and all(s.suspect is None for s in live_held)
-            and cols.batch_signed(self._batch_key(ks, live_held), prefix)
+            and self._batch_signed(w, cols, ks, live_held, prefix)
         ):
             # the usual batch: every section fine, from a live robot above suspicion, and signed
             # (its own tag verifies under a key only the holder of all their session keys can
@@ -328,18 +328,26 @@ class Supervisor:
             # the candidates stay the frame's structured array: the merge takes them as columns
             accept(k, session, RobotPosting(cands[a:b_], labels))
 
-    def _batch_key(self, robots: list[int], sessions: list[_Session]) -> bytes:
-        """:func:`~mrcps.runtime.frames.batch_key` of these robots under these sessions (made
-        once while the batch's sessions stay the same)."""
-        key = tuple(robots)
-        cached = self._batch_keys.get(key)
-        if cached is not None and all(a is b for a, b in zip(cached[0], sessions, strict=True)):
-            return cached[1]  # (the same robots: as many sessions as robots)
-        if len(self._batch_keys) >= 64:
-            self._batch_keys.clear()
-        made = batch_key(robots, [s.key for s in sessions])
-        self._batch_keys[key] = (tuple(sessions), made)
-        return made
+    def _batch_signed(
+        self, w: int, cols: BatchColumns, robots: list[int], sessions: list[_Session], where: bytes
+    ) -> bool:
+        """Whether batch ``cols`` carries its own good tag under the key of these robots' sessions
+        (:func:`~mrcps.runtime.frames.batch_key`). The key is kept per worker once a batch has
+        verified under it, while the worker's robots and sessions stay the same (so frames
+        nobody signed cannot crowd the real workers' keys out)."""
+        cached = self._batch_keys.get(w)
+        if (
+            cached is not None
+            and cached[0] == tuple(robots)
+            and all(a is b for a, b in zip(cached[1], sessions, strict=True))
+        ):
+            return cols.batch_signed(cached[2], where)
+        key = batch_key(robots, [s.key for s in sessions])
+        if not cols.batch_signed(key, where):
+            return False
+        if w in self._batch_keys or len(self._batch_keys) < 4 * self.n + 16:
+            self._batch_keys[w] = (tuple(robots), tuple(sessions), key)
+        return True
 
     def _section_refused(self, where: bytes, cols: BatchColumns, i: int, live: bool) -> None:
         """Why section ``i`` of a batch is refused (found again for it alone), said or counted."""
