@@ -200,15 +200,10 @@ def cand_dtype(words: int) -> np.dtype:
     return np.dtype([("m", "<u8", (words,)), ("p", "<i8"), ("s", "<f8"), ("o", "<u8")])
 
 
-def _section_tag(key: bytes, where: str | bytes, signed: bytes) -> bytes:
-    prefix = where if isinstance(where, bytes) else where.encode() + b"\0"
-    return hashlib.blake2b(prefix + signed, key=key, digest_size=16).digest()
-
-
 def section_mac(key: bytes, where: bytes) -> Any:
     """The keyed hash every section tag under session key ``key`` on key expression bytes
     ``where · 0x00`` starts from (key and key expression absorbed: copy it, then feed what the
-    tag covers). Equal to :func:`_section_tag`'s by construction (BLAKE2b is a stream)."""
+    tag covers)."""
     mac = hashlib.blake2b(key=key, digest_size=16)
     mac.update(where)
     return mac
@@ -339,19 +334,7 @@ class BatchColumns(NamedTuple):
     def tags_match(self, macs: Sequence[Any]) -> list[bool]:
         """Per section, whether its tag is right under ``macs[i]`` (:func:`section_mac` of the
         session key and the key expression, copied, not changed; ``None``: not checked, false)."""
-        size, view, cand_at = self.candidates.dtype.itemsize, memoryview(self.body), self.cand_at
-        bounds, tags, head, same = self.label_bounds, self.tag, SECTION.size - 16, hmac.compare_digest
-        out = []
-        for i, (mac, a, b) in enumerate(zip(macs, self.start, self.stop, strict=True)):
-            if mac is None:
-                out.append(False)
-                continue
-            h, at = mac.copy(), i * SECTION.size
-            h.update(view[at : at + head])
-            h.update(view[cand_at + a * size : cand_at + b * size])
-            h.update(view[bounds[i] : bounds[i + 1]])
-            out.append(same(h.digest(), tags[i]))
-        return out
+        return [mac is not None and _tag_matches(mac, self.signed(i), self.tag[i]) for i, mac in enumerate(macs)]
 
     def all_labels(self) -> list[tuple[str, ...]] | None:
         """Every section's fired labels at once, when the batch's labels are all ASCII, fewer
@@ -413,7 +396,13 @@ def decode_batch_columns(payload: bytes, system: str, width: int) -> BatchColumn
 def check_tag(key: bytes, where: bytes, signed: bytes, tag: bytes) -> bool:
     """Whether ``tag`` is a section's tag of ``signed`` under session key ``key`` for the key
     expression bytes ``where · 0x00``."""
-    return hmac.compare_digest(tag, _section_tag(key, where, signed))
+    return _tag_matches(section_mac(key, where), signed, tag)
+
+
+def _tag_matches(mac: Any, signed: bytes, tag: bytes) -> bool:
+    h = mac.copy()
+    h.update(signed)
+    return hmac.compare_digest(h.digest(), tag)
 
 
 def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> np.ndarray:

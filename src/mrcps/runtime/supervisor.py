@@ -1,8 +1,9 @@
 """The system supervisor (the paper's VAX 11/780): the message list, the world, the robots' bodies.
 
-Synchronous steps: publish list ``t`` (as soon as it is made: the processors match it while
-the world moves); gather each live robot processor's post for step ``t + 1`` (or time out);
-merge them with capacity selection exactly as the in-process system does
+Synchronous steps: publish list ``t`` (as soon as it is made, before its commands are
+interpreted: the processors match it while the supervisor interprets and moves the world);
+gather each live robot processor's post for step ``t + 1`` (or time out); merge them with
+capacity selection exactly as the in-process system does
 (:meth:`mrcps.mrc.system.MRCSystem.step_with`); run the commands and the world; publish each
 robot's effector commands (channel 2); checkpoint; go on.
 
@@ -76,16 +77,6 @@ class _Session:
     batch: int  # the worker batch its routed lists and batched posts go by
     own_program: bool = False  # it runs a program of its own: it gets the whole list
     suspect: int | None = None  # the gather during which its liveliness token went away
-    _macs: dict[bytes, Any] = dataclasses.field(default_factory=dict, repr=False)
-
-    def mac(self, where: bytes) -> Any:
-        """The keyed hash its section tags on key expression bytes ``where`` start from (made once)."""
-        mac = self._macs.get(where)
-        if mac is None:
-            if len(self._macs) >= 4:  # a worker batch's key: one, or a few after regroupings
-                self._macs.clear()
-            mac = self._macs[where] = section_mac(self.key, where)
-        return mac
 
 
 class Supervisor:
@@ -310,7 +301,8 @@ class Supervisor:
                 zip(ks, map(RobotPosting, [cands[a:b] for a, b in zip(start, stop, strict=True)], every), strict=True)
             )
             return
-        signed = cols.tags_match([s.mac(prefix) if s is not None else None for s in held])
+        # some section is not as the usual batch's: each is checked alone
+        signed = cols.tags_match([section_mac(s.key, prefix) if s is not None else None for s in held])
         for i, (k, a, b_, session, ok) in enumerate(zip(ks, start, stop, held, signed, strict=True)):
             if session is None or not ok:
                 self._section_refused(prefix, cols, i, bool(live[i]))
