@@ -792,10 +792,9 @@ def _nonce_value(nonce: str) -> int:
 def _tags(rows: np.ndarray, payload: int) -> np.ndarray:
     """Each message's tag (``m >> payload``), from engine rows (most significant word first)."""
     words = rows.shape[1]
-    if words == 1:
-        return (rows[:, 0] >> np.uint64(payload)).astype(np.int64)
-    if payload >= 64 * (words - 1):
-        return (rows[:, 0] >> np.uint64(payload - 64 * (words - 1))).astype(np.int64)
+    if payload >= 64 * (words - 1):  # the tag lies in the first word
+        tags: np.ndarray = (rows[:, 0] >> np.uint64(payload - 64 * (words - 1))).astype(np.int64)
+        return tags
     return np.array([v >> payload for v in rows_to_ints(rows)], dtype=np.int64)
 
 

@@ -70,10 +70,12 @@ class Grid:
         return self._index
 
     def _cx(self, x: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(x / self.cell, 0.0), self.nx - 1).astype(np.int64)
+        cells: np.ndarray = np.minimum(np.maximum(x / self.cell, 0.0), self.nx - 1).astype(np.int64)
+        return cells
 
     def _cy(self, y: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(y / self.cell, 0.0), self.ny - 1).astype(np.int64)
+        cells: np.ndarray = np.minimum(np.maximum(y / self.cell, 0.0), self.ny - 1).astype(np.int64)
+        return cells
 
     def candidates(self, qx: np.ndarray, qy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """Every (query, point) pair whose cells are near enough: ``(qi, pi)``, a superset of :meth:`within`.

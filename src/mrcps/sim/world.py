@@ -175,7 +175,8 @@ class WorldConfig:
         gx, gy = self.grid
         col = np.minimum(np.maximum((x / self.width * gx).astype(np.int64), 0), gx - 1)
         row = np.minimum(np.maximum((y / self.height * gy).astype(np.int64), 0), gy - 1)
-        return row * gx + col
+        quadrants: np.ndarray = row * gx + col
+        return quadrants
 
     def quadrants_overlapped(self, x: float, y: float, r: float) -> frozenset[int]:
         """The quadrants a disc of radius ``r`` at (x, y) overlaps (closed rectangles, open disc).
@@ -219,7 +220,8 @@ def _candidates(v: np.ndarray, r: float, size: float, count: int) -> np.ndarray:
     span = min(count, int(2 * r / size) + 3)
     lo = np.floor((v - r) / size).astype(np.int64) - 1
     lo = np.minimum(np.maximum(lo, 0), count - span)
-    return lo[:, None] + np.arange(span)[None, :]
+    cells: np.ndarray = lo[:, None] + np.arange(span)[None, :]
+    return cells
 
 
 def _candidates_one(v: float, r: float, size: float, count: int) -> range:
