@@ -63,6 +63,7 @@ test-latest:
 	.venv-latest/bin/python -m pip install --quiet --upgrade pip
 	.venv-latest/bin/python -m pip install --quiet --upgrade -e '.[test,bench]'
 	.venv-latest/bin/python -m pip list --format=freeze > .venv-latest/versions.txt
+	touch .venv-latest/.installed-test .venv-latest/.installed
 	$(MAKE) lint typecheck docs pytest VENV=.venv-latest LOCK_TEST=.venv-latest/versions.txt
 	@echo "test-latest: passed with the releases in .venv-latest/versions.txt"
 

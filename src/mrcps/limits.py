@@ -85,7 +85,10 @@ def check_limit(
     Args:
         limit: a key of :data:`LIMITS`.
         value: the size asked for.
-        path, line, key, option: context for the error.
+        path: context for the error.
+        line: likewise.
+        key: likewise.
+        option: likewise.
 
     Raises:
         LimitError: ``value`` is past the limit.

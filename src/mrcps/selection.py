@@ -91,7 +91,9 @@ class Producers:
     Attributes:
         actions: the distinct action values; ``action[i]`` indexes them.
         action: per production, its action's index.
-        priority, strength, specificity: per production.
+        priority: per production.
+        strength: likewise.
+        specificity: likewise.
         group: per production, its owner (the robot, 0-based; 0 in a plain set).
         order: per production, the tie-break rank (``group << 32 | index within the group``).
     """
@@ -142,7 +144,11 @@ class CandidateColumns(Sequence[Candidate]):
     capacity, command priorities, a trace).
 
     Args:
-        message, priority, strength, order, group: one entry per candidate.
+        message: one entry per candidate.
+        priority: likewise.
+        strength: likewise.
+        order: likewise.
+        group: likewise.
         policy: when given, the tuples are :func:`best_per_message` of the candidates under it.
     """
 

@@ -47,7 +47,8 @@ class HostedSet(ProductionSystem):
     Args:
         sets: (robot k, its compiled set) pairs.
         width: the message width.
-        policy, bid_params: the system's (from the welcome).
+        policy: the system's (from the welcome).
+        bid_params: likewise.
     """
 
     def __init__(
@@ -128,7 +129,9 @@ class Worker:
         transport: the process's one connection.
         keys: the system's keys.
         robots: the hosted robots' indices (may be empty, then :meth:`attach` them).
-        program, log, supervisor_key: as :class:`~mrcps.runtime.processor.RobotProcessor`'s.
+        program: as :class:`~mrcps.runtime.processor.RobotProcessor`'s.
+        log: likewise.
+        supervisor_key: likewise.
     """
 
     def __init__(

@@ -327,8 +327,9 @@ class LockManager:
         """:meth:`entered` then :meth:`release_unoccupied` for every robot at once.
 
         Args:
-            cells, overlapped: from :meth:`~mrcps.sim.world.WorldConfig.overlaps` for all robots
+            cells: from :meth:`~mrcps.sim.world.WorldConfig.overlaps` for all robots
                 (row ``j - 1`` is robot ``j``).
+            overlapped: likewise.
             step: the step number.
         """
         robots = np.broadcast_to(np.arange(1, len(cells) + 1)[:, None], cells.shape)

@@ -250,7 +250,9 @@ class Occupants:
 
     Args:
         kinds: kind codes (indices into :data:`KINDS`).
-        x, y, heading: positions and headings.
+        x: positions and headings.
+        y: likewise.
+        heading: likewise.
     """
 
     def __init__(self, kinds: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> None:
