@@ -29,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from mrcps.sim.timing import measure_rate, rate_of, ratio
+
 ROOT = Path(__file__).resolve().parents[1]
 WARM_UP = 10
 """Steps run before the clock starts (kernels compile on first use, in every process)."""
@@ -138,7 +140,7 @@ def in_process(robots: int, steps: int) -> tuple[float, dict[str, object]]:
     start = time.perf_counter()
     for _ in run:
         pass
-    return steps / (time.perf_counter() - start), sim.metrics_json()
+    return rate_of(steps, time.perf_counter() - start).per_second, sim.metrics_json()
 
 
 def in_process_cpu(robots: int, steps: int) -> float:
@@ -202,7 +204,7 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
                 now = time.perf_counter()
                 latencies.append(now - last)
                 last = now
-            distributed = steps / (time.perf_counter() - start)
+            distributed = rate_of(steps, time.perf_counter() - start).per_second
             cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
             if profiler is not None:
                 profiler.disable()
@@ -218,10 +220,10 @@ def measure(robots: int, steps: int, workers: int = 2, profile: str | None = Non
     return {
         "robots": robots,
         "steps": steps,
-        "in_process_steps_per_s": round(in_rate, 1),
+        "in_process_steps_per_s": None if in_rate is None else round(in_rate, 1),
         "in_process_cpu_ms_per_step": round(in_cpu, 2),
-        "distributed_steps_per_s": round(distributed, 1),
-        "distributed_over_in_process": round(distributed / in_rate, 2),
+        "distributed_steps_per_s": None if distributed is None else round(distributed, 1),
+        "distributed_over_in_process": ratio(distributed, in_rate),
         "worker_processes": len(procs),
         "bytes_out_per_step": round(out_bytes / steps),
         "bytes_in_per_step": round(in_bytes / steps),
@@ -257,8 +259,9 @@ def cli_path(robots: int, steps: int, workers: int) -> dict[str, object]:
             return time.perf_counter() - t0
 
         startup = min(sim_wall(WARM_UP) for _ in range(2))  # start-up and the first steps, as the supervisor's rate
-        in_rate = steps / max(1e-9, sim_wall(n) - startup)
-        in_metrics = json.loads(sim_out[-1])["metrics"]
+        # more steps while the difference is too short to measure; the metrics are the first run's (n steps)
+        in_rate = measure_rate(lambda k: sim_wall(k + WARM_UP) - startup, steps, min_seconds=0.05).per_second
+        in_metrics = json.loads(sim_out[2])["metrics"]
         endpoint, system = f"tcp/127.0.0.1:{free_port()}", f"cli{robots}"
         options = ["--listen", endpoint, "--steps", str(n), "--system", system, "--json", "--step-timeout", "10"]
         sup = subprocess.Popen(
@@ -302,9 +305,9 @@ def cli_path(robots: int, steps: int, workers: int) -> dict[str, object]:
         "steps": steps,
         "path": "cli",
         "worker_processes": len(procs),
-        "in_process_steps_per_s": round(in_rate, 1),
+        "in_process_steps_per_s": None if in_rate is None else round(in_rate, 1),
         "distributed_steps_per_s": round(rate, 1),
-        "distributed_over_in_process": round(rate / in_rate, 2),
+        "distributed_over_in_process": ratio(rate, in_rate),
         "same_metrics": metrics == in_metrics,
         "absences": absent[:3],
     }
@@ -318,13 +321,15 @@ def combined(runs: list[dict[str, object]]) -> dict[str, object]:
         return runs[0]
     out: dict[str, object] = {}
     for key, value in runs[0].items():
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            out[key] = statistics.median(float(r[key]) for r in runs)  # type: ignore[arg-type]
+        if isinstance(value, int | float | None) and not isinstance(value, bool):
+            # a figure unmeasurable (None) in some run: the median of those measured, None if none was
+            measured = [float(r[key]) for r in runs if r[key] is not None]  # type: ignore[arg-type]
+            out[key] = statistics.median(measured) if measured else None
         else:
             out[key] = value
-    ratios = [float(r["distributed_over_in_process"]) for r in runs]  # type: ignore[arg-type]
+    ratios = [float(r["distributed_over_in_process"]) for r in runs if r["distributed_over_in_process"] is not None]  # type: ignore[arg-type]
     out["repeats"] = len(runs)
-    out["distributed_over_in_process_range"] = [min(ratios), max(ratios)]
+    out["distributed_over_in_process_range"] = [min(ratios), max(ratios)] if ratios else None
     out["distributed_steps_per_s_runs"] = [r["distributed_steps_per_s"] for r in runs]
     out["same_metrics"] = all(r["same_metrics"] for r in runs)
     out["absences"] = [a for r in runs for a in r["absences"]][:3]  # type: ignore[attr-defined]

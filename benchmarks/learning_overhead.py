@@ -16,13 +16,22 @@ from mrcps.learning.adaptive import AdaptiveSimulation
 from mrcps.learning.ga import GAParams
 from mrcps.sim.scenario import load_scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.sim.timing import measure_rate, ratio
 
 
-def per_step(run, steps: int) -> float:  # type: ignore[no-untyped-def]
-    start = time.perf_counter()
-    for _ in run(steps):
-        pass
-    return (time.perf_counter() - start) / steps * 1e6
+def per_step(make, steps: int) -> float | None:  # type: ignore[no-untyped-def]
+    """Microseconds per step of a fresh ``make()`` world run ``steps`` steps (more if too quick to
+    measure; ``None`` if still unmeasurable)."""
+
+    def go(n: int) -> float:
+        run = make().run
+        start = time.perf_counter()
+        for _ in run(n):
+            pass
+        return time.perf_counter() - start
+
+    rate = measure_rate(go, steps)
+    return None if rate.per_second is None else 1e6 / rate.per_second
 
 
 def main() -> int:
@@ -31,18 +40,20 @@ def main() -> int:
     parser.add_argument("--scenario", default="clyde")
     args = parser.parse_args()
     sc = load_scenario(args.scenario)
-    plain = per_step(Simulation(sc, seed=0).run, args.steps)
-    frozen = per_step(AdaptiveSimulation(sc, seed=0, learn=False, ga=GAParams(period=0), capacity=4).run, args.steps)
-    learning = per_step(AdaptiveSimulation(sc, seed=0, capacity=4).run, args.steps)
+    plain = per_step(lambda: Simulation(sc, seed=0), args.steps)
+    frozen = per_step(
+        lambda: AdaptiveSimulation(sc, seed=0, learn=False, ga=GAParams(period=0), capacity=4), args.steps
+    )
+    learning = per_step(lambda: AdaptiveSimulation(sc, seed=0, capacity=4), args.steps)
     print(
         json.dumps(
             {
                 "scenario": args.scenario,
                 "steps": args.steps,
-                "plain_us_per_step": round(plain, 1),
-                "bid_frozen_us_per_step": round(frozen, 1),
-                "learning_us_per_step": round(learning, 1),
-                "learning_overhead": round(learning / plain, 2),
+                "plain_us_per_step": None if plain is None else round(plain, 1),
+                "bid_frozen_us_per_step": None if frozen is None else round(frozen, 1),
+                "learning_us_per_step": None if learning is None else round(learning, 1),
+                "learning_overhead": ratio(learning, plain),
             }
         )
     )

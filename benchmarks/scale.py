@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 from mrcps.sim.scale import ROBOTS, measure_scale
 
@@ -23,6 +24,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=1000, help="at most this many steps per robot count")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     return p
+
+
+def cli_figure(m: dict[str, Any]) -> str:
+    """The ``mrcps sim`` rate as the table prints it, or ``unmeasurable (reason)``."""
+    rate = m["cli_robot_steps_per_s"]
+    if rate is None:
+        return f"unmeasurable ({m['unmeasurable']['cli_robot_steps_per_s']})"
+    return f"{rate:,.0f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {r:,} | {m['robot_steps_per_s']:,.0f} | {m['us_per_robot_step']} | {m['cpu_us_per_robot_step']} "
                 f"| {m['world_us_per_robot_step']} "
                 f"| {m['system_us_per_robot_step']} | {m['setup_s']} | {m['peak_mb']} | {m['steps']} "
-                f"| {m['cli_robot_steps_per_s']:,.0f} | {m['cli_startup_s']} |",
+                f"| {cli_figure(m)} | {m['cli_startup_s']} |",
                 flush=True,
             )
     return 0

@@ -21,10 +21,11 @@ from mrcps.sim.mcap_export import McapExport
 from mrcps.sim.scale import scale_scenario_text
 from mrcps.sim.scenario import load_scenario
 from mrcps.sim.simulation import Simulation
+from mrcps.sim.timing import rate_of
 from mrcps.sim.tracefile import header, step_line
 
 
-def measure(robots: int, steps: int, out: Path) -> dict[str, float]:
+def measure(robots: int, steps: int, out: Path) -> dict[str, float | None]:
     path = out / f"scale-{robots}.toml"
     path.write_text(scale_scenario_text(robots, steps=steps))
     sim = Simulation(load_scenario(str(path)))
@@ -48,8 +49,10 @@ def measure(robots: int, steps: int, out: Path) -> dict[str, float]:
             for k, dt in zip(spent, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
                 spent[k] += dt
     n = steps + 1
-    result: dict[str, float] = {"robots": robots, "occupants": len(sim.occupants)}
-    result |= {f"{k}_ms": round(1e3 * v / n, 1) for k, v in spent.items()}
+    result: dict[str, float | None] = {"robots": robots, "occupants": len(sim.occupants)}
+    for k, v in spent.items():  # null when the n steps spent too little time in it to measure
+        per = rate_of(n, v).seconds_per_unit
+        result[f"{k}_ms"] = None if per is None else round(1e3 * per, 1)
     result["trace_MB_per_step"] = round(trace.stat().st_size / n / 1e6, 3)
     result["mcap_MB_per_step"] = round((out / f"t{robots}.mcap").stat().st_size / n / 1e6, 3)
     gc.unfreeze()

@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from mrcps.sim.timing import measure_rate
 from mrcps.xcs.envs import MUX, make_env
 from mrcps.xcs.params import PRESETS
 from mrcps.xcs.runner import run_xcs
@@ -245,6 +246,12 @@ def pypi_xcs_seconds(bits: int, problems: int, seed: int) -> float:
     return time.perf_counter() - start
 
 
+def per_problem(seconds_of: Callable[[int], float], problems: int) -> float | None:
+    """Seconds per problem of ``seconds_of(problems)``: more problems while too quick to measure,
+    ``None`` if still so (:func:`mrcps.sim.timing.measure_rate`)."""
+    return measure_rate(seconds_of, problems).seconds_per_unit
+
+
 # --- the two parts --------------------------------------------------------------------------
 
 
@@ -282,23 +289,27 @@ def speed(args: argparse.Namespace) -> None:
         mrcps_seconds(bits, 50, 0)  # load the compiled kernels
     for problems in args.problems:
         for bits in (6, 11, 20):
-            rows: dict[str, list[float]] = {"mrcps": [], **{k: [] for k in peers}}
+            # seconds per problem, each measured with more problems while too quick (None if still so)
+            rows: dict[str, list[float | None]] = {"mrcps": [], **{k: [] for k in peers}}
             for r in range(args.rounds):
-                rows["mrcps"].append(mrcps_seconds(bits, problems, r))
+                rows["mrcps"].append(per_problem(lambda n, b=bits, r=r: mrcps_seconds(b, n, r), problems))
                 for name, fn in peers.items():
                     slow = name in ("skxcs", "pypi_xcs")
                     n = min(problems, args.slow_problems) if slow else problems
-                    rows[name].append(fn(bits, n, r) * problems / n)
+                    rows[name].append(per_problem(lambda k, b=bits, r=r, fn=fn: fn(b, k, r), n))
             out: dict[str, Any] = {"bits": bits, "N": SIZES[bits], "problems": problems, "rounds": args.rounds}
             for name, secs in rows.items():
-                out[f"{name}_us"] = round(float(np.median(secs)) / problems * 1e6, 2)
+                measured = [x for x in secs if x is not None]
+                out[f"{name}_us"] = round(float(np.median(measured)) * 1e6, 2) if measured else None
             for name in peers:
-                ratios = [b / a for a, b in zip(rows["mrcps"], rows[name], strict=True)]
-                out[f"{name}_over_mrcps"] = [
-                    round(float(np.median(ratios)), 1),
-                    round(min(ratios), 1),
-                    round(max(ratios), 1),
+                ratios = [
+                    b / a for a, b in zip(rows["mrcps"], rows[name], strict=True) if a is not None and b is not None
                 ]
+                out[f"{name}_over_mrcps"] = (
+                    [round(float(np.median(ratios)), 1), round(min(ratios), 1), round(max(ratios), 1)]
+                    if ratios
+                    else None
+                )
             print(json.dumps(out), flush=True)
 
 

@@ -66,3 +66,36 @@ def test_run_benchmarks_prints_one_json_line_per_workload() -> None:
     result = json.loads(line)
     assert result["workload"] == "paper" and result["matcher"] == "hash"
     assert result["engine_steps_per_s"] > 0 and result["reference_steps_per_s"] > 0 and result["clips_steps_per_s"] > 0
+
+
+def test_a_cli_rate_that_cannot_be_measured_is_null_not_absurd(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # a loaded machine: the long run takes no longer than start-up (issue 20: 18079000000000.0 steps/s)
+    from mrcps.bench import _cli_rate, format_figures
+
+    ps, feed = paper_workload(steps=8)
+    calls: list[int] = []
+
+    def wall(prs, jsonl, steps):  # type: ignore[no-untyped-def]
+        assert prs.exists() and jsonl.exists()
+        calls.append(steps)
+        return 0.25
+
+    rate, startup = _cli_rate(ps, feed, 100, repeats=1, wall=wall)
+    assert startup == 0.25 and rate.per_second is None and rate.reason
+    assert max(calls) > 101  # tried again with more steps before giving up
+    text = format_figures({"cli_run_steps_per_s": rate.rounded(), "unmeasurable": {"cli_run_steps_per_s": rate.reason}})
+    assert text.startswith("cli_run_steps_per_s=unmeasurable (") and "e+" not in text
+
+
+def test_bench_json_is_null_and_text_says_unmeasurable(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import mrcps.bench as bench
+
+    monkeypatch.setattr(bench, "_cli_seconds", lambda prs, jsonl, steps: 0.1)  # the real engine, a frozen clock
+    out = io.StringIO()
+    run_benchmarks("paper", seconds=0.01, clips=False, as_json=True, out=out)
+    result = json.loads(out.getvalue())
+    assert result["cli_run_steps_per_s"] is None and result["engine_over_cli_run"] is None
+    assert "cli_run_steps_per_s" in result["unmeasurable"] and result["engine_steps_per_s"] > 0
+    out = io.StringIO()
+    run_benchmarks("paper", seconds=0.01, clips=False, out=out)
+    assert "cli_run_steps_per_s=unmeasurable (" in out.getvalue()

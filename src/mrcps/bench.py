@@ -40,10 +40,14 @@ from mrcps.message_list import Rows
 from mrcps.production import Production, ProductionSet
 from mrcps.resources import example_path
 from mrcps.rulefile import format_rules, load_rules
+from mrcps.sim.timing import MIN_SECONDS, Rate, measure_rate, ratio
 from mrcps.system import ProductionSystem
 from mrcps.trace import StepRecord
 
-__all__ = ["FleetWorkload", "fleet_workload", "paper_workload", "run_benchmarks", "write_workload"]
+#: the least extra time of the longer ``mrcps run`` over start-up a CLI rate is computed from
+_CLI_MIN_SECONDS = 0.05
+
+__all__ = ["FleetWorkload", "fleet_workload", "format_figures", "paper_workload", "run_benchmarks", "write_workload"]
 
 
 class RowsFeed:
@@ -187,23 +191,39 @@ def _cli_seconds(prs: Path, jsonl: Path, steps: int) -> float:
     return time.perf_counter() - start
 
 
-def _cli_rate(ps: ProductionSet, feed: RowsFeed, steps: int, repeats: int = 3) -> tuple[float, float, int]:
+def _cli_rate(
+    ps: ProductionSet,
+    feed: RowsFeed,
+    steps: int,
+    repeats: int = 3,
+    wall: Callable[[Path, Path, int], float] | None = None,
+) -> tuple[Rate, float]:
     """Steps per second of the ``mrcps run`` process beyond its first step, and its start-up.
 
     Start-up is a run of one step (interpreter, imports, reading and compiling the files,
     loading compiled kernels, the first step); the rate divides the further ``steps`` by the
-    extra time of a run of ``steps + 1``. Medians of ``repeats`` runs.
+    extra time of a run of ``steps + 1`` (medians of ``repeats`` runs). When that extra time is
+    too short to measure (a busy machine can make it zero or less) the run is repeated with more
+    steps, and the rate is unmeasurable (:class:`~mrcps.sim.timing.Rate` ``None``) if it stays so.
+    ``wall(prs, jsonl, steps)`` times one process (default :func:`_cli_seconds`).
     """
+    wall = wall or _cli_seconds
     with tempfile.TemporaryDirectory(prefix="mrcps-bench-") as tmp:
         prs, jsonl = write_workload(ps, feed, tmp)
-        _cli_seconds(prs, jsonl, 1)  # warm the file cache and numba's kernel cache
-        startup = sorted(_cli_seconds(prs, jsonl, 1) for _ in range(repeats))[repeats // 2]
-        full = sorted(_cli_seconds(prs, jsonl, steps + 1) for _ in range(repeats))[repeats // 2]
-    return steps / max(full - startup, 1e-9), startup, steps
+        wall(prs, jsonl, 1)  # warm the file cache and numba's kernel cache
+        startup = sorted(wall(prs, jsonl, 1) for _ in range(repeats))[repeats // 2]
+
+        def extra(n: int) -> float:
+            return sorted(wall(prs, jsonl, n + 1) for _ in range(repeats))[repeats // 2] - startup
+
+        rate = measure_rate(extra, steps, min_seconds=_CLI_MIN_SECONDS, max_work=100 * steps)
+    return rate, startup
 
 
 def _rate(step: Callable[[], object], seconds: float, min_steps: int = 3) -> tuple[float, int]:
-    """Steps per second of ``step`` over at least ``seconds`` (and ``min_steps`` calls)."""
+    """Steps per second of ``step`` over at least ``seconds`` (never less than
+    :data:`~mrcps.sim.timing.MIN_SECONDS`, so the rate is measured) and ``min_steps`` calls."""
+    seconds = max(seconds, MIN_SECONDS)
     n, start = 0, time.perf_counter()
     while True:
         step()
@@ -285,6 +305,7 @@ def _measure(
     name: str, ps: ProductionSet, feed: RowsFeed, seconds: float, clips: bool, ref_seconds: float
 ) -> dict[str, Any]:
     system = ProductionSystem(ps)
+    unmeasurable: dict[str, str] = {}
     engine, n_engine = _engine_rate(ps, feed, "auto", seconds)
     ref, n_ref = _engine_rate(ps, feed, "reference", ref_seconds, warm=0)
     result: dict[str, Any] = {
@@ -296,7 +317,7 @@ def _measure(
         "engine_steps": n_engine,
         "reference_steps_per_s": round(ref, 3),
         "reference_steps": n_ref,
-        "speedup_vs_reference": round(engine / ref, 1),
+        "speedup_vs_reference": ratio(engine, ref, 1),
     }
     if name == "fleet":
         numpy_rate, _ = _engine_rate(ps, feed, "numpy", seconds)
@@ -308,11 +329,14 @@ def _measure(
         finally:
             ArrayMatcher.memo_bytes = saved
         result["engine_fresh_postings_steps_per_s"] = round(fresh, 1)
-    cli, startup, n_cli = _cli_rate(ps, feed, max(100, int(engine * seconds)))
-    result["cli_run_steps_per_s"] = round(cli, 1)
-    result["cli_run_steps"] = n_cli
+    cli_rate, startup = _cli_rate(ps, feed, max(100, int(engine * seconds)))
+    cli = cli_rate.per_second
+    result["cli_run_steps_per_s"] = cli_rate.rounded(1)
+    result["cli_run_steps"] = cli_rate.work
     result["cli_startup_s"] = round(startup, 2)
-    result["engine_over_cli_run"] = round(engine / cli, 2)
+    result["engine_over_cli_run"] = ratio(engine, cli)
+    if cli_rate.reason is not None:
+        unmeasurable["cli_run_steps_per_s"] = cli_rate.reason
     if clips:
         c = _clips_rate(ps, feed, ref_seconds)
         if c is None:
@@ -321,8 +345,11 @@ def _measure(
             result["clips_steps_per_s"] = round(c[0], 3)
             result["clips_steps"] = c[1]
             result["clips_build_s"] = round(c[2], 2)
-            result["speedup_vs_clips"] = round(engine / c[0], 1)
-            result["cli_run_speedup_vs_clips"] = round(cli / c[0], 1)
+            result["speedup_vs_clips"] = ratio(engine, c[0], 1)
+            result["cli_run_speedup_vs_clips"] = ratio(cli, c[0], 1)
+    if unmeasurable:
+        # a figure that could not be measured is null in JSON and "unmeasurable (reason)" in text
+        result["unmeasurable"] = unmeasurable
     return result
 
 
@@ -356,5 +383,22 @@ def _emit(result: dict[str, Any], as_json: bool, out: TextIO) -> None:
     if as_json:
         out.write(json.dumps(result) + "\n")
     else:
-        out.write(" ".join(f"{k}={v}" for k, v in result.items()) + "\n")
+        out.write(format_figures(result) + "\n")
     out.flush()
+
+
+def format_figures(result: dict[str, Any]) -> str:
+    """One text line ``key=value …``; a figure that is ``None`` reads ``unmeasurable (reason)``, the reason
+    taken from ``result["unmeasurable"][key]``.
+
+    Example:
+        >>> format_figures({"steps": 3, "rate": None, "unmeasurable": {"rate": "too fast"}})
+        'steps=3 rate=unmeasurable (too fast)'
+    """
+    reasons = result.get("unmeasurable", {})
+    parts = []
+    for k, v in result.items():
+        if k == "unmeasurable":
+            continue
+        parts.append(f"{k}=unmeasurable ({reasons.get(k, 'no time to measure')})" if v is None else f"{k}={v}")
+    return " ".join(parts)

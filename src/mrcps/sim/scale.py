@@ -25,6 +25,7 @@ from typing import Any
 
 from mrcps.errors import ConfigError
 from mrcps.resources import example_path
+from mrcps.sim.timing import Rate, measure_rate
 
 __all__ = ["ROBOTS", "measure_scale", "scale_scenario_text"]
 
@@ -130,14 +131,15 @@ def measure_scale(robots: int, *, seconds: float = 3.0, max_steps: int = 1000, s
         "world_us_per_robot_step": round(1e6 * spent["world"] / rs, 2),
         "system_us_per_robot_step": round(1e6 * (elapsed - spent["world"]) / rs, 2),
         "peak_mb": round(peak / 2**20, 1),
-        "cli_robot_steps_per_s": round(cli_rate, 1),
+        "cli_robot_steps_per_s": None if cli_rate.per_second is None else round(robots * cli_rate.per_second, 1),
         "cli_startup_s": round(startup, 3),
-    }
+    } | ({"unmeasurable": {"cli_robot_steps_per_s": cli_rate.reason}} if cli_rate.reason else {})
 
 
-def _cli_rate(path: Path, robots: int, steps: int) -> tuple[float, float]:
-    """Robot-steps/s of the real ``mrcps sim FILE.toml --steps N`` process, its start-up (the same
-    command with ``--steps 0``: imports, parsing, set-up) subtracted and reported apart."""
+def _cli_rate(path: Path, robots: int, steps: int) -> tuple[Rate, float]:
+    """Steps/s of the real ``mrcps sim FILE.toml --steps N`` process, its start-up (the same
+    command with ``--steps 0``: imports, parsing, set-up) subtracted and reported apart; more steps
+    when the difference is too short to measure, else unmeasurable (:mod:`mrcps.sim.timing`)."""
 
     def wall(n: int) -> float:
         t0 = time.perf_counter()
@@ -150,5 +152,4 @@ def _cli_rate(path: Path, robots: int, steps: int) -> tuple[float, float]:
         return time.perf_counter() - t0
 
     startup = min(wall(0) for _ in range(2))
-    run = wall(steps)
-    return robots * steps / max(1e-9, run - startup), startup
+    return measure_rate(lambda n: wall(n) - startup, steps, min_seconds=0.05, max_work=100 * steps), startup
