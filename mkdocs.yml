@@ -68,5 +68,6 @@ nav:
       - Distributed runtime: reference/runtime.md
       - Learning: reference/learning.md
       - XCS: reference/xcs.md
+      - Web view: reference/view.md
   - Layout of the code: layout.md
   - Changelog: changelog.md

@@ -26,9 +26,11 @@ The robot's productions: on any NEED, HALT (``10000``); on NEED q, REQUEST q; on
 move fast again (``10011``); on LEFT q, UNLOCK q. The supervisor releases a quadrant *only* on
 its holder's UNLOCK, never by itself. :class:`SupervisorCodec` encodes and decodes these
 messages as ints, vectorised; :func:`needed_payload` is the payload they need. Lock messages,
-and only they, are *protected* (:meth:`SupervisorCodec.protected`): capacity selection never
-drops them, while the motion detector's reports and robots' other global postings compete for
-the list like any message.
+and only they, are *protected* (:meth:`SupervisorCodec.protected`): when the list overflows,
+capacity selection keeps them first (the supervisor's, then the robots', a fair share per robot),
+while the motion detector's reports and robots' other global postings compete for what is left.
+They still count against ``m``: protected messages beyond the capacity, or beyond a robot's
+share, are dropped like any other (:class:`~mrcps.mrc.system.MRCSystem`, ``protect``).
 
 **Look-ahead.** After the world moved, the supervisor looks ahead of every robot: its disc
 where it is and along every course in its vision cone (where an ALIGN can turn it), out to
@@ -183,7 +185,7 @@ class SupervisorCodec:
         return self.robot_pattern(REQUEST)
 
     def protected(self) -> list[str]:
-        """The lock protocol's own messages, which capacity selection never drops."""
+        """The lock protocol's own messages, which capacity selection keeps first (within ``m``)."""
         sup = [self.pattern(k) for k in (NEED, GRANT, LEFT)]
         return [*sup, self.robot_pattern(REQUEST), self.robot_pattern(UNLOCK)]
 
