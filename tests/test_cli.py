@@ -114,15 +114,17 @@ def test_usage_errors_exit_2(capsys) -> None:  # type: ignore[no-untyped-def]
 
 def test_check_fmt_expand(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     code, out, _ = run_cli(capsys, "check", str(CLYDE))
-    # not a cover and contradictory commands: problems, exit 1 (issue 13)
-    assert code == 1 and "not covered" in out and "7 productions, width 5: problems found" in out
+    # not a cover and contradictory commands: notes, exit 0 (issue 20; issue 13 made them fail)
+    assert (
+        code == 0 and "note[not-covered]" in out and "7 productions, width 5: 0 errors, 0 warnings, 8 notes: ok" in out
+    )
     code, out, _ = run_cli(capsys, "check", str(CLYDE), "--json")
     report = json.loads(out)
-    assert not report["ok"] and report["covers"] is False and len(report["uncovered_witness"]) == 5
+    assert report["ok"] and report["covers"] is False and len(report["uncovered_witness"]) == 5
     dup = tmp_path / "dup.prs"
     dup.write_text("a: 1* / 01\nb: 1* / 01\nc: 00 / 11\n")
-    code, out, _ = run_cli(capsys, "check", str(dup), "--external", "1*")
-    assert code == 1 and "duplicate productions: a, b" in out and "never fires: c" in out
+    code, out, _ = run_cli(capsys, "check", str(dup), "--external", "1*", "--strict")
+    assert code == 1 and "warning[duplicate-productions]: a, b" in out and "warning[never-fires]: c never fires" in out
     code, out, _ = run_cli(capsys, "fmt", str(CLYDE))
     assert code == 0 and out == CLYDE.read_text()  # canonical already, comments kept
     pt = tmp_path / "pt.prs"
@@ -180,9 +182,24 @@ def test_run_accepts_a_multi_robot_toml(capsys) -> None:  # type: ignore[no-unty
 
 def test_check_reports_contradictory_commands(capsys) -> None:  # type: ignore[no-untyped-def]
     code, out, _ = run_cli(capsys, "check", str(CLYDE))
-    assert "contradictory commands in one step: halt_far_elephant (HALT) and chase_rats (FAST)" in out
+    assert "note[contradictory-commands]: halt_far_elephant (HALT) and chase_rats (FAST)" in out
     code, out, _ = run_cli(capsys, "check", str(ROOT / "examples" / "clyde-pair.toml"), "--json")
     reports = json.loads(out)
-    assert code == 1 and [r["robot"] for r in reports] == ["clyde-watcher1", "clyde-watcher2"]
+    assert code == 0 and [r["robot"] for r in reports] == ["clyde-watcher1", "clyde-watcher2"]
     pairs = {(c["first_command"], c["second_command"]) for c in reports[0]["contradictory_commands"]}
     assert ("TURN", "ALIGN") in pairs and ("HALT", "FAST") in pairs
+
+
+def test_run_says_on_stderr_why_it_halts_at_step_0(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    # issue 20: without --init the list is empty at step 0 and the run used to halt silently
+    toml = str(ROOT / "examples" / "clyde-pair.toml")
+    code, out, err = run_cli(capsys, "run", toml)
+    assert code == 0 and out.splitlines()[-1] == "end: halt at step 0"  # stdout: the trace only
+    assert err.count("\n") == 1 and "halted at step 0: the list is empty at step 0" in err
+    assert "--init" in err and "--feed" in err and "mrcps sim" in err
+    feed = tmp_path / "silent.jsonl"
+    feed.write_text('{"step": 0, "messages": []}\n')
+    code, out, err = run_cli(capsys, "run", str(CLYDE), "--feed", str(feed), "--json")
+    assert code == 0 and json.loads(out.splitlines()[-1])["step"] == 0 and "the feed posts nothing at step 0" in err
+    code, out, err = run_cli(capsys, "run", toml, "--init", "01000110")  # a list at step 0: nothing to say
+    assert code == 0 and err == ""

@@ -39,6 +39,13 @@ def test_the_examples_are_there() -> None:
     assert len(PROGRAMS) >= 5 and len(SCENARIOS) >= 6 and FEEDS and len(TOMLS) > len(SCENARIOS)
 
 
+#: what ``mrcps run`` says on stderr when a run without --init halts at step 0 (issue 20)
+STEP_0 = (
+    "mrcps run: halted at step 0: the list is empty at step 0, so no production can fire; "
+    "give --init MSG, --feed FEED.jsonl, or run a scenario with mrcps sim\n"
+)
+
+
 @pytest.mark.parametrize("path", PROGRAMS, ids=name)
 def test_every_program_is_checked_formatted_and_run(path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = cli(capsys, "check", str(path), "--json")
@@ -47,7 +54,7 @@ def test_every_program_is_checked_formatted_and_run(path: Path, capsys: pytest.C
     code, out, err = cli(capsys, "fmt", str(path))
     assert code == 0 and err == "" and out, err
     code, out, err = cli(capsys, "run", str(path), "--steps", "5", "--quiet")
-    assert code == 0 and err == "" and out.startswith("end:"), err
+    assert code == 0 and err in ("", STEP_0) and out.startswith("end:"), err  # no --init: step 0 is said
 
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=name)
@@ -67,7 +74,7 @@ def test_every_toml_is_checked_and_run(path: Path, capsys: pytest.CaptureFixture
     assert code in (0, 1) and err == "", err
     json.loads(out)
     code, out, err = cli(capsys, "run", str(path), "--steps", "5", "--quiet")
-    assert code == 0 and err == "", err
+    assert code == 0 and err in ("", STEP_0), err
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=name)

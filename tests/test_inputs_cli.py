@@ -13,7 +13,8 @@ PROGRAMS = sorted((ROOT / "examples").glob("*.prs"))
 @pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
 def test_run_reads_every_shipped_program(capsys, path) -> None:  # type: ignore[no-untyped-def]
     code, out, err = run_cli(capsys, "run", str(path), "--steps", "3", "--json")
-    assert (code, err) == (0, "") and out.splitlines()[-1].startswith('{"end": ')
+    assert code == 0 and out.splitlines()[-1].startswith('{"end": ')
+    assert err == "" or err.startswith("mrcps run: halted at step 0: ")  # no --init: said on stderr (issue 20)
 
 
 def test_a_robot_relative_program_runs_as_each_robot_it_names(capsys) -> None:  # type: ignore[no-untyped-def]

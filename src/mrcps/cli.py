@@ -17,10 +17,10 @@ import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NamedTuple, TextIO
 
 from mrcps import __version__
-from mrcps.analysis.check import CheckReport, check_productions
+from mrcps.analysis.check import Finding, Severity, check_productions, fails
 from mrcps.analysis.passthrough import expand_rules
 from mrcps.cli_support import (
     OneLineParser,
@@ -47,7 +47,6 @@ from mrcps.limits import MAX_ROBOTS, MAX_WIDTH
 from mrcps.message_list import encode_messages
 from mrcps.mrc.check import (
     CommandReader,
-    Contradiction,
     command_reader,
     contradictory_productions,
     program_command_reader,
@@ -58,7 +57,7 @@ from mrcps.mrc.program import RobotProgram, parse_program, read_token
 from mrcps.mrc.system import MRCSystem, RobotSpec
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
-from mrcps.rulefile import format_rules, format_text, parse_rules, read_rule_text
+from mrcps.rulefile import format_rules, format_text, parse_raw, parse_rules, read_rule_text
 from mrcps.runtime import cli as runtime_cli
 from mrcps.selection import POLICIES
 from mrcps.sim import cli as sim_cli
@@ -121,8 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser(
         "check",
         help="static checks: duplicates, dead productions, cover, command conflicts",
-        description="Static checks of a rule file, a robot-relative program, a system or a scenario file; "
-        "exit 1 when a problem is found. Example: mrcps check examples/clyde.prs --external '00***'",
+        description="Static checks of a rule file, a robot-relative program, a system or a scenario file. "
+        "Each finding has a severity (error, warning, note) and a stable code; exit 1 when one is an error "
+        "(or, with --strict, a warning). Example: mrcps check examples/clyde.prs --external '00***'",
     )
     check.add_argument("program", help="a .prs rule file or robot-relative program, or a system or scenario .toml file")
     check.add_argument(
@@ -145,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="default",
         help="codebook for the command-conflict check of a robot-relative .prs program (default: default)",
     )
+    check.add_argument("--strict", action="store_true", help="warnings fail the check too (exit 1)")
     check.add_argument("--json", action="store_true", help="one JSON object (an array for a .toml file)")
 
     tags = sub.add_parser("tags", help="print the message tag layout of a multi-robot system")
@@ -289,6 +290,14 @@ def _cmd_run(args: argparse.Namespace, out: TextIO) -> int:
     end = run.end
     assert end is not None  # the run has finished
     out.write((json.dumps(end.to_json()) if args.json else _format_end(end)) + "\n")
+    if end.end == "halt" and end.step == 0:  # nothing was ever on the list: say why (issue 20)
+        hint = (
+            "the feed posts nothing at step 0"
+            if args.feed
+            else "give --init MSG, --feed FEED.jsonl, or run a scenario with mrcps sim"
+        )
+        why = "the list is empty at step 0, so no production can fire"
+        print(f"mrcps run: halted at step 0: {why}; {hint}", file=sys.stderr)
     return 0
 
 
@@ -377,11 +386,24 @@ def _toml_system(path: str) -> MRCSystem:
     return load_system(path)
 
 
-def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, CommandReader, tuple[str, ...]]]:
-    """(name, production set, action → command, externals) for each set that ``check`` examines.
+class _Checked(NamedTuple):
+    """One production set that ``check`` examines, and where its productions were written."""
 
-    The externals are the set's ``external`` lines plus the ``--external`` patterns.
-    """
+    name: str  # the robot's name in a system file, else ""
+    ps: ProductionSet
+    command_of: CommandReader
+    externals: tuple[str, ...]
+    path: str  # the file its productions come from
+    lines: dict[str, int]  # production label -> line in ``path``
+
+
+def _program_lines(program: RobotProgram, prefix: str = "") -> dict[str, int]:
+    return {prefix + label: raw.line for raw, label in zip(program.productions, program.labels, strict=True)}
+
+
+def _checked_sets(args: argparse.Namespace) -> list[_Checked]:
+    """Each set that ``check`` examines, with its externals: the set's ``external`` lines plus
+    the ``--external`` patterns."""
     if args.program.endswith(".toml"):
         mrc = _toml_system(args.program)
         extra = _check_patterns(args.external, mrc.width)
@@ -389,68 +411,66 @@ def _checked_sets(args: argparse.Namespace) -> list[tuple[str, ProductionSet, Co
         for j, (spec, ps, book) in enumerate(zip(mrc.specs, mrc.sets, mrc.codebooks, strict=True), 1):
             seg, k = mrc.layout.segment(j, "control"), mrc.layout.payload
             reader = command_reader(seg.pattern[: mrc.layout.tag_bits], book, k)
-            out.append((spec.name, ps, reader, (*ps.externals, *extra)))
+            lines = _program_lines(spec.program, f"{spec.name}.")
+            out.append(_Checked(spec.name, ps, reader, (*ps.externals, *extra), spec.program.path, lines))
         return out
-    _, plain, program = _read_prs(args.program)
+    text, plain, program = _read_prs(args.program)
     if plain is not None:
         extra = _check_patterns(args.external, plain.width)
-        return [("", plain, program_command_reader(plain.width, args.codebook), (*plain.externals, *extra))]
+        raws, _ = parse_raw(text, path=args.program)
+        lines = {raw.label or f"p{i}": raw.line for i, raw in enumerate(raws, 1)}
+        reader = program_command_reader(plain.width, args.codebook)
+        return [_Checked("", plain, reader, (*plain.externals, *extra), args.program, lines)]
     assert program is not None  # _read_prs returns one or the other
     extra = _check_patterns(args.external, program.payload + 2)
     ps, reader = _program_set(dataclasses.replace(program, externals=(*program.externals, *extra)), args.codebook)
-    return [("", ps, reader, ps.externals)]
+    return [_Checked("", ps, reader, ps.externals, args.program, _program_lines(program))]
+
+
+def _located(findings: list[Finding], path: str, lines: dict[str, int]) -> list[Finding]:
+    """Each finding at ``path:line`` of its first production (``path`` alone for the whole set)."""
+    out = []
+    for f in findings:
+        line = lines.get(f.labels[0]) if f.labels else None
+        out.append(f.located(f"{path}:{line}" if line is not None else path))
+    return out
+
+
+def _counts(findings: list[Finding]) -> dict[str, int]:
+    return {s.value: sum(f.severity is s for f in findings) for s in Severity}
 
 
 def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
     results = []
-    for name, ps, command_of, externals in _checked_sets(args):
-        if not len(ps):  # a robot driven by another controller (random): no productions to check
+    for c in _checked_sets(args):
+        if not len(c.ps):  # a robot driven by another controller (random): no productions to check
             continue
-        report = check_productions(ps, externals, cover_timeout=args.cover_timeout)
-        contradictions = contradictory_productions(ps, command_of, externals, blocked=report.blocked)
-        results.append((name, ps, report, contradictions))
-    ok = all(r.ok and not c for _, _, r, c in results)
+        report = check_productions(c.ps, c.externals, cover_timeout=args.cover_timeout)
+        contradictions = contradictory_productions(c.ps, c.command_of, c.externals, blocked=report.blocked)
+        findings = _located(report.findings + [x.finding() for x in contradictions], c.path, c.lines)
+        obj = report.to_json()
+        ok = not fails(findings, strict=args.strict)
+        obj.update(ok=ok, findings=[f.to_json() for f in findings], summary=_counts(findings))
+        obj["contradictory_commands"] = [x.to_json() for x in contradictions]
+        results.append((c, findings, {"robot": c.name, **obj} if c.name else obj))
+    status = 0 if all(obj["ok"] for *_, obj in results) else 1
     if args.json:
-        objs = []
-        for name, _ps, report, contradictions in results:
-            obj = report.to_json()
-            obj["ok"] = report.ok and not contradictions
-            obj["contradictory_commands"] = [c.to_json() for c in contradictions]
-            objs.append({"robot": name, **obj} if name else obj)
+        objs = [obj for *_, obj in results]
         out.write(json.dumps(objs if args.program.endswith(".toml") else objs[0]) + "\n")
-        return 0 if ok else 1
+        return status
     if not results:
         out.write("no productions to check: every robot has another controller\n")
-    for name, ps, report, contradictions in results:
-        if name:
-            out.write(f"== {name}\n")
-        _print_report(ps, report, contradictions, out, args.cover_timeout)
-    return 0 if ok else 1
-
-
-def _print_report(
-    ps: ProductionSet, report: CheckReport, contradictions: list[Contradiction], out: TextIO, timeout: float
-) -> None:
-    for group in report.duplicates:
-        out.write(f"duplicate productions: {', '.join(group)}\n")
-    for label, cond in report.never_fire:
-        out.write(f"never fires: {label} (condition {cond} matches no action and no external message)\n")
-    if not report.externals:
-        out.write("note: no external messages declared (add 'external PATTERN' lines or --external)\n")
-    if report.cover.undecided:
-        out.write(f"cover: undecided (the solver ran out of its {timeout:g} s)\n")
-    elif report.cover.covered:
-        out.write("cover: every non-empty list satisfies some production\n")
-    else:
-        out.write(f"cover: not covered; no production fires on the list [{report.cover.witness}]\n")
-    if report.uncovered_excluded:
-        out.write(f"cover excludes (negated or contradictory conditions): {', '.join(report.uncovered_excluded)}\n")
-    for c in contradictions:
-        out.write(
-            f"contradictory commands in one step: {c.first} ({c.first_command}) and {c.second} ({c.second_command})\n"
-        )
-    ok = report.ok and not contradictions
-    out.write(f"{len(ps)} productions, width {ps.width}: {'ok' if ok else 'problems found'}\n")
+    for c, findings, obj in results:
+        if c.name:
+            out.write(f"== {c.name}\n")
+        out.writelines(f"{f}\n" for f in findings)
+        if obj["covers"]:
+            out.write("cover: every non-empty list satisfies some production\n")
+        n = obj["summary"]
+        counts = ", ".join(f"{n[s.value]} {s.value}{'' if n[s.value] == 1 else 's'}" for s in Severity)
+        verdict = "ok" if obj["ok"] else "problems found" + (" (--strict)" if args.strict and n["warning"] else "")
+        out.write(f"{len(c.ps)} productions, width {c.ps.width}: {counts}: {verdict}\n")
+    return status
 
 
 def _cmd_tags(args: argparse.Namespace, out: TextIO) -> int:

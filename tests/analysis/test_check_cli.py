@@ -10,7 +10,7 @@ from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrcps.analysis.check import blocking_condition, blocking_conditions, possible_messages
+from mrcps.analysis.check import KINDS, blocking_condition, blocking_conditions, possible_messages
 from mrcps.cli import main
 from mrcps.production import Condition, Production, ProductionSet
 
@@ -32,6 +32,8 @@ def test_check_reads_every_shipped_file(capsys, path) -> None:  # type: ignore[n
     reports = json.loads(out)
     for report in reports if isinstance(reports, list) else [reports]:
         assert report["ok"] == (code == 0 or report["ok"]) and report["cover"] in ("covered", "not covered")
+        for f in report["findings"]:  # every finding of a registered kind, at its kind's severity
+            assert KINDS[f["code"]].severity.value == f["severity"] and f["where"].startswith(str(EXAMPLES))
 
 
 @pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
@@ -65,19 +67,56 @@ def test_check_external_adds_to_the_file_lines(tmp_path, capsys) -> None:  # typ
     assert code == 2 and "--external: pattern '1*' has 2 bits, expected 4" in err
 
 
-def test_contradictions_or_a_failing_cover_make_check_fail(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_contradictions_and_a_failing_cover_are_notes(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     covered = tmp_path / "covered.prs"
     covered.write_text("external 0****\na: 0**** / 10011\nb: 1**** / 10011\n")
-    assert run_cli(capsys, "check", str(covered))[0] == 0
+    code, out, _ = run_cli(capsys, "check", str(covered))
+    assert code == 0 and out.endswith("2 productions, width 5: 0 errors, 0 warnings, 0 notes: ok\n")
     gap = tmp_path / "gap.prs"
     gap.write_text("external 0****\na: 0**** / 11011\nb: 11*** / 10011\n")
-    code, out, _ = run_cli(capsys, "check", str(gap), "--json")
-    assert code == 1 and json.loads(out)["ok"] is False and json.loads(out)["cover"] == "not covered"
+    for strict in ((), ("--strict",)):  # notes never fail, not even under --strict
+        code, out, _ = run_cli(capsys, "check", str(gap), "--json", *strict)
+        assert code == 0 and json.loads(out)["ok"] is True and json.loads(out)["cover"] == "not covered"
+        assert [(f["code"], f["severity"]) for f in json.loads(out)["findings"]] == [("not-covered", "note")]
     clash = tmp_path / "clash.prs"
     clash.write_text("external 0****\na: 0**** / 10000\nb: 0**** / 10011\nc: 1**** / 10011\n")  # HALT and FAST together
     code, out, _ = run_cli(capsys, "check", str(clash), "--json")
     report = json.loads(out)
-    assert code == 1 and report["ok"] is False and report["covers"] is True and report["contradictory_commands"]
+    assert code == 0 and report["ok"] is True and report["covers"] is True and report["contradictory_commands"]
+    assert report["findings"][0] == {
+        "code": "contradictory-commands",
+        "severity": "note",
+        "where": f"{clash}:2",
+        "why": "a (HALT) and b (FAST) can post contradictory commands in one step; the conflict resolver decides",
+        "labels": ["a", "b"],
+    }
+    assert report["summary"] == {"error": 0, "warning": 0, "note": 2}  # a and c clash too
+
+
+def test_the_papers_program_passes_with_notes(capsys) -> None:  # type: ignore[no-untyped-def]
+    # issue 20: the paper's own program (section IV), the example of check --help, exits 0
+    code, out, err = run_cli(capsys, "check", str(EXAMPLES / "clyde.prs"))
+    lines = out.splitlines()
+    assert code == 0 and err == "" and lines[-1] == "7 productions, width 5: 0 errors, 0 warnings, 8 notes: ok"
+    assert sum(": note[contradictory-commands]: " in x for x in lines) == 7
+    assert f"{EXAMPLES / 'clyde.prs'}:14: note[contradictory-commands]: halt_far_elephant (HALT) and chase_rats" in out
+    code, out, _ = run_cli(capsys, "check", str(EXAMPLES / "clyde.prs"), "--json", "--strict")
+    report = json.loads(out)
+    assert code == 0 and report["ok"] is True and {f["severity"] for f in report["findings"]} == {"note"}
+    assert all(set(f) == {"code", "severity", "where", "why", "labels"} for f in report["findings"])
+
+
+def test_warnings_fail_only_under_strict(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "dup.prs"
+    f.write_text("# a copy and a dead one\na: 1* / 01\nb: 1* / 01\nc: 00 / 11\n")
+    code, out, _ = run_cli(capsys, "check", str(f), "--external", "1*")
+    assert code == 0 and f"{f}:2: warning[duplicate-productions]: a, b have the same" in out
+    assert f"{f}:4: warning[never-fires]: c never fires: condition 00" in out
+    assert out.endswith(": 0 errors, 2 warnings, 1 note: ok\n")
+    code, out, _ = run_cli(capsys, "check", str(f), "--external", "1*", "--strict")
+    assert code == 1 and out.endswith(": 0 errors, 2 warnings, 1 note: problems found (--strict)\n")
+    code, out, _ = run_cli(capsys, "check", str(f), "--external", "1*", "--strict", "--json")
+    assert code == 1 and json.loads(out)["ok"] is False and json.loads(out)["duplicates"] == [["a", "b"]]
 
 
 def test_cover_check_is_bounded_and_reports_undecided(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -104,6 +143,7 @@ def test_cover_check_is_bounded_and_reports_undecided(tmp_path, capsys) -> None:
 def test_check_accepts_robot_relative_programs_and_scenarios(capsys) -> None:  # type: ignore[no-untyped-def]
     code, out, err = run_cli(capsys, "check", str(EXAMPLES / "locks-4x4.prs"))
     assert code in (0, 1) and "34 productions" in out and err == ""
+    assert f"{EXAMPLES / 'locks-4x4.prs'}:" in out  # findings name the line of the program
     code, out, err = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "relay.toml"))
     assert (code in (0, 1) and "== chaser" in out) or "== spotter" in out
     code, out, _ = run_cli(capsys, "check", str(EXAMPLES / "scenarios" / "clyde-random.toml"))

@@ -6,6 +6,11 @@ can fire in the same step: each can fire at all (:func:`mrcps.analysis.check.blo
 and neither is switched off by a message the other needs (a positive condition of one inside a
 negated condition of the other).
 
+Each pair is a ``contradictory-commands`` finding of severity *note*: "Interpretation conflict
+resolution is, however, exogenous to the production system" (§II), the system's conflict
+resolver (:mod:`mrcps.mrc.conflicts`) decides every step, and the paper's own program (§IV)
+holds seven such pairs by design.
+
 Example:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("external 00***\\nstop: 00011 / 10000\\nflee: 00*11 / 10011\\n")
@@ -18,16 +23,27 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
-from mrcps.analysis.check import blocking_conditions
+from mrcps.analysis.check import Finding, Severity, blocking_conditions, finding_kind
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import conflicting
 from mrcps.mrc.tags import SECONDARY
 from mrcps.production import Condition, Production, ProductionSet
 
-__all__ = ["CommandReader", "Contradiction", "command_reader", "contradictory_productions", "program_command_reader"]
+__all__ = [
+    "CONTRADICTORY",
+    "CommandReader",
+    "Contradiction",
+    "command_reader",
+    "contradictory_productions",
+    "program_command_reader",
+]
 
 #: maps an action to the robot control command it issues, or ``None`` (not a control message)
 CommandReader = Callable[[str], RobotCommand | None]
+
+CONTRADICTORY = finding_kind(
+    "contradictory-commands", Severity.NOTE, "two productions can post conflicting commands in one step (§II)"
+)
 
 
 @dataclass(frozen=True)
@@ -38,6 +54,14 @@ class Contradiction:
     second: str
     first_command: str
     second_command: str
+
+    def finding(self) -> Finding:
+        """This pair as a ``contradictory-commands`` finding (a note: the resolver decides, §II)."""
+        return CONTRADICTORY.at(
+            f"{self.first} ({self.first_command}) and {self.second} ({self.second_command}) can post "
+            "contradictory commands in one step; the conflict resolver decides",
+            (self.first, self.second),
+        )
 
     def to_json(self) -> dict[str, str]:
         """``{"first", "second", "first_command", "second_command"}``."""
