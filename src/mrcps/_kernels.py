@@ -18,8 +18,41 @@ bits kept.
 
 from __future__ import annotations
 
+import sys
+from typing import Any
+
 import numba
+import numba.core.event
 import numpy as np
+
+__all__ = ["announce_first_compile"]
+
+
+class _FirstCompile(numba.core.event.Listener):
+    """Says once on stderr that numba compiles the kernels of a module (a cache miss: the first run)."""
+
+    def __init__(self, what: str, module: str) -> None:
+        self.what, self.module, self.said = what, module, False
+
+    def on_start(self, event: Any) -> None:
+        if self.said:
+            return
+        dispatcher = (event.data or {}).get("dispatcher")
+        if getattr(getattr(dispatcher, "py_func", None), "__module__", None) == self.module:
+            self.said = True
+            print(f"compiling {self.what} (numba, first run; cached afterwards) ...", file=sys.stderr, flush=True)
+
+    def on_end(self, event: Any) -> None:
+        """Nothing: one line when the compiling starts is enough."""
+
+
+def announce_first_compile(what: str, module: str) -> None:
+    """Print ``compiling WHAT (numba, first run; cached afterwards) ...`` on stderr the first time, in
+    this process, numba compiles (rather than loads from its cache) a kernel defined in ``module``."""
+    numba.core.event.register("numba:compile", _FirstCompile(what, module))  # type: ignore[no-untyped-call]
+
+
+announce_first_compile("the matcher's kernels", __name__)
 
 _HK = np.uint64(0x9E3779B97F4A7C15)
 _HK2 = np.uint64(0xC2B2AE3D27D4EB4F)

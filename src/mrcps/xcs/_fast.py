@@ -19,6 +19,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from mrcps._kernels import announce_first_compile
+
+announce_first_compile("the XCS kernels", __name__)
+
 # integer parameters (ip) and float parameters (fp), in this order
 IP_N, IP_THETA_GA, IP_THETA_DEL, IP_THETA_SUB, IP_THETA_MNA, IP_GA_SUB, IP_AS_SUB, IP_CROSS, IP_SELECT = range(9)
 FP_BETA, FP_ALPHA, FP_EPS0, FP_NU, FP_CHI, FP_MU, FP_DELTA, FP_PHASH, FP_PI, FP_EI, FP_FI, FP_TAU = range(12)

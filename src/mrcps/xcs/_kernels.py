@@ -9,6 +9,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from mrcps._kernels import announce_first_compile
+
+announce_first_compile("the XCS helpers", __name__)
+
 
 @numba.njit(cache=True, nogil=True)
 def deletion_index(asz, num, fit, exp, size, theta_del, delta, u):  # type: ignore[no-untyped-def]
