@@ -95,3 +95,16 @@ def test_made_sees_the_new_list_before_its_commands_are_interpreted() -> None:
     assert rec.acted and [r.state for r in mrc.robots] != before  # the commands ran after
     mrc.step_with([], postings(mrc, True))  # and the hook is for that one step only
     assert len(seen) == 1
+
+
+def test_every_robot_absent_in_one_step_gives_the_outside_worlds_list() -> None:
+    """Issue 21: with every posting ``None`` (all robots absent) the step is the outside world's
+    messages alone, not a crash, and the next step with posts goes on as before."""
+    mrc, ref = fleet(2), fleet(2)
+    for system in (mrc, ref):
+        system.reset([system.layout.encode(1, "external", "011")])
+    feed = [mrc.layout.encode(2, "external", "010")]
+    rec = mrc.step_with(feed, [None, None])
+    assert rec.messages == ref.step_with(feed, [RobotPosting((), ()), RobotPosting((), ())]).messages
+    assert [mrc.layout.decode(m).robot for m in rec.messages] == [2]
+    assert mrc.step_with([], postings(mrc, True)).messages == ref.step_with([], postings(ref, True)).messages
