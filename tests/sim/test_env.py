@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from conftest import CLYDE
@@ -95,3 +98,63 @@ def test_environments_are_registered_with_gymnasium(env_id: str) -> None:
     check_env(env.unwrapped, skip_render_check=True)
     # by "module:id", without importing the module first
     assert gymnasium.make(f"mrcps.sim.env:{env_id}").spec.id == env_id  # type: ignore[union-attr]
+
+
+GYM_IDS = ["mrcps/Clyde-v0", "mrcps/Mux6-v0", "mrcps/Mux11-v0", "mrcps/Mux20-v0", "mrcps/Mux37-v0"]
+
+
+def test_import_mrcps_alone_registers_the_environments_as_ale_py_does() -> None:
+    # a fresh interpreter: neither mrcps.sim.env nor mrcps.xcs imported, gymnasium imported after mrcps
+    code = (
+        "import sys, mrcps\n"
+        "assert 'gymnasium' not in sys.modules  # import mrcps does not pay for Gymnasium\n"
+        "import gymnasium\n"
+        "env = gymnasium.make('mrcps/Clyde-v0', render_mode='rgb_array')\n"
+        "env.reset(seed=0)\n"
+        "frame = env.render()\n"
+        "print(env.spec.max_episode_steps, frame.shape[2], frame.dtype, 'mrcps.sim.env' in sys.modules)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["200", "3", "uint8", "True"]
+
+
+def test_import_mrcps_without_gymnasium_is_quiet_and_the_env_module_says_which_extra() -> None:
+    code = (
+        "import sys; sys.modules['pettingzoo'] = None; sys.modules['gymnasium'] = None\n"
+        "import mrcps\n"
+        "try:\n"
+        "    import mrcps.sim.env\n"
+        "except ImportError as exc:\n"
+        "    print(exc)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert len(proc.stdout.splitlines()) == 1 and "pip install 'mrcps[pettingzoo]'" in proc.stdout
+
+
+@pytest.mark.parametrize("env_id", GYM_IDS)
+def test_registered_environments_declare_steps_and_render_rgb_frames(env_id: str) -> None:
+    import gymnasium
+
+    env = gymnasium.make(env_id, render_mode="rgb_array")
+    assert env.spec is not None and env.spec.max_episode_steps == (200 if "Clyde" in env_id else 1)
+    env.reset(seed=3)
+    env.step(env.action_space.sample())
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert frame.min() >= 0 and frame.max() > 0
+
+
+def test_gymnasium_and_pettingzoo_share_the_robots_spaces() -> None:
+    import gymnasium
+
+    gym_env = gymnasium.make("mrcps/Clyde-v0").unwrapped
+    zoo = MRCWorldEnv("clyde")
+    agent = zoo.possible_agents[0]
+    assert gym_env.action_space == zoo.action_space(agent)
+    assert gym_env.observation_space == zoo.observation_space(agent)
+    both = np.ones(gym_env.action_space.n, dtype=np.int8)  # several commands in one step, as in PettingZoo
+    gym_env.reset(seed=1)
+    obs, *_ = gym_env.step(both)
+    assert gym_env.observation_space.contains(obs)

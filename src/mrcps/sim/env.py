@@ -18,10 +18,10 @@ reseeds the environment's generator with ``s``; ``reset()`` without a seed draws
 world's seed from that generator, so the stream of episodes continues (the constructor seeds
 it with the scenario's seed: an environment never seeded is still reproducible).
 
-:func:`register_envs` (run when this module is imported) registers the single-robot
-Gymnasium environments: ``gymnasium.make("mrcps/Clyde-v0")`` and the multiplexers
-``"mrcps/Mux6-v0"``, ``"mrcps/Mux11-v0"``, ``"mrcps/Mux20-v0"``, ``"mrcps/Mux37-v0"`` (or, without
-importing this module first, ``gymnasium.make("mrcps.sim.env:mrcps/Clyde-v0")``).
+:func:`mrcps.register_envs` (run by ``import mrcps`` once Gymnasium is imported; re-exported
+here) registers the single-robot Gymnasium environments: ``gymnasium.make("mrcps/Clyde-v0")``
+(this environment's robot, with the same observation and action spaces) and the multiplexers
+``"mrcps/Mux6-v0"``, ``"mrcps/Mux11-v0"``, ``"mrcps/Mux20-v0"``, ``"mrcps/Mux37-v0"``.
 
 Example:
     >>> env = MRCWorldEnv("clyde", max_steps=5)
@@ -35,9 +35,16 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium import spaces
-from pettingzoo import ParallelEnv
 
+try:
+    from gymnasium import spaces
+    from pettingzoo import ParallelEnv
+except ImportError as exc:  # one clear line instead of a traceback from deep inside
+    raise ImportError(
+        f"mrcps.sim.env needs PettingZoo and Gymnasium ({exc}): pip install 'mrcps[pettingzoo]'"
+    ) from None
+
+from mrcps import GYM_ENVS, register_envs
 from mrcps.mrc.commands import RobotCommand
 from mrcps.mrc.program import RobotProgram
 from mrcps.sim.camera import camera_payload
@@ -46,23 +53,6 @@ from mrcps.sim.simulation import Simulation
 from mrcps.system import ProductionSystem
 
 __all__ = ["GYM_ENVS", "MRCWorldEnv", "ProgramPolicy", "register_envs"]
-
-#: Gymnasium id → (entry point, keyword arguments). The entry points are strings: the XCS
-#: environments live in :mod:`mrcps.xcs.envs`, a layer above this one, and load only when made.
-GYM_ENVS: dict[str, tuple[str, dict[str, Any]]] = {
-    "mrcps/Clyde-v0": ("mrcps.xcs.gym_envs:MRCWorldGymEnv", {"scenario": "clyde"}),
-    **{f"mrcps/Mux{n}-v0": ("mrcps.xcs.gym_envs:MultiplexerGymEnv", {"bits": n}) for n in (6, 11, 20, 37)},
-}
-
-
-def register_envs() -> list[str]:
-    """Register :data:`GYM_ENVS` with Gymnasium (again: a no-op); return their ids."""
-    import gymnasium
-
-    for env_id, (entry_point, kwargs) in GYM_ENVS.items():
-        if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point, kwargs=kwargs)
-    return list(GYM_ENVS)
 
 
 class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]

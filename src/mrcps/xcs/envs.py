@@ -228,12 +228,12 @@ def make_env(name: str) -> Any:
         env = Woods2Env()
     elif name == "clyde":
         try:
-            from mrcps.xcs.gym_envs import MRCWorldGymEnv
+            from mrcps.xcs.gym_envs import MRCWorldGymEnv, OneCommandPerStep
         except ImportError as exc:
             raise ConfigError(
                 f"clyde needs Gymnasium and PettingZoo ({exc}): pip install 'mrcps[pettingzoo]'"
             ) from None
-        env = MRCWorldGymEnv("clyde")
+        env = OneCommandPerStep(MRCWorldGymEnv("clyde"))
     elif ":" in name:
         import importlib
 
