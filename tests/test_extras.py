@@ -1,0 +1,82 @@
+"""Every extra installs what its commands need: each command runs with only that extra's optional
+packages importable (a meta-path finder refuses the others), a documented stand-in for a venv
+holding only that extra."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+#: distribution name -> top-level import name, for the optional packages the extras may list
+IMPORT_NAME = {
+    "numba": "numba",
+    "clipspy": "clips",
+    "xcs": "xcs",
+    "xcsf": "xcsf",
+    "scikit-XCS": "skXCS",
+    "gymnasium": "gymnasium",
+    "pettingzoo": "pettingzoo",
+    "pillow": "PIL",
+    "matplotlib": "matplotlib",
+    "tqdm": "tqdm",
+    "eclipse-zenoh": "zenoh",
+    "aiohttp": "aiohttp",
+    "mcap": "mcap",
+    "python-sat": "pysat",
+}
+#: what each extra's commands are, as Python run in a fresh interpreter
+COMMANDS = {
+    "xcs": (
+        "from mrcps.cli import main\n"
+        "assert main(['xcs', 'clyde', '--problems', '1', '--every', '1']) == 0\n"
+        "assert main(['xcs', 'woods2', '--problems', '5', '--every', '5']) == 0\n"
+        "import gymnasium, mrcps\n"
+        "env = gymnasium.make('mrcps/Clyde-v0'); env.reset(seed=0); env.step(env.action_space.sample())\n"
+    ),
+    "pettingzoo": (
+        "from mrcps.sim.env import MRCWorldEnv\n"
+        "env = MRCWorldEnv('clyde', max_steps=3); env.reset(seed=0)\n"
+        "env.step({a: env.action_space(a).sample() for a in env.agents})\n"
+    ),
+}
+
+
+def _name(requirement: str) -> str:
+    for stop in "<>=!~[ ;":
+        requirement = requirement.split(stop)[0]
+    return requirement
+
+
+def _extras() -> dict[str, list[str]]:
+    doc = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    return {k: [_name(r) for r in v] for k, v in doc["project"]["optional-dependencies"].items()}
+
+
+def test_every_optional_package_has_an_import_name() -> None:
+    listed = {n for k, names in _extras().items() if k not in ("test", "docs") for n in names}
+    assert listed <= set(IMPORT_NAME), listed - set(IMPORT_NAME)
+
+
+@pytest.mark.parametrize("extra", sorted(COMMANDS))
+def test_the_commands_of_an_extra_run_with_only_that_extra(extra: str) -> None:
+    inside = {IMPORT_NAME[n] for n in _extras()[extra]}
+    blocked = sorted(set(IMPORT_NAME.values()) - inside)
+    for name in inside:
+        pytest.importorskip(name)
+    code = (
+        "import importlib.abc, sys\n"
+        f"BLOCKED = {blocked!r}\n"
+        "class Refuse(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.partition('.')[0] in BLOCKED:\n"
+        f"            raise ModuleNotFoundError(f'{{name}} is not in the {extra} extra')\n"
+        "        return None\n"
+        "sys.meta_path.insert(0, Refuse())\n" + COMMANDS[extra] + "print('ok')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.stdout.splitlines()[-1:] == ["ok"], proc.stderr[-2000:]
