@@ -42,7 +42,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mrcps.errors import ConfigError
-from mrcps.limits import check_limit
+from mrcps.limits import MAX_SUBROUTINES, check_limit
 
 __all__ = ["EXPERT_COMMANDS", "Codebook", "Command", "RobotCommand"]
 
@@ -161,12 +161,22 @@ class Codebook:
 
     @classmethod
     def full(cls, payload: int = 4) -> Codebook:
-        """All twelve commands of Table 1; EXECUTE n for 1 ≤ n < 2^(payload-2)."""
+        """All twelve commands of Table 1; EXECUTE n for 1 ≤ n < 2^(payload-2), n ≤ ``MAX_SUBROUTINES``.
+
+        No robot has more than :data:`~mrcps.limits.MAX_SUBROUTINES` subroutines, so codes for a
+        larger ``n`` are left unassigned (a robot would refuse them anyway): the book holds at most
+        ``10 + MAX_SUBROUTINES`` entries whatever the payload.
+
+        Example:
+            >>> len(Codebook.full(payload=40)) - len(Codebook.full(payload=4))
+            1021
+        """
         if payload < 4:
             raise ConfigError(f"the full codebook needs a payload of at least 4 bits, got {payload}")
+        check_limit("width", payload, key="payload")
         entries: dict[str, RobotCommand | str] = {c.ljust(4, "0"): v for c, v in _DEFAULT.items()}
         entries.update(_FULL_EXTRA)
-        for n in range(1, 1 << (payload - 2)):
+        for n in range(1, min(1 << (payload - 2), MAX_SUBROUTINES + 1)):
             entries["11" + format(n, f"0{payload - 2}b")] = RobotCommand(Command.EXECUTE, n)
         return cls(entries, payload)
 
