@@ -189,4 +189,4 @@ def test_built_in_environments_do_not_need_gymnasium() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.stdout.splitlines()[-1] == "[0, 0, 2]", proc.stderr
-    assert "pip install 'mrcps[pettingzoo]'" in proc.stderr and "Traceback" not in proc.stderr
+    assert "pip install 'mrcps[xcs]'" in proc.stderr and "Traceback" not in proc.stderr

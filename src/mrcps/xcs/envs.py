@@ -229,11 +229,10 @@ def make_env(name: str) -> Any:
     elif name == "clyde":
         try:
             from mrcps.xcs.gym_envs import MRCWorldGymEnv, OneCommandPerStep
+
+            env = OneCommandPerStep(MRCWorldGymEnv("clyde"))  # imports mrcps.sim.env (PettingZoo)
         except ImportError as exc:
-            raise ConfigError(
-                f"clyde needs Gymnasium and PettingZoo ({exc}): pip install 'mrcps[pettingzoo]'"
-            ) from None
-        env = OneCommandPerStep(MRCWorldGymEnv("clyde"))
+            raise ConfigError(f"clyde needs Gymnasium and PettingZoo ({exc}): pip install 'mrcps[xcs]'") from None
     elif ":" in name:
         import importlib
 
