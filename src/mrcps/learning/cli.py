@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import copy
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from mrcps.cli_support import (
     add_steps,
@@ -23,6 +23,9 @@ from mrcps.cli_support import (
 from mrcps.errors import ConfigError
 from mrcps.sim.cli import add_advice_options, apply_advice
 from mrcps.sim.scenario import BUILTIN, load_scenario
+
+if TYPE_CHECKING:
+    from mrcps.learning.train import TrainResult
 
 __all__ = ["add_parsers", "run_explain", "run_learn"]
 
@@ -94,7 +97,7 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps learn``."""
     from mrcps.learning.adaptive import rules_of
     from mrcps.learning.bidding import BidParams
-    from mrcps.learning.train import format_program, train
+    from mrcps.learning.train import distinct_rules, format_program, train
     from mrcps.mrc.program import load_program
 
     if args.episodes < 1 or args.episode_steps < 1:
@@ -144,6 +147,7 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     discard_reporters()
     payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
     text = format_program(result.rules[0], payload, capacity=result.capacity)
+    kept, merged = distinct_rules(result.rules[0])
     if args.out:
         write_output(args.out, text, "--out")
     if args.curve:
@@ -161,20 +165,44 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
                     "seed": args.seed,
                     "curve": [round(v, 6) for v in result.curve],
                     "validation": [[e, round(v, 6)] for e, v in result.validation],
-                    "productions": len(result.rules[0]),
+                    "best": {
+                        "restart": result.restart,
+                        "episode": result.best_episode,
+                        "validation": None if result.best_validation is None else round(result.best_validation, 6),
+                    },
+                    "improved": result.improved,
+                    "productions": len(kept),
+                    "duplicates_merged": merged,
                     "out": args.out,
                 }
             )
             + "\n"
         )
     else:
-        out.write(
-            f"learned {len(result.rules[0])} productions over {args.episodes} episodes; "
-            f"last episode payoff {result.curve[-1]:.2f}\n"
-        )
+        out.write(_summary(result, len(kept), merged, args) + "\n")
         if not args.out:
             out.write(text)
     return 0
+
+
+def _summary(result: TrainResult, productions: int, merged: int, args: argparse.Namespace) -> str:
+    """The last line of ``mrcps learn``: what was learned, or that nothing beat the starting set."""
+    wrote = "wrote" if args.out else "printed"
+    dups = f"{merged} duplicate{'s' if merged != 1 else ''} merged" if merged else ""
+    best = result.best_validation
+    if not result.improved and best is not None:
+        kept = f"with {dups}" if dups else "unchanged"
+        return (
+            f"no candidate beat the starting set (validation payoff {best:.2f} at episode 0); "
+            f"{wrote} it {kept} ({productions} productions)"
+        )
+    where = f" at episode {result.best_episode}" + (f" of restart {result.restart}" if args.restarts > 1 else "")
+    return (
+        f"learned {productions} productions over {args.episodes} episodes"
+        + (f"; best validation payoff {best:.2f}{where}" if best is not None else "")
+        + f"; last episode payoff {result.curve[-1]:.2f}"
+        + (f"; {dups}" if dups else "")
+    )
 
 
 def run_explain(args: argparse.Namespace, out: TextIO) -> int:

@@ -4,6 +4,11 @@ An episode is one run of the scenario (600 steps unless told otherwise) on its o
 robots' rules, with their strengths, carry over from episode to episode. The learned set is
 written as a robot-relative ``.prs`` file with strengths and a header naming its policy
 (``bid``) and capacity, so ``mrcps sim SCENARIO --program FILE`` judges it exactly as trained.
+
+The GA can breed copies of a production (the same conditions, as a set, and action); a written
+set never holds them: :func:`distinct_rules` keeps one of each, and the validation judges the
+set as it will be written. The starting set is validated too (episode 0), so a run that finds
+nothing better says so (:attr:`TrainResult.improved`) and returns the starting set.
 """
 
 from __future__ import annotations
@@ -19,11 +24,12 @@ from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules
 from mrcps.learning.bidding import BidParams
 from mrcps.learning.ga import GAParams, Rule
 from mrcps.mrc.program import RobotProgram
+from mrcps.mrc.tags import SECONDARY
 from mrcps.rulefile import format_production
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
-__all__ = ["TrainResult", "evaluate", "format_program", "train", "train_once"]
+__all__ = ["TrainResult", "distinct_rules", "evaluate", "format_program", "train", "train_once"]
 
 
 @dataclass
@@ -32,12 +38,50 @@ class TrainResult:
 
     ``rules`` is the snapshot that scored best on the validation seeds (frozen), which are
     disjoint from the seeds a learned set is judged on.
+
+    Attributes:
+        best_episode: the episode after which ``rules`` was taken (0: the starting set).
+        best_validation: its mean validation payoff.
+        restart: the restart it came from, 1 to ``restarts`` (restart ``r`` runs on seed
+            ``seed * 1000 + r - 1``).
     """
 
     rules: list[list[Rule]]
     curve: list[float]
     capacity: int | None
     validation: list[tuple[int, float]]
+    best_episode: int | None = None
+    best_validation: float | None = None
+    restart: int = 1
+
+    @property
+    def improved(self) -> bool:
+        """Whether a learned snapshot beat the starting set on the validation seeds."""
+        return self.best_episode != 0
+
+
+def _key(rule: Rule) -> tuple[frozenset[str], str]:
+    return frozenset(rule.conditions), rule.action
+
+
+def distinct_rules(rules: Sequence[Rule]) -> tuple[list[Rule], int]:
+    """``rules`` with one production per (conditions as a set, action), and how many were dropped.
+
+    Of each group of copies the one kept is protected if any is, else the strongest (the first
+    on ties); it stands where the group first appears.
+
+    Example:
+        >>> kept, merged = distinct_rules([Rule(["00*"], "101", "a", 1.0), Rule(["00*"], "101", "b", 3.0)])
+        >>> [r.label for r in kept], merged
+        (['b'], 1)
+    """
+    best: dict[tuple[frozenset[str], str], Rule] = {}
+    for r in rules:
+        k = _key(r)
+        held = best.get(k)
+        if held is None or (r.protected, r.strength) > (held.protected, held.strength):
+            best[k] = r
+    return list(best.values()), len(rules) - len(best)
 
 
 def train(
@@ -54,12 +98,16 @@ def train(
     """
     seed = int(kwargs.pop("seed", 0))
     results = [train_once(scenario, seed=seed * 1000 + r, **kwargs) for r in range(max(1, restarts))]
-    best = max(results, key=lambda res: max((v for _, v in res.validation), default=float("-inf")))
+    restart = max(range(len(results)), key=lambda r: max((v for _, v in results[r].validation), default=float("-inf")))
+    best = results[restart]
     return TrainResult(
         best.rules,
         [v for res in results for v in res.curve],
         best.capacity,
         [(e, v) for res in results for e, v in res.validation],
+        best.best_episode,
+        best.best_validation,
+        restart + 1,
     )
 
 
@@ -81,9 +129,10 @@ def train_once(
 ) -> TrainResult:
     """Train the scenario's robots for ``episodes`` episodes (seeds ``seed * 100003 + e``).
 
-    Every ``validate_every`` episodes (and before the first) the current rules are judged frozen
-    on the validation seeds (default ``10**6 + 5 * seed + k`` for k < 5, far from the seeds a
-    learned set is judged on); the best snapshot is returned.
+    Every ``validate_every`` episodes (and before the first: the starting set) the current rules
+    are judged frozen on the validation seeds (default ``10**6 + 5 * seed + k`` for k < 5, far
+    from the seeds a learned set is judged on); the best snapshot is returned, the starting set
+    unless a later one scores strictly higher.
 
     Args:
         start: initial rules per robot (default: the scenario's programs, or random ones).
@@ -94,17 +143,19 @@ def train_once(
         probe = AdaptiveSimulation(scenario, seed=seed, capacity=capacity)
         rng = np.random.default_rng(seed)
         rules = [random_rules(random_count, probe.payload[j], probe._actions[j], rng) for j in range(len(probe.rules))]
+    elif rules is None and validate_every:  # the scenario's programs, as episode 0 would read them
+        rules = AdaptiveSimulation(scenario, seed=seed, capacity=capacity).rules
     val_seeds = list(validation_seeds) if validation_seeds is not None else [10**6 + 5 * seed + k for k in range(5)]
     curve: list[float] = []
     validation: list[tuple[int, float]] = []
-    best: tuple[float, list[list[Rule]]] | None = None
+    best: tuple[float, int, list[list[Rule]]] | None = None
 
-    def validate(e: int, current: list[list[Rule]] | None) -> None:
+    def validate(e: int, current: list[list[Rule]]) -> None:
         nonlocal best
         score = _frozen_score(scenario, current, capacity, val_seeds, episode_steps)
         validation.append((e, score))
         if best is None or score > best[0]:
-            best = (score, copy.deepcopy(current) if current is not None else None)  # type: ignore[assignment]
+            best = (score, e, copy.deepcopy(current))
 
     if validate_every and rules is not None:
         validate(0, rules)
@@ -120,8 +171,9 @@ def train_once(
         if progress is not None:
             progress(e, curve[-1])
     assert rules is not None
-    chosen = best[1] if best is not None and best[1] is not None else rules
-    return TrainResult(chosen, curve, capacity, validation)
+    if best is None:
+        return TrainResult(rules, curve, capacity, validation, episodes)
+    return TrainResult(best[2], curve, capacity, validation, best[1], best[0])
 
 
 def _frozen_score(
@@ -131,18 +183,24 @@ def _frozen_score(
     if rules is None:
         return float("-inf")
     payload = max(1, len(rules[0][0].action) - 2) if rules[0] else 3
-    program = program_of(rules[0], payload, capacity=capacity, policy="bid")
+    program = program_of(distinct_rules(rules[0])[0], payload, capacity=capacity, policy="bid")  # as written
     return float(np.mean(evaluate(scenario, program, seeds, steps)))
 
 
 def format_program(rules: Sequence[Rule], payload: int, *, capacity: int | None, policy: str = "bid") -> str:
-    """A learned set as ``.prs`` text with a header naming its width, policy and capacity."""
+    """A learned set as ``.prs`` text with a header naming its width, policy and capacity.
+
+    Copies of a production are written once (:func:`distinct_rules`).
+    """
+    rules, merged = distinct_rules(rules)
     program = program_of(rules, payload, capacity=capacity, policy=policy)
     ps = program.relative_set()
-    lines = [f"# learned by mrcps learn: {len(rules)} productions", f"width {payload + 2}"]
+    also = f" ({merged} duplicate{'s' if merged != 1 else ''} merged)" if merged else ""
+    lines = [f"# learned by mrcps learn: {len(rules)} productions{also}", f"width {payload + 2}"]
     if capacity is not None:
         lines.append(f"capacity {capacity}")
     lines.append(f"policy {policy}")
+    lines.append(f"external {SECONDARY['external']}{'*' * payload}  # what the robot's camera posts (paper §3.2)")
     if ps is None:  # references: print the raw texts
         for r in rules:
             lines.append(f"{r.label}: {', '.join(r.conditions)} / {r.action} strength={round(r.strength, 6)!r}")
