@@ -14,9 +14,8 @@ from typing import Any
 MRCPS = [sys.executable, "-m", "mrcps.cli"]
 
 
-@contextmanager
-def serving(*args: str, log: Path, timeout: float = 60) -> Iterator[str]:
-    """Run ``mrcps view ARGS`` until the block ends; yield the URL from its first stdout line."""
+def start_view(*args: str, log: Path, timeout: float = 60) -> tuple[subprocess.Popen[bytes], str]:
+    """Start ``mrcps view ARGS`` (stderr to ``log``); the process and the URL from its first stdout line."""
     with log.open("wb") as err:
         proc = subprocess.Popen([*MRCPS, "view", *args], stdout=subprocess.PIPE, stderr=err)
     assert proc.stdout is not None
@@ -24,13 +23,24 @@ def serving(*args: str, log: Path, timeout: float = 60) -> Iterator[str]:
     reader = threading.Thread(target=lambda: first.append(proc.stdout.readline()), daemon=True)  # type: ignore[union-attr]
     reader.start()
     reader.join(timeout)
+    if not (first and first[0].startswith(b"http://127.0.0.1:")):
+        proc.kill()
+        proc.wait()
+        proc.stdout.close()
+        raise AssertionError(f"mrcps view printed no URL: {log.read_text()}")
+    return proc, first[0].decode().strip()
+
+
+@contextmanager
+def serving(*args: str, log: Path, timeout: float = 60) -> Iterator[str]:
+    """Run ``mrcps view ARGS`` until the block ends; yield the URL from its first stdout line."""
+    proc, url = start_view(*args, log=log, timeout=timeout)
     try:
-        assert first and first[0].startswith(b"http://127.0.0.1:"), log.read_text()
-        yield first[0].decode().strip()
+        yield url
     finally:
         proc.terminate()
         code = proc.wait(30)
-        proc.stdout.close()
+        proc.stdout.close()  # type: ignore[union-attr]
         assert code == 0, log.read_text()  # SIGTERM stops the server cleanly
 
 

@@ -24,11 +24,11 @@ responses for server-sent events: no ASGI server beside it, and no thread per op
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import zlib
 from collections.abc import Callable
 from importlib import resources
-from typing import Any
 
 from aiohttp import web
 
@@ -39,6 +39,7 @@ __all__ = ["make_app", "serve"]
 
 _TYPES = {".js": "text/javascript", ".css": "text/css", ".html": "text/html"}
 _POLL = 0.05  # seconds between looks at the store while a page waits for frames
+_SHUTDOWN = 1.0  # seconds a request may still run once the server stops
 
 
 def _asset(name: str) -> bytes:
@@ -52,8 +53,21 @@ def _from(request: web.Request) -> int:
         raise web.HTTPBadRequest(text="from must be an integer") from None
 
 
-def make_app(store: FrameStore) -> web.Application:
-    """The application serving ``store``."""
+def _gone(request: web.Request) -> bool:
+    """Whether the page that made ``request`` has closed its connection."""
+    transport = request.transport
+    return transport is None or transport.is_closing()
+
+
+async def _nap(closing: asyncio.Event, seconds: float) -> None:
+    """Sleep ``seconds``, or less when ``closing`` is set meanwhile."""
+    with contextlib.suppress(TimeoutError):
+        await asyncio.wait_for(closing.wait(), seconds)
+
+
+def make_app(store: FrameStore, closing: asyncio.Event | None = None) -> web.Application:
+    """The application serving ``store``; its event streams end when ``closing`` is set (the server stops)."""
+    closing = asyncio.Event() if closing is None else closing
     assets = {name: _asset(name) for name in ("index.html", "view.js", "view.css")}
 
     async def index(request: web.Request) -> web.Response:
@@ -89,17 +103,20 @@ def make_app(store: FrameStore) -> web.Application:
         n = _from(request)
         resp = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-cache"})
         await resp.prepare(request)
-        while True:
-            done = store.done.is_set()
-            new = store.since(n)
-            for summary in new:
-                await resp.write(b"event: step\ndata: " + json.dumps(summary).encode() + b"\n\n")
-            n += len(new)
-            if done and not new:
-                await resp.write(b"event: done\ndata: {}\n\n")
-                break
-            if not new:
-                await asyncio.sleep(_POLL)
+        try:
+            while not (closing.is_set() or _gone(request)):
+                done = store.done.is_set()
+                new = store.since(n)
+                for summary in new:
+                    await resp.write(b"event: step\ndata: " + json.dumps(summary).encode() + b"\n\n")
+                n += len(new)
+                if done and not new:
+                    await resp.write(b"event: done\ndata: {}\n\n")
+                    break
+                if not new:
+                    await _nap(closing, _POLL)
+        except ConnectionResetError:
+            pass  # the page went away between two looks: nothing to tell anyone
         return resp
 
     async def favicon(request: web.Request) -> web.Response:
@@ -117,7 +134,8 @@ def make_app(store: FrameStore) -> web.Application:
 
 
 async def _serve(store: FrameStore, port: int, ready: Callable[[str], None], stop: asyncio.Event) -> None:
-    runner = web.AppRunner(make_app(store), handle_signals=False, access_log=None)
+    # the streams end on ``stop``; a handler still running after _SHUTDOWN seconds is cancelled
+    runner = web.AppRunner(make_app(store, stop), handle_signals=False, access_log=None, shutdown_timeout=_SHUTDOWN)
     await runner.setup()
     site = web.TCPSite(runner, "127.0.0.1", port)
     try:
@@ -126,8 +144,7 @@ async def _serve(store: FrameStore, port: int, ready: Callable[[str], None], sto
         await runner.cleanup()
         reason = exc.strerror or str(exc).rsplit(": ", 1)[-1]
         raise ConfigError(f"--port: cannot listen on 127.0.0.1:{port}: {reason}") from None
-    server: Any = site._server
-    bound = server.sockets[0].getsockname()[1]
+    bound = runner.addresses[0][1]
     ready(f"http://127.0.0.1:{bound}/")
     try:
         await stop.wait()
@@ -136,7 +153,10 @@ async def _serve(store: FrameStore, port: int, ready: Callable[[str], None], sto
 
 
 def serve(store: FrameStore, port: int, ready: Callable[[str], None]) -> None:
-    """Serve ``store`` on 127.0.0.1:``port`` (0: any free port) until interrupted; ``ready(url)`` once listening.
+    """Serve ``store`` on 127.0.0.1:``port`` (0: any free port) until SIGINT or SIGTERM; ``ready(url)`` once listening.
+
+    Either signal stops the server within a second or two, pages connected or not: the event
+    streams end, and a page that went away is let go without a word.
 
     Raises:
         ConfigError: the port cannot be listened on.
