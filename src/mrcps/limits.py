@@ -26,6 +26,7 @@ __all__ = [
     "MAX_CAPACITY",
     "MAX_DIGITS",
     "MAX_GRID",
+    "MAX_LOOKAHEAD_SAMPLES",
     "MAX_POPULATION",
     "MAX_PRODUCTIONS",
     "MAX_ROBOTS",
@@ -55,6 +56,8 @@ MAX_STEP = 10**12
 MAX_RULE_BYTES = 256 << 20
 #: EXECUTE subroutines of one robot
 MAX_SUBROUTINES = 1024
+#: points sampled along one ray of the lock look-ahead (its length over half a robot's radius)
+MAX_LOOKAHEAD_SAMPLES = 4096
 #: decimal digits of an integer read from a file (longer ones are refused before conversion)
 MAX_DIGITS = 18
 
@@ -68,6 +71,7 @@ LIMITS: dict[str, int] = {
     "population": MAX_POPULATION,
     "step": MAX_STEP,
     "file size": MAX_RULE_BYTES,
+    "look-ahead samples": MAX_LOOKAHEAD_SAMPLES,
 }
 
 

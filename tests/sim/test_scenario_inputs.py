@@ -54,6 +54,11 @@ CASES = {
         "with locks a quadrant must be wider than a robot",
     ),
     "seed_negative": (scenario().replace("steps = 5", "steps = 5\nseed = -1"), "scenario.seed"),
+    # issue 21: the lock look-ahead's samples were allocated before anything checked them (2.4 GB at
+    # robot_radius 1e-5; 'Maximum allowed size exceeded' at 1e-300 or a fast speed of 1e300)
+    "locks_radius_1e-5": (scenario(world="locks = true\nrobot_radius = 1e-5"), "MAX_LOOKAHEAD_SAMPLES"),
+    "locks_radius_1e-300": (scenario(world="locks = true\nrobot_radius = 1e-300"), "MAX_LOOKAHEAD_SAMPLES"),
+    "locks_fast_1e300": (scenario(world="locks = true\nrobot_fast_speed = 1e300"), "MAX_LOOKAHEAD_SAMPLES"),
 }
 
 

@@ -617,9 +617,7 @@ def _posted_columns(postings: Sequence[RobotPosting | None], policy: str | None)
                 )
             groups.append((j, len(c)))
     if not parts:  # every robot absent (or silent): no candidates, not a failure
-        parts.append(
-            (np.zeros(0, np.uint64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.uint64))
-        )
+        parts.append((np.zeros(0, np.uint64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.uint64)))
     message, priority, strength, order = (np.concatenate(col) for col in zip(*parts, strict=True))
     group = np.repeat(np.array([j for j, _ in groups], dtype=np.int64), [n for _, n in groups])
     order = (group.astype(np.uint64) << np.uint64(32)) | (order.astype(np.uint64) & np.uint64((1 << 32) - 1))

@@ -24,6 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.limits import MAX_LOOKAHEAD_SAMPLES
 
 __all__ = [
     "FEATURES",
@@ -151,6 +152,16 @@ class WorldConfig:
             raise ConfigError("world.cone_half_angle must be in (0, 180]")
         if 2 * max(self.robot_radius, RADIUS["elephant"]) >= min(self.width, self.height):
             raise ConfigError("world.width and world.height must exceed a robot's and an elephant's diameter")
+        if self.locks:
+            # the look-ahead samples each ray every half radius (sim/simulation.py, _fan): bounded first
+            samples = (self.lock_lookahead * self.robot_fast_speed + self.robot_radius / 2) / (self.robot_radius / 2)
+            if not samples <= MAX_LOOKAHEAD_SAMPLES:
+                raise ConfigError(
+                    f"world: with locks the look-ahead samples {_count(samples)} points a ray "
+                    f"(lock_lookahead x robot_fast_speed over half of robot_radius), past the limit "
+                    f"MAX_LOOKAHEAD_SAMPLES = {MAX_LOOKAHEAD_SAMPLES}: raise robot_radius or lower "
+                    "robot_fast_speed or lock_lookahead"
+                )
         return self
 
     @property
@@ -422,3 +433,8 @@ class Body:
         """Every recorded position, oldest first."""
         i = self.index - 1
         return [(float(s[i, 0]), float(s[i, 1])) for s in self.group.snapshots]
+
+
+def _count(value: float) -> str:
+    """A count for an error message: ``12,000,000`` (``1e+300`` when past any integer worth writing)."""
+    return f"{value:,.0f}" if value < 1e15 else f"{value:.3g}"
