@@ -14,6 +14,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -25,12 +26,19 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 LIVE = "clyde", "--steps", "100000", "--rate", "20"  # a run that goes on: its event stream stays open
 
 
-@contextmanager
-def _chromium_playing(url: str, profile: Path) -> Iterator[subprocess.Popen[bytes]]:
-    """A headless chromium showing ``url``, once its page plays the live run; SIGKILLed at the end if still up."""
+@pytest.fixture(scope="module")
+def playwright() -> Iterator[Any]:
+    """Playwright's driver (it takes seconds to start: once for the module)."""
     if not Path(CHROMIUM).exists():
         pytest.skip("no chromium found (apt-get install chromium)")
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (the test extra)")
+    with sync_api.sync_playwright() as p:
+        yield p
+
+
+@contextmanager
+def _chromium_playing(playwright: Any, url: str, profile: Path) -> Iterator[subprocess.Popen[bytes]]:
+    """A headless chromium showing ``url``, once its page plays the live run; SIGKILLed at the end if still up."""
     argv = [CHROMIUM, *ARGS, "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0"]
     proc = subprocess.Popen(
         [*argv, f"--user-data-dir={profile}", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
@@ -41,12 +49,11 @@ def _chromium_playing(url: str, profile: Path) -> Iterator[subprocess.Popen[byte
         while not (port_file.exists() and port_file.read_text().strip()) and time.monotonic() < deadline:
             time.sleep(0.1)
         port = int(port_file.read_text().split()[0])
-        with sync_api.sync_playwright() as p:
-            browser = p.chromium.connect_over_cdp(f"http://127.0.0.1:{port}")
-            page = next(pg for c in browser.contexts for pg in c.pages if pg.url.startswith(url))
-            page.wait_for_function("Number(document.getElementById('step').textContent) > 2", timeout=60_000)
-            assert "(live)" in (page.text_content("#status") or "")
-            yield proc
+        browser = playwright.chromium.connect_over_cdp(f"http://127.0.0.1:{port}")
+        page = next(pg for c in browser.contexts for pg in c.pages if pg.url.startswith(url))
+        page.wait_for_function("Number(document.getElementById('step').textContent) > 2", timeout=60_000)
+        assert "(live)" in (page.text_content("#status") or "")
+        yield proc
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -76,12 +83,12 @@ def _quiet(log: Path) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 @pytest.mark.parametrize("killed", [True, False], ids=["page-killed", "page-connected"])
 def test_a_signal_stops_the_server_within_2_s_and_a_killed_page_is_let_go_silently(
-    sig: signal.Signals, killed: bool, tmp_path: Path
+    playwright: Any, sig: signal.Signals, killed: bool, tmp_path: Path
 ) -> None:
     log = tmp_path / "view.log"
     proc, url = start_view(*LIVE, log=log)
     try:
-        with _chromium_playing(url, tmp_path / "profile") as chromium:
+        with _chromium_playing(playwright, url, tmp_path / "profile") as chromium:
             if killed:
                 chromium.kill()
                 chromium.wait(30)
@@ -99,7 +106,7 @@ def test_a_signal_stops_the_server_within_2_s_and_a_killed_page_is_let_go_silent
 
 
 @pytest.mark.network
-def test_connect_lets_a_killed_page_go_and_stops_on_sigterm_within_2_s(tmp_path: Path) -> None:
+def test_connect_lets_a_killed_page_go_and_stops_on_sigterm_within_2_s(playwright: Any, tmp_path: Path) -> None:
     from mrcps.runtime.frames import encode_list
     from mrcps.runtime.protocol import Keys
     from mrcps.runtime.session import supervisor_frame
@@ -121,7 +128,7 @@ def test_connect_lets_a_killed_page_go_and_stops_on_sigterm_within_2_s(tmp_path:
     log = tmp_path / "view.log"
     proc, url = start_view("--connect", f"tcp/127.0.0.1:{port}", "--scenario", "clyde", log=log)
     try:
-        with _chromium_playing(url, tmp_path / "profile") as chromium:
+        with _chromium_playing(playwright, url, tmp_path / "profile") as chromium:
             chromium.kill()
             chromium.wait(30)
             time.sleep(1.5)
