@@ -102,6 +102,59 @@ def test_step_k_in_the_address_opens_step_k_of_a_trace(browser, tmp_path: Path) 
         assert _step(page) == 23  # opened paused
 
 
+def test_the_metrics_are_small_multiples_with_ticked_axes_and_the_arena_has_an_occupant_legend(
+    browser, tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
+    trace = tmp_path / "fleet.jsonl"
+    assert main(["sim", "fleet", "--steps", "60", "--trace", str(trace)]) == 0
+    lines, k = trace_lines(trace), 45
+    with serving(str(trace), "--scenario", "fleet", log=tmp_path / "view.log") as url:
+        page = browser.new_page(viewport={"width": 1200, "height": 1300})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(url + f"?step={k}")
+        _wait_step(page, k)
+        legend = [
+            tuple(x)
+            for x in page.eval_on_selector_all(
+                "#occupants .occupant", "es => es.map(e => [e.dataset.kind, e.querySelector('.count').textContent])"
+            )
+        ]
+        kinds = [o[0] for o in lines[k]["world"]["occupants"]]
+        assert legend == [
+            *((kind, str(kinds.count(kind))) for kind in ("human", "duck", "rat", "elephant")),
+            ("robot", "4"),
+        ]
+        assert sorted(set(kinds)) == sorted(x for x, n in legend[:-1] if n != "0")  # every kind drawn is named
+        names = [
+            m
+            for m in page.evaluate("fetch('/api/header').then(r => r.json()).then(h => h.metrics)")
+            if any(x["metrics"][m] for x in lines)
+        ]
+        panels = page.eval_on_selector_all("#plots figure.metric", "fs => fs.map(f => f.dataset.metric)")
+        assert panels == names and len(names) >= 4  # one panel per metric that is not 0 throughout
+        for m in names:
+            fig = f"#plots figure[data-metric='{m}']"
+            yticks = [
+                float(t)
+                for t in page.eval_on_selector_all(f"{fig} .axis.y .tick text", "ts => ts.map(t => t.textContent)")
+            ]
+            xticks = [
+                int(t)
+                for t in page.eval_on_selector_all(f"{fig} .axis.x .tick text", "ts => ts.map(t => t.textContent)")
+            ]
+            seen = [x["metrics"][m] for x in lines[: k + 1]]
+            assert len(yticks) >= 2 and yticks == sorted(yticks)  # its own scale, covering what it plots
+            assert yticks[0] <= min(0, *seen) and yticks[-1] >= max(seen)
+            assert xticks[0] == 0 and len(xticks) >= 2 and xticks[-1] <= 60
+            assert float(page.text_content(f"{fig} figcaption .value") or "nan") == pytest.approx(seen[-1], abs=5e-3)
+            points = page.get_attribute(f"{fig} polyline.line", "points") or ""
+            assert len(points.split()) == k + 1  # one point a step so far
+        png = page.screenshot(full_page=True)
+        assert not errors
+    _assert_not_blank(png)
+
+
 def _assert_not_blank(png: bytes) -> None:
     from PIL import Image, ImageStat
 

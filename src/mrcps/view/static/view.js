@@ -116,6 +116,7 @@
       ctx.fillStyle = KIND_COLOUR[kind] || "#999";
       ctx.beginPath(); ctx.arc(X(x), Y(y), Math.max(2, (radius[kind] || 1) * s), 0, 2 * Math.PI); ctx.fill();
     }
+    drawOccupants(world);
     const cones = world.robots.length <= 64;
     world.robots.forEach((robot, k) => {
       const j = robot.robot || k + 1, x = robot.x, y = robot.y, h = robot.heading;
@@ -134,31 +135,102 @@
     });
   }
 
+  // The metrics as small multiples: one panel per metric (those not 0 throughout), each with its own
+  // y scale (from 0, or below it), both axes ticked and labelled. SVG, so the ticks are text the page (and a test) can read.
+  const SVG = "http://www.w3.org/2000/svg";
+  const PANEL = { w: 272, h: 90, left: 40, right: 14, top: 6, bottom: 18 };
+  function svg(tag, attrs, text) {
+    const e = document.createElementNS(SVG, tag);
+    for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, String(v));
+    if (text !== undefined) e.textContent = text;
+    return e;
+  }
+  function niceTicks(lo, hi, most) {
+    // round ticks (1, 2 or 5 times a power of ten) covering [lo, hi], at most `most` of them
+    if (!(hi > lo)) hi = lo + 1;
+    const raw = (hi - lo) / Math.max(1, most - 1), mag = Math.pow(10, Math.floor(Math.log10(raw)));
+    const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw);
+    const ticks = [];
+    for (let t = Math.floor(lo / step) * step; t <= hi + step * 1e-9; t += step) ticks.push(+t.toPrecision(12));
+    if (ticks[ticks.length - 1] < hi) ticks.push(+(ticks[ticks.length - 1] + step).toPrecision(12));
+    return ticks;
+  }
+  function label(v) {
+    const a = Math.abs(v);
+    if (a >= 1e6 || (a > 0 && a < 1e-3)) return v.toExponential(1);
+    if (a >= 1e4) return `${+(v / 1e3).toFixed(1)}k`;
+    return String(+v.toFixed(3));
+  }
+  function panel(m, colour, xs, vals, x0, x1) {
+    const P = PANEL, iw = P.w - P.left - P.right, ih = P.h - P.top - P.bottom;
+    const yt = niceTicks(Math.min(0, ...vals), Math.max(0, ...vals), 4), ylo = yt[0], yhi = yt[yt.length - 1];
+    const X = (s) => P.left + (x1 > x0 ? ((s - x0) / (x1 - x0)) * iw : 0), Y = (v) => P.top + ih - ((v - ylo) / (yhi - ylo)) * ih;
+    const fig = document.createElement("figure");
+    fig.className = "metric";
+    fig.dataset.metric = m;
+    const cap = document.createElement("figcaption");
+    const name = document.createElement("span"), value = document.createElement("span");
+    name.textContent = m;
+    name.style.color = colour;
+    value.className = "value";
+    value.textContent = label(vals[vals.length - 1]);
+    cap.append(name, value);
+    const root = svg("svg", { width: P.w, height: P.h, role: "img", "aria-label": `${m} by step` });
+    const grid = svg("g", { class: "grid" }), yAxis = svg("g", { class: "axis y" }), xAxis = svg("g", { class: "axis x" });
+    yAxis.append(svg("line", { x1: P.left, y1: P.top, x2: P.left, y2: P.top + ih }));
+    for (const t of yt) {
+      const y = Y(t).toFixed(1);
+      grid.append(svg("line", { x1: P.left, y1: y, x2: P.left + iw, y2: y }));
+      const g = svg("g", { class: "tick" });
+      g.append(svg("line", { x1: P.left - 3, y1: y, x2: P.left, y2: y }),
+        svg("text", { x: P.left - 5, y: Number(y) + 3, "text-anchor": "end" }, label(t)));
+      yAxis.append(g);
+    }
+    xAxis.append(svg("line", { x1: P.left, y1: P.top + ih, x2: P.left + iw, y2: P.top + ih }));
+    const xt = x1 > x0 ? niceTicks(x0, x1, 5).filter((t) => t >= x0 && t <= x1 && Number.isInteger(t)) : [x0];
+    for (const t of xt) {
+      const x = X(t).toFixed(1), g = svg("g", { class: "tick" });
+      g.append(svg("line", { x1: x, y1: P.top + ih, x2: x, y2: P.top + ih + 3 }),
+        svg("text", { x, y: P.top + ih + 13, "text-anchor": "middle" }, label(t)));
+      xAxis.append(g);
+    }
+    // at most about one point a pixel: a long run is drawn from a sample of its steps
+    const every = Math.max(1, Math.floor(xs.length / iw));
+    const pts = [];
+    for (let t = 0; t < xs.length; t += every) pts.push(`${X(xs[t]).toFixed(1)},${Y(vals[t]).toFixed(1)}`);
+    if ((xs.length - 1) % every) pts.push(`${X(xs[xs.length - 1]).toFixed(1)},${Y(vals[vals.length - 1]).toFixed(1)}`);
+    const line = svg("polyline", { class: "line", points: pts.join(" ") });
+    line.style.stroke = colour;
+    root.append(grid, yAxis, xAxis, line);
+    fig.append(cap, root);
+    return fig;
+  }
   function drawPlot(i) {
-    const c = $("plot"), ctx = c.getContext("2d");
-    ctx.clearRect(0, 0, c.width, c.height);
     const names = ((header && header.metrics) || []).filter((m) => steps.some((f) => f.metrics && f.metrics[m]));
-    const legend = $("legend");
-    legend.replaceChildren();
-    const n = Math.max(1, steps.length - 1);
-    ctx.strokeStyle = "#eee";
-    ctx.strokeRect(0.5, 0.5, c.width - 1, c.height - 1);
-    names.forEach((m, k) => {
-      const vals = steps.slice(0, i + 1).map((f) => (f.metrics && f.metrics[m]) || 0);
-      const lo = Math.min(0, ...vals), hi = Math.max(1e-9, ...vals);
-      ctx.strokeStyle = PLOT_COLOURS[k % PLOT_COLOURS.length];
-      ctx.beginPath();
-      vals.forEach((v, t) => {
-        const px = (t / n) * (c.width - 10) + 5, py = c.height - 5 - ((v - lo) / (hi - lo)) * (c.height - 10);
-        if (t === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
-      });
-      ctx.stroke();
-      const span = document.createElement("span");
-      const box = document.createElement("i");
-      box.style.background = PLOT_COLOURS[k % PLOT_COLOURS.length];
-      span.append(box, `${m} ${+vals[vals.length - 1].toFixed(3)}`);
-      legend.appendChild(span);
-    });
+    const shown = steps.slice(0, i + 1), xs = shown.map((f) => f.step);
+    const x0 = steps.length ? steps[0].step : 0, x1 = steps.length ? steps[steps.length - 1].step : 0;
+    $("plots").replaceChildren(...names.map((m, k) =>
+      panel(m, PLOT_COLOURS[k % PLOT_COLOURS.length], xs, shown.map((f) => (f.metrics && f.metrics[m]) || 0), x0, x1)));
+  }
+
+  function drawOccupants(world) {
+    // the legend of the arena: each kind of occupant (its colour and how many there are now), and the robots
+    const kinds = new Map(Object.keys(((header && header.arena) || {}).occupant_radius || KIND_COLOUR).map((k) => [k, 0]));
+    for (const [kind] of world.occupants || []) kinds.set(kind, (kinds.get(kind) || 0) + 1);
+    const entries = [...kinds].map(([kind, n]) => [kind, KIND_COLOUR[kind] || "#999", n]);
+    const r = (world.robots || []).length;
+    entries.push(["robot", r > 1 ? `linear-gradient(90deg, ${robotColour(1)}, ${robotColour(2)}, ${robotColour(3)})` : robotColour(1), r]);
+    $("occupants").replaceChildren(...entries.map(([kind, colour, n]) => {
+      const span = document.createElement("span"), dot = document.createElement("i"), count = document.createElement("span");
+      span.className = "occupant";
+      span.dataset.kind = kind;
+      dot.className = "swatch";
+      dot.style.background = colour;
+      count.className = "count";
+      count.textContent = String(n);
+      span.append(dot, kind, count);
+      return span;
+    }));
   }
 
   function tick() {
