@@ -17,6 +17,7 @@ from mrcps.errors import ConfigError
 from mrcps.mrc.program import load_program, parse_program
 from mrcps.mrc.routing import reads, tag_count
 from mrcps.mrc.tags import TagLayout
+from mrcps.runtime.checkpoint import key_file
 from mrcps.runtime.frames import decode_route, encode_batch, encode_route
 from mrcps.runtime.processor import RobotProcessor
 from mrcps.runtime.protocol import Keys
@@ -174,6 +175,7 @@ def test_resume_with_replayed_absences_reproduces_the_run(tmp_path: Path) -> Non
                 bus._subs = [x for x in bus._subs if x not in subs]
             if record.step == 10:
                 shutil.copy(ck, ck10)
+                shutil.copy(key_file(ck), key_file(ck10))  # a checkpoint is verified with its key file
             if record.step == 20:  # ... and answers again
                 bus._subs += subs
     recorded = trace_path.read_text().splitlines()

@@ -1,293 +1,133 @@
-"""Checkpoints of a distributed run: versioned JSON that names data only and can run no code.
+"""Checkpoints of a distributed run: versioned, signed JSON that names data only and can run no code.
 
-A checkpoint is one UTF-8 JSON object (README, "Distributed runtime", "Checkpoints"):
+A checkpoint is one UTF-8 JSON object (docs/distributed.md, "Checkpoints"):
 
 .. code-block:: text
 
-    {"format": "mrcps-checkpoint", "version": 3,
-     "sha256": hex digest of the canonical JSON of "body",
+    {"format": "mrcps-checkpoint", "version": 4, "signed_with": "supervisor-key" | "key-file",
+     "mac": HMAC-SHA256(secret, canonical JSON of {"format", "version", "signed_with", "body"}),
      "body": {"scenario": name, "scenario_sha256": digest of the scenario's system and world,
               "seed": S, "step": t, "list": [bits…], "absent": [[step, robot, reason]…],
               "sim": {field: value…}}}
 
-``sim`` holds exactly the simulation's state that changes during a run (:func:`sim_state`
-lists it): random generators (``bit_generator.state``), the arenas' arrays, the robots' states,
-the lock table, the metrics, the step, the payoffs. Arrays are ``{"dtype", "shape", "data"}``
-with ``dtype`` one of ``bool``, ``int8``, ``int64``, ``float64``. Nothing in it grows with the
-step (the trajectory snapshots kept for plots are not saved: a resumed run's plot starts at the
-resume). ``--resume`` rebuilds the simulation from the scenario and seed, then writes these
-fields back, each checked against the fresh simulation's (type, dtype, shape), so a file from
-another scenario, another version, or edited or corrupted, is refused with one clear line.
+The MAC is keyed: a plain digest detects corruption but not an edit (whoever edits the body
+recomputes it). The secret is derived from the supervisor's long-term key (``--key FILE``:
+:meth:`~mrcps.runtime.session.KeyPair.derive`) when it has one; without one, it is the key file
+beside the checkpoint (``PATH.key``, 32 random bytes as hex, created mode 0600 on the first
+write and kept), so a run without ``--key`` is signed too. ``--resume`` verifies with the key it
+is given (``--key``, else the key file beside the resumed file) and never with one the file
+names, so nobody who can write the checkpoint but not read the key can make it resume.
+
+``sim`` holds exactly the simulation's state that changes during a run
+(:mod:`mrcps.runtime.sim_state`). ``--resume`` rebuilds the simulation from the scenario and
+seed, then writes these fields back, each checked against the fresh simulation's (type, dtype,
+shape) and against its range, so a file from another scenario, another version, edited,
+corrupted, or well signed but inconsistent, is refused with one clear line naming the file and
+the field.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import hmac
 import json
-import math
 import os
+import re
+import secrets
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from mrcps.errors import CheckpointError
-from mrcps.mrc.robot import RobotState
+from mrcps.errors import CheckpointError, ConfigError
+from mrcps.limits import MAX_STEP
+from mrcps.runtime.session import KeyPair
+from mrcps.runtime.sim_state import restore_sim, sim_state
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
-from mrcps.sim.world import Occupant
 
-__all__ = ["FORMAT", "VERSION", "CheckpointError", "read_checkpoint", "restore_sim", "sim_state", "write_checkpoint"]
+__all__ = [
+    "FORMAT",
+    "MAX_REASON",
+    "VERSION",
+    "CheckpointError",
+    "CheckpointKey",
+    "continue_trace",
+    "key_file",
+    "read_checkpoint",
+    "restore_sim",
+    "sim_state",
+    "write_checkpoint",
+]
 
 FORMAT = "mrcps-checkpoint"
-VERSION = 3
-_DTYPES = {"bool": np.bool_, "int8": np.int8, "int64": np.int64, "float64": np.float64}
+VERSION = 4
+MAX_REASON = 300
+"""Characters of an absence's reason (the supervisor's reasons are short; a replayed one is cut to this)."""
 _MAX_BYTES = 256 << 20
+_MAX_SEED = 2**128 - 1
+_BODY = {"scenario", "scenario_sha256", "seed", "step", "list", "absent", "sim"}
+_SIGNERS = {"supervisor-key": "the supervisor's --key", "key-file": "the key file beside it"}
 
 
-# --- values -----------------------------------------------------------------------------------
+# --- keys --------------------------------------------------------------------------------------
 
 
-def _array(a: np.ndarray) -> dict[str, Any]:
-    name = str(a.dtype)
-    if name not in _DTYPES:
-        raise TypeError(f"cannot checkpoint an array of {name}")
-    return {"dtype": name, "shape": list(a.shape), "data": a.ravel().tolist()}
+def key_file(path: Path) -> Path:
+    """The key file beside checkpoint ``path`` (``PATH.key``), used when there is no ``--key``."""
+    return path.with_name(path.name + ".key")
 
 
-def _from_array(value: Any, like: np.ndarray, where: str, *, fixed_shape: bool = True) -> np.ndarray:
-    if not isinstance(value, dict) or set(value) != {"dtype", "shape", "data"}:
-        raise CheckpointError(f"{where}: expected an array object {{dtype, shape, data}}")
-    if value["dtype"] != str(like.dtype):
-        raise CheckpointError(f"{where}: dtype {value['dtype']!r}, expected {like.dtype}")
-    shape = value["shape"]
-    if not isinstance(shape, list) or not all(type(s) is int and s >= 0 for s in shape):
-        raise CheckpointError(f"{where}: bad shape")
-    if len(shape) != like.ndim or (fixed_shape and tuple(shape) != like.shape):
-        raise CheckpointError(f"{where}: shape {shape}, expected {list(like.shape)}")
-    data = value["data"]
-    if not isinstance(data, list) or len(data) != math.prod(shape):
-        raise CheckpointError(f"{where}: {len(data) if isinstance(data, list) else 'no'} values for shape {shape}")
-    kinds = {"b": (bool,), "i": (int,), "f": (int, float)}[like.dtype.kind]
-    if not all(type(v) in kinds for v in data):
-        raise CheckpointError(f"{where}: values must be {kinds[-1].__name__}s")
-    try:
-        return np.array(data, dtype=like.dtype).reshape(shape)
-    except (OverflowError, ValueError):
-        raise CheckpointError(f"{where}: values out of range for {like.dtype}") from None
+@dataclasses.dataclass(frozen=True)
+class CheckpointKey:
+    """The secret checkpoints are signed with, and what it is (``signed_with``)."""
 
+    secret: bytes = dataclasses.field(repr=False)
+    signed_with: str
 
-def _rng(g: np.random.Generator) -> dict[str, Any]:
-    return dict(g.bit_generator.state)
+    @classmethod
+    def of(cls, path: Path, supervisor_key: KeyPair | None = None, *, create: bool = False) -> CheckpointKey:
+        """The key for checkpoint ``path``: derived from ``supervisor_key``, else its key file.
 
+        Args:
+            path: the checkpoint.
+            supervisor_key: the supervisor's long-term key (``--key FILE``), if it has one.
+            create: make the key file (mode 0600) when it is missing.
 
-def _set_rng(g: np.random.Generator, value: Any, where: str) -> None:
-    if not isinstance(value, dict) or value.get("bit_generator") != g.bit_generator.state["bit_generator"]:
-        raise CheckpointError(f"{where}: not a {g.bit_generator.state['bit_generator']} generator state")
-    try:
-        g.bit_generator.state = value
-    except (TypeError, ValueError, KeyError, OverflowError) as exc:
-        raise CheckpointError(f"{where}: bad generator state ({exc.__class__.__name__})") from None
+        Raises:
+            CheckpointError: the key file is missing (without ``create``), unreadable or malformed.
+        """
+        if supervisor_key is not None:
+            return cls(supervisor_key.derive("mrcps-checkpoint"), "supervisor-key")
+        where = key_file(path)
+        if create and not where.exists():
+            try:
+                fd = os.open(where, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                with os.fdopen(fd, "w", encoding="utf-8") as f:
+                    f.write(secrets.token_hex(32) + "\n")
+            except FileExistsError:
+                pass  # made meanwhile: read it
+            except OSError as exc:
+                raise CheckpointError(f"cannot create its key file {where}: {exc.strerror}") from None
+        try:
+            text = where.read_text(encoding="utf-8").strip()
+        except FileNotFoundError:
+            raise CheckpointError(
+                f"its key file {where} is missing: it cannot be verified (copy a checkpoint with its key file)"
+            ) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise CheckpointError(f"cannot read its key file {where}: {exc}") from None
+        if not re.fullmatch(r"[0-9a-f]{64}", text):
+            raise CheckpointError(f"{where} is not a checkpoint key file (64 hex digits)")
+        return cls(bytes.fromhex(text), "key-file")
 
+    def mac(self, body: Any) -> str:
+        """The MAC of a checkpoint ``body`` under this key (hex).
 
-def _plain(value: Any, like: Any, where: str) -> Any:
-    """``value`` if it has the JSON type of ``like`` (ints for ints, numbers for floats, …)."""
-    if like is None or value is None:
-        if value is not None and like is not None:
-            raise CheckpointError(f"{where}: expected null")
-        return value
-    if isinstance(like, bool):
-        ok = type(value) is bool
-    elif isinstance(like, int):
-        ok = type(value) is int
-    elif isinstance(like, float):
-        ok = type(value) in (int, float) and math.isfinite(value)
-        value = float(value) if ok else value
-    elif isinstance(like, str):
-        ok = isinstance(value, str)
-    else:
-        ok = False
-    if not ok:
-        raise CheckpointError(f"{where}: expected a {type(like).__name__}, got {type(value).__name__}")
-    return value
-
-
-# --- the simulation's state --------------------------------------------------------------------
-
-_STATE_TYPES: dict[str, type | tuple[type, ...]] = {
-    "heading": (int, float),
-    "course": (int, float),
-    "coupled": bool,
-    "motion": (str, type(None)),
-    "holding": (dict, type(None)),  # {"occupant": i}: the occupant held
-    "executed": (int, type(None)),
-}
-
-
-def sim_state(sim: Simulation) -> dict[str, Any]:
-    """The simulation's state that changes during a run, as JSON-able data.
-
-    What it reads: ``rng``, ``ctrl_rng``, ``step_index``, ``collisions_total``, ``payoff``,
-    ``last_payoff``, ``_total``, ``_contact``, ``_colliding``, ``_blocked``, ``_fresh``, ``_need``,
-    ``_left`` (the lock protocol's pending notices), ``_scanned`` (robots whose SCAN takes the next image);
-    ``physics.occupants`` (``kind``, ``x``, ``y``, ``heading``, ``radius``, ``version``);
-    ``physics.bodies`` (``x``, ``y``, ``version``); ``locks`` (``holder``, ``granted_at``,
-    ``pending``, ``grants``); ``metrics.counts``; ``mrc.rng`` and every ``mrc.robots[j].state``.
-    """
-    occ, bodies = sim.physics.occupants, sim.physics.bodies
-    state: dict[str, Any] = {
-        "rng": _rng(sim.rng),
-        "ctrl_rng": _rng(sim.ctrl_rng),
-        "mrc_rng": _rng(sim.mrc.rng),
-        "step_index": sim.step_index,
-        "collisions_total": sim.collisions_total,
-        "payoff": list(sim.payoff),
-        "last_payoff": list(sim.last_payoff),
-        "total": _array(np.asarray(sim._total, dtype=np.float64)),
-        "contact": _array(sim._contact),
-        "colliding": _array(sim._colliding),
-        "blocked": [[j, sorted(q)] for j, q in sorted(sim._blocked.items())],
-        "fresh": _array(sim._fresh),
-        "need": _array(sim._need),
-        "left": _array(sim._left),
-        "scanned": sorted(set(sim._scanned)),
-        "occupants": {
-            "kind": _array(occ.kind),
-            "x": _array(occ.x),
-            "y": _array(occ.y),
-            "heading": _array(occ.heading),
-            "radius": _array(np.asarray(occ.radius, dtype=np.float64)),
-            "version": occ.version,
-        },
-        "bodies": {"x": _array(bodies.x), "y": _array(bodies.y), "version": bodies.version},
-        "metrics": _array(sim.metrics.counts),
-        "robots": [],
-        "locks": None,
-    }
-    for robot in sim.mrc.robots:
-        fields = {f.name: getattr(robot.state, f.name) for f in dataclasses.fields(robot.state)}
-        held = fields["holding"]
-        if held is not None:
-            if not isinstance(held, Occupant) or held.group is not sim.physics.occupants:
-                raise TypeError(f"cannot checkpoint robot {robot.index} holding {held!r}")
-            fields["holding"] = {"occupant": held.id}
-        for name, value in fields.items():
-            if not isinstance(value, _STATE_TYPES.get(name, ())):
-                raise TypeError(f"cannot checkpoint robot {robot.index}'s {name} = {value!r}")
-        state["robots"].append(fields)
-    if sim.locks is not None:
-        locks = sim.locks
-        state["locks"] = {
-            "holder": _array(locks.holder),
-            "granted_at": _array(locks.granted_at),
-            "grants": locks.grants,
-            "pending": [[r.robot, sorted(r.quadrants), r.since, r.renewed] for r in locks.pending],
-        }
-    return state
-
-
-def restore_sim(sim: Simulation, state: Any) -> None:
-    """Write :func:`sim_state`'s data back into a fresh simulation of the same scenario and seed.
-
-    Raises:
-        CheckpointError: a field is missing or has another type, dtype or shape than the fresh one's.
-    """
-    if not isinstance(state, dict):
-        raise CheckpointError("sim: expected an object")
-
-    def get(obj: Any, key: str, where: str) -> Any:
-        if not isinstance(obj, dict) or key not in obj:
-            raise CheckpointError(f"{where}: missing {key!r}")
-        return obj[key]
-
-    _set_rng(sim.rng, get(state, "rng", "sim"), "sim.rng")
-    _set_rng(sim.ctrl_rng, get(state, "ctrl_rng", "sim"), "sim.ctrl_rng")
-    _set_rng(sim.mrc.rng, get(state, "mrc_rng", "sim"), "sim.mrc_rng")
-    sim.step_index = _plain(get(state, "step_index", "sim"), 0, "sim.step_index")
-    sim.collisions_total = _plain(get(state, "collisions_total", "sim"), 0, "sim.collisions_total")
-    for name in ("payoff", "last_payoff"):
-        values = get(state, name, "sim")
-        if not isinstance(values, list) or len(values) != sim.n:
-            raise CheckpointError(f"sim.{name}: expected {sim.n} numbers")
-        setattr(sim, name, [_plain(v, 0.0, f"sim.{name}") for v in values])
-    sim._total = _from_array(get(state, "total", "sim"), np.asarray(sim._total, dtype=np.float64), "sim.total")
-    sim._contact = _from_array(get(state, "contact", "sim"), sim._contact, "sim.contact")
-    sim._colliding = _from_array(get(state, "colliding", "sim"), sim._colliding, "sim.colliding", fixed_shape=False)
-    sim._fresh = _from_array(get(state, "fresh", "sim"), sim._fresh, "sim.fresh")
-    sim._need = _from_array(get(state, "need", "sim"), sim._need, "sim.need", fixed_shape=False)
-    sim._left = _from_array(get(state, "left", "sim"), sim._left, "sim.left", fixed_shape=False)
-    scanned = get(state, "scanned", "sim")
-    if not isinstance(scanned, list):
-        raise CheckpointError("sim.scanned: expected a list of robot indices")
-    sim._scanned = [_plain(j, 0, "sim.scanned") for j in scanned]
-    blocked = get(state, "blocked", "sim")
-    if not isinstance(blocked, list):
-        raise CheckpointError("sim.blocked: expected a list")
-    sim._blocked = {}
-    for entry in blocked:
-        if not (isinstance(entry, list) and len(entry) == 2 and type(entry[0]) is int and isinstance(entry[1], list)):
-            raise CheckpointError("sim.blocked: expected [robot, [quadrants…]] entries")
-        sim._blocked[entry[0]] = frozenset(_plain(q, 0, "sim.blocked") for q in entry[1])
-    occ, o = sim.physics.occupants, get(state, "occupants", "sim")
-    for name in ("kind", "x", "y", "heading", "radius"):
-        setattr(occ, name, _from_array(get(o, name, "sim.occupants"), getattr(occ, name), f"sim.occupants.{name}"))
-    occ.version = _plain(get(o, "version", "sim.occupants"), 0, "sim.occupants.version")
-    bodies, b = sim.physics.bodies, get(state, "bodies", "sim")
-    bodies.x = _from_array(get(b, "x", "sim.bodies"), bodies.x, "sim.bodies.x")
-    bodies.y = _from_array(get(b, "y", "sim.bodies"), bodies.y, "sim.bodies.y")
-    bodies.version = _plain(get(b, "version", "sim.bodies"), 0, "sim.bodies.version")
-    sim.metrics.counts = _from_array(get(state, "metrics", "sim"), sim.metrics.counts, "sim.metrics")
-    robots = get(state, "robots", "sim")
-    if not isinstance(robots, list) or len(robots) != sim.n:
-        raise CheckpointError(f"sim.robots: expected {sim.n} robot states")
-    for robot, fields in zip(sim.mrc.robots, robots, strict=True):
-        where = f"sim.robots[{robot.index}]"
-        if not isinstance(fields, dict) or set(fields) != set(_STATE_TYPES):
-            raise CheckpointError(f"{where}: expected the fields {', '.join(_STATE_TYPES)}")
-        for name, value in fields.items():
-            if (type(value) is bool) != (name == "coupled") or not isinstance(value, _STATE_TYPES[name]):
-                raise CheckpointError(f"{where}.{name}: wrong type {type(value).__name__}")
-        values = dict(fields)
-        values["heading"], values["course"] = float(fields["heading"]), float(fields["course"])
-        held = fields["holding"]
-        if held is not None:
-            i = held.get("occupant") if set(held) == {"occupant"} else None
-            if type(i) is not int or not 0 <= i < len(sim.physics.occupants):
-                raise CheckpointError(f'{where}.holding: expected {{"occupant": index}}')
-            values["holding"] = sim.physics.occupants[i]
-        robot.state = RobotState(**values)
-    _restore_locks(sim, get(state, "locks", "sim"))
-    sim.physics._grids.clear()  # caches: rebuilt from the restored arrays
-    sim.physics._pairs = None
-    sim._image = sim._single = sim._log = None
-
-
-def _restore_locks(sim: Simulation, value: Any) -> None:
-    locks = sim.locks
-    if locks is None or value is None:
-        if (locks is None) != (value is None):
-            raise CheckpointError("sim.locks: the scenario's locks and the checkpoint's differ")
-        return
-    from mrcps.sim.locks import Request
-
-    if not isinstance(value, dict):
-        raise CheckpointError("sim.locks: expected an object")
-    for name in ("holder", "granted_at"):
-        if name not in value:
-            raise CheckpointError(f"sim.locks: missing {name!r}")
-        setattr(locks, name, _from_array(value[name], getattr(locks, name), f"sim.locks.{name}"))
-    locks.grants = _plain(value.get("grants"), 0, "sim.locks.grants")
-    pending = value.get("pending")
-    if not isinstance(pending, list):
-        raise CheckpointError("sim.locks.pending: expected a list")
-    out = []
-    for r in pending:
-        if not (isinstance(r, list) and len(r) == 4 and isinstance(r[1], list)):
-            raise CheckpointError("sim.locks.pending: expected [robot, [quadrants…], since, renewed] entries")
-        robot, since, renewed = (_plain(v, 0, "sim.locks.pending") for v in (r[0], r[2], r[3]))
-        out.append(Request(robot, frozenset(_plain(q, 0, "sim.locks.pending") for q in r[1]), since, renewed))
-    locks.pending = out
+        Raises:
+            ValueError: the body is not canonical JSON (a NaN, say).
+        """
+        signed = {"format": FORMAT, "version": VERSION, "signed_with": self.signed_with, "body": body}
+        return hmac.new(self.secret, _canonical(signed), hashlib.sha256).hexdigest()
 
 
 # --- files -------------------------------------------------------------------------------------
@@ -304,19 +144,38 @@ def scenario_digest(scenario: Scenario) -> str:
 
 
 def write_checkpoint(
-    path: Path, *, sim: Simulation, step: int, messages: list[str], absent: list[tuple[int, int, str]]
+    path: Path,
+    *,
+    sim: Simulation,
+    step: int,
+    messages: list[str],
+    absent: list[tuple[int, int, str]],
+    key: CheckpointKey | None = None,
 ) -> None:
-    """Write a checkpoint atomically (a temporary file, then renamed over the old one)."""
+    """Write a checkpoint atomically (a temporary file, then renamed over the old one).
+
+    Args:
+        path: where.
+        sim: the simulation.
+        step: the step whose list is ``messages``.
+        messages: the current list, as bit strings.
+        absent: the absences so far, ``(step, robot, reason)``.
+        key: what it is signed with (default: the key file beside ``path``, created when missing).
+
+    Raises:
+        CheckpointError: the key file cannot be made or read.
+    """
+    key = CheckpointKey.of(path, create=True) if key is None else key
     body = {
         "scenario": sim.scenario.name,
         "scenario_sha256": scenario_digest(sim.scenario),
         "seed": sim.seed,
         "step": step,
         "list": list(messages),
-        "absent": [[s, k, why] for s, k, why in absent],
+        "absent": [[s, k, why[:MAX_REASON]] for s, k, why in absent],
         "sim": sim_state(sim),
     }
-    data = {"format": FORMAT, "version": VERSION, "sha256": hashlib.sha256(_canonical(body)).hexdigest(), "body": body}
+    data = {"format": FORMAT, "version": VERSION, "signed_with": key.signed_with, "mac": key.mac(body), "body": body}
     tmp = path.with_name(path.name + ".tmp")
     # no fsync: the rename is atomic against a crash of the process, which is what a resume is
     # for; syncing every step would cost more than the step (milliseconds on a shared disk)
@@ -324,19 +183,28 @@ def write_checkpoint(
     os.replace(tmp, path)
 
 
-def read_checkpoint(path: Path, scenario: Scenario) -> tuple[Simulation, int, list[str], list[tuple[int, int, str]]]:
+def read_checkpoint(
+    path: Path, scenario: Scenario, *, supervisor_key: KeyPair | None = None
+) -> tuple[Simulation, int, list[str], list[tuple[int, int, str]]]:
     """The simulation, step, list and absences a checkpoint holds, for ``scenario``.
+
+    Args:
+        path: the checkpoint.
+        scenario: the scenario it must have been written for.
+        supervisor_key: the supervisor's long-term key: the checkpoint must be signed with it
+            (without one: with the key file beside ``path``).
 
     Raises:
         CheckpointError: one line naming the file and what is wrong.
     """
     try:
-        return _read(path, scenario)
+        return _read(path, scenario, supervisor_key)
     except CheckpointError as exc:
         raise CheckpointError(f"--resume {path}: {exc}") from None
 
 
-def _read(path: Path, scenario: Scenario) -> tuple[Simulation, int, list[str], list[tuple[int, int, str]]]:
+def _verified_body(path: Path, supervisor_key: KeyPair | None) -> dict[str, Any]:
+    """The body of the checkpoint at ``path``, once its MAC is verified."""
     try:
         raw = path.read_bytes() if path.stat().st_size <= _MAX_BYTES else None
     except OSError as exc:
@@ -350,38 +218,136 @@ def _read(path: Path, scenario: Scenario) -> tuple[Simulation, int, list[str], l
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError("not an mrcps checkpoint")
     if data.get("version") != VERSION:
-        raise CheckpointError(f"checkpoint version {data.get('version')!r}; this mrcps reads version {VERSION}")
-    body = data.get("body")
-    if not isinstance(body, dict) or not isinstance(data.get("sha256"), str):
-        raise CheckpointError("no body or checksum")
+        raise CheckpointError(f"checkpoint version {str(data.get('version'))[:20]}; this mrcps reads version {VERSION}")
+    body, mac, claimed = data.get("body"), data.get("mac"), data.get("signed_with")
+    if set(data) != {"format", "version", "signed_with", "mac", "body"} or not isinstance(body, dict):
+        raise CheckpointError("expected the keys format, version, signed_with, mac, body")
+    if not isinstance(mac, str) or claimed not in _SIGNERS:
+        raise CheckpointError("no signature (mac, signed_with)")
+    ours = "supervisor-key" if supervisor_key is not None else "key-file"
+    if claimed != ours:  # only a hint: the key is the one we are given, never one the file names
+        hint = "resume with the same --key FILE" if claimed == "supervisor-key" else "resume without --key"
+        raise CheckpointError(f"signed with {_SIGNERS[claimed]}, not {_SIGNERS[ours]}: {hint}")
+    key = CheckpointKey.of(path, supervisor_key)
     try:
-        digest = hashlib.sha256(_canonical(body)).hexdigest()
-    except ValueError:
-        digest = ""
-    if digest != data["sha256"]:
-        raise CheckpointError("checksum mismatch: the file was edited or corrupted")
-    if body.get("scenario_sha256") != scenario_digest(scenario):
-        raise CheckpointError(f"written for another scenario ({body.get('scenario')!r}) or other programs")
-    seed, step, messages, absent = body.get("seed"), body.get("step"), body.get("list"), body.get("absent")
-    if type(seed) is not int or type(step) is not int or step < 0:
-        raise CheckpointError("seed and step must be integers")
+        expected = key.mac(body)
+    except (ValueError, RecursionError):
+        expected = ""
+    if not hmac.compare_digest(expected.encode(), mac.encode("utf-8", "replace")):
+        raise CheckpointError(f"signature mismatch: edited, corrupted, or not signed with {_SIGNERS[ours]}")
+    return body
+
+
+def _read(
+    path: Path, scenario: Scenario, supervisor_key: KeyPair | None
+) -> tuple[Simulation, int, list[str], list[tuple[int, int, str]]]:
+    body = _verified_body(path, supervisor_key)
+    if set(body) != _BODY:
+        raise CheckpointError(f"body: expected the keys {', '.join(sorted(_BODY))}")
+    if body["scenario_sha256"] != scenario_digest(scenario):
+        raise CheckpointError(f"written for another scenario ({str(body['scenario'])[:60]!r}) or other programs")
+    seed, step, messages, absent = body["seed"], body["step"], body["list"], body["absent"]
+    if type(seed) is not int or not 0 <= seed <= _MAX_SEED:
+        raise CheckpointError("seed: expected an integer in 0..2**128-1")
+    if type(step) is not int or not 0 <= step <= MAX_STEP:
+        raise CheckpointError(f"step: expected an integer in 0..{MAX_STEP:,}")
     try:
         sim = Simulation(scenario, seed=seed)
     except (ValueError, TypeError):
         raise CheckpointError(f"seed {seed} is not usable") from None
-    width = sim.layout.width
-    if not isinstance(messages, list) or not all(
-        isinstance(m, str) and len(m) == width and not set(m) - {"0", "1"} for m in messages
-    ):
-        raise CheckpointError(f"list: expected {width}-bit messages")
-    if not isinstance(absent, list) or not all(
-        isinstance(a, list) and len(a) == 3 and type(a[0]) is int and type(a[1]) is int and isinstance(a[2], str)
-        for a in absent
-    ):
-        raise CheckpointError("absent: expected [step, robot, reason] entries")
+    _check_list(messages, sim)
+    _check_absent(absent, sim.n, step)
     sim.mrc.reset([int(m, 2) for m in messages])  # the list first: placing it interprets its commands,
-    restore_sim(sim, body.get("sim"))  # which the restored state then overwrites
-    if sim.step_index != step:
-        raise CheckpointError(f"step {step} differs from the simulation's step {sim.step_index}")
+    restore_sim(sim, body["sim"], step)  # which the restored state then overwrites
     sim.mrc.step_index = step
     return sim, step, list(messages), [(a[0], a[1], a[2]) for a in absent]
+
+
+def _check_list(messages: Any, sim: Simulation) -> None:
+    width, capacity = sim.layout.width, sim.mrc.capacity
+    if not isinstance(messages, list):
+        raise CheckpointError(f"list: expected {width}-bit messages")
+    if capacity is not None and len(messages) > capacity:
+        raise CheckpointError(f"list: {len(messages):,} messages, over the list's capacity of {capacity:,}")
+    for i, m in enumerate(messages):
+        if not (isinstance(m, str) and len(m) == width and not set(m) - {"0", "1"}):
+            raise CheckpointError(f"list: message {i} is not a {width}-bit message (expected {width}-bit messages)")
+    if len(set(messages)) != len(messages):
+        raise CheckpointError("list: a message repeats (a list is a set)")
+
+
+def _check_absent(absent: Any, robots: int, step: int) -> None:
+    if not isinstance(absent, list) or len(absent) > (step + 1) * robots:
+        raise CheckpointError(f"absent: expected at most {(step + 1) * robots:,} [step, robot, reason] entries")
+    for a in absent:
+        if not (isinstance(a, list) and len(a) == 3 and type(a[0]) is int and type(a[1]) is int):
+            raise CheckpointError("absent: expected [step, robot, reason] entries")
+        if not 0 <= a[0] <= step:
+            raise CheckpointError(f"absent: step {a[0]:,} is outside 0..{step:,}")
+        if not 1 <= a[1] <= robots:
+            raise CheckpointError(f"absent: robot {a[1]:,} is outside 1..{robots}")
+        if not isinstance(a[2], str) or len(a[2]) > MAX_REASON:
+            raise CheckpointError(f"absent: a reason must be a string of at most {MAX_REASON} characters")
+
+
+# --- the trace of a resumed run ----------------------------------------------------------------
+
+
+def continue_trace(path: Path, step: int, sim: Simulation) -> int:
+    """Make the trace at ``path`` ready for a run resumed at ``step``: cut what follows that step.
+
+    A missing or empty file is left as it is (the resumed run's lines are the whole file).
+    Otherwise it must be the trace of the run the checkpoint was taken from: a header of the
+    same scenario and seed, then a line for each step up to ``step``. The lines after it (the
+    first run wrote each step's trace line before its checkpoint, and up to ``--checkpoint-every``
+    of them past the last one) are cut: the resumed run writes them again, so the file becomes
+    the uninterrupted run's trace.
+
+    Returns:
+        How many lines were cut.
+
+    Raises:
+        ConfigError: the file is not that trace (nothing is changed).
+    """
+    try:
+        f = path.open("rb")
+    except FileNotFoundError:
+        return 0
+    except OSError as exc:
+        raise ConfigError(f"--trace: cannot read {path}: {exc.strerror}") from None
+    with f:
+        head = f.readline()
+        if not head:
+            return 0
+        header = _json_line(head)
+        if header.get("format") != "mrcps-trace" or "step" in header:
+            raise ConfigError(f"--trace {path}: not a trace with a header: give a new path for the resumed run")
+        if header.get("scenario") != sim.scenario.name or header.get("seed") != sim.seed:
+            raise ConfigError(
+                f"--trace {path}: the trace of another run (scenario {str(header.get('scenario'))[:40]!r}, seed "
+                f"{str(header.get('seed'))[:20]}), not the checkpoint's: give a new path for the resumed run"
+            )
+        line, seen = b"", -1
+        for seen in range(step + 1):
+            line = f.readline()
+            if not line.endswith(b"\n") or _json_line(line).get("step") != seen:
+                break
+        else:
+            seen = step + 1
+        if seen <= step:
+            raise ConfigError(
+                f"--trace {path}: holds steps 0..{seen - 1} only, the checkpoint is at step {step}: "
+                "not the trace of the run that wrote it (give a new path for the resumed run)"
+            )
+        cut = f.tell()
+        rest = sum(1 for _ in f)
+    os.truncate(path, cut)
+    return rest
+
+
+def _json_line(line: bytes) -> dict[str, Any]:
+    try:
+        value = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        return {}
+    return value if isinstance(value, dict) else {}

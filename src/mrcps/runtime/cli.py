@@ -91,9 +91,21 @@ def add_parsers(sub: Any) -> None:
     )
     s.add_argument("--join-timeout", type=_seconds, default=30.0, metavar="S", help="wait for the robots (default 30)")
     s.add_argument("--json", action="store_true", help="the same --json lines as mrcps sim")
-    s.add_argument("--trace", metavar="OUT.jsonl", help="write each step's trace line (checked before the run)")
-    s.add_argument("--checkpoint", metavar="PATH", help="write a checkpoint after every step")
-    s.add_argument("--resume", metavar="PATH", help="continue from a checkpoint")
+    s.add_argument(
+        "--trace",
+        metavar="OUT.jsonl",
+        help="write each step's trace line (checked before the run); with --resume, the first run's trace "
+        "is continued: the lines after the checkpoint's step are cut, and the resumed run's follow",
+    )
+    s.add_argument(
+        "--checkpoint",
+        metavar="PATH",
+        help="write a checkpoint after every step, signed with a key derived from --key (without --key: "
+        "with PATH.key, created mode 0600 beside it)",
+    )
+    s.add_argument(
+        "--resume", metavar="PATH", help="continue from a checkpoint (verified with --key, else with PATH.key)"
+    )
     s.add_argument(
         "--replay-absences",
         metavar="TRACE.jsonl",
@@ -195,7 +207,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
         # the output is checked (and opened) before anything runs: a bad path is one line, exit 2
-        trace = stack.enter_context(open_output(args.trace, "--trace")) if args.trace else None
+        trace = stack.enter_context(_open_trace(args.trace, bool(args.resume))) if args.trace else None
         transport = ZenohTransport(args.listen, (), auth)
         stack.callback(transport.close)
         sup = Supervisor(
@@ -211,6 +223,8 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             replay=args.replay_absences,
         )
         stack.callback(sup.close)
+        if trace is not None and args.resume:
+            _continue_trace(Path(args.trace), sup)
         steps = scenario.steps if args.steps is None else args.steps
         print(
             f"supervisor of system {keys.system!r} ({scenario.name}) listening on {', '.join(args.listen)}; "
@@ -235,6 +249,36 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
         result = {"scenario": scenario.name, "steps": steps, "seed": sup.sim.seed, "metrics": metrics}
         out.write((json.dumps(result) if args.json else _summary(result)) + "\n")
     return 0
+
+
+def _open_trace(path: str, resume: bool) -> TextIO:
+    """``--trace``, opened for writing; with ``--resume``, for appending (the first run's trace is
+    continued, never truncated: :func:`_continue_trace`).
+
+    Raises:
+        ConfigError: it cannot be written.
+    """
+    if not resume:
+        return open_output(path, "--trace")
+    try:
+        return Path(path).open("a", encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"--trace: cannot write {path}: {exc.strerror}") from None
+
+
+def _continue_trace(path: Path, sup: Any) -> None:
+    """With ``--resume``: cut the first run's trace at ``path`` after the checkpoint's step
+    (:func:`mrcps.runtime.checkpoint.continue_trace`), saying so on stderr."""
+    from mrcps.runtime.checkpoint import continue_trace
+
+    if path.exists() and path.stat().st_size:
+        cut = continue_trace(path, sup.step, sup.sim)
+        print(
+            f"--trace {path}: continuing the first run's trace after step {sup.step} "
+            f"({cut} line{'s' * (cut != 1)} past the checkpoint cut: the resumed run writes them again)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 WARM_STEPS = 10

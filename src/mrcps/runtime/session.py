@@ -95,6 +95,12 @@ class KeyPair:
         """The public value as fixed-width hex (what goes on the wire)."""
         return format(self.public, f"0{_PUBLIC_HEX}x")
 
+    def derive(self, purpose: str) -> bytes:
+        """A 32-byte secret for ``purpose`` (``"mrcps-checkpoint"``: the key checkpoints are signed
+        with), derived from the secret by HMAC-SHA256, so it reveals nothing of the secret itself."""
+        secret = self._secret.to_bytes(32, "big")
+        return hmac.new(secret, b"mrcps-derived\0" + purpose.encode(), hashlib.sha256).digest()
+
     def session_key(self, other_hex: object, context: str) -> bytes:
         """The shared key with the side whose public value is ``other_hex``, bound to ``context``.
 

@@ -36,7 +36,7 @@ from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.mrc.routing import own_tags, reads, tag_count
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
 from mrcps.rulefile import read_rule_text
-from mrcps.runtime.checkpoint import read_checkpoint, write_checkpoint
+from mrcps.runtime.checkpoint import CheckpointError, CheckpointKey, read_checkpoint, write_checkpoint
 from mrcps.runtime.frames import (
     HEADER,
     BatchColumns,
@@ -90,8 +90,10 @@ class Supervisor:
         step_timeout: seconds to wait for the posts of one step.
         log: where events go.
         checkpoint: a file written after every step, once its record has been handed on
-            (:mod:`mrcps.runtime.checkpoint`).
-        resume: a checkpoint to continue from (its seed and absences too).
+            (:mod:`mrcps.runtime.checkpoint`), signed with a key derived from ``key`` (without
+            one: with the key file beside it, ``PATH.key``, created mode 0600 when missing).
+        resume: a checkpoint to continue from (its seed and absences too), signed with ``key``'s
+            derived key (without one: with the key file beside it).
         trace: where each step's trace line is written and flushed, before its checkpoint.
         key: a long-term key pair, for robots that pin its public value (``--supervisor-key``);
             by default a fresh one per join.
@@ -130,9 +132,15 @@ class Supervisor:
         last: list[str] = []
         self.absent_log: list[tuple[int, int, str]] = []
         if resume is not None:
-            self.sim, self.step, last, self.absent_log = read_checkpoint(Path(resume), scenario)
+            self.sim, self.step, last, self.absent_log = read_checkpoint(Path(resume), scenario, supervisor_key=key)
         else:
             self.sim = Simulation(scenario, seed=seed)
+        self._checkpoint_key: CheckpointKey | None = None
+        if self.checkpoint is not None:  # signed with the long-term key, else a key file beside it
+            try:
+                self._checkpoint_key = CheckpointKey.of(self.checkpoint, key, create=True)
+            except CheckpointError as exc:
+                raise CheckpointError(f"--checkpoint {self.checkpoint}: {exc}") from None
         self.scenario = scenario
         self.n = self.sim.n
         self.replay = read_absences(Path(replay), self.n) if replay is not None else {}
@@ -694,7 +702,14 @@ class Supervisor:
 
     def _save(self) -> None:
         if self.checkpoint is not None:
-            write_checkpoint(self.checkpoint, sim=self.sim, step=self.step, messages=self.last, absent=self.absent_log)
+            write_checkpoint(
+                self.checkpoint,
+                sim=self.sim,
+                step=self.step,
+                messages=self.last,
+                absent=self.absent_log,
+                key=self._checkpoint_key,
+            )
 
 
 class _GatheringWorld:
