@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import signal
 import socket
 import sys
@@ -123,7 +124,8 @@ def add_parsers(sub: Any) -> None:
         "--users",
         metavar="FILE",
         help="user:password lines (Zenoh's dictionary file, read in place, never copied); switches on "
-        "authentication and access control (robot k's keys accept only user robot<k>)",
+        "authentication and access control (user robot<k> publishes only robot k's keys, every other user "
+        "only reads)",
     )
     s.add_argument(
         "--key",
@@ -160,37 +162,74 @@ def add_parsers(sub: Any) -> None:
     )
 
 
+_ROBOT_USER = re.compile(r"robot([0-9]+)")
+
+
 def _users(path: str) -> dict[str, str]:
-    out = {}
+    """The ``user:password`` lines of a ``--users`` file.
+
+    A user ``robot<k>`` is robot k's processor and must name ``k`` canonically (``robot1``, never
+    ``robot01`` or ``robot0``: key parsing would read another id); any other name is an observer.
+
+    Raises:
+        ConfigError: unreadable, a line that is not ``user:password``, a non-canonical robot
+            name or a repeated user (one line naming the file and line).
+    """
+    out: dict[str, str] = {}
     try:
         lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise ConfigError(f"--users: cannot read {path}: {exc.strerror}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--users: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
     for n, line in enumerate(lines, 1):
         user, sep, pw = line.partition(":")
         if not sep or not user or not user.isprintable() or user != user.strip():
             raise ConfigError(
                 f"{path}:{n}: expected user:password (no blank or comment lines: Zenoh reads the file too)"
             )
+        number = _ROBOT_USER.fullmatch(user)
+        if number is not None and canonical_id(number[1]) is None:
+            digits = number[1].lstrip("0")
+            hint = (
+                "robots are numbered from 1"
+                if not digits
+                else f"write robot{digits}"
+                if len(digits) <= 9
+                else "a robot id has at most 9 digits"
+            )
+            raise ConfigError(
+                f"{path}:{n}: user {user!r} names no robot canonically ({hint}; "
+                "a name not of the form robot<k> is a read-only observer)"
+            )
+        if user in out:
+            raise ConfigError(f"{path}:{n}: user {user!r} appears twice (one line per user)")
         out[user] = pw
     return out
 
 
 def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
-    """Each user ``robot<k>`` (``k`` canonical, as key parsing reads it) owns robot k's keys."""
-    acl = {}
+    """What each user may publish on: user ``robot<k>`` robot k's own keys
+    (:meth:`~mrcps.runtime.protocol.Keys.published_by`); any other user (an observer) nothing."""
+    acl: dict[str, list[str]] = {}
     for user in users:
-        k = canonical_id(user[5:]) if user.startswith("robot") else None
-        if k is not None:
-            acl[user] = [
-                keys.key("robot", k, "**"),
-                keys.key("alive", k, "**"),
-                keys.list,
-                keys.end,
-                keys.key("route", "**"),  # supervisor-only, like list and end: no robot user publishes them
-                keys.key("cmd", "**"),
-            ]
+        number = _ROBOT_USER.fullmatch(user)
+        k = canonical_id(number[1]) if number is not None else None
+        acl[user] = keys.published_by(k) if k is not None else []
     return acl
+
+
+def _check_users(users: dict[str, str], robots: int, path: str) -> None:
+    """Every robot of the run needs its user (no other user may publish its keys).
+
+    Raises:
+        ConfigError: some robot has no user ``robot<k>``.
+    """
+    missing = [k for k in range(1, robots + 1) if f"robot{k}" not in users]
+    if missing:
+        shown = ", ".join(f"robot{k}" for k in missing[:8]) + (", …" if len(missing) > 8 else "")
+        raise ConfigError(
+            f"--users {path}: no user for {len(missing)} of the {robots} robots ({shown}): only user "
+            "robot<k> may join as robot k; add a line robot<k>:PASSWORD for each"
+        )
 
 
 def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
@@ -204,6 +243,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     auth = None
     if args.users:
         users = _users(args.users)
+        _check_users(users, len(scenario.system.robots), args.users)
         auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
         # the output is checked (and opened) before anything runs: a bad path is one line, exit 2

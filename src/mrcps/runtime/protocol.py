@@ -28,6 +28,7 @@ A post for step ``t`` answers list ``t - 1``.
 
 from __future__ import annotations
 
+import builtins
 import json
 import re
 from dataclasses import dataclass
@@ -73,6 +74,17 @@ class Keys:
     def alive(self, k: int | str, nonce: str) -> str:
         """A robot processor's liveliness token."""
         return self.key("alive", k, nonce)
+
+    def published_by(self, k: int) -> builtins.list[str]:  # ``list`` is a key here
+        """The key expressions robot k's processor publishes on (and the only ones user ``robot<k>``
+        may, with ``--users``): its join and post, its worker batch's post (with ``--users`` a
+        process hosts one robot, so its batch is ``k``) and its liveliness tokens.
+
+        Example:
+            >>> Keys("s").published_by(3)
+            ['mrcps/s/robot/3/join', 'mrcps/s/robot/3/post', 'mrcps/s/worker/3/post', 'mrcps/s/alive/3/*']
+        """
+        return [self.robot(k, "join"), self.robot(k, "post"), self.key("worker", k, "post"), self.key("alive", k, "*")]
 
 
 def encode(obj: dict[str, Any]) -> bytes:

@@ -42,9 +42,11 @@ class ZenohAuth:
         dictionary: ``user -> password`` the listening side accepts (the supervisor).
         dictionary_file: the file of ``user:password`` lines it came from; Zenoh reads it in
             place (credentials are never written anywhere else).
-        acl: for the supervisor: ``user -> the key expressions that belong to that user``; every
-            other user is denied publishing on them (and, with ``dictionary``, nobody without
-            valid credentials can connect at all).
+        acl: for the supervisor: ``user -> the key expressions that user may publish on`` (puts
+            and liveliness tokens). When given, access control is default-deny: each user
+            publishes on its own keys and nowhere else, a user with no keys (an observer) publishes
+            nothing, and every user may subscribe and watch liveliness anywhere (with
+            ``dictionary``, nobody without valid credentials can connect at all).
     """
 
     user: str | None = None
@@ -92,25 +94,42 @@ def zenoh_config(
     return c
 
 
+_EVERY_MESSAGE = [
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+]
+_READING = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+_PUBLISHING = ["put", "liveliness_token"]
+
+
 def _acl(acl: dict[str, list[str]]) -> dict[str, Any]:
-    """Access control that denies each user publishing on the keys that belong to the other users."""
-    rules, subjects, policies = [], [], []
-    for user in acl:
-        others = [k for other, keys in acl.items() if other != user for k in keys]
-        if not others:
-            continue
+    """Default-deny access control: every user may read (subscribe, watch liveliness, query)
+    anywhere; a user publishes (puts, liveliness tokens) only on its own keys; this session sends
+    anything. Only allow rules are used: Zenoh lets one matching subject's allow win over another's
+    deny, and a deny over an allow only within one subject (``policy_decision_point``), so allow
+    rules under default deny are the model whose outcome does not depend on how subjects overlap."""
+    rules: list[dict[str, Any]] = [
+        {"id": "send", "messages": _EVERY_MESSAGE, "flows": ["egress"], "permission": "allow", "key_exprs": ["**"]},
+        {"id": "read", "messages": _READING, "flows": ["ingress"], "permission": "allow", "key_exprs": ["**"]},
+    ]
+    subjects: list[dict[str, Any]] = [{"id": "everyone"}]  # no field: matches every peer
+    policies: list[dict[str, Any]] = [{"rules": ["send", "read"], "subjects": ["everyone"]}]
+    for i, (user, keys) in enumerate(acl.items()):
+        if not keys:
+            continue  # an observer: reads only
         rules.append(
-            {
-                "id": f"deny-{user}",
-                "messages": ["put", "delete", "liveliness_token"],
-                "flows": ["ingress"],
-                "permission": "deny",
-                "key_exprs": others,
-            }
+            {"id": f"own-{i}", "messages": _PUBLISHING, "flows": ["ingress"], "permission": "allow", "key_exprs": keys}
         )
-        subjects.append({"id": f"user-{user}", "usernames": [user]})
-        policies.append({"rules": [f"deny-{user}"], "subjects": [f"user-{user}"]})
-    return {"enabled": True, "default_permission": "allow", "rules": rules, "subjects": subjects, "policies": policies}
+        subjects.append({"id": f"user-{i}", "usernames": [user]})
+        policies.append({"rules": [f"own-{i}"], "subjects": [f"user-{i}"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 
 class ZenohTransport:
