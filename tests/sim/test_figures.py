@@ -87,3 +87,20 @@ def test_xcs_draws_its_curve_with_matplotlib(tmp_path: Path, capsys) -> None:  #
     capsys.readouterr()
     assert "XCS on mux6: fraction correct" in _svg_text(svg)
     assert (tmp_path / "x.csv").read_text().splitlines()[0] == "problems,fraction correct"
+
+
+def test_the_trajectory_plot_has_a_scale_bar_and_names_the_catches_in_their_colour(tmp_path: Path) -> None:
+    from mrcps.sim.render import EVENTS, TrajectoryPlot
+    from mrcps.sim.scenario import load_scenario
+    from mrcps.sim.simulation import Simulation
+
+    sim = Simulation(load_scenario("clyde"), seed=0)
+    plot = TrajectoryPlot()
+    sim.observers.append(plot)
+    for _ in sim.run(60):
+        pass
+    caught = sim.metrics_json()["rats_caught"]
+    svg = _svg_text(plot.save(tmp_path / "paths.svg"))
+    assert "<!-- 20 world units -->" in svg  # a round fifth of the 100-unit arena
+    assert caught > 0 and f"<!-- rat caught ({caught}) -->" in svg
+    assert "#" + "".join(f"{v:02x}" for v in EVENTS["rats_caught"][1]) in svg

@@ -261,6 +261,22 @@ def compare_bars(
 
 # --- trajectories ------------------------------------------------------------------------------
 
+
+def _scale_bar(ax: Any, span: float) -> None:
+    """A scale bar of a round length (the animation's) at the bottom left of ``ax``, labelled in world units."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # type: ignore[import-untyped]
+
+    from mrcps.sim.render import nice_length
+
+    length = nice_length(span)
+    bar = AnchoredSizeBar(ax.transData, length, f"{length:g} world units", "lower left", pad=0.5, borderpad=0.6,
+                          sep=4, size_vertical=span / 250, frameon=True, fontproperties={"size": "small"})  # fmt: skip
+    bar.patch.set_alpha(0.8)
+    bar.set_gid("scale-bar")
+    bar.set_zorder(6)
+    ax.add_artist(bar)
+
+
 #: the trajectory plot's RGB colours, as the animation's
 _KINDS = ("human", "duck", "rat", "elephant")
 
@@ -269,8 +285,9 @@ def trajectories(
     head: Mapping[str, Any], plot: TrajectoryPlot, path: str | Path, *, dpi: int = 110, csv: bool = False
 ) -> Path:
     """The trajectory plot of a run (from its trace): axes in world units, every robot's path with
-    start (circle) and end (square) markers, the events on the paths, the occupants' paths faint,
-    the quadrants dashed.
+    start (circle) and end (square) markers, the events on the paths (each kind in its colour and
+    in the legend, a rat caught a magenta star), the occupants' paths faint, the quadrants dashed,
+    a scale bar at the bottom left (:func:`mrcps.sim.render.nice_length`, as on the animation).
 
     Raises:
         ConfigError: matplotlib is missing, or the file cannot be written.
@@ -332,6 +349,7 @@ def trajectories(
             c = tuple(v / 255 for v in colour)
             ax.plot(ex, ey, marker, ms=size, color=c, mec="black", mew=0.6, ls="none", label=f"{name} ({len(pts)})",
                     zorder=5)  # fmt: skip
+    _scale_bar(ax, max(arena["width"], arena["height"]))
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", frameon=False)
     if csv:
         rows = [

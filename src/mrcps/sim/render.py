@@ -58,10 +58,11 @@ __all__ = [
 COLOURS = {"human": (40, 90, 200), "duck": (230, 190, 20), "rat": (120, 70, 30), "elephant": (120, 120, 120)}
 _INK, _GREY = (20, 20, 20), (110, 110, 110)
 ROBOTS = [(220, 40, 40), (30, 160, 60), (150, 40, 200), (240, 120, 0), (0, 160, 170), (200, 0, 120)]
-#: metric → (event name, marker colour): the events marked on the arena and the plot
+#: metric → (event name, marker colour): the events marked on the arena and the plot (a catch in magenta,
+#: a colour no occupant and none of the first robots wears, so that it is not read as a duck)
 EVENTS = {
-    "rats_caught": ("rat caught", (230, 160, 0)),
-    "rats_grasped": ("rat grasped", (230, 160, 0)),
+    "rats_caught": ("rat caught", (225, 0, 225)),
+    "rats_grasped": ("rat grasped", (0, 140, 140)),
     "elephant_contacts": ("contact with Clyde", (200, 0, 0)),
     "robot_collisions": ("collision", (255, 90, 0)),
 }
@@ -215,12 +216,31 @@ def decode_list(sim: Simulation, messages: Sequence[str]) -> list[tuple[str, lis
 
 
 class _Canvas:
-    """World coordinates → pixels for an arena drawn ``size`` pixels across its longer side."""
+    """World coordinates → pixels for an arena drawn ``size`` pixels across its longer side.
 
-    def __init__(self, arena: dict[str, Any], size: int, origin: tuple[int, int] = (0, 0)) -> None:
+    ``view`` is the pixel box that shows (the arena's by default; a SHOW R picture shows a part of
+    it, or more): labels are kept inside it.
+    """
+
+    def __init__(
+        self,
+        arena: dict[str, Any],
+        size: float,
+        origin: tuple[float, float] = (0, 0),
+        view: tuple[float, float, float, float] | None = None,
+    ) -> None:
         self.scale = size / max(arena["width"], arena["height"])
         self.w, self.h = int(arena["width"] * self.scale), int(arena["height"] * self.scale)
         self.ox, self.oy = origin
+        box = (self.ox, self.oy, self.ox + self.w, self.oy + self.h)
+        if view is not None:
+            box = (max(box[0], view[0]), max(box[1], view[1]), min(box[2], view[2]), min(box[3], view[3]))
+        self.view = box
+
+    def clamp(self, x: float, width: float) -> float:
+        """The left end of a label ``width`` pixels wide near ``x``, kept inside the view."""
+        x0, _, x1, _ = self.view
+        return min(max(x, x0 + 2), x1 - 2 - width)
 
     def pt(self, x: float, y: float) -> tuple[float, float]:
         return self.ox + x * self.scale, self.oy + self.h - y * self.scale
@@ -270,8 +290,10 @@ def _draw_arena(
     recent: int,
     *,
     thin: bool = False,
+    scale_bar: bool = True,
 ) -> None:
-    """The arena of one step line: ``trail`` holds the robots' recent positions, oldest first."""
+    """The arena of one step line: ``trail`` holds the robots' recent positions, oldest first (``scale_bar``:
+    one at the bottom left)."""
     arena, world, pt = head["arena"], line["world"], c.pt
     width, height = arena["width"], arena["height"]
     gx, gy = arena["grid"]
@@ -301,9 +323,10 @@ def _draw_arena(
         rad = max(2.0, radius[kind] * c.scale)
         d.ellipse([x - rad, y - rad, x + rad, y + rad], fill=COLOURS[kind])
         if kind == "elephant" and elephants == 1:
-            tx = min(max(x - 14, c.ox + 2), c.ox + c.w - 32)
-            ty = y + rad + 1 if y + rad + 14 <= c.oy + c.h else y - rad - 13
-            d.text((tx, ty), "Clyde", fill=_GREY, font=_font(10))
+            font = _font(10)
+            tx = c.clamp(x - 14, d.textlength("Clyde", font=font))
+            ty = y + rad + 1 if y + rad + 14 <= c.view[3] else y - rad - 13
+            d.text((tx, ty), "Clyde", fill=_GREY, font=font)
     for r in robots:
         colour = robot_colour(r["robot"])
         for i in r["sees"]:
@@ -311,8 +334,8 @@ def _draw_arena(
             x, y = pt(ox, oy)
             rad = max(2.0, radius[kind] * c.scale) + 3
             d.ellipse([x - rad, y - rad, x + rad, y + rad], outline=colour, width=2)
-    _draw_events(d, c, events, line["step"], recent)
     body = arena["robot_radius"]
+    _draw_events(d, c, events, line["step"], recent, max(3.0, body * c.scale))
     for r in robots:
         colour = robot_colour(r["robot"])
         x, y = pt(r["x"], r["y"])
@@ -322,22 +345,25 @@ def _draw_arena(
         hy = y - 2 * rad * math.sin(math.radians(r["heading"]))
         d.line([(x, y), (hx, hy)], fill=(0, 0, 0), width=2)
     d.rectangle([c.ox, c.oy, c.ox + c.w - 1, c.oy + c.h - 1], outline=(0, 0, 0))
+    if scale_bar:
+        _scale_bar(d, c.ox + 10, c.oy + c.h - 9, c.scale, max(width, height))
 
 
-def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: int) -> None:
-    """Old events as small marks; the last ``recent`` steps' as rings with their name."""
+def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: int, body: float = 0.0) -> None:
+    """Old events as small marks; the last ``recent`` steps' as rings with their name (a ring starts
+    just outside a robot's disc, ``body`` pixels in radius, which is drawn over it)."""
     for e in events:
         x, y = c.pt(e.x, e.y)
         colour = EVENTS[e.kind][1]
         age = now - e.step
         if age < recent:
-            r = 8 + 10 * age / max(1, recent)
+            r = max(8.0, body + 4) + 10 * age / max(1, recent)
             fade = int(255 * (1 - 0.7 * age / max(1, recent)))
             d.ellipse([x - r, y - r, x + r, y + r], outline=(*colour, fade), width=3)
             label, font = EVENT_LABELS[e.kind], _font(11)
             width = d.textlength(label, font=font)
-            tx = min(max(x - width / 2, c.ox + 2), c.ox + c.w - 2 - width)
-            ty = y - r - 15 if y - r - 15 >= c.oy + 2 else y + r + 2  # above the ring, or below at the top
+            tx = c.clamp(x - width / 2, width)
+            ty = y - r - 15 if y - r - 15 >= c.view[1] + 2 else y + r + 2  # above the ring, or below at the top
             d.text((tx, ty), label, fill=(*colour, fade), font=font)
         else:
             _mark(d, e.kind, x, y, 3.5, (*colour, 200))
@@ -357,37 +383,104 @@ def _mark(d: Any, kind: str, x: float, y: float, r: float, colour: tuple[int, ..
         d.line([(x - r, y + r), (x + r, y - r)], fill=colour, width=2)
 
 
-def _draw_key(d: Any, x: int, y: int) -> None:
-    """One line naming the occupants' colours."""
+def _draw_key(d: Any, x: int, y: int, *, robots: int = 1) -> None:
+    """Two lines: the occupants' colours, then the events' marks (a collision only with two robots or more)."""
+    x0 = x
     for kind, colour in COLOURS.items():
         d.ellipse([x, y + 3, x + 8, y + 11], fill=colour)
         name = "Clyde" if kind == "elephant" else kind
         d.text((x + 11, y), name, fill=_GREY, font=_font(11))
         x += 20 + 7 * len(name)
+    x, y = x0, y + _KEY_LINE
+    for kind in KEY_EVENTS if robots > 1 else KEY_EVENTS[:-1]:
+        name, colour = EVENTS[kind]
+        _mark(d, kind, x + 4, y + 7, 5.0, colour)
+        d.text((x + 11, y), name, fill=_GREY, font=_font(11))
+        x += 20 + 7 * len(name)
+
+
+#: the events the key names, in its order
+KEY_EVENTS = ("rats_caught", "elephant_contacts", "robot_collisions")
+_KEY_LINE = 16
+
+
+def nice_length(span: float) -> float:
+    """A round length (1, 2 or 5 times a power of ten) of about a fifth of ``span``, for a scale bar.
+
+    Example:
+        >>> nice_length(100.0), nice_length(60.0), nice_length(7.0)
+        (20.0, 10.0, 1.0)
+    """
+    target = span / 5
+    power = 10.0 ** math.floor(math.log10(target))
+    return max((m * power for m in (1.0, 2.0, 5.0) if m * power <= target), default=power)
+
+
+def _scale_bar(d: Any, x: float, y: float, scale: float, span: float) -> None:
+    """A bar :func:`nice_length` (``span``) world units long, its left end at (x, y), ``scale`` pixels a unit."""
+    length = nice_length(span)
+    px = length * scale
+    font = _font(10)
+    label = f"{length:g} units"
+    width = max(px, d.textlength(label, font=font))
+    d.rectangle([x - 3, y - 15, x + width + 3, y + 4], fill=(255, 255, 255, 190))
+    d.line([(x, y), (x + px, y)], fill=_INK, width=2)
+    d.line([(x, y - 4), (x, y + 3)], fill=_INK, width=1)
+    d.line([(x + px, y - 4), (x + px, y + 3)], fill=_INK, width=1)
+    d.text((x, y - 15), label, fill=_INK, font=font)
 
 
 # --- the heads-up display --------------------------------------------------------------------
 
 _LINE = 14
+#: a wrapped line's continuation is indented this many pixels more than its first line
+_HANG = 14
+
+
+def wrap(text: str, chars: int) -> list[str]:
+    """``text`` in lines of at most ``chars`` characters, broken after ``"; "``, ``", "`` or a space
+    (a word longer than a line is broken inside), never cut short.
+
+    Example:
+        >>> wrap("robot2.control (4): HALT; LEFT; FAST; ALIGN", 24)
+        ['robot2.control (4):', 'HALT; LEFT; FAST; ALIGN']
+    """
+    import textwrap
+
+    return textwrap.wrap(text, max(4, chars), break_on_hyphens=False) or [""]
 
 
 class _Panel:
-    """Lines of text down a column, cut off (with a note) when the column is full."""
+    """Lines of text down a column: a line too long for it wraps, hanging under its start; text stops
+    when the column is full."""
 
     def __init__(self, d: Any, x: int, y: int, width: int, bottom: int) -> None:
         self.d, self.x, self.y, self.width, self.bottom = d, x, y, width, bottom
         self.font, self.bold = _font(11), _font(12)
 
+    def chars(self, indent: int = 0, *, bold: bool = False) -> int:
+        """How many characters fit on a line at ``indent`` pixels (the font is monospaced)."""
+        font = self.bold if bold else self.font
+        char = float(font.getlength("m")) if hasattr(font, "getlength") else 7.0
+        return max(4, int((self.width - indent) // max(1.0, char)))
+
+    def lines(self, text: str, indent: int = 0, *, bold: bool = False) -> list[tuple[str, int]]:
+        """``text`` wrapped to the column: ``(line, indent)`` pairs, the continuations hanging."""
+        first, *rest = wrap(text, self.chars(indent, bold=bold))
+        if rest:  # the rest hangs under the start: wrap it again to the narrower lines
+            rest = wrap(" ".join(rest), self.chars(indent + _HANG, bold=bold))
+        return [(first, indent)] + [(part, indent + _HANG) for part in rest]
+
     def room(self, lines: int = 1) -> bool:
         return self.y + lines * _LINE <= self.bottom
 
     def line(self, text: str, fill: tuple[int, int, int] = _INK, indent: int = 0, *, bold: bool = False) -> bool:
-        if not self.room():
-            return False
-        chars = max(4, (self.width - indent) // 7)
-        text = text if len(text) <= chars else text[: chars - 1] + "…"
-        self.d.text((self.x + indent, self.y), text, fill=fill, font=self.bold if bold else self.font)
-        self.y += _LINE
+        """Draw ``text`` (wrapped); ``False`` when the column had no room for all of it."""
+        for part, at in self.lines(text, indent, bold=bold):
+            if not self.room():
+                return False
+            self.d.text((self.x + at, self.y), part, fill=fill, font=self.bold if bold else self.font)
+            self.y += _LINE
         return True
 
     def rule(self) -> None:
@@ -396,12 +489,24 @@ class _Panel:
             self.y += 9
 
 
+def stride_text(every: int) -> str:
+    """What a GIF's frames are: ``"a frame every step"`` or ``"a frame every 5 steps"``."""
+    return "a frame every step" if every <= 1 else f"a frame every {every} steps"
+
+
 def _draw_hud(
-    d: Any, head: dict[str, Any], line: dict[str, Any], p: _Panel, events: Sequence[Event], total: int | None
+    d: Any,
+    head: dict[str, Any],
+    line: dict[str, Any],
+    p: _Panel,
+    events: Sequence[Event],
+    total: int | None,
+    every: int = 1,
 ) -> None:
     metrics = line["metrics"]
     p.line(f"{head['scenario']} · seed {head['seed']}", bold=True)
-    p.line(f"step {line['step']}" + (f" / {total}" if total is not None else ""), bold=True)
+    of = f" / {total}" if total is not None else ""
+    p.line(f"step {line['step']}{of} · {stride_text(every)}", bold=True)
     p.line(f"rats caught {metrics['rats_caught'] + metrics['rats_grasped']} · Clyde contacts "
            f"{metrics['elephant_contacts']}", _GREY)  # fmt: skip
     p.rule()
@@ -415,7 +520,7 @@ def _draw_hud(
     p.rule()
     p.line(f"message list ({len(line['messages'])})", bold=True)
     budget = (p.bottom - p.y - 4 * _LINE - 9) // _LINE  # leave room for the events
-    for text, colour, indent in _list_lines(line["list"], budget, compact=len(world) > 1):
+    for text, colour, indent in _list_lines(line["list"], budget, compact=len(world) > 1, panel=p):
         p.line(text, colour, indent)
     p.rule()
     p.line("events", bold=True)
@@ -426,10 +531,14 @@ def _draw_hud(
 
 
 def _list_lines(
-    decoded: Sequence[dict[str, Any]], budget: int, *, compact: bool
+    decoded: Sequence[dict[str, Any]], budget: int, *, compact: bool, panel: _Panel | None = None
 ) -> list[tuple[str, tuple[int, int, int], int]]:
     """The decoded list (a step line's ``list``) as at most ``budget`` lines: a heading per segment and its messages
-    (or, ``compact``, one line per segment), ending with how many messages did not fit."""
+    (or, ``compact``, one entry per segment), ending with how many messages did not fit.
+
+    With a ``panel``, an entry too long for it is wrapped onto lines of its own (each counted in the
+    budget), so no message is cut short: a segment that does not fit whole is left out and counted.
+    """
     if not decoded:
         return [("(empty: nothing fires)", _GREY, 14)]
     lines: list[tuple[str, tuple[int, int, int], int]] = []
@@ -442,11 +551,13 @@ def _list_lines(
             block = [(segment, _GREY, 0)] + [(f"{bits}  {meaning}", _INK, 14) for bits, meaning in keep]
             if len(keep) < len(rows):
                 block.append((f"+{len(rows) - len(keep)} more", _GREY, 14))
+        if panel is not None:
+            block = [(part, colour, at) for text, colour, indent in block for part, at in panel.lines(text, indent)]
         last = shown + len(rows) == len(decoded)
         room = budget - len(lines) - (0 if last else 1)  # keep a line to say what did not fit
         if len(block) > room:
             room = budget - len(lines) - 1
-            if room >= 2 and not compact:  # the segment's first messages
+            if room >= 2 and not compact and panel is None:  # the segment's first messages
                 lines += block[:room]
                 shown += room - 1
             break
@@ -526,13 +637,20 @@ class Animator:
             d.rectangle([c.w, 0, c.w + self.panel, height], fill=(250, 250, 248))
             d.line([(c.w, 0), (c.w, height)], fill=(0, 0, 0))
             if "robots" in line:
-                panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 24)  # the key below
-                _draw_hud(d, self.head, line, panel, self.log.events, self.steps)
-            _draw_key(d, c.w + 10, height - 20)
+                panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 24 - _KEY_LINE)  # the key below
+                _draw_hud(d, self.head, line, panel, self.log.events, self.steps, self.every)
+            _draw_key(d, c.w + 10, height - 20 - _KEY_LINE, robots=len(self.head["names"]))
         return img
 
+    def comment(self) -> str:
+        """The GIF's comment: the run and the frame stride (``"clyde, seed 0: a frame every 5 steps from step 0"``)."""
+        head = self.head or {}
+        run = f"{head.get('scenario', 'mrcps')}, seed {head.get('seed', '?')}"
+        return f"{run}: {stride_text(self.every)} from step {self.start}"
+
     def save(self, path: str | Path, fps: int = 12) -> Path:
-        """Write the frames as an animated GIF (the last frame held for two seconds).
+        """Write the frames as an animated GIF (the last frame held for two seconds; its comment is
+        :meth:`comment`, which says the frame stride as the display does).
 
         Raises:
             ConfigError: no frames were collected.
@@ -543,7 +661,8 @@ class Animator:
         first, *rest = self.frames
         duration = [int(1000 / fps)] * len(self.frames)
         duration[-1] = 2000
-        first.save(path, save_all=True, append_images=rest, duration=duration, loop=0, optimize=False)
+        first.save(path, save_all=True, append_images=rest, duration=duration, loop=0, optimize=False,
+                   comment=self.comment().encode())  # fmt: skip
         return path
 
 
@@ -623,27 +742,60 @@ def save_trajectories(sim: Simulation, path: str | Path, plot: TrajectoryPlot | 
 
 
 def show_view(sim: Simulation, robot: int, path: str | Path, size: int = 320) -> Path:
-    """SHOW R: robot ``robot``'s vision-cone view as a PNG (outside the cone dimmed)."""
+    """SHOW R: robot ``robot``'s vision-cone view as a PNG, with a caption naming the robot and the step.
+
+    The picture is ``size`` pixels square around the robot, one vision range each way, drawn at
+    that scale (labels at their own size, kept inside the picture; outside the arena grey, outside
+    the cone dimmed), and a caption band below it: the robot, its name, the step, its heading and
+    motion, what its camera posted, and a scale bar.
+
+    Raises:
+        ConfigError: Pillow is not installed, or there is no robot ``robot``.
+    """
+    from mrcps.sim.tracefile import header, world_json
+
     image_mod, draw_mod = _pil()
-    cfg = sim.cfg
-    full = draw_world(sim, 800, trails=False)
-    scale = 800 / max(cfg.width, cfg.height)
-    h = int(cfg.height * scale)
+    if not 1 <= robot <= sim.n:
+        raise ConfigError(f"SHOW {robot}: no such robot (robots are 1..{sim.n})")
+    head, cfg = header(sim), sim.cfg
     body, st = sim.bodies[robot - 1], sim.mrc.robots[robot - 1].state
-    cx, cy = body.x * scale, h - body.y * scale
-    rr = cfg.vision_range * scale
+    scale = size / (2 * cfg.vision_range)
+    arena_px = scale * max(cfg.width, cfg.height)
+    origin = (size / 2 - body.x * scale, size / 2 - (cfg.height - body.y) * scale)
+    c = _Canvas(head["arena"], arena_px, origin, view=(0, 0, size, size))
+    full = image_mod.new("RGB", (size, size), (225, 225, 225))
+    d = draw_mod.Draw(full, "RGBA")
+    d.rectangle([c.ox, c.oy, c.ox + c.w, c.oy + c.h], fill=(255, 255, 255))
+    line = {"step": sim.step_index, "world": world_json(sim)}
+    _draw_arena(d, head, line, c, [], (), 0, scale_bar=False)
     mask = image_mod.new("L", full.size, 90)
-    md = draw_mod.Draw(mask)
-    md.pieslice(
-        [cx - rr, cy - rr, cx + rr, cy + rr],
-        -(st.heading + cfg.cone_half_angle),
-        -(st.heading - cfg.cone_half_angle),
-        fill=255,
-    )
+    half = cfg.cone_half_angle
+    draw_mod.Draw(mask).pieslice([0, 0, size, size], -(st.heading + half), -(st.heading - half), fill=255)
     dim = image_mod.new("RGB", full.size, (255, 255, 255))
     view = image_mod.composite(full, image_mod.blend(dim, full, 0.25), mask)
-    box = (int(max(0, cx - rr)), int(max(0, cy - rr)), int(min(full.size[0], cx + rr)), int(min(full.size[1], cy + rr)))
-    view = view.crop(box).resize((size, size))
+    caption = _show_caption(sim, robot, st)
+    band = 8 + 14 * len(caption) + 22
+    out = image_mod.new("RGB", (size, size + band), (250, 250, 248))
+    out.paste(view, (0, 0))
+    od = draw_mod.Draw(out, "RGBA")
+    od.line([(0, size), (size, size)], fill=(0, 0, 0))
+    y = size + 6
+    for k, text in enumerate(caption):
+        od.text((6, y), text, fill=robot_colour(robot) if k == 0 else _INK, font=_font(12 if k == 0 else 11))
+        y += 14
+    _scale_bar(od, 10, size + band - 8, scale, 2 * cfg.vision_range)
     path = Path(path)
-    view.save(path)
+    out.save(path)
     return path
+
+
+def _show_caption(sim: Simulation, robot: int, st: Any) -> list[str]:
+    """The SHOW R caption: who and when, then what the camera posted (wrapped to the picture)."""
+    name = sim.mrc.specs[robot - 1].name
+    motion = st.motion or "halted"
+    first = f"SHOW {robot} · {name} · step {sim.step_index}"
+    second = f"heading {st.heading:.0f}° · {motion}"
+    seen = sim.camera_log.get(robot, [])
+    kinds = ["Clyde" if s.occupant.kind == "elephant" else s.occupant.kind for _, s in seen]
+    words = ", ".join(f"{k} {s.distance:.0f} away" for k, (_, s) in zip(kinds, seen, strict=True)) or "nothing"
+    return [first, second, *wrap(f"camera posted: {words}", 46)]

@@ -17,19 +17,21 @@ A scenario file has the ``[system]`` and ``[[robot]]`` tables of a system file
     rats_caught = 10.0
 
 Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
-``clyde``, ``clyde-random``, ``fleet``, ``fleet-motion`` (the paper's lock rule), ``fleet-nolock``
-and ``relay``.
+``clyde``, ``clyde-demo`` (``make demo``: the paper's program in a livelier world), ``clyde-random``,
+``fleet``, ``fleet-motion`` (the paper's lock rule), ``fleet-nolock`` and ``relay``.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
+from mrcps.files import open_regular, read_text
 from mrcps.limits import MAX_GRID, MAX_POPULATION, MAX_ROBOTS, MAX_WIDTH
 from mrcps.mrc.config import SystemConfig, parse_system_tables
 from mrcps.mrc.program import RobotProgram, load_program
@@ -40,7 +42,7 @@ from mrcps.sim.world import WorldConfig
 
 __all__ = ["BUILTIN", "MAX_FILE_BYTES", "Scenario", "load_scenario"]
 
-BUILTIN = ("clyde", "clyde-random", "fleet", "fleet-motion", "fleet-nolock", "relay")
+BUILTIN = ("clyde", "clyde-demo", "clyde-random", "fleet", "fleet-motion", "fleet-nolock", "relay")
 #: the largest scenario or program file read (a larger one, or one that is not a regular file, is refused)
 MAX_FILE_BYTES = 64 * 2**20
 
@@ -197,13 +199,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
     Raises:
         ConfigError: not a readable regular file, larger than :data:`MAX_FILE_BYTES`, or not valid TOML.
     """
-    _check_file(path, str(path))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not UTF-8 ({exc.reason})") from None
+    text = read_text(path, "scenario file", MAX_FILE_BYTES)
     try:
         return tomllib.loads(text)
     except RecursionError:
@@ -215,15 +211,12 @@ def _read_toml(path: Path) -> dict[str, Any]:
 def _check_file(path: Path, where: str) -> None:
     """Refuse what is not a regular file of at most :data:`MAX_FILE_BYTES` (``where`` names it)."""
     try:
-        st = path.stat()
-    except OSError as exc:
-        raise ConfigError(f"{where}: cannot read {path}: {exc.strerror}") from None
-    import stat
-
-    if not stat.S_ISREG(st.st_mode):
-        raise ConfigError(f"{where}: {path} is not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise ConfigError(f"{where}: {path} has {st.st_size} bytes, more than the limit of {MAX_FILE_BYTES}")
+        with open_regular(path, "program") as f:
+            size = os.fstat(f.fileno()).st_size
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {path}: {exc.reason}") from None
+    if size > MAX_FILE_BYTES:
+        raise ConfigError(f"{where}: {path} has {size} bytes, more than the limit of {MAX_FILE_BYTES}")
 
 
 def _check_robots(data: dict[str, Any], path: Path) -> int:
