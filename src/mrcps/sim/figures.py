@@ -25,7 +25,7 @@ from __future__ import annotations
 import csv as csv_module
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -48,12 +48,14 @@ __all__ = [
 FORMATS = (".png", ".svg", ".pdf")
 
 
-def _figure(width: float, height: float) -> Any:
+def _figure(width: float, height: float, layout: Literal["constrained", "compressed"] = "constrained") -> Any:
+    """A figure; ``layout="compressed"`` for one whose axes keep an equal aspect (the trajectory plot:
+    a constrained layout leaves it too little room beside a long legend and clips the labels)."""
     try:
         from matplotlib.figure import Figure
     except ImportError:
         raise ConfigError("figures need matplotlib: pip install 'mrcps[render]'") from None
-    return Figure(figsize=(width, height), layout="constrained")
+    return Figure(figsize=(width, height), layout=layout)
 
 
 def check_figure_path(path: str | Path, option: str = "figure") -> Path:
@@ -274,6 +276,7 @@ def _scale_bar(ax: Any, span: float) -> None:
     bar.patch.set_alpha(0.8)
     bar.set_gid("scale-bar")
     bar.set_zorder(6)
+    bar.set_in_layout(False)  # inside the axes: the layout need not make room for it
     ax.add_artist(bar)
 
 
@@ -298,7 +301,7 @@ def trajectories(
     arena, last = head["arena"], plot.last
     if last is None:
         raise ConfigError("no steps to plot")
-    fig = _figure(8.6, 7.0)
+    fig = _figure(8.6, 7.0, "compressed")
     ax = fig.add_subplot()
     ax.set_xlim(0, arena["width"])
     ax.set_ylim(0, arena["height"])

@@ -349,6 +349,10 @@ def _draw_arena(
         _scale_bar(d, c.ox + 10, c.oy + c.h - 9, c.scale, max(width, height))
 
 
+#: an old event's mark fades over this many steps, to this opacity (of 255)
+MARK_FADE, MARK_FLOOR = 250, 50
+
+
 def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: int, body: float = 0.0) -> None:
     """Old events as small marks; the last ``recent`` steps' as rings with their name (a ring starts
     just outside a robot's disc, ``body`` pixels in radius, which is drawn over it)."""
@@ -365,8 +369,9 @@ def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: 
             tx = c.clamp(x - width / 2, width)
             ty = y - r - 15 if y - r - 15 >= c.view[1] + 2 else y + r + 2  # above the ring, or below at the top
             d.text((tx, ty), label, fill=(*colour, fade), font=font)
-        else:
-            _mark(d, e.kind, x, y, 3.5, (*colour, 200))
+        else:  # fading over MARK_FADE steps to a floor, so that a lively run's marks do not bury the arena
+            alpha = max(MARK_FLOOR, int(200 - (200 - MARK_FLOOR) * (age - recent) / MARK_FADE))
+            _mark(d, e.kind, x, y, 3.5, (*colour, alpha))
 
 
 def _mark(d: Any, kind: str, x: float, y: float, r: float, colour: tuple[int, ...]) -> None:
@@ -763,7 +768,7 @@ def show_view(sim: Simulation, robot: int, path: str | Path, size: int = 320) ->
     arena_px = scale * max(cfg.width, cfg.height)
     origin = (size / 2 - body.x * scale, size / 2 - (cfg.height - body.y) * scale)
     c = _Canvas(head["arena"], arena_px, origin, view=(0, 0, size, size))
-    full = image_mod.new("RGB", (size, size), (225, 225, 225))
+    full = image_mod.new("RGB", (size, size), (200, 200, 200))
     d = draw_mod.Draw(full, "RGBA")
     d.rectangle([c.ox, c.oy, c.ox + c.w, c.oy + c.h], fill=(255, 255, 255))
     line = {"step": sim.step_index, "world": world_json(sim)}
