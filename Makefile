@@ -30,7 +30,7 @@ $(VENV)/.installed-test: $(LOCK_TEST) pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	$(BIN)/mrcps sim clyde --render clyde.gif --plot clyde-trajectories.png
+	$(BIN)/mrcps sim clyde-demo --render clyde.gif --plot clyde-trajectories.png
 	@echo "wrote clyde.gif (animation) and clyde-trajectories.png (trajectory plot)"
 
 lint: $(VENV)/.installed-test
