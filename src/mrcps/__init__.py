@@ -4,7 +4,7 @@ The engine of "Production Systems for Multi-Robot Control: A Tutorial": producti
 ``condition(s)/action`` over {0,1,*} matched in parallel against a message list of
 at most ``m`` distinct ``n``-bit messages, rebuilt every step.
 
-Example:
+Examples:
     >>> import mrcps
     >>> ps = mrcps.parse_rules("00011 / 10000\\n10000 / 10001\\n")
     >>> run = mrcps.ProductionSystem(ps).run(["00011"])

@@ -391,7 +391,7 @@ def format_figures(result: dict[str, Any]) -> str:
     """One text line ``key=value …``; a figure that is ``None`` reads ``unmeasurable (reason)``, the reason
     taken from ``result["unmeasurable"][key]``.
 
-    Example:
+    Examples:
         >>> format_figures({"steps": 3, "rate": None, "unmeasurable": {"rate": "too fast"}})
         'steps=3 rate=unmeasurable (too fast)'
     """

@@ -6,7 +6,7 @@ character) and a pattern is a ``(mask, value)`` pair: ``mask`` has a 1 where the
 pattern cares, ``value`` holds the cared-for bits. A message ``m`` matches a
 pattern when ``m & mask == value``.
 
-Example:
+Examples:
     >>> mask_value("0011*")
     (30, 6)
     >>> to_bits(from_bits("10011"), 5)

@@ -21,7 +21,7 @@ code never names a command-line flag: the command line adds that (``option``).
 Long tokens quoted in a message are cut (:func:`cut`), so a message stays one
 short line whatever the input.
 
-Example:
+Examples:
     >>> str(MissingExtraError("render", "Pillow", "drawing a GIF"))
     "drawing a GIF needs Pillow, which is not installed: pip install 'mrcps[render]'"
     >>> cut("0" * 100)

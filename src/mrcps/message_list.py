@@ -6,7 +6,7 @@ public API hands out; the engine keeps lists internally either as Python ints
 (small production sets) or as ``uint64`` rows of ``ceil(n/64)`` words, most
 significant word first (large sets, vectorised matching).
 
-Example:
+Examples:
     >>> ml = MessageList.of(["10000", "00011", "10000"], width=5)
     >>> list(ml)
     ['00011', '10000']
@@ -87,7 +87,7 @@ def bits_to_rows(messages: Sequence[str], width: int) -> Rows:
         MessageError: a string that is not over {0,1}.
         WidthError: a string of another width.
 
-    Example:
+    Examples:
         >>> bits_to_rows(["101", "011"], 3).tolist()
         [[5], [3]]
     """

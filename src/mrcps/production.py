@@ -7,7 +7,7 @@ it is satisfied when *no* message on the list matches the pattern (Holland's
 negated condition). Each production carries a label, a priority (default 0)
 and a strength (default 1.0).
 
-Example:
+Examples:
     >>> p = Production.of(["0011*"], "10100", label="align_on_rats")
     >>> p.satisfied_by(["00111"])
     True

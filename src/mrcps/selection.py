@@ -239,7 +239,7 @@ def candidates(
         noise: draws the bid noise, one draw per satisfied production in index order, when given.
         by_group: one candidate per group and action instead of per action.
 
-    Example:
+    Examples:
         >>> from mrcps.rulefile import parse_rules
         >>> ps = parse_rules("a: 0* / 11 priority=1\\nb: *0 / 11 priority=2\\nc: ** / 01\\n")
         >>> [(c.message, c.priority, c.order) for c in candidates(Producers.of(ps), [0, 1, 2], "priority")]

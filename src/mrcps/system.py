@@ -16,7 +16,7 @@ A run repeats steps until a terminal condition (:meth:`ProductionSystem.run`):
   numbers, so that the repetition really is forever;
 * ``max_steps``.
 
-Example:
+Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("00011 / 10000\\n10000 / 10001\\n")
     >>> run = ProductionSystem(ps).run(["00011"])
@@ -444,7 +444,7 @@ class CycleDetector:
     Args:
         window: lists remembered exactly (default :data:`CYCLE_WINDOW`).
 
-    Example:
+    Examples:
         >>> d = CycleDetector(window=2)
         >>> [d.observe(bytes([k]), t) for t, k in enumerate([1, 2, 3, 4, 5, 4])]
         [None, None, None, None, None, (3, 2)]

@@ -75,7 +75,7 @@ class Feed:
     Raises:
         MessageError, WidthError: with ``width``, a message that is not a ``width``-bit string.
 
-    Example:
+    Examples:
         >>> feed = Feed({0: ["01"], 2: ["10", "11"]}, width=2)
         >>> feed.post(2).tolist()
         [[2], [3]]

@@ -36,7 +36,7 @@ cover-excluded           note      productions with negated or contradictory con
 no-externals             note      no external patterns declared: only actions reach the list
 =======================  ========  ===========================================================
 
-Example:
+Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("external 0*\\na: 0* / 10\\nb: 0* / 10\\nc: 11 / 01\\n")
     >>> for f in check_productions(ps).findings:

@@ -7,7 +7,7 @@ per condition; the conditions cover the space iff the clauses are unsatisfiable,
 and a model is an uncovered string. python-sat is imported only when a solver is needed, so
 ``import mrcps`` works without it.
 
-Example:
+Examples:
     >>> covers(["0*", "1*"], 2).covered
     True
     >>> r = covers(["00", "01", "1*"], 2); r.covered

@@ -13,7 +13,7 @@ candidates as the system ranks them (its :meth:`~mrcps.system.ProductionSystem.c
 a copy of the rule), and which of them lost list space to capacity and why. Nothing here runs a
 step: the caller hands in the record of step ``t`` and list ``t - 1``.
 
-Example:
+Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("go: 01, ~11 / 10\\n")
     >>> m = matches(ps, "go", ["01", "11"], step=3)

@@ -7,7 +7,7 @@ action ``*`` is replaced by 0 and by 1, in both places. A production with ``k``
 such positions becomes ``2^k`` productions. Where the condition holds a 0 or 1
 under an action ``*``, that digit is simply copied.
 
-Example:
+Examples:
     >>> [str(p) for p in expand_passthrough("01*11", "11*10")]
     ['01011 / 11010', '01111 / 11110']
 """

@@ -70,7 +70,7 @@ def distinct_rules(rules: Sequence[Rule]) -> tuple[list[Rule], int]:
     Of each group of copies the one kept is protected if any is, else the strongest (the first
     on ties); it stands where the group first appears.
 
-    Example:
+    Examples:
         >>> kept, merged = distinct_rules([Rule(["00*"], "101", "a", 1.0), Rule(["00*"], "101", "b", 3.0)])
         >>> [r.label for r in kept], merged
         (['b'], 1)

@@ -11,7 +11,7 @@ resolution is, however, exogenous to the production system" (§II), the system's
 resolver (:mod:`mrcps.mrc.conflicts`) decides every step, and the paper's own program (§IV)
 holds seven such pairs by design.
 
-Example:
+Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("external 00***\\nstop: 00011 / 10000\\nflee: 00*11 / 10011\\n")
     >>> [c.to_json() for c in contradictory_productions(ps, program_command_reader(ps.width, "default"))]

@@ -27,7 +27,7 @@ and ``11`` followed by ``n`` in the remaining bits for EXECUTE n (n ≥ 1).
 SHOW R and IMAGE R are the expert users' commands: the production system never
 issues them, so no codebook may contain them.
 
-Example:
+Examples:
     >>> book = Codebook.default(payload=3)
     >>> book.command("011")
     RobotCommand(kind=<Command.FAST: 'FAST'>, n=None)
@@ -167,7 +167,7 @@ class Codebook:
         larger ``n`` are left unassigned (a robot would refuse them anyway): the book holds at most
         ``10 + MAX_SUBROUTINES`` entries whatever the payload.
 
-        Example:
+        Examples:
             >>> len(Codebook.full(payload=40)) - len(Codebook.full(payload=4))
             1021
         """

@@ -14,7 +14,7 @@ refused with a reason and leaves the robot exactly as it was.
 What the robot can sense comes from :class:`Surroundings` (the simulated world, later);
 :class:`Nothing` sees nothing.
 
-Example:
+Examples:
     >>> robot = Robot()
     >>> robot.apply(RobotCommand(Command.FAST)).applied
     True

@@ -80,7 +80,7 @@ class Keys:
         may, with ``--users``): its join and post, its worker batch's post (with ``--users`` a
         process hosts one robot, so its batch is ``k``) and its liveliness tokens.
 
-        Example:
+        Examples:
             >>> Keys("s").published_by(3)
             ['mrcps/s/robot/3/join', 'mrcps/s/robot/3/post', 'mrcps/s/worker/3/post', 'mrcps/s/alive/3/*']
         """
@@ -97,7 +97,7 @@ def canonical_id(text: str) -> int | None:
 
     Key parsing and the access-control rules both go through this, so they always agree.
 
-    Example:
+    Examples:
         >>> canonical_id("2"), canonical_id("02"), canonical_id("2 "), canonical_id("0")
         (2, None, None, None)
     """

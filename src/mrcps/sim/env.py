@@ -23,7 +23,7 @@ here) registers the single-robot Gymnasium environments: ``gymnasium.make("mrcps
 (this environment's robot, with the same observation and action spaces) and the multiplexers
 ``"mrcps/Mux6-v0"``, ``"mrcps/Mux11-v0"``, ``"mrcps/Mux20-v0"``, ``"mrcps/Mux37-v0"``.
 
-Example:
+Examples:
     >>> env = MRCWorldEnv("clyde", max_steps=5)
     >>> obs, infos = env.reset(seed=1)
     >>> sorted(obs) == env.possible_agents

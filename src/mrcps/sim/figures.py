@@ -107,7 +107,7 @@ def split_restarts(
     """The joined curve of ``restarts`` restarts of equal length cut into one curve each, and the
     validation points cut where their episode numbers start again.
 
-    Example:
+    Examples:
         >>> split_restarts([1, 2, 3, 4], [(1, 0.5), (2, 0.7), (1, 0.1)], 2)
         ([[1, 2], [3, 4]], [[(1, 0.5), (2, 0.7)], [(1, 0.1)]])
     """

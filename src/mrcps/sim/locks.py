@@ -125,7 +125,7 @@ def lock_productions(quadrants: int) -> str:
 
     On NEED halt and Lock (REQUEST) the quadrant; on GRANT move fast again; on LEFT Unlock it.
 
-    Example:
+    Examples:
         >>> print(lock_productions(2).splitlines()[3])
         lock_q00: @0>self:01_0 / @self>0:11_0
     """

@@ -27,7 +27,7 @@ metric                      weight
 Under these weights the paper's program out-scores ``clyde-random`` (README). A person or a
 script can add judgements with a callback (:attr:`mrcps.sim.simulation.Simulation.judges`).
 
-Example:
+Examples:
     >>> m = Metrics(2)
     >>> m.add("rats_caught", [2])
     >>> before = m.snapshot(); m.add("robot_collisions", [1, 2])

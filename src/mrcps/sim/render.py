@@ -158,7 +158,7 @@ class Event:
 class EventLog:
     """The events of a run, from its step lines' ``events`` (or, as an observer, from the simulation).
 
-    Example:
+    Examples:
         >>> from mrcps.sim.scenario import load_scenario
         >>> from mrcps.sim.simulation import Simulation
         >>> sim = Simulation(load_scenario("clyde"), seed=0)
@@ -412,7 +412,7 @@ _KEY_LINE = 16
 def nice_length(span: float) -> float:
     """A round length (1, 2 or 5 times a power of ten) of about a fifth of ``span``, for a scale bar.
 
-    Example:
+    Examples:
         >>> nice_length(100.0), nice_length(60.0), nice_length(7.0)
         (20.0, 10.0, 1.0)
     """
@@ -446,7 +446,7 @@ def wrap(text: str, chars: int) -> list[str]:
     """``text`` in lines of at most ``chars`` characters, broken after ``"; "``, ``", "`` or a space
     (a word longer than a line is broken inside), never cut short.
 
-    Example:
+    Examples:
         >>> wrap("robot2.control (4): HALT; LEFT; FAST; ALIGN", 24)
         ['robot2.control (4):', 'HALT; LEFT; FAST; ALIGN']
     """

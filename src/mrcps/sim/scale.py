@@ -7,7 +7,7 @@ multiplied by r, so each robot sees, on average, the world the paper's one robot
 The scenario is written as a TOML file and run by :class:`~mrcps.sim.simulation.Simulation`,
 the path ``mrcps sim FILE.toml`` takes.
 
-Example:
+Examples:
     >>> "rats = 32" in scale_scenario_text(4)
     True
 """

@@ -14,7 +14,7 @@ every step (for a grid that is one counting sort of small integer keys), the que
 fixed by the configuration, and a grid keeps the core dependencies at numpy and python-sat.
 :func:`within_reference` is the brute-force reference the tests compare it with.
 
-Example:
+Examples:
     >>> import numpy as np
     >>> g = Grid(np.array([1.0, 5.0, 9.0]), np.array([1.0, 1.0, 1.0]), cell=2.0, width=10.0, height=10.0)
     >>> qi, pi, d2 = g.within(np.array([4.0]), np.array([1.0]), 1.5)

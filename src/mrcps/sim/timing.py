@@ -7,7 +7,7 @@ work, larger each time, until its time reaches ``min_seconds``; if it never does
 it returns a :class:`Rate` whose ``per_second`` is ``None`` and whose ``reason`` says why. JSON
 carries such a figure as ``null``; text prints ``unmeasurable (reason)``.
 
-Example:
+Examples:
     >>> measure_rate(lambda work: work * 0.01, 10).per_second
     100.0
     >>> r = measure_rate(lambda work: 0.0, 10, tries=2)
@@ -87,7 +87,7 @@ def rate_of(work: int, seconds: float, *, min_seconds: float = MIN_SECONDS) -> R
     """The rate of ``work`` units done once in ``seconds``, where the work cannot be repeated larger
     (a run whose results are compared with another's): unmeasurable when ``seconds < min_seconds``.
 
-    Example:
+    Examples:
         >>> rate_of(100, 0.5).per_second, rate_of(100, 1e-9).per_second
         (200.0, None)
     """
