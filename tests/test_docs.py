@@ -70,3 +70,14 @@ def test_every_policy_option_lists_every_policy(page: str, pattern: str) -> None
     listed = re.findall(pattern, (DOCS / page).read_text(), re.M)
     assert listed, f"{page} shows the policies"
     assert all({p.strip() for p in choice.split("|")} == set(POLICIES) for choice in listed), listed
+
+
+def test_docstring_examples_use_the_section_name_the_api_reference_renders() -> None:
+    """Google style's ``Examples:`` is what griffe renders as code; ``Example:`` becomes prose."""
+    offenders = [
+        f"{path.relative_to(SRC)}:{number}"
+        for path in sorted(SRC.rglob("*.py"))
+        for number, line in enumerate(path.read_text().splitlines(), start=1)
+        if line.strip() == "Example:"
+    ]
+    assert offenders == []
