@@ -18,12 +18,10 @@ def _bits(draw: st.DrawFn, n: int, alphabet: str) -> str:
 
 @st.composite
 def actions(draw: st.DrawFn, robots: int, payload: int, content: int) -> str:
-    """An action in one of the robot's own segments, the global one, or addressed."""
-    target = draw(st.sampled_from(["rel", "rel", "global", "posted", "addressed"]))
+    """An action in one of the robot's own segments (posted-global, addressed included)."""
+    target = draw(st.sampled_from(["rel", "rel", "posted", "addressed"]))
     if target == "rel":
         return draw(st.sampled_from(["01", "10", "10", "11"])) + _bits(draw, payload, "01")
-    if target == "global":
-        return "@global:" + _bits(draw, payload, "01")
     if target == "posted" or content < 1:
         return "@self.posted:" + _bits(draw, payload, "01")
     return f"@self>{draw(st.integers(0, robots))}:" + _bits(draw, content, "01")

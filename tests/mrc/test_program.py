@@ -54,7 +54,7 @@ def test_an_action_in_the_external_segment_is_an_error_naming_file_line_and_colu
     assert (err.path, err.line, err.column) == (str(bad), 3, 21)
     assert "television camera image processor" in str(err)
     # the other segments are fine: internal, control, posted-global, and references
-    parse_program("00011 / 01000\n00011 / 10000\n00011 / 11000\n00011 / @self.posted:011\n00011 / @global:011\n")
+    parse_program("00011 / 01000\n00011 / 10000\n00011 / 11000\n00011 / @self.posted:011\n00011 / @self>0:0\n")
 
 
 def test_compiling_a_built_program_with_an_external_action_names_file_and_line() -> None:
@@ -88,7 +88,7 @@ def test_absolute_references() -> None:
         "a: @global:1*1 / 01000\n"
         "b: @*.posted:111, ~@2.posted:000 / @self.posted:101\n"
         "c: @*>self:1, 00111 / @self>3:0\n"
-        "d: 01000 / @global:010\n"
+        "d: @global:010 / 01000\n"
     )
     prog = parse_program(text)
     assert prog.relative_set() is None
@@ -98,15 +98,15 @@ def test_absolute_references() -> None:
         "00001*10 / 01010000",
         "**111110, ~10110000 / 01111010",
         "**110110, 01001110 / 01111100",
-        "01010000 / 00000100",
+        "00000100 / 01010000",
     ]
 
 
 def test_reference_errors() -> None:
     layout = TagLayout(3, 4)
-    with pytest.raises(ConfigError, match="cannot post"):
+    with pytest.raises(ConfigError, match=r"^<string>:1: @2.posted:1: robot 1 may not post \S+ in robot 2's posted-glo"):
         parse_program("000 / @2.posted:1\n").compile(layout, 1)
-    with pytest.raises(ConfigError, match="cannot post"):
+    with pytest.raises(ConfigError, match="robot 1 may not post .* in robot 2's posted-global segment"):
         parse_program("000 / @2>3:1\n").compile(layout, 1)
     with pytest.raises(ConfigError, match=r"<string>:1: reference to robot 7"):
         parse_program("@7.posted:1 / 010\n").compile(layout, 1)
@@ -121,7 +121,7 @@ def test_reference_errors() -> None:
     with pytest.raises(RuleSyntaxError, match="too narrow"):
         parse_program("00 / 01\n")
     with pytest.raises(RuleSyntaxError, match="has 1 bits, expected 3"):
-        parse_program("00000 / @global:0\n")
+        parse_program("00000, @global:0 / 01000\n")
 
 
 @given(st.integers(2, 40), st.integers(3, 8), st.data())

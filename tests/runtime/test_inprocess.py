@@ -18,6 +18,7 @@ from mrcps.sim.scenario import load_scenario
 from mrcps.sim.simulation import Simulation
 
 KEYS = Keys("t")
+OWN = int("00101000000001", 2)  # a message robot 1 of the fleet may post (its internal segment)
 
 
 def lines(records) -> list[str]:  # type: ignore[no-untyped-def]
@@ -107,13 +108,14 @@ def test_second_process_claiming_a_live_id_is_refused() -> None:
         (lambda f: f.update(nonce="00000000000000ff"), "unknown session"),
         (lambda f: f.update(candidates=[(1 << 14, 0, 1.0, 0)]), "is not a 14-bit message"),
         (lambda f: f.update(width=13), "messages of 13 bits, the system's are 14"),
-        (lambda f: f.update(candidates=[(int("01000000000000", 2), 0, 1.0, 0)]), "only its own segments"),
+        (lambda f: f.update(candidates=[(int("01000000000000", 2), 0, 1.0, 0)]), "in robot 2's external segment"),
+        (lambda f: f.update(candidates=[(int("00000100010000", 2), 0, 1.0, 0)]), "in the global segment"),
         (lambda f: f.update(candidates=[(int("00100000000111", 2), 0, 1.0, 0)]), "in its external segment"),
         (lambda f: f.update(system="other"), "another system"),
         (lambda f: f.update(robot=3), "claims to come from robot 3"),
-        (lambda f: f.update(candidates=[(1, 0, 1.0, 2 << 32)]), "not one of robot 1's productions"),
-        (lambda f: f.update(candidates=[(1, 1 << 62, 1.0, 0)]), "priority of"),
-        (lambda f: f.update(candidates=[(1, 0, float("nan"), 0)]), "must be a finite number"),
+        (lambda f: f.update(candidates=[(OWN, 0, 1.0, 2 << 32)]), "not one of robot 1's productions"),
+        (lambda f: f.update(candidates=[(OWN, 1 << 62, 1.0, 0)]), "priority of"),
+        (lambda f: f.update(candidates=[(OWN, 0, float("nan"), 0)]), "must be a finite number"),
     ],
 )
 def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: str) -> None:  # type: ignore[no-untyped-def]
@@ -146,6 +148,7 @@ def test_malformed_posts_are_refused_and_never_reach_the_list(mutate, reason: st
     assert reason in log.getvalue()
     assert "01000000000000" not in records[1].messages  # robot 2's segment got nothing forged
     assert "00100000000111" not in records[1].messages  # nor robot 1's camera segment (a code the camera never posts)
+    assert "00000100010000" not in records[1].messages  # nor the global segment (a NEED q0 for robot 4, forged)
     assert sup.refused_frames >= 1
 
 

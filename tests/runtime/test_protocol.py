@@ -28,11 +28,17 @@ def parse(payload: bytes) -> object:
     return parse_post(payload, system="s", key_robot=2, expected_step=4, nonce=NONCE, layout=LAYOUT)
 
 
-def test_a_robot_may_post_in_its_internal_control_posted_global_and_the_global_segment() -> None:
+def test_a_robot_may_post_in_its_internal_control_and_posted_global_segments() -> None:
     own = [LAYOUT.encode(2, kind, "101") for kind in ("internal", "control", "posted-global")]
-    posting = parse(post(*own, LAYOUT.encode(None, "global", "101"), fired=("bot2.a", "bot2.é")))
-    assert [format(c.message, "07b") for c in posting.candidates] == [*own, "0000101"]  # type: ignore[attr-defined]
+    posting = parse(post(*own, fired=("bot2.a", "bot2.é")))
+    assert [format(c.message, "07b") for c in posting.candidates] == own  # type: ignore[attr-defined]
     assert posting.fired == ("bot2.a", "bot2.é")  # type: ignore[attr-defined]
+
+
+def test_a_post_in_the_global_segment_is_refused_it_is_the_supervisors() -> None:
+    forged_need = LAYOUT.encode(None, "global", "101")
+    with pytest.raises(FrameError, match=r"robot 2 may not post 0000101 in the global segment: only the system"):
+        parse(post(LAYOUT.encode(2, "control", "000"), forged_need))
 
 
 def test_a_post_in_the_robots_own_external_segment_is_refused_with_the_reason() -> None:
@@ -43,7 +49,7 @@ def test_a_post_in_the_robots_own_external_segment_is_refused_with_the_reason() 
 
 
 def test_another_robots_segments_are_still_refused_as_not_its_own() -> None:
-    with pytest.raises(FrameError, match="only its own segments and the global one"):
+    with pytest.raises(FrameError, match="robot 2 may not post 1100011 in robot 3's external segment: robot 2 writes only"):
         parse(post(LAYOUT.encode(3, "external", "011")))
 
 

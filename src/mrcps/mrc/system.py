@@ -23,7 +23,7 @@ codebook into robot control commands, interpretation conflicts are resolved
 (:mod:`mrcps.mrc.robot`); refusals and conflicts are recorded. Only robots with control messages
 do any work: interpretation is O(r + m) a step.
 
-Example:
+Examples:
     >>> from mrcps.mrc.program import parse_program
     >>> prog = parse_program("00011 / 10000\\n10000 / 10001\\n")
     >>> mrc = MRCSystem([RobotSpec("a", prog), RobotSpec("b", prog)], payload=3)
@@ -74,7 +74,32 @@ __all__ = [
     "RobotPosting",
     "RobotSpec",
     "RobotStep",
+    "refuse_unowned",
 ]
+
+
+def refuse_unowned(layout: TagLayout, productions: ProductionSet, robots: np.ndarray) -> None:
+    """Refuse a production whose action lies in a segment its robot may not write (the ownership
+    table, :data:`~mrcps.mrc.tags.SEGMENT_WRITERS`), all productions at once. Every (re)load of an
+    :class:`MRCSystem` runs it, whatever built the set (the compiler, learning's offspring).
+
+    Args:
+        layout: the system's tag layout.
+        productions: the productions.
+        robots: each production's robot (1..r).
+
+    Raises:
+        ConfigError: naming the first such production and the segment.
+    """
+    if layout.width <= 64:
+        actions = np.fromiter((p.action_value for p in productions), dtype=np.uint64, count=len(productions))
+        bad = np.flatnonzero(~layout.writable("robot", robots, actions)).tolist()
+    else:
+        owners = robots.tolist()
+        bad = [i for i, p in enumerate(productions) if not layout.may_write("robot", owners[i], p.action_value)]
+    if bad:
+        p = productions[bad[0]]
+        raise ConfigError(f"production {p.label}: {layout.refusal('robot', int(robots[bad[0]]), p.action_value)}")
 
 
 @dataclass(frozen=True)
@@ -258,6 +283,7 @@ class MRCSystem(ProductionSystem):
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self.owner = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
         local_index = np.arange(int(self.offsets[-1]), dtype=np.int64) - self.offsets[self.owner]
+        refuse_unowned(self.layout, productions, self.owner + 1)
         super()._load(productions, self.owner, local_index)
 
     def set_program(self, robot: int, program: RobotProgram, strengths: Sequence[float] | None = None) -> None:
@@ -338,18 +364,31 @@ class MRCSystem(ProductionSystem):
                 record's ``acted`` is filled in after.
 
         Raises:
-            ConfigError: a posting list of the wrong length.
+            ConfigError: a posting list of the wrong length, or a candidate in a segment its robot may
+                not write (the ownership table, :meth:`~mrcps.mrc.tags.TagLayout.writable`); nothing
+                changes then.
         """
         if len(postings) != len(self.specs):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
         ext = self._backend.encode(external, self.width)  # checked as step() checks it
-        self.step_index += 1
         # a processor's candidates are its robot's: group and the order's robot bits are set here
         policy = None if self.fairness else self.policy
         cands: Sequence[Candidate]
         if self.width <= 64:
             cands = _posted_columns(postings, policy)
+            owned = self.layout.writable("robot", cands.group + 1, cands.message)
+            if not owned.all():  # the ownership table, for every candidate at once
+                i = int(np.argmin(owned))
+                why = self.layout.refusal("robot", int(cands.group[i]) + 1, int(cands.message[i]))
+                raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
+            self.step_index += 1
         else:
+            for j, p in enumerate(postings):
+                for c in _posted_tuples(p.candidates) if p else ():
+                    why = self.layout.refusal("robot", j + 1, c.message)
+                    if why is not None:
+                        raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
+            self.step_index += 1
             low = (1 << 32) - 1
             cands = [
                 c._replace(group=j, order=j << 32 | c.order & low)

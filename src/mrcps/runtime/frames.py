@@ -410,7 +410,6 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
     :func:`validate_candidates` (all at once: one pass for every robot of a worker).
 
     Messages of more than 64 bits are checked one by one."""
-    width, k = layout.width, layout.payload
     if not len(cands):
         return np.zeros(0, dtype=np.bool_)
     if cands["m"].shape[1] != 1:
@@ -422,11 +421,7 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
                 bad[i] = True
         return bad
     m = cands["m"][:, 0]
-    tag = (m >> np.uint64(k)).astype(np.int64)
-    bad = (tag != 0) & ((tag >> 2) != robots)  # only its own segments and the global one
-    bad |= tag == robots << 2  # never its external segment
-    if width < 64:
-        bad |= (m >> np.uint64(width)) != 0
+    bad = ~layout.writable("robot", robots, m)  # the ownership table (width included)
     bad |= ~np.isfinite(cands["s"])
     bad |= (cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62)
     bad |= (cands["o"] >> np.uint64(32)).astype(np.int64) != robots - 1
@@ -434,32 +429,32 @@ def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> 
 
 
 def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> None:
-    """Check a section's candidates as :func:`parse_post` does (tag ownership, the external
-    segment, finite strengths, priorities in range, orders of the robot's own productions), all at
-    once (what :func:`bad_candidates` flags, with the reason).
+    """Check a section's candidates as :func:`parse_post` does (segment ownership:
+    :meth:`~mrcps.mrc.tags.TagLayout.writable`, finite strengths, priorities in range, orders of
+    the robot's own productions), all at once (what :func:`bad_candidates` flags, with the reason).
 
     Raises:
         FrameError: naming the first thing wrong.
     """
-    width, k = layout.width, layout.payload
+    width = layout.width
+    if not 1 <= robot <= layout.robots:
+        raise FrameError(f"unknown robot id {robot} (the system has 1..{layout.robots})")
     words = cands["m"].shape[1] if len(cands) else _words(width)
     if words == 1:
         m = cands["m"][:, 0]
         if len(m) and width < 64 and int(m.max()) >> width:
             raise FrameError(f"a candidate is not a {width}-bit message")
-        tag = (m >> np.uint64(k)).astype(np.int64)
+        owned = layout.writable("robot", robot, m)  # the ownership table, all at once
+        if not owned.all():
+            raise FrameError(layout.refusal("robot", robot, int(m[int(np.argmin(owned))])) or "")
     else:
         messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
         if any(v >> width for v in messages):
             raise FrameError(f"a candidate is not a {width}-bit message")
-        tag = np.array([v >> k for v in messages], dtype=np.int64)
-    if not np.all((tag == 0) | ((tag >> 2) == robot)):
-        raise FrameError(f"robot {robot} may post only in its own segments and the global one")
-    if np.any(tag == robot << 2):
-        raise FrameError(
-            f"robot {robot} may not post in its external segment: "
-            "only the camera's image processor writes there (paper §3.2)"
-        )
+        for v in messages:
+            why = layout.refusal("robot", robot, v)
+            if why is not None:
+                raise FrameError(why)
     if not np.all(np.isfinite(cands["s"])):
         raise FrameError(f"robot {robot}: a candidate's strength must be a finite number")
     if not np.all((cands["p"] >= -(1 << 62)) & (cands["p"] < 1 << 62)):
@@ -545,10 +540,12 @@ def parse_post(
 ) -> RobotPosting:
     """Validate robot ``key_robot``'s post frame for ``expected_step`` and return it.
 
-    Every candidate must be a message of the system's width inside the robot's own segments or
-    the global segment (tag ownership), and not in the robot's external segment, which only its
-    camera's image processor writes (paper §3.2); its ``order`` must name one of the robot's own
-    productions (``order >> 32 == k - 1``) and its strength be finite.
+    Every candidate must be a message of the system's width that the robot may write (the
+    ownership table, :data:`~mrcps.mrc.tags.SEGMENT_WRITERS`: its own internal, control and
+    posted-global segments; never its external segment, which only its camera's image processor
+    writes, nor the global one, the supervisor's and the outside world's, paper §3.2); its
+    ``order`` must name one of the robot's own productions (``order >> 32 == k - 1``) and its
+    strength be finite.
 
     Raises:
         FrameError: naming what is wrong.
@@ -562,20 +559,16 @@ def parse_post(
         raise FrameError(f"{'stale' if step < expected_step else 'future'} step {step} (expected {expected_step})")
     if len(fired) > 1 << 16 or any(len(x) > 256 for x in fired):
         raise FrameError("too many or too long fired labels")
-    own = (layout.segment(robot), layout.segment())
-    external = layout.segment(robot, "external")
     width = layout.width
+    if not 1 <= robot <= layout.robots:
+        raise FrameError(f"unknown robot id {robot} (the system has 1..{layout.robots})")
     for c in cands:
         bits = format(c.message, f"0{width}b")
         if c.message >> width:
             raise FrameError(f"candidate {c.message:#x} is not a {width}-bit message")
-        if not any(s.contains(c.message) for s in own):
-            raise FrameError(f"robot {robot} may not post {bits}: only its own segments and the global one")
-        if external.contains(c.message):
-            raise FrameError(
-                f"robot {robot} may not post {bits} in its external segment: "
-                "only the camera's image processor writes there (paper §3.2)"
-            )
+        refused = layout.refusal("robot", robot, c.message)
+        if refused is not None:
+            raise FrameError(refused)
         if not math.isfinite(c.strength):
             raise FrameError(f"strength of {bits} must be a finite number")
         if not -(1 << 62) <= c.priority < 1 << 62:
