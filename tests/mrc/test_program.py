@@ -104,9 +104,9 @@ def test_absolute_references() -> None:
 
 def test_reference_errors() -> None:
     layout = TagLayout(3, 4)
-    with pytest.raises(ConfigError, match=r"^<string>:1: @2.posted:1: robot 1 may not post \S+ in robot 2's posted-glo"):
+    with pytest.raises(ConfigError, match=r"^<string>:1: @2.posted:1: robot 1 may not post \S+ in robot 2's posted"):
         parse_program("000 / @2.posted:1\n").compile(layout, 1)
-    with pytest.raises(ConfigError, match="robot 1 may not post .* in robot 2's posted-global segment"):
+    with pytest.raises(ConfigError, match=r"robot 1 may not post .* in robot 2's posted-global segment"):
         parse_program("000 / @2>3:1\n").compile(layout, 1)
     with pytest.raises(ConfigError, match=r"<string>:1: reference to robot 7"):
         parse_program("@7.posted:1 / 010\n").compile(layout, 1)

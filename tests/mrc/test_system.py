@@ -134,7 +134,12 @@ def test_protected_messages_count_against_m_and_a_robot_has_a_bounded_share() ->
     layout = MRCSystem(specs, payload=3).layout
     for share, modest_kept in [(None, True), (4, False)]:
         mrc = MRCSystem(
-            specs, payload=3, capacity=4, fairness=True, protect=[layout.segment(1, "posted-global").pattern], protect_share=share
+            specs,
+            payload=3,
+            capacity=4,
+            fairness=True,
+            protect=[layout.segment(1, "posted-global").pattern],
+            protect_share=share,
         )
         assert mrc.protect_share == (2 if share is None else 4)  # default: ceil(m / (r + 1))
         mrc.reset([layout.encode(1, "external", "000"), layout.encode(2, "external", "000")])

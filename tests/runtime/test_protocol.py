@@ -49,7 +49,7 @@ def test_a_post_in_the_robots_own_external_segment_is_refused_with_the_reason() 
 
 
 def test_another_robots_segments_are_still_refused_as_not_its_own() -> None:
-    with pytest.raises(FrameError, match="robot 2 may not post 1100011 in robot 3's external segment: robot 2 writes only"):
+    with pytest.raises(FrameError, match="robot 2 may not post 1100011 in robot 3's external segment: robot 2 writes"):
         parse(post(LAYOUT.encode(3, "external", "011")))
 
 
