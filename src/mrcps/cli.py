@@ -49,6 +49,7 @@ from mrcps.mrc.check import (
     CommandReader,
     command_reader,
     contradictory_productions,
+    ownership_findings,
     program_command_reader,
 )
 from mrcps.mrc.commands import Codebook
@@ -146,6 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="codebook for the command-conflict check of a robot-relative .prs program (default: default)",
     )
     check.add_argument("--strict", action="store_true", help="warnings fail the check too (exit 1)")
+    check.add_argument(
+        "--plain",
+        action="store_true",
+        help="check a .prs file as a plain rule file only (§II), not also under the robot-program loader's "
+        "rules (segment ownership)",
+    )
     check.add_argument("--json", action="store_true", help="one JSON object (an array for a .toml file)")
 
     tags = sub.add_parser("tags", help="print the message tag layout of a multi-robot system")
@@ -395,6 +402,7 @@ class _Checked(NamedTuple):
     externals: tuple[str, ...]
     path: str  # the file its productions come from
     lines: dict[str, int]  # production label -> line in ``path``
+    loader: tuple[Finding, ...] = ()  # what the robot-program loader refuses (a plain file read as a program)
 
 
 def _program_lines(program: RobotProgram, prefix: str = "") -> dict[str, int]:
@@ -420,7 +428,8 @@ def _checked_sets(args: argparse.Namespace) -> list[_Checked]:
         raws, _ = parse_raw(text, path=args.program)
         lines = {raw.label or f"p{i}": raw.line for i, raw in enumerate(raws, 1)}
         reader = program_command_reader(plain.width, args.codebook)
-        return [_Checked("", plain, reader, (*plain.externals, *extra), args.program, lines)]
+        loader = () if args.plain else tuple(ownership_findings(plain))  # as mrcps sim would load it
+        return [_Checked("", plain, reader, (*plain.externals, *extra), args.program, lines, loader)]
     assert program is not None  # _read_prs returns one or the other
     extra = _check_patterns(args.external, program.payload + 2)
     ps, reader = _program_set(dataclasses.replace(program, externals=(*program.externals, *extra)), args.codebook)
@@ -447,7 +456,7 @@ def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
             continue
         report = check_productions(c.ps, c.externals, cover_timeout=args.cover_timeout)
         contradictions = contradictory_productions(c.ps, c.command_of, c.externals, blocked=report.blocked)
-        findings = _located(report.findings + [x.finding() for x in contradictions], c.path, c.lines)
+        findings = _located([*c.loader, *report.findings, *(x.finding() for x in contradictions)], c.path, c.lines)
         obj = report.to_json()
         ok = not fails(findings, strict=args.strict)
         obj.update(ok=ok, findings=[f.to_json() for f in findings], summary=_counts(findings))

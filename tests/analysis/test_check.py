@@ -66,6 +66,7 @@ def test_every_finding_kind_has_a_stable_code_and_severity() -> None:
         "cover-excluded": "note",
         "no-externals": "note",
         "contradictory-commands": "note",
+        "unowned-segment": "error",
     }
     assert CONTRADICTORY is KINDS["contradictory-commands"]
     with pytest.raises(ValueError, match="already registered"):

@@ -179,3 +179,41 @@ def test_expand_refuses_an_expansion_past_the_production_limit(tmp_path, capsys)
     f.write_text("x: " + "*" * 40 + " / " + "*" * 40 + "\n")
     code, out, err = run_cli(capsys, "expand", str(f))
     assert code == 2 and out == "" and "2^40 productions" in err and "1,000,000" in err
+
+
+def test_check_reports_what_the_program_loader_refuses_as_an_error(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Issue 21, item 2: a file ``mrcps sim`` refuses as a program is not "ok" to ``check``."""
+    bad = tmp_path / "ext.prs"
+    bad.write_text("width 5\nexternal 00***\na: 00011 / 00111\nb: 00111 / 10000\n")
+    code, out, err = run_cli(capsys, "sim", "clyde", "--program", str(bad), "--steps", "3")
+    assert code == 2 and "external segment" in err  # the loader refuses it
+    code, out, _ = run_cli(capsys, "check", str(bad))
+    assert code == 1
+    assert (
+        f"{bad}:3: error[unowned-segment]: as a robot program, a's action 00111 is in the robot's own external" in out
+    )
+    code, out, _ = run_cli(capsys, "check", str(bad), "--json")
+    assert code == 1 and json.loads(out)["summary"]["error"] == 1
+    code, out, _ = run_cli(capsys, "check", str(bad), "--plain")  # as a plain rule file (§II) it is fine
+    assert code == 0 and "unowned-segment" not in out
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.text("01*", min_size=4, max_size=4), st.text("01", min_size=4, max_size=4)), min_size=1, max_size=6
+    )
+)
+def test_check_errors_exactly_when_the_program_loader_refuses(rows) -> None:  # type: ignore[no-untyped-def]
+    from mrcps.errors import RuleSyntaxError
+    from mrcps.mrc.check import ownership_findings
+    from mrcps.mrc.program import parse_program
+    from mrcps.rulefile import parse_rules
+
+    text = "".join(f"p{i}: {c} / {a}\n" for i, (c, a) in enumerate(rows))
+    try:
+        parse_program(text)
+        refused = False
+    except RuleSyntaxError:
+        refused = True
+    assert bool(ownership_findings(parse_rules(text))) == refused

@@ -11,6 +11,11 @@ resolution is, however, exogenous to the production system" (§II), the system's
 resolver (:mod:`mrcps.mrc.conflicts`) decides every step, and the paper's own program (§IV)
 holds seven such pairs by design.
 
+A ``.prs`` file read as a plain rule file may still be run as a robot-relative program
+(``mrcps sim --program``, a system file): :func:`ownership_findings` reports, as
+``unowned-segment`` *errors*, every action the program loader would refuse there, from the same
+ownership table (:data:`~mrcps.mrc.tags.SEGMENT_WRITERS`).
+
 Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("external 00***\\nstop: 00011 / 10000\\nflee: 00*11 / 10011\\n")
@@ -26,7 +31,7 @@ from dataclasses import dataclass
 from mrcps.analysis.check import Finding, Severity, blocking_conditions, finding_kind
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import conflicting
-from mrcps.mrc.tags import SECONDARY
+from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, SEGMENT_WRITERS, WRITERS, writes
 from mrcps.production import Condition, Production, ProductionSet
 
 __all__ = [
@@ -35,6 +40,7 @@ __all__ = [
     "Contradiction",
     "command_reader",
     "contradictory_productions",
+    "ownership_findings",
     "program_command_reader",
 ]
 
@@ -44,6 +50,44 @@ CommandReader = Callable[[str], RobotCommand | None]
 CONTRADICTORY = finding_kind(
     "contradictory-commands", Severity.NOTE, "two productions can post conflicting commands in one step (§II)"
 )
+UNOWNED = finding_kind(
+    "unowned-segment",
+    Severity.ERROR,
+    "as a robot program, an action in a segment the robot may not write (§3.2): the program loader refuses it",
+)
+_KIND_OF_FIELD = {field: kind for kind, field in SECONDARY.items()}
+
+
+def ownership_findings(ps: ProductionSet) -> list[Finding]:
+    """Each production of ``ps``, read as a robot-relative program (2 segment bits, then the
+    payload), whose action lies in a segment the robot may not write: what the program loader
+    refuses (:mod:`mrcps.mrc.program`), as ``unowned-segment`` errors. Empty for a set of width
+    2 or less, which is no robot program.
+
+    Examples:
+        >>> from mrcps.rulefile import parse_rules
+        >>> found = ownership_findings(parse_rules("a: 00011 / 00111\\nb: 00111 / 10000\\n"))
+        >>> [(f.code, f.labels) for f in found]
+        [('unowned-segment', ('a',))]
+        >>> print(found[0].why[:71])
+        as a robot program, a's action 00111 is in the robot's own external seg
+    """
+    if ps.width <= SECONDARY_BITS:
+        return []
+    out = []
+    for p in ps:
+        field = p.action[:SECONDARY_BITS]
+        kind = _KIND_OF_FIELD[field]
+        if not writes("robot", kind):
+            out.append(
+                UNOWNED.at(
+                    f"as a robot program, {p.label}'s action {p.action} is in the robot's own {kind} segment "
+                    f"({field}…), which only {WRITERS[SEGMENT_WRITERS[kind]]} writes (paper §3.2): mrcps sim and "
+                    "system files refuse it (--plain checks the file as a plain rule file only)",
+                    [p.label],
+                )
+            )
+    return out
 
 
 @dataclass(frozen=True)
