@@ -38,7 +38,7 @@ def test_bom_and_crlf_feeds_are_read(tmp_path) -> None:  # type: ignore[no-untyp
 
 
 def test_device_and_width_past_the_limit_are_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    with pytest.raises(FeedError, match="a device, not a file"):
+    with pytest.raises(FeedError, match="not a regular file"):
         Feed.load("/dev/zero", 2)
     with pytest.raises(LimitError, match="width 100,000 is past the limit of 1,024"):
         Feed.load(tmp_path / "x.jsonl", 100_000)

@@ -116,7 +116,7 @@ def test_binary_and_undecodable_files_are_refused_with_line_and_column(
 
 
 def test_dev_zero_is_refused_at_once() -> None:
-    with pytest.raises(RuleSyntaxError, match="a device, not a file"):
+    with pytest.raises(RuleSyntaxError, match="not a regular file"):
         load_rules("/dev/zero")
 
 

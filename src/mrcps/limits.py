@@ -5,7 +5,7 @@ exhaust memory: a value past its limit is refused up front with a :class:`~mrcps
 naming the limit. The limits are far above anything the paper's systems need (its largest
 example has a handful of robots and 5-bit messages) and above what this machine runs in seconds.
 
-Example:
+Examples:
     >>> check_limit("width", 64)
     64
     >>> check_limit("width", 5000)
@@ -31,8 +31,10 @@ __all__ = [
     "MAX_PRODUCTIONS",
     "MAX_ROBOTS",
     "MAX_RULE_BYTES",
+    "MAX_SMALL_FILE_BYTES",
     "MAX_STEP",
     "MAX_SUBROUTINES",
+    "MAX_TRACE_LINE_BYTES",
     "MAX_WIDTH",
     "check_finite",
     "check_limit",
@@ -54,6 +56,10 @@ MAX_POPULATION = 1_000_000
 MAX_STEP = 10**12
 #: the size of a rule, system or feed file read into memory, in bytes
 MAX_RULE_BYTES = 256 << 20
+#: the size of a key, password or ``--users`` file, in bytes (a few hundred bytes a robot)
+MAX_SMALL_FILE_BYTES = 1 << 20
+#: one line of a trace file, in bytes (a trace is read a line at a time, so its length is not bounded)
+MAX_TRACE_LINE_BYTES = 64 << 20
 #: EXECUTE subroutines of one robot
 MAX_SUBROUTINES = 1024
 #: points sampled along one ray of the lock look-ahead (its length over half a robot's radius)

@@ -14,7 +14,7 @@ come before the first production. Unlabelled productions are labelled ``p1``,
 ``p2``, … by their position. Every error is a :class:`RuleSyntaxError` naming
 path, line and column.
 
-Example:
+Examples:
     >>> ps = parse_rules("avoid: 00011 / 10000\\n10000 / 10001\\n")
     >>> [p.label for p in ps]
     ['avoid', 'p2']
@@ -27,14 +27,13 @@ Example:
 from __future__ import annotations
 
 import math
-import os
 import re
-import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mrcps.errors import MrcpsError, RuleSyntaxError, cut
+from mrcps.errors import ConfigError, MrcpsError, RuleSyntaxError, cut
+from mrcps.files import read_bounded
 from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_RULE_BYTES, MAX_WIDTH
 from mrcps.production import Condition, Production, ProductionSet
 
@@ -420,36 +419,24 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
 
 
 def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:
-    """The UTF-8 text of a file of at most ``limit`` bytes, read in chunks.
+    """The UTF-8 text of a regular file of at most ``limit`` bytes (:func:`mrcps.files.read_bounded`).
 
-    A device (``/dev/zero``) is refused unread, a file that holds a NUL byte at the first chunk
-    that holds it, a longer one as soon as it passes the limit; a leading byte-order mark is
-    kept (the parsers skip it).
+    A FIFO or a device (``/dev/zero``) is refused unread, a longer file as soon as it passes the
+    limit, a file that holds a NUL byte at its first one; a leading byte-order mark is kept (the
+    parsers skip it).
 
     Raises:
-        RuleSyntaxError: it cannot be read, is too long, holds a NUL byte, or is not UTF-8; the
-            message names line and column.
+        RuleSyntaxError: it cannot be read, is not a regular file, is too long, holds a NUL byte,
+            or is not UTF-8; the message names line and column.
     """
-    chunks: list[bytes] = []
-    size = 0
     try:
-        mode = os.stat(path).st_mode
-        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-            raise RuleSyntaxError(f"cannot read {what}: a device, not a file", path=path)
-        with open(path, "rb") as f:
-            while chunk := f.read(1 << 20):
-                nul = chunk.find(b"\0")
-                if nul >= 0:
-                    head = b"".join(chunks) + chunk[:nul]
-                    line, column = head.count(b"\n") + 1, nul + size - head.rfind(b"\n")
-                    raise RuleSyntaxError(f"a NUL byte: a {what} is text", path=path, line=line, column=column)
-                size += len(chunk)
-                if size > limit:
-                    raise RuleSyntaxError(f"{what} longer than the limit of {limit:,} bytes", path=path)
-                chunks.append(chunk)
-    except OSError as exc:
-        raise RuleSyntaxError(f"cannot read {what}: {exc.strerror or exc}", path=path) from None
-    data = b"".join(chunks)
+        data = read_bounded(path, what, limit)
+    except ConfigError as exc:
+        raise RuleSyntaxError(exc.reason, path=path) from None
+    nul = data.find(b"\0")
+    if nul >= 0:
+        line, column = data.count(b"\n", 0, nul) + 1, nul - data.rfind(b"\n", 0, nul)
+        raise RuleSyntaxError(f"a NUL byte: a {what} is text", path=path, line=line, column=column)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

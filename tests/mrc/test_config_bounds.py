@@ -36,7 +36,7 @@ def write(tmp_path, text: str):  # type: ignore[no-untyped-def]
         (ROBOT + 'name = "' + "n" * 100_000 + '"\nprogram = 1\n', None, "not valid TOML"),
         (ROBOT + "count = " + "9" * 5000 + "\n", None, "not valid TOML"),
         ("x = " + "[" * 5000 + "]" * 5000 + "\n", None, "not valid TOML"),
-        ('[[robot]]\nprogram = "/dev/zero"\n', "robot[1].program", "a device, not a file"),
+        ('[[robot]]\nprogram = "/dev/zero"\n', "robot[1].program", "not a regular file"),
         ('[[robot]]\nprogram = "' + "p" * 100_000 + '"\n', "robot[1].program", "longer than 4,096"),
     ],
 )

@@ -39,7 +39,8 @@ from pathlib import Path
 from typing import Any
 
 from mrcps.errors import CheckpointError, ConfigError
-from mrcps.limits import MAX_STEP
+from mrcps.files import read_bounded, read_text
+from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP
 from mrcps.runtime.session import KeyPair
 from mrcps.runtime.sim_state import restore_sim, sim_state
 from mrcps.sim.scenario import Scenario
@@ -108,14 +109,14 @@ class CheckpointKey:
                 pass  # made meanwhile: read it
             except OSError as exc:
                 raise CheckpointError(f"cannot create its key file {where}: {exc.strerror}") from None
-        try:
-            text = where.read_text(encoding="utf-8").strip()
-        except FileNotFoundError:
+        if not where.exists():
             raise CheckpointError(
                 f"its key file {where} is missing: it cannot be verified (copy a checkpoint with its key file)"
-            ) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise CheckpointError(f"cannot read its key file {where}: {exc}") from None
+            )
+        try:
+            text = read_text(where, "key file", MAX_SMALL_FILE_BYTES).strip()
+        except ConfigError as exc:
+            raise CheckpointError(f"{where}: {exc.reason}") from None
         if not re.fullmatch(r"[0-9a-f]{64}", text):
             raise CheckpointError(f"{where} is not a checkpoint key file (64 hex digits)")
         return cls(bytes.fromhex(text), "key-file")
@@ -206,11 +207,9 @@ def read_checkpoint(
 def _verified_body(path: Path, supervisor_key: KeyPair | None) -> dict[str, Any]:
     """The body of the checkpoint at ``path``, once its MAC is verified."""
     try:
-        raw = path.read_bytes() if path.stat().st_size <= _MAX_BYTES else None
-    except OSError as exc:
-        raise CheckpointError(f"cannot read: {exc.strerror}") from None
-    if raw is None:
-        raise CheckpointError(f"over {_MAX_BYTES >> 20} MiB: not a checkpoint")
+        raw = read_bounded(path, "checkpoint", _MAX_BYTES)
+    except ConfigError as exc:
+        raise CheckpointError(exc.reason) from None
     try:
         data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError):

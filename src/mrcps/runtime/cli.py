@@ -17,6 +17,8 @@ from typing import Any, TextIO
 
 from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
+from mrcps.files import read_text
+from mrcps.limits import MAX_SMALL_FILE_BYTES
 from mrcps.runtime.protocol import Keys, canonical_id
 from mrcps.sim.scenario import BUILTIN, load_scenario
 from mrcps.system import settled_heap
@@ -176,10 +178,7 @@ def _users(path: str) -> dict[str, str]:
             name or a repeated user (one line naming the file and line).
     """
     out: dict[str, str] = {}
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--users: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    lines = read_text(path, "users file", MAX_SMALL_FILE_BYTES, option="--users").splitlines()
     for n, line in enumerate(lines, 1):
         user, sep, pw = line.partition(":")
         if not sep or not user or not user.isprintable() or user != user.strip():
@@ -388,10 +387,8 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     if args.user:
         if not args.password_file:
             raise ConfigError("--user needs --password-file")
-        try:
-            password = Path(args.password_file).read_text(encoding="utf-8").strip()
-        except OSError as exc:
-            raise ConfigError(f"--password-file: cannot read {args.password_file}: {exc.strerror}") from None
+        password = read_text(args.password_file, "password file", MAX_SMALL_FILE_BYTES, option="--password-file")
+        password = password.strip()
         auth = ZenohAuth(user=args.user, password=password)
     transport = ZenohTransport(args.listen or ["tcp/127.0.0.1:0"], args.connect, auth)
     if auth is not None:
@@ -400,10 +397,12 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
         except ConfigError:
             transport.close()
             raise
-    stopping = {"flag": False}
+    stopping = {"flag": False, "running": False}
 
     def stop(signum: int, frame: Any) -> None:
         stopping["flag"] = True
+        if not stopping["running"]:  # still reading its files or joining: end now, not after the join
+            raise SystemExit(128 + signum)
 
     signal.signal(signal.SIGTERM, stop)
     try:
@@ -414,6 +413,7 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
         for proc in procs:
             proc.rejoin_timeout = args.rejoin_timeout
         worker.start(args.join_timeout)
+        stopping["running"] = True
         with settled_heap():  # it only answers lists now: its compiled set need not be traversed again
             while not all(p.ended.is_set() for p in procs) and not stopping["flag"]:
                 lost = [p.robot for p in procs if p.lost.is_set()]

@@ -30,6 +30,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from mrcps.errors import ConfigError
+from mrcps.files import read_text
+from mrcps.limits import MAX_SMALL_FILE_BYTES
 from mrcps.runtime.protocol import FrameError
 
 __all__ = [
@@ -82,10 +84,7 @@ class KeyPair:
                 f.write(f"{pair._secret:064x}\n")
             path.with_name(path.name + ".pub").write_text(pair.public_hex + "\n", encoding="utf-8")
             return pair
-        try:
-            text = path.read_text(encoding="utf-8").strip()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"--key: cannot read {path}: {exc}") from None
+        text = read_text(path, "supervisor key", MAX_SMALL_FILE_BYTES, option="--key").strip()
         if not re.fullmatch(r"[0-9a-f]{64}", text) or int(text, 16) < 2:
             raise ConfigError(f"--key: {path} is not a supervisor key (64 hex digits)")
         return cls(int(text, 16))
@@ -221,10 +220,7 @@ def read_public(path: Path) -> str:
     Raises:
         ConfigError: unreadable or malformed.
     """
-    try:
-        text = path.read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--supervisor-key: cannot read {path}: {exc}") from None
+    text = read_text(path, "supervisor public key", MAX_SMALL_FILE_BYTES, option="--supervisor-key").strip()
     if not re.fullmatch(r"[0-9a-f]{512}", text):
         raise ConfigError(f"--supervisor-key: {path} is not a supervisor public key (512 hex digits)")
     return text

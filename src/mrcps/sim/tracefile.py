@@ -23,7 +23,7 @@ The JSON Schema is ``trace.schema.json`` beside this module (:func:`schema`); th
 documents it. Everything per robot is taken from the simulation's arrays in one go (one
 ``tolist()`` per array), so a line for 1,024 robots costs a few milliseconds.
 
-Example:
+Examples:
     >>> from mrcps.sim.scenario import load_scenario
     >>> from mrcps.sim.simulation import Simulation
     >>> sim = Simulation(load_scenario("clyde"), seed=0)
@@ -39,15 +39,16 @@ from __future__ import annotations
 
 import json
 import weakref
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.files import read_lines
 from mrcps.sim.camera import decode_image
 from mrcps.sim.locks import GRANT, LEFT, MOTION, NEED, REQUEST, UNLOCK
 from mrcps.sim.metrics import METRICS
@@ -342,55 +343,49 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], Iterator[dict[str, Any
         ConfigError: the file cannot be read, its first line is not a header of a version this
             package reads, or a line is not JSON or not a step line (naming the file and line).
     """
-    p = Path(path)
+    lines = read_lines(path, "trace")  # a regular file, read a line (of at most MAX_TRACE_LINE_BYTES) at a time
     try:
-        f = p.open(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the trace: {exc.strerror}") from None
-    try:
-        first = f.readline()
+        _, first = next(lines, (1, ""))
         head = json.loads(first) if first.strip() else None
-    except (json.JSONDecodeError, UnicodeDecodeError):
+    except (ConfigError, ValueError, RecursionError):
         head = None
     if not isinstance(head, dict) or not is_header(head):
-        f.close()
+        lines.close()
         raise ConfigError(f"{path}:1: not an mrcps trace (the first line is not an {FORMAT} header; "
                           f"write one with mrcps sim --trace)")  # fmt: skip
     if head.get("version") != VERSION:
-        f.close()
+        lines.close()
         raise ConfigError(f"{path}:1: trace version {head.get('version')!r}; this mrcps reads version {VERSION}")
 
-    def lines() -> Iterator[dict[str, Any]]:
-        with f:
-            for n, line in json_lines(f, path, first=2):
-                if not isinstance(line.get("step"), int) or "world" not in line:
-                    raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
-                yield line
+    def steps() -> Iterator[dict[str, Any]]:
+        for n, line in json_lines(lines, path):
+            if not isinstance(line.get("step"), int) or "world" not in line:
+                raise ConfigError(f"{path}:{n}: not a step line (no step or world)")
+            yield line
 
-    return head, lines()
+    return head, steps()
 
 
-def json_lines(f: TextIO, path: str | Path, *, first: int = 1) -> Iterator[tuple[int, dict[str, Any]]]:
-    """``(line number, object)`` for each non-blank line of the open trace ``f`` (its first line
-    numbered ``first``), read as it is asked for.
+def json_lines(lines: Iterable[tuple[int, str]], path: str | Path) -> Iterator[tuple[int, dict[str, Any]]]:
+    """``(line number, object)`` for each non-blank line of ``lines`` (``(line number, text)``, as
+    :func:`mrcps.files.read_lines` gives them), read as it is asked for.
 
     Raises:
-        ConfigError: a line that is not JSON, not a JSON object or not UTF-8, naming the file and line.
+        ConfigError: a line that is not JSON or not a JSON object, naming the file and line (and
+            what :func:`~mrcps.files.read_lines` raises: too long, not UTF-8).
     """
-    n = first - 1
-    try:
-        for n, text in enumerate(f, first):
-            if not text.strip():
-                continue
-            try:
-                line = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
-            if not isinstance(line, dict):
-                raise ConfigError(f"{path}:{n}: expected a JSON object")
-            yield n, line
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}:{n + 1}: not UTF-8 text") from None
+    for n, text in lines:
+        if not text.strip():
+            continue
+        try:
+            line = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"{path}:{n}: not JSON: {exc.msg}") from None
+        except (ValueError, RecursionError):  # nested too deep, an integer of too many digits
+            raise ConfigError(f"{path}:{n}: not JSON this reader accepts") from None
+        if not isinstance(line, dict):
+            raise ConfigError(f"{path}:{n}: expected a JSON object")
+        yield n, line
 
 
 @cache

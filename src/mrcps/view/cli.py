@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from mrcps.errors import ConfigError
+from mrcps.files import open_regular
 from mrcps.sim.scenario import BUILTIN, load_scenario
 from mrcps.sim.simulation import Simulation
 
@@ -43,11 +44,12 @@ def add_parser(sub: Any) -> None:
 
 def _is_trace(target: str) -> bool:
     path = Path(target)
-    if path.suffix in (".jsonl", ".json") and not path.is_file():
+    named = path.suffix in (".jsonl", ".json")
+    if named and not path.exists():
         raise ConfigError(f"trace {target}: no such file")
-    if target in BUILTIN or path.suffix == ".toml" or not path.is_file():
+    if target in BUILTIN or path.suffix == ".toml" or not (named or path.is_file()):
         return False
-    with path.open("rb") as f:
+    with open_regular(path, "trace") as f:  # a FIFO or a device is refused, not read
         return f.read(64).lstrip().startswith(b"{")
 
 

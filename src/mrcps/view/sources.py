@@ -23,6 +23,7 @@ from typing import Any
 
 from mrcps.bits import to_bits
 from mrcps.errors import ConfigError, MrcpsError
+from mrcps.files import read_lines
 from mrcps.runtime.frames import HEADER, decode_list
 from mrcps.runtime.protocol import FrameError
 from mrcps.runtime.session import SUPERVISOR_TAG
@@ -114,14 +115,13 @@ def read_trace(path: Path, store: FrameStore, sim: Simulation | None = None) -> 
     Raises:
         ConfigError: a line that is not a JSON object with an integer ``step``, naming the line.
     """
-    with path.open(encoding="utf-8") as f:
-        for n, line in json_lines(f, path):
-            if n == 1 and is_header(line):
-                store.header.update(line)
-                continue
-            if not isinstance(line.get("step"), int):
-                raise ConfigError(f"{path}:{n}: a step line needs an integer 'step'")
-            store.add(frame_from_trace(line, sim))
+    for n, line in json_lines(read_lines(path, "trace"), path):
+        if n == 1 and is_header(line):
+            store.header.update(line)
+            continue
+        if not isinstance(line.get("step"), int):
+            raise ConfigError(f"{path}:{n}: a step line needs an integer 'step'")
+        store.add(frame_from_trace(line, sim))
     first = store.first()
     if first is None:
         raise ConfigError(f"{path}: no step lines")

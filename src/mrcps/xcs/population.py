@@ -16,6 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
+from mrcps.files import read_text
+from mrcps.limits import MAX_RULE_BYTES
 from mrcps.xcs.params import XCSParams
 from mrcps.xcs.system import XCS
 
@@ -110,10 +112,7 @@ def read_population(
     """
     path = Path(path)
     kind = _kind(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the population: {exc.strerror or exc}") from None
+    text = read_text(path, "population", MAX_RULE_BYTES)
     time = None
     if kind == "json":
         try:
