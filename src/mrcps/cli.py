@@ -474,7 +474,15 @@ def _cmd_check(args: argparse.Namespace, out: TextIO) -> int:
             out.write(f"== {c.name}\n")
         out.writelines(f"{f}\n" for f in findings)
         if obj["covers"]:
-            out.write("cover: every non-empty list satisfies some production\n")
+            negated = any(x.negated for p in c.ps for x in p.conditions)
+            out.write(
+                "cover: every one-message list satisfies some production"
+                + (
+                    " (with negated conditions, a longer list may not)\n"
+                    if negated
+                    else ", so every non-empty list does\n"
+                )
+            )
         n = obj["summary"]
         counts = ", ".join(f"{n[s.value]} {s.value}{'' if n[s.value] == 1 else 's'}" for s in Severity)
         verdict = "ok" if obj["ok"] else "problems found" + (" (--strict)" if args.strict and n["warning"] else "")

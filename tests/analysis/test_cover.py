@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mrcps import Condition, ConfigError, WidthError, covers
@@ -110,3 +110,67 @@ def test_check_without_python_sat_is_one_clear_error(tmp_path) -> None:  # type:
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert proc.returncode == 2 and proc.stderr.startswith("mrcps: error: covers() needs a SAT solver")
     assert "python-sat" in proc.stderr and "Traceback" not in proc.stderr
+
+
+# --- single-message covers with negated conditions (issue 21, item 3) -------------------------
+
+
+@st.composite
+def rule_sets(draw: st.DrawFn) -> tuple[int, str]:
+    """A small rule file of width <= 10: conjunctions of positive and negated conditions."""
+    n = draw(st.integers(1, 10))
+    rows = []
+    for i in range(draw(st.integers(1, 6))):
+        conds = [
+            draw(st.sampled_from(["", "", "~"])) + draw(st.text("01***", min_size=n, max_size=n))
+            for _ in range(draw(st.integers(1, 3)))
+        ]
+        rows.append(f"p{i}: {', '.join(conds)} / {draw(st.text('01', min_size=n, max_size=n))}\n")
+    return n, "".join(rows)
+
+
+@settings(max_examples=200, deadline=None)
+@given(rule_sets())
+def test_single_message_cover_witnesses_fire_nothing_and_covered_agrees_with_brute_force(case) -> None:  # type: ignore[no-untyped-def]
+    from mrcps.analysis.cover import single_message_cover
+    from mrcps.rulefile import parse_rules
+    from mrcps.system import ProductionSystem
+
+    n, text = case
+    ps = parse_rules(text)
+    result = single_message_cover((p.conditions for p in ps), n)
+    every = ["".join(bits) for bits in itertools.product("01", repeat=n)]
+    brute = all(any(p.satisfied_by([x]) for p in ps) for x in every)
+    assert not result.undecided and result.covered == brute
+    if not result.covered:
+        assert result.witness is not None
+        system = ProductionSystem(ps)  # the witness, run for one step, fires nothing
+        system.reset([result.witness])
+        assert system.step().fired == []
+
+
+def test_a_negated_condition_is_in_the_cover_and_the_witness_is_true(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The issue's case: ``a: ~00 / 01``, ``b: 00 / 10`` is covered (a fires on 01, 10, 11; b on 00)."""
+    import json
+
+    prs = tmp_path / "neg.prs"
+    prs.write_text("width 2\na: ~00 / 01\nb: 00 / 10\n")
+    out = subprocess.run(
+        [sys.executable, "-m", "mrcps.cli", "check", str(prs), "--json"], capture_output=True, text=True, check=False
+    )
+    report = json.loads(out.stdout)
+    assert report["cover"] == "covered" and report["cover_excluded"] == []
+    assert not any(f["code"] == "cover-excluded" for f in report["findings"])
+    prs.write_text("width 2\na: ~00, ~11 / 01\nb: 00 / 10\n")  # 11 alone fires nothing
+    report = json.loads(
+        subprocess.run(
+            [sys.executable, "-m", "mrcps.cli", "check", str(prs), "--json"], capture_output=True, text=True
+        ).stdout
+    )
+    assert report["cover"] == "not covered" and report["uncovered_witness"] == "11"
+    run = subprocess.run(
+        [sys.executable, "-m", "mrcps.cli", "run", str(prs), "--init", "11", "--steps", "1"],
+        capture_output=True,
+        text=True,
+    )
+    assert run.stdout.splitlines()[1] == "step     1  list: (empty)"  # mrcps run agrees: nothing fires on 11

@@ -4,11 +4,14 @@
 * productions that can never fire: some positive condition matches none of the
   messages that can ever be on the list, the set's actions plus the declared
   external patterns;
-* whether every non-empty list satisfies some production, so that the list can
-  never empty by itself (paper §II, covers). A production with only positive
-  conditions is satisfied by a one-message list exactly when the message matches
-  the intersection of its conditions; productions with negated conditions are
-  left out of the cover, since more messages can switch them off.
+* whether every one-message list ``{x}`` satisfies some production, so that the list
+  can never empty by itself (paper §II, covers: a cover is of strings). Every production
+  counts, negated conditions included: ``{x}`` satisfies ``p`` when ``x`` matches all of
+  ``p``'s positive conditions and none of its negated ones
+  (:func:`~mrcps.analysis.cover.single_message_cover`). Without negated conditions this is
+  every non-empty list (a list containing ``x`` satisfies what ``{x}`` does); with them, a
+  longer list can still satisfy nothing. A witness is a message on which, alone on the list,
+  nothing fires.
 
 Cost: parsing, duplicates and dead productions are ``O(P log P + M·A)`` for ``P`` productions,
 ``A`` distinct actions and ``M`` distinct care masks among the positive conditions (a handful in
@@ -31,8 +34,8 @@ never-fires              warning   a positive condition matches no action and no
 not-covered              note      a list on which nothing fires (§II allows it: the outside
                                    world, or another halting construct, keeps the system going)
 cover-undecided          note      the cover check ran out of its time bound
-cover-excluded           note      productions with negated or contradictory conditions are
-                                   left out of the cover check
+cover-excluded           note      no longer reported (negated conditions are in the cover
+                                   now); the code stays registered
 no-externals             note      no external patterns declared: only actions reach the list
 =======================  ========  ===========================================================
 
@@ -55,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from mrcps.analysis.cover import CoverResult, covers
+from mrcps.analysis.cover import CoverResult, single_message_cover
 from mrcps.bits import mask_value
 from mrcps.production import Condition, Production, ProductionSet
 
@@ -347,12 +350,5 @@ def check_productions(
     duplicates = [labels for labels in groups.values() if len(labels) > 1]
     blocked = blocking_conditions(ps, ext)
     never = [(p.label, str(c)) for p, c in zip(ps, blocked, strict=True) if c is not None]
-    patterns, excluded = [], []
-    for p in ps:
-        single = intersect(c.pattern for c in p.conditions) if not any(c.negated for c in p.conditions) else None
-        if single is None:
-            excluded.append(p.label)
-        else:
-            patterns.append(single)
-    cover = covers(patterns, ps.width, timeout=cover_timeout)
-    return CheckReport(duplicates, never, cover, ext, excluded, blocked)
+    cover = single_message_cover((p.conditions for p in ps), ps.width, timeout=cover_timeout)
+    return CheckReport(duplicates, never, cover, ext, [], blocked)

@@ -7,6 +7,16 @@ per condition; the conditions cover the space iff the clauses are unsatisfiable,
 and a model is an uncovered string. python-sat is imported only when a solver is needed, so
 ``import mrcps`` works without it.
 
+:func:`single_message_cover` asks the question for whole productions, negated conditions
+included, over the **one-message lists** ``{x}``, ``x`` in {0,1}^n (the paper's cover is of
+strings, §II): production ``p`` is satisfied by ``{x}`` iff ``x`` matches every positive
+condition of ``p`` and none of its negated ones. ``x`` escapes ``p`` iff it differs from some
+positive condition at a fixed position, or matches some negated condition; the latter is a
+conjunction, named by one auxiliary variable ``y_d`` with ``y_d → (x agrees with d)`` per
+negated condition ``d`` (Tseitin), so each production is one clause. "Covered" means every
+one-message list satisfies some production; with negated conditions a longer list can still
+satisfy none (a message may switch a production off), which the caller says.
+
 Examples:
     >>> covers(["0*", "1*"], 2).covered
     True
@@ -21,7 +31,7 @@ from __future__ import annotations
 import math
 import re
 import threading
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +40,7 @@ import numpy as np
 from mrcps.errors import ConfigError, MrcpsError, WidthError, cut
 from mrcps.production import Condition
 
-__all__ = ["CoverResult", "covers"]
+__all__ = ["CoverResult", "covers", "single_message_cover"]
 
 _PATTERN = re.compile(r"[01*]+")
 
@@ -133,6 +143,12 @@ def covers(
     clauses = _clauses(patterns, n)
     if clauses is None:
         return CoverResult(True)
+    return _solve(clauses, n, solver, timeout)
+
+
+def _solve(clauses: list[list[int]], n: int, solver: str | None, timeout: float | None) -> CoverResult:
+    """Solve ``clauses`` (variables 1..n are the string's bits): unsatisfiable is covered, a model
+    an uncovered string."""
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
         raise ConfigError(f"the cover timeout must be a finite number of seconds > 0, got {timeout}")
     name = solver or ("cadical153" if timeout is None else "glucose4")
@@ -152,3 +168,86 @@ def covers(
             return CoverResult(True)
         model = {abs(lit): lit > 0 for lit in s.get_model() or ()}
     return CoverResult(False, "".join("1" if model.get(i + 1, False) else "0" for i in range(n)))
+
+
+def _escape_literals(c: Condition, n: int) -> list[int]:
+    """Literals of "x differs from ``c`` at a fixed position" (``x_i`` for a 0, ``-x_i`` for a 1)."""
+    return [(-(i + 1) if ch == "1" else i + 1) for i, ch in enumerate(c.pattern) if ch != "*"]
+
+
+def single_message_cover(
+    productions: Iterable[Sequence[Condition]],
+    n: int,
+    *,
+    solver: str | None = None,
+    timeout: float | None = None,
+) -> CoverResult:
+    """Whether every one-message list ``{x}`` satisfies some production, negated conditions
+    included (see the module docstring), with a witness ``x`` on which none fires when not.
+
+    Args:
+        productions: each production's conditions (width ``n``).
+        n: the width.
+        solver, timeout: as :func:`covers`; past the timeout the result is ``undecided``.
+
+    Raises:
+        WidthError: a condition of another width.
+        MrcpsError: python-sat is not installed (and the answer needs a solver).
+
+    Examples:
+        >>> a, b = [Condition.parse("~00")], [Condition.parse("00")]
+        >>> single_message_cover([a, b], 2).covered   # a fires on 01, 10, 11; b on 00
+        True
+        >>> single_message_cover([a], 2).witness
+        '00'
+    """
+    positive_only: list[str] = []
+    clauses: list[list[int]] = []
+    aux = n
+    for conds in productions:
+        for c in conds:
+            if len(c.pattern) != n:
+                raise WidthError(f"condition {cut(str(c))} has {len(c.pattern)} bits, expected {n}")
+        if not any(c.negated for c in conds):
+            single = _intersect(conds)
+            if single is not None:  # contradictory positives never fire: no clause
+                positive_only.append(single)
+            continue
+        clause: set[int] = set()
+        for c in conds:
+            if not c.negated:
+                clause.update(_escape_literals(c, n))
+        if any(-lit in clause for lit in clause):
+            continue  # contradictory positive conditions: it never fires, every x escapes it
+        for c in conds:
+            if c.negated:
+                agree = [-lit for lit in _escape_literals(c, n)]
+                if not agree:  # ~**…*: the message itself matches it, so it never fires
+                    clause = set()
+                    break
+                aux += 1
+                clauses += [[-aux, lit] for lit in agree]
+                clause.add(aux)
+        else:
+            clauses.append(sorted(clause))
+    plain = _clauses(positive_only, n)
+    if plain is None:
+        return CoverResult(True)
+    every = [*plain, *clauses]
+    if any(not c for c in every):  # a production satisfied by every one-message list
+        return CoverResult(True)
+    return _solve(every, n, solver, timeout)
+
+
+def _intersect(conds: Sequence[Condition]) -> str | None:
+    """The pattern of the messages matching all (positive) ``conds``; ``None`` if contradictory."""
+    out = list(conds[0].pattern)
+    for c in conds[1:]:
+        for i, ch in enumerate(c.pattern):
+            if ch == "*":
+                continue
+            if out[i] == "*":
+                out[i] = ch
+            elif out[i] != ch:
+                return None
+    return "".join(out)
