@@ -27,6 +27,8 @@ __all__ = [
     "MAX_DIGITS",
     "MAX_GRID",
     "MAX_LOOKAHEAD_SAMPLES",
+    "MAX_PAYOFF",
+    "MAX_PAYOFF_WEIGHT",
     "MAX_POPULATION",
     "MAX_PRODUCTIONS",
     "MAX_ROBOTS",
@@ -64,6 +66,12 @@ MAX_TRACE_LINE_BYTES = 64 << 20
 MAX_SUBROUTINES = 1024
 #: points sampled along one ray of the lock look-ahead (its length over half a robot's radius)
 MAX_LOOKAHEAD_SAMPLES = 4096
+#: the magnitude of a payoff weight: every metric count grows by at most a million a step (robots,
+#: list capacity and population are bounded so), so a run of MAX_STEP steps sums to under
+#: 10 metrics x 1e6 x 1e6 x 1e12 = 1e25 per robot, a payoff that stays finite (a float ends at 1.8e308)
+MAX_PAYOFF_WEIGHT = 1e6
+#: the magnitude of one step's payoff a judge (``--judge``) adds for a robot (finite over MAX_STEP steps likewise)
+MAX_PAYOFF = 1e12
 #: decimal digits of an integer read from a file (longer ones are refused before conversion)
 MAX_DIGITS = 18
 

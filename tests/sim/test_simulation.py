@@ -26,7 +26,7 @@ def run(name: str, seed: int, steps: int, **world: object) -> Simulation:
     sc = load_scenario(name)
     if world:
         sc.world = dataclasses.replace(sc.world, **world)
-    sim = Simulation(sc, seed=seed)
+    sim = Simulation(sc, seed=seed, trails=True)
     for _ in sim.run(steps):
         pass
     return sim

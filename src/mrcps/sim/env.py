@@ -76,7 +76,7 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self.max_steps = max_steps
         self.render_mode = render_mode
-        self.sim = Simulation(self.scenario)
+        self.sim = Simulation(self.scenario, trails=render_mode == "rgb_array")  # render() draws the paths
         self._stream = np.random.default_rng(self.sim.seed)
         self.possible_agents = [spec.name for spec in self.sim.mrc.specs]
         self.agents: list[str] = []
@@ -113,7 +113,8 @@ class MRCWorldEnv(ParallelEnv):  # type: ignore[misc]
             ConfigError: a seed that is not an integer >= 0.
         """
         given = seed is not None
-        world = Simulation(self.scenario, seed=seed if given else int(self._stream.integers(2**63)))
+        seed = seed if given else int(self._stream.integers(2**63))
+        world = Simulation(self.scenario, seed=seed, trails=self.render_mode == "rgb_array")
         if given:
             self._stream = np.random.default_rng(seed)
         self.sim = world

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.limits import MAX_PAYOFF_WEIGHT
 
 __all__ = ["DEFAULT_WEIGHTS", "METRICS", "Metrics", "PayoffFunction"]
 
@@ -126,8 +127,21 @@ class PayoffFunction:
                 raise ConfigError(f"{where}.{key}: unknown metric (expected one of {', '.join(metrics)})")
             if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
                 raise ConfigError(f"{where}.{key}: expected a finite number, got {value!r}")
+            if abs(value) > MAX_PAYOFF_WEIGHT:
+                raise ConfigError(
+                    f"{where}.{key}: a weight of magnitude at most {MAX_PAYOFF_WEIGHT:g} (MAX_PAYOFF_WEIGHT: "
+                    f"the payoff stays finite over any run), got {value!r}"
+                )
             weights[key] = float(value)
         return cls(weights)
+
+    def __post_init__(self) -> None:
+        for key, value in self.weights.items():
+            if not abs(value) <= MAX_PAYOFF_WEIGHT:  # NaN too
+                raise ConfigError(
+                    f"payoff.{key}: a weight of magnitude at most {MAX_PAYOFF_WEIGHT:g} (MAX_PAYOFF_WEIGHT), "
+                    f"got {value!r}"
+                )
 
     @cached_property
     def vector(self) -> np.ndarray:

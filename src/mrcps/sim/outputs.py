@@ -129,7 +129,14 @@ class Outputs:
 
             line = step_line(sim, record)
             if self.trace is not None:
-                self.trace.write(json.dumps(line) + "\n")
+                try:
+                    text = json.dumps(line, allow_nan=False)  # strict JSON: a trace line never holds NaN
+                except ValueError:
+                    raise ConfigError(
+                        f"step {record.step}: the trace line holds a number that is not finite (NaN or infinity): "
+                        "not written"
+                    ) from None
+                self.trace.write(text + "\n")
             self.add(line)
 
     def add(self, line: dict[str, Any], *, drawn: bool = True) -> None:

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.limits import MAX_PAYOFF
 from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.mrc.robot import Outcome, RobotState
 from mrcps.mrc.system import MRCStepRecord, MRCSystem
@@ -61,6 +62,11 @@ class Simulation:
     Args:
         scenario: the scenario.
         seed: overrides the scenario's seed.
+        trails: keep every robot's path (a snapshot of the positions each step, in
+            ``bodies.snapshots``: :func:`~mrcps.sim.render.draw_world`'s trails,
+            :func:`~mrcps.sim.render.save_trajectories` without a plot, ``Body.trail``). Off by
+            default, so a run's memory does not grow with its steps; the command line's pictures are
+            drawn from the step lines instead (:mod:`mrcps.sim.outputs`).
         system_overrides: options passed on to the multi-robot system (capacity, policy, …).
 
     Raises:
@@ -68,8 +74,12 @@ class Simulation:
             (each starts in one of its own).
     """
 
-    def __init__(self, scenario: Scenario, *, seed: int | None = None, **system_overrides: Any) -> None:
+    def __init__(
+        self, scenario: Scenario, *, seed: int | None = None, trails: bool = False, **system_overrides: Any
+    ) -> None:
         self.scenario = scenario
+        #: whether every step's positions are kept (``bodies.snapshots``)
+        self.trails = bool(trails)
         self.cfg: WorldConfig = scenario.world
         self.seed = scenario.seed if seed is None else seed
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
@@ -297,7 +307,8 @@ class Simulation:
             self._move_world()
         if self.locks is not None:
             self._supervise(record.values, record.step)
-        self.bodies.record()
+        if self.trails:
+            self.bodies.record()
         self._score(before, record)
         for observe in self.observers:
             observe(self, record)
@@ -309,7 +320,14 @@ class Simulation:
         if record is not None:
             for judge in self.judges:
                 for j, extra in judge(self, record).items():
-                    pay[j - 1] += float(extra)
+                    value = float(extra)
+                    if not abs(value) <= MAX_PAYOFF:  # NaN too: the payoff stays finite (limits.MAX_PAYOFF)
+                        what = "not finite" if not math.isfinite(value) else f"past {MAX_PAYOFF:g} (MAX_PAYOFF)"
+                        raise ConfigError(
+                            f"judge {getattr(judge, '__qualname__', judge)}: step {record.step}, robot {j}: "
+                            f"a payoff of {value!r} is {what}"
+                        )
+                    pay[j - 1] += value
         self._total = self._total + pay
         self.last_payoff, self.payoff = pay.tolist(), self._total.tolist()
 
@@ -339,7 +357,8 @@ class Simulation:
                 self.locks.request(j, need, self.step_index)
             self._blocked = {}
             self._release_and_grant(self.step_index)
-        self.bodies.record()
+        if self.trails:
+            self.bodies.record()
         self._score(before, None)
         return outcomes
 
