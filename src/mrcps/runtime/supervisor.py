@@ -65,6 +65,19 @@ MAX_QUEUED_EVENTS = 1 << 16
 MAX_QUEUED_BYTES = 256 << 20
 """Bytes of frames waiting for the supervisor; past it new ones are dropped."""
 _LOG_LINES_PER_SECOND = 10
+JOIN_BURST = 8
+"""Joins one robot's key (``robot/<k>/join``; every other join key shares one) may send at once."""
+JOIN_RATE = 4.0
+"""Joins a second each key is refilled with (a robot processor sends one every 0.25 s until it is
+answered); joins past the burst and the rate are dropped before they are queued, and counted in
+``dropped_events``, so a join flood costs the steps a few microseconds a join."""
+MAX_JOIN = 4096
+"""The largest join frame read, in bytes (a join is about 700)."""
+END_LINGER = 5.0
+"""Seconds, at most, the end of a run is sent again for processors that have not yet withdrawn
+their liveliness tokens (each withdraws it when it sees the end)."""
+SIGNED_REFUSALS_PER_SECOND = 10.0
+"""Refusals signed with the supervisor's long-term key (one modexp each) answered a second, in all."""
 
 
 @dataclasses.dataclass
@@ -171,6 +184,8 @@ class Supervisor:
         self._queued_bytes = 0
         self._batch_keys: dict[int, tuple[tuple[int, ...], tuple[_Session, ...], bytes]] = {}
         self._bytes_lock = threading.Lock()
+        self._joins = _Budget(JOIN_BURST, JOIN_RATE)  # per robot id (0: every other join key)
+        self._signed_refusals = _Budget(SIGNED_REFUSALS_PER_SECOND, SIGNED_REFUSALS_PER_SECOND)
         self._gathering = 0
         self.id = uuid.uuid4().hex[:16]
         transport.subscribe(keys.key("robot", "*", "join"), lambda k, p: self._enqueue("join", k, p))
@@ -218,7 +233,11 @@ class Supervisor:
     def _enqueue(self, kind: str, key: str, data: Any) -> None:
         """Queue an event from a transport thread, within the count and byte bounds."""
         size = len(data) if isinstance(data, bytes | bytearray) else 0
+        source = (self._robot_of(key, "robot") or 0) if kind == "join" else None
         with self._bytes_lock:
+            if source is not None and not self._joins.take(source, time.monotonic()):
+                self.dropped_events += 1  # over its key's join rate: never queued
+                return
             if size > MAX_FRAME or self._queued_bytes + size > MAX_QUEUED_BYTES:
                 self.dropped_events += 1
                 return
@@ -371,14 +390,17 @@ class Supervisor:
             self._refuse(f"refused a post from robot {k}: {exc}")
 
     def _join(self, k: int, payload: bytes) -> None:
+        """A join: the cheap checks first (a repeat of the live session's join, a second process
+        for a live slot, a takeover that does not prove itself), then, for a free slot or a proven
+        takeover only, the key exchange (two 2048-bit modexps)."""
         where = self.keys.robot(k, "join")
         try:
+            if len(payload) > MAX_JOIN:
+                raise FrameError(f"a join of {len(payload)} bytes is over the {MAX_JOIN}-byte limit")
             obj = decode(payload[ROBOT_TAG:])
             nonce, previous = obj.get("nonce"), obj.get("previous")
             if obj.get("robot") != k or not isinstance(nonce, str) or not 1 <= len(nonce) <= 64:
                 raise FrameError("a join needs the robot's id and a nonce")
-            keypair = self._key or KeyPair()
-            key = keypair.session_key(obj.get("dh"), f"{self.keys.system}/{k}/{nonce}")
         except FrameError as exc:
             self._refuse(f"refused a join frame for robot {k}: {exc}")
             return
@@ -388,15 +410,13 @@ class Supervisor:
             return
         if current is not None and not (previous == current.nonce and self._proves(current, where, payload)):
             self._refuse(f"refused a second process claiming robot {k}: robot {k} is already live")
-            refusal = {
-                "robot": k,
-                "nonce": nonce,
-                "accepted": False,
-                "reason": f"robot {k} is already live",
-                "dh": keypair.public_hex,
-            }
-            where = self.keys.robot(k, "welcome")
-            self.transport.put(where, supervisor_frame({k: key}, where, encode(refusal)))
+            self._answer_refusal(k, nonce, obj.get("dh"), f"robot {k} is already live")
+            return
+        keypair = self._key or KeyPair()
+        try:
+            key = keypair.session_key(obj.get("dh"), f"{self.keys.system}/{k}/{nonce}")
+        except FrameError as exc:
+            self._refuse(f"refused a join frame for robot {k}: {exc}")
             return
         welcome = self._welcome_frame(k, nonce, keypair, key)
         batch = obj.get("batch")
@@ -409,6 +429,24 @@ class Supervisor:
         again = " again" if current is not None else ""
         self._say(f"robot {k} ({self.sim.mrc.specs[k - 1].name}) joined{again}")
         self.transport.put(self.keys.robot(k, "welcome"), welcome)
+
+    def _answer_refusal(self, k: int, nonce: str, dh: object, reason: str) -> None:
+        """Tell a refused joiner why. Unsigned without a long-term key (a tag under a fresh key
+        would prove nothing: anyone can make one, and a robot that pins no key reads an unsigned
+        refusal); with one, signed for robots that pin it, at most
+        :data:`SIGNED_REFUSALS_PER_SECOND` a second (each costs a modexp; the rest go unanswered)."""
+        refusal: dict[str, Any] = {"robot": k, "nonce": nonce, "accepted": False, "reason": reason}
+        where = self.keys.robot(k, "welcome")
+        keys: dict[int, bytes] = {}
+        if self._key is not None:
+            if not self._signed_refusals.take(0, time.monotonic()):
+                return
+            try:
+                keys[k] = self._key.session_key(dh, f"{self.keys.system}/{k}/{nonce}")
+            except FrameError:
+                return  # no public value to answer to
+            refusal["dh"] = self._key.public_hex
+        self.transport.put(where, supervisor_frame(keys, where, encode(refusal)))
 
     @staticmethod
     def _proves(session: _Session, where: str, payload: bytes) -> bool:
@@ -607,11 +645,32 @@ class Supervisor:
             if record.step % self.checkpoint_every == 0 or record.step == steps:
                 self._save()
             yield record
-        end = self._signed(self.keys.end, encode({"step": self.step, "metrics": sim.metrics_json()}))
-        for again in range(3):  # three times: Zenoh drops frames under congestion, and nothing follows it
-            if again:
-                time.sleep(0.05)
+        self._announce_end(encode({"step": self.step, "metrics": sim.metrics_json()}))
+
+    def _announce_end(self, body: bytes, linger: float = END_LINGER) -> None:
+        """Send the end of the run until every live session's processor has withdrawn its
+        liveliness token (a processor withdraws it when it sees the end), at most ``linger``
+        seconds: Zenoh drops frames under congestion, and a processor that missed the end would
+        take the supervisor's exit for its death and join again. A processor between sessions
+        gets it too (it is signed for the ended sessions as well). Only liveliness changes are
+        handled meanwhile: the posts answering the last list, and joins, are dropped."""
+        end = self._signed(self.keys.end, body)
+        deadline = time.monotonic() + linger
+        while True:
             self.transport.put(self.keys.end, end)
+            resend = min(deadline, time.monotonic() + 0.25)
+            while time.monotonic() < resend and any(s.suspect is None for s in self.sessions.values()):
+                try:
+                    kind, key, data = self._events.get(timeout=max(0.0, resend - time.monotonic()))
+                except queue.Empty:
+                    break
+                if kind == "alive":
+                    self._handle(kind, key, data)
+                elif isinstance(data, bytes | bytearray):
+                    with self._bytes_lock:
+                        self._queued_bytes -= len(data)
+            if time.monotonic() >= deadline or all(s.suspect is not None for s in self.sessions.values()):
+                return
 
     def _made(self, record: MRCStepRecord) -> None:
         """Take the list ``record`` made as the current one (once)."""
@@ -710,6 +769,29 @@ class Supervisor:
                 absent=self.absent_log,
                 key=self._checkpoint_key,
             )
+
+
+class _Budget:
+    """Token buckets, one per id: each holds up to ``burst`` tokens and gains ``rate`` a second; an
+    event spends one or is refused. The caller bounds the ids (robot ids, 0 for the rest).
+
+    Examples:
+        >>> b = _Budget(burst=2, rate=1.0)
+        >>> [b.take(1, 0.0), b.take(1, 0.0), b.take(1, 0.0), b.take(2, 0.0), b.take(1, 1.0)]
+        [True, True, False, True, True]
+    """
+
+    def __init__(self, burst: float, rate: float) -> None:
+        self.burst, self.rate = float(burst), float(rate)
+        self._level: dict[int, tuple[float, float]] = {}  # id -> (tokens, when last counted)
+
+    def take(self, key: int, now: float) -> bool:
+        """Spend a token of ``key`` at time ``now`` (seconds), if it has one."""
+        tokens, then = self._level.get(key, (self.burst, now))
+        tokens = min(self.burst, tokens + max(0.0, now - then) * self.rate)
+        ok = tokens >= 1.0
+        self._level[key] = (tokens - 1.0 if ok else tokens, now)
+        return ok
 
 
 class _GatheringWorld:
