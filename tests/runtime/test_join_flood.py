@@ -67,8 +67,8 @@ got = [0]
 t.subscribe(f"mrcps/{sys.argv[2]}/robot/*/join", lambda key, payload: got.__setitem__(0, got[0] + len(payload)))
 sys.stdin.read()
 """
-WINDOW = 2.0  # seconds a window
-ROUNDS = 4  # windows of each kind: the flood sent to the sink, and to the fleet
+WINDOW = 1.5  # seconds a window (lists lost under congestion are sent again each second: step timeout 4 s)
+ROUNDS = 6  # windows of each kind: the flood sent to the sink, and to the fleet
 RATE = 5000  # joins a second while flooding: the issue's 20,000 in 4 s
 
 
@@ -95,7 +95,7 @@ def test_a_join_flood_changes_steps_a_second_by_under_20_percent(tmp_path: Path,
             (tmp_path / u).write_text(f"pw-{u}\n")
         extra = ["--users", str(path)]
     sup = spawn(
-        "supervisor", "fleet", "--listen", ep, "--steps", "1000000", "--step-timeout", "30", "--system", system,
+        "supervisor", "fleet", "--listen", ep, "--steps", "1000000", "--step-timeout", "4", "--system", system,
         "--join-timeout", "60", *extra, log=tmp_path / "sup.err",
     )  # fmt: skip
 
