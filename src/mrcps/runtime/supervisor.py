@@ -32,6 +32,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.files import read_lines
 from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.mrc.routing import own_tags, reads, tag_count
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
@@ -854,11 +855,7 @@ def read_absences(path: Path, robots: int) -> dict[int, dict[int, str]]:
         ConfigError: unreadable, or a line that is not a trace line (naming the line).
     """
     out: dict[int, dict[int, str]] = {}
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the trace to replay: {exc}") from None
-    for n, text in enumerate(lines, 1):
+    for n, text in read_lines(path, "trace to replay", option="--replay-absences"):
         if not text.strip():
             continue
         try:
