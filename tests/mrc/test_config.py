@@ -46,7 +46,7 @@ def test_options_and_overrides(tmp_path) -> None:  # type: ignore[no-untyped-def
         ("[system]\ncolour = 1\n[[robot]]\nprogram = 'clyde.prs'\n", "system.colour: unknown key"),
         ("[system]\n", "robot: at least one"),
         ("[[robot]]\nname = 'a'\n", "robot[1].program: missing"),
-        ("[[robot]]\nprogram = 'nope.prs'\n", "nope.prs:1:1: cannot read rule file"),
+        ("[[robot]]\nprogram = 'nope.prs'\n", "nope.prs:1:1: cannot read the rule file"),
         ("[[robot]]\nprogram = 'clyde.prs'\nspeed = 3\n", "robot[1].speed: unknown key"),
         ("[[robot]]\nprogram = 'clyde.prs'\ncodebook = 'huge'\n", "robot[1].codebook: unknown codebook"),
         ("[[robot]]\nprogram = 'clyde.prs'\ncodebook = {'0000' = 'HALT'}\n", "robot[1].codebook: codebook code"),

@@ -91,8 +91,10 @@ def test_the_acl_and_key_parsing_agree_on_robot_ids() -> None:
     from mrcps.runtime.cli import _acl
 
     acl = _acl(KEYS, {"robot2": "a", "robot02": "b", "robot+3": "c", "robot10": "d", "admin": "e"})
-    assert set(acl) == {"robot2", "robot10"}
-    assert acl["robot2"][:2] == ["mrcps/t/robot/2/**", "mrcps/t/alive/2/**"]
+    # every user gets an entry (default-deny): a robot user its own robot's keys, any other nothing
+    assert {user for user, keys in acl.items() if keys} == {"robot2", "robot10"}
+    assert acl["robot2"][:2] == ["mrcps/t/robot/2/join", "mrcps/t/robot/2/post"]
+    assert acl["robot02"] == acl["robot+3"] == acl["admin"] == []
 
 
 def test_hostile_frames_on_every_robot_key_change_nothing() -> None:
@@ -224,7 +226,8 @@ def test_refusal_lines_are_rate_limited_and_never_echo_the_frame() -> None:
         sup._drain(0)
         windows.add(int(time.monotonic()))
     text = log.getvalue().splitlines()
-    assert sup.refused_frames == 500
+    # the join key's rate limit (a burst of 8) drops the rest before they are queued
+    assert sup.refused_frames + sup.dropped_events == 500 and 0 < sup.refused_frames <= 8
     # at most 10 lines (and one "... more" line) per one-second window the refusals spanned
     assert len(text) <= 11 * len(windows) < 500 and max(map(len, text)) <= 300
 
