@@ -188,7 +188,8 @@ def single_message_cover(
     Args:
         productions: each production's conditions (width ``n``).
         n: the width.
-        solver, timeout: as :func:`covers`; past the timeout the result is ``undecided``.
+        solver: as :func:`covers`.
+        timeout: as :func:`covers`; past it the result is ``undecided``.
 
     Raises:
         WidthError: a condition of another width.
