@@ -405,6 +405,7 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
             raise SystemExit(128 + signum)
 
     signal.signal(signal.SIGTERM, stop)
+    worker = None
     try:
         pinned = read_public(Path(args.supervisor_key)) if args.supervisor_key else None
         # one worker: its robots keep a session each, and are matched as one compiled set
@@ -428,5 +429,7 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        if worker is not None:
+            worker.close()  # nothing is answered on the session once it closes
         transport.close()
     return 0

@@ -22,7 +22,7 @@ from mrcps.mrc.program import RobotProgram, parse_program
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
 from mrcps.rulefile import read_rule_text
-from mrcps.runtime.protocol import FrameError, Keys, decode, encode
+from mrcps.runtime.protocol import FrameError, Keys, decode, encode, short
 from mrcps.runtime.session import KeyPair, SignedFrame, open_supervisor_frame, robot_frame
 from mrcps.runtime.transport import Transport
 from mrcps.runtime.worker import Worker
@@ -66,9 +66,10 @@ class RobotProcessor:
         self.supervisor: str | None = None  # the supervisor's liveliness token id, from the welcome
         self._previous: tuple[str, bytes] | None = None  # the session a rejoin replaces
         self._token: Any = None
-        self._subscribed = False
         self.lost = threading.Event()  # set when the supervisor is gone and none answered a rejoin
         self.rejoin_timeout = 30.0
+        self.rejoin_deadline: float | None = None  # while rejoining: when it gives up
+        self._ended_key: bytes | None = None  # the session a rejoin left (the run's end may be signed for it)
         self.refused_lists = 0
         self._configuring = False
         self.step_timeout = 2.0  # the supervisor's, from the welcome
@@ -120,13 +121,7 @@ class RobotProcessor:
     def begin(self) -> None:
         """Subscribe, declare the liveliness token and send one join (without waiting for the answer)."""
         t, k = self.transport, self.robot
-        if not self._subscribed:
-            self._subscribed = True
-            t.subscribe(self.keys.robot(k, "welcome"), self._on_welcome)
-            t.subscribe(self.keys.robot(k, "notice"), self._on_notice)
-            self.worker.subscribe()
-            t.subscribe(self.keys.end, self._on_end)
-            t.watch_liveliness(self.keys.key("supervisor", "*"), self._on_supervisor)
+        self.worker.subscribe()  # the worker's subscriptions serve all its robots (welcome, notice, end, ...)
         self._token = t.declare_token(self.keys.alive(k, self.nonce))
         t.put(self.keys.robot(k, "join"), self._join_frame())
 
@@ -160,7 +155,8 @@ class RobotProcessor:
                 flush=True,
             )
 
-    def _on_welcome(self, key: str, payload: bytes) -> None:
+    def on_welcome(self, key: str, payload: bytes) -> None:
+        """A frame on ``robot/<k>/welcome`` (from the worker): the answer to a join, if it is ours."""
         try:
             (count,) = struct.unpack_from(">I", payload)
             obj = decode(payload[4 + 20 * count :])
@@ -181,7 +177,14 @@ class RobotProcessor:
                 self._bad_welcome(f"not signed by the supervisor that answered this join ({exc})")
                 return
         if not obj.get("accepted"):
-            self.refusal = str(obj.get("reason", "refused"))[:200]
+            reason = str(obj.get("reason", "refused"))[:200]
+            self._configuring = False
+            if self.rejoin_deadline is not None:  # rejoining: a refusal (maybe forged) is not final
+                if reason != self.refusal:
+                    print(f"robot {self.robot}: a join was refused ({reason}); trying again", file=self.log, flush=True)
+                self.refusal = reason
+                return
+            self.refusal = reason
             self.welcomed.set()
             return
         try:
@@ -193,17 +196,38 @@ class RobotProcessor:
             self.key, self.supervisor = session_key, str(obj.get("supervisor"))
             if self._previous is not None:
                 print(f"robot {self.robot}: joined again", file=self.log, flush=True)
-            self._previous = None
+            self._previous, self.rejoin_deadline, self.refusal = None, None, None
         self.welcomed.set()
 
-    def _on_end(self, key: str, payload: bytes) -> None:
-        try:  # the signature is what counts (the metrics in the body are for people)
-            open_supervisor_frame(self.robot, self.key, key, payload)
-        except FrameError:
-            return
-        self.ended.set()
+    def signed_end(self, frame: SignedFrame) -> bool:
+        """Whether the end of the run ``frame`` carries a good tag for this robot's session (or the
+        session its rejoin left); the signature is what counts (the metrics in its body are for people)."""
+        return frame.signed_for(self.robot, self.key) or frame.signed_for(self.robot, self._ended_key)
 
-    def _on_notice(self, key: str, payload: bytes) -> None:
+    def finish(self) -> None:
+        """The run ended: stop, and withdraw the liveliness token (the supervisor stops sending the
+        end once every processor's token is gone)."""
+        self.ended.set()
+        self.rejoin_deadline = None
+        token, self._token = self._token, None
+        if token is not None:
+            try:
+                token.undeclare()
+            except Exception as exc:  # Zenoh raises its own errors (a closed session)
+                print(f"robot {self.robot}: its liveliness token: {short(exc, 200)}", file=self.log, flush=True)
+
+    def gone_since(self, lost_at: float, supervisor: str | None) -> bool:
+        """After ``supervisor``'s token went away at ``lost_at``: whether this robot should join
+        again (no end of the run, no signed list since, not rejoining already, still its supervisor's)."""
+        return (
+            not self.ended.is_set()
+            and self._last_signed <= lost_at
+            and self._previous is None
+            and self.supervisor == supervisor
+        )
+
+    def on_notice(self, key: str, payload: bytes) -> None:
+        """A frame on ``robot/<k>/notice`` (from the worker): the supervisor ended our session."""
         obj = self._open(key, payload)
         if obj is None or obj.get("nonce") != self.nonce or self._previous is not None:
             return
@@ -214,30 +238,17 @@ class RobotProcessor:
         )
         self.rejoin(replace=False)
 
-    def _on_supervisor(self, key: str, alive: bool) -> None:
-        if alive or self.supervisor is None or key != self.keys.key("supervisor", self.supervisor):
-            return
-        threading.Thread(target=self._supervisor_gone, args=(self.supervisor,), daemon=True).start()
-
-    def _supervisor_gone(self, supervisor: str) -> None:
-        # the end of a run can arrive after the token's withdrawal (it may travel through other peers),
-        # and a signed list after it shows the supervisor alive (the withdrawal was forged or transient)
-        lost_at = time.monotonic()
-        if self.ended.wait(self.END_GRACE + 2 * self.step_timeout) or self._last_signed > lost_at:
-            return
-        if self._previous is not None or self.supervisor != supervisor:
-            return
-        print(f"robot {self.robot}: the supervisor is gone; joining again", file=self.log, flush=True)
-        self.rejoin(replace=True)
-
     def rejoin(self, *, replace: bool) -> None:
         """Start a new session (a fresh nonce and key) and join until a supervisor answers.
 
         With ``replace`` the join is signed with the current session, so a live supervisor that
         still holds it hands the slot over (the supervisor's death may have been a forged signal).
-        Gives up after :attr:`rejoin_timeout` seconds and sets :attr:`lost`.
+        Its worker resends the join (:meth:`retry_join`) until :attr:`rejoin_timeout` seconds
+        have passed, then sets :attr:`lost`.
         """
         self._previous = (self.nonce, self.key or b"") if replace else ("", b"")
+        self._ended_key = self.key or self._ended_key
+        self.rejoin_deadline = time.monotonic() + self.rejoin_timeout
         old = self._token
         self.nonce, self._keypair, self.key = uuid.uuid4().hex[:16], KeyPair(), None
         self.welcomed.clear()
@@ -245,23 +256,29 @@ class RobotProcessor:
         if old is not None:
             old.undeclare()
         self.begin()
-        threading.Thread(target=self._retry_join, args=(self.nonce,), daemon=True).start()
+        self.worker.start_rejoining()
 
-    def _retry_join(self, nonce: str) -> None:
-        deadline = time.monotonic() + self.rejoin_timeout
-        while not self.welcomed.wait(0.25):
-            if self.nonce != nonce or self.ended.is_set():
-                return
-            if time.monotonic() > deadline:
-                print(
-                    f"robot {self.robot}: no supervisor of system {self.keys.system!r} answered "
-                    f"within {self.rejoin_timeout:g} s",
-                    file=self.log,
-                    flush=True,
-                )
-                self.lost.set()
-                return
-            self.transport.put(self.keys.robot(self.robot, "join"), self._join_frame())
+    def retry_join(self) -> None:
+        """While rejoining (from the worker's one thread): send the join again, or stop (answered,
+        the run ended) or give up (past :attr:`rejoin_deadline`: :attr:`lost` is set)."""
+        deadline = self.rejoin_deadline
+        if deadline is None:
+            return
+        if self.welcomed.is_set() or self.ended.is_set():
+            self.rejoin_deadline = None
+            return
+        if time.monotonic() > deadline:
+            why = f" (the last answer: {self.refusal})" if self.refusal else ""
+            print(
+                f"robot {self.robot}: no supervisor of system {self.keys.system!r} answered "
+                f"within {self.rejoin_timeout:g} s{why}",
+                file=self.log,
+                flush=True,
+            )
+            self.rejoin_deadline = None
+            self.lost.set()
+            return
+        self.transport.put(self.keys.robot(self.robot, "join"), self._join_frame())
 
     def _configure(self, obj: dict[str, Any]) -> None:
         self.layout = TagLayout(int(obj["robots"]), int(obj["payload"]))

@@ -27,7 +27,7 @@ from mrcps.bidding import BidParams
 from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.production import ProductionSet
 from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
-from mrcps.runtime.protocol import FrameError, Keys, short
+from mrcps.runtime.protocol import FrameError, Keys, canonical_id, short
 from mrcps.runtime.session import SignedFrame
 from mrcps.runtime.transport import Transport
 from mrcps.selection import candidate_arrays
@@ -155,6 +155,9 @@ class Worker:
         self.refused_routes = 0
         self._macs: dict[tuple[bytes, bytes], Any] = {}  # each session's keyed hash for its section tags
         self._last_log = 0.0
+        self._rejoin_lock = threading.Lock()
+        self._rejoining = False  # a thread resends the rejoining robots' joins
+        self.closed = False  # after close(): nothing more is sent (the transport is being closed)
         for k in robots:
             RobotProcessor(transport, keys, k, program=program, log=log, supervisor_key=supervisor_key, worker=self)
 
@@ -188,10 +191,114 @@ class Worker:
         return all(p.ended.is_set() for p in self.procs.values())
 
     def subscribe(self) -> None:
-        """Subscribe to the batch's routed lists (once)."""
+        """Subscribe (once) for every hosted robot at once: the batch's routed lists, the welcomes
+        and notices (``robot/*/…``, handed to the robot the key names), the end of the run and the
+        supervisors' liveliness. The subscriptions, and so the threads Zenoh runs their callbacks
+        on, do not grow with the robots hosted (one set per robot was four threads a robot)."""
         if not self._subscribed:
             self._subscribed = True
-            self.transport.subscribe(self.keys.key("route", self.batch), self._on_route)
+            t, keys = self.transport, self.keys
+            t.subscribe(keys.key("route", self.batch), self._on_route)
+            t.subscribe(keys.robot("*", "welcome"), self._on_welcome)
+            t.subscribe(keys.robot("*", "notice"), self._on_notice)
+            t.subscribe(keys.end, self._on_end)
+            t.watch_liveliness(keys.key("supervisor", "*"), self._on_supervisor)
+
+    def close(self) -> None:
+        """Stop answering and joining, before the transport closes: a routed list still queued
+        (a stopped process continued has many) is then dropped, not answered on a closed session
+        (it was a 'session closed' traceback for each)."""
+        with self._lock, self._rejoin_lock:
+            self.closed = True
+
+    def _hosted_proc(self, key: str) -> RobotProcessor | None:
+        """The hosted robot a key ``mrcps/<system>/robot/<k>/…`` names (else ``None``)."""
+        parts = key.split("/")
+        k = canonical_id(parts[3]) if len(parts) == 5 else None
+        return self.procs.get(k) if k is not None else None
+
+    def _on_welcome(self, key: str, payload: bytes) -> None:
+        proc = self._hosted_proc(key)
+        if proc is not None:
+            proc.on_welcome(key, payload)
+
+    def _on_notice(self, key: str, payload: bytes) -> None:
+        proc = self._hosted_proc(key)
+        if proc is not None:
+            proc.on_notice(key, payload)
+
+    def _on_end(self, key: str, payload: bytes) -> None:
+        """The end of the run: every hosted robot whose session (or ended session) it is signed for
+        ends; once one good tag shows it is the supervisor's, so do the robots between sessions
+        (rejoining: they hold no key it could carry a tag for)."""
+        try:
+            frame = SignedFrame(key, payload)
+        except FrameError:
+            return
+        signed = [p for p in self.procs.values() if p.signed_end(frame)]
+        if not signed:
+            return
+        for p in self.procs.values():
+            if p in signed or p.key is None:
+                p.finish()
+
+    def _on_supervisor(self, key: str, alive: bool) -> None:
+        """A supervisor's liveliness token went away: one thread (not one a robot) waits for the end
+        of the run and otherwise rejoins the robots whose supervisor it was."""
+        if alive:
+            return
+        gone = [
+            p
+            for p in self.procs.values()
+            if p.supervisor is not None and key == self.keys.key("supervisor", p.supervisor)
+        ]
+        if gone:
+            threading.Thread(target=self._supervisor_gone, args=(gone,), daemon=True).start()
+
+    def _supervisor_gone(self, gone: list[RobotProcessor]) -> None:
+        # the end of a run can arrive after the token's withdrawal (it may travel through other peers),
+        # and a signed list after it shows the supervisor alive (the withdrawal was forged or transient)
+        lost_at = time.monotonic()
+        supervisors = {p.robot: p.supervisor for p in gone}
+        grace = max(p.END_GRACE + 2 * p.step_timeout for p in gone)
+        deadline = lost_at + grace
+        while time.monotonic() < deadline and not all(p.ended.is_set() for p in gone):
+            time.sleep(min(0.05, max(0.0, deadline - time.monotonic())))
+        again = [p for p in gone if p.gone_since(lost_at, supervisors[p.robot])]
+        if again:
+            print(
+                f"robots {short(sorted(p.robot for p in again), 200)}: the supervisor is gone; joining again"
+                if len(again) > 1
+                else f"robot {again[0].robot}: the supervisor is gone; joining again",
+                file=self.log,
+                flush=True,
+            )
+            for p in again:
+                p.rejoin(replace=True)
+
+    def start_rejoining(self) -> None:
+        """Resend the joins of every rejoining robot, from one thread (started if none runs)."""
+        with self._rejoin_lock:
+            if self._rejoining:
+                return
+            self._rejoining = True
+        threading.Thread(target=self._retry_joins, daemon=True).start()
+
+    def _retry_joins(self) -> None:
+        """Every quarter second, the join of each robot still rejoining, until a supervisor answers
+        it, the run ends, or its :attr:`~RobotProcessor.rejoin_timeout` runs out (then it is lost)."""
+        while True:
+            time.sleep(0.25)
+            with self._rejoin_lock:
+                waiting = [p for p in self.procs.values() if p.rejoin_deadline is not None]
+                if not waiting:
+                    self._rejoining = False
+                    return
+            with self._lock:
+                if self.closed:
+                    return
+                for p in waiting:
+                    p.retry_join()
 
     def _say(self, text: str) -> None:
         now = time.monotonic()
@@ -211,6 +318,8 @@ class Worker:
 
     def _on_route(self, key: str, payload: bytes) -> None:
         with self._lock:
+            if self.closed:
+                return
             try:
                 frame = SignedFrame(key, payload)
             except FrameError:
