@@ -5,8 +5,8 @@ then falls back to numpy. ``match`` computes exactly what
 ``ArrayMatcher._matched_numpy`` and the production reduction compute, every production
 against a whole list; it is kept as the reference of the step's fast path:
 
-* ``distinct``, ``conditions_of`` and ``lookup`` prepare an external posting: its distinct
-  rows, the conditions they match, the actions among them;
+* ``distinct``, ``conditions_of_one_word`` (``conditions_of_words`` for wider messages) and ``lookup``
+  prepare an external posting: its distinct rows, the conditions they match, the actions among them;
 * ``union_distinct`` (``union_probing`` for a posting whose actions are not looked up yet)
   appends the satisfied productions' actions to those rows: the next list;
 * ``satisfied`` evaluates only the productions whose first positive condition matched, from
@@ -25,7 +25,7 @@ import numba
 import numba.core.event
 import numpy as np
 
-__all__ = ["announce_first_compile"]
+__all__ = ["announce_first_compile", "jit"]
 
 
 class _FirstCompile(numba.core.event.Listener):
@@ -52,6 +52,20 @@ def announce_first_compile(what: str, module: str) -> None:
     numba.core.event.register("numba:compile", _FirstCompile(what, module))  # type: ignore[no-untyped-call]
 
 
+def jit(*, entry: bool, nogil: bool = False) -> Any:
+    """``numba.njit(cache=True)`` without the wrappers no caller needs.
+
+    Beside a kernel numba compiles a C-callable wrapper (for code that takes its address: none
+    here) and a Python wrapper that unboxes every argument. An ``entry`` kernel, called from
+    Python, keeps the second; a helper only other kernels call needs neither. Leaving them out
+    takes about a third off a first run (``benchmarks/compile_time.py``).
+    """
+    options: dict[str, Any] = {"cache": True, "nogil": nogil, "no_cfunc_wrapper": True}
+    if not entry:
+        options["no_cpython_wrapper"] = True
+    return numba.njit(**options)
+
+
 announce_first_compile("the matcher's kernels", __name__)
 
 _HK = np.uint64(0x9E3779B97F4A7C15)
@@ -62,8 +76,11 @@ _U5 = np.uint32(5)
 _U31 = np.uint32(31)
 _U1 = np.uint32(1)
 
+_entry = jit(entry=True, nogil=True)
+_helper = jit(entry=False, nogil=True)
 
-@numba.njit(cache=True, nogil=True)
+
+@_helper
 def _probe(base, size_mask, slot, table_cid, table_val, masked):  # type: ignore[no-untyped-def]
     """Linear probing in one group's table: the condition whose value equals ``masked``, or -1."""
     n_words = masked.shape[0]
@@ -82,7 +99,7 @@ def _probe(base, size_mask, slot, table_cid, table_val, masked):  # type: ignore
         slot += 1
 
 
-@numba.njit(cache=True, nogil=True)
+@_helper
 def _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist):  # type: ignore[no-untyped-def]
     """Marks in ``matched`` the conditions some row matches, listing them in ``mlist``; returns how many."""
     n_rows = rows0.shape[0]
@@ -117,7 +134,7 @@ def _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, 
     return n_m
 
 
-@numba.njit(cache=True, nogil=True)
+@_helper
 def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist):  # type: ignore[no-untyped-def]
     """As :func:`_match_one_word`, for rows of several words."""
     n_rows, n_words = rows.shape
@@ -142,7 +159,7 @@ def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshi
     return n_m
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def match(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond, prod_ptr, prod_cond, prod_neg):  # type: ignore[no-untyped-def]
     """Boolean per production: satisfied by ``rows`` (shape ``(N, W)``). The plain kernel, kept as the reference."""
     matched = np.zeros(n_cond, dtype=np.bool_)
@@ -164,7 +181,20 @@ def match(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_co
     return sat
 
 
-@numba.njit(cache=True, nogil=True)
+@_helper
+def _doubled(hit_row, hit_cid):  # type: ignore[no-untyped-def]
+    """The two arrays at twice their length, the first part copied (a loop: ``np.concatenate`` and slice
+    assignment compile much more)."""
+    n = hit_row.shape[0]
+    row = np.empty(2 * n, dtype=np.int64)
+    cid = np.empty(2 * n, dtype=np.int32)
+    for i in range(n):
+        row[i] = hit_row[i]
+        cid[i] = hit_cid[i]
+    return row, cid
+
+
+@_helper
 def _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, hit_row, hit_cid):  # type: ignore[no-untyped-def]
     """Every (row, condition) hit, written to ``hit_row``/``hit_cid`` (grown as needed)."""
     n_rows, n_words = rows.shape
@@ -196,8 +226,7 @@ def _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshif
                         break
                 if same:
                     if n_hits == hit_row.shape[0]:
-                        hit_row = np.concatenate((hit_row, np.empty_like(hit_row)))
-                        hit_cid = np.concatenate((hit_cid, np.empty_like(hit_cid)))
+                        hit_row, hit_cid = _doubled(hit_row, hit_cid)
                     hit_row[n_hits] = i
                     hit_cid[n_hits] = cid
                     n_hits += 1
@@ -206,7 +235,7 @@ def _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshif
     return hit_row[:n_hits], hit_cid[:n_hits]
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def hits(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits):  # type: ignore[no-untyped-def]
     """All (row, condition) pairs where the row matches the condition, in no particular order."""
     fshift = np.uint32(32 - fbits)
@@ -215,23 +244,31 @@ def hits(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits):  # t
     return _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, hit_row, hit_cid)
 
 
-@numba.njit(cache=True, nogil=True)
-def conditions_of(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond):  # type: ignore[no-untyped-def]
-    """The distinct conditions that some row of ``rows`` matches, in no particular order."""
+@_entry
+def conditions_of_one_word(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond):  # type: ignore[no-untyped-def]
+    """The distinct conditions that some row of ``rows`` (one word each) matches, in no particular order.
+
+    A kernel apart from :func:`conditions_of_words`, so that a set compiles only the one its width needs.
+    """
     matched = np.zeros(n_cond, dtype=np.bool_)
     mlist = np.empty(n_cond, dtype=np.int32)
     fshift = np.uint32(32 - fbits)
-    n_m = 0
-    if rows.shape[0]:
-        if rows.shape[1] == 1:
-            r0 = rows[:, 0].copy()
-            n_m = _match_one_word(r0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
-        else:
-            n_m = _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
+    rows0 = rows[:, 0].copy()
+    n_m = _match_one_word(rows0, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
     return mlist[:n_m].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
+def conditions_of_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fbits, n_cond):  # type: ignore[no-untyped-def]
+    """As :func:`conditions_of_one_word`, for rows of any number of words."""
+    matched = np.zeros(n_cond, dtype=np.bool_)
+    mlist = np.empty(n_cond, dtype=np.int32)
+    fshift = np.uint32(32 - fbits)
+    n_m = _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshift, matched, mlist)
+    return mlist[:n_m].copy()
+
+
+@_entry
 def satisfied(  # type: ignore[no-untyped-def]
     cids,
     act_ids,
@@ -304,7 +341,7 @@ def satisfied(  # type: ignore[no-untyped-def]
     return sat, idx[:n_sat].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+@_helper
 def _row_hash(rows, i):  # type: ignore[no-untyped-def]
     h = _Z
     for j in range(rows.shape[1]):
@@ -312,7 +349,7 @@ def _row_hash(rows, i):  # type: ignore[no-untyped-def]
     return h
 
 
-@numba.njit(cache=True, nogil=True)
+@_helper
 def _find(rows, i, table, slots):  # type: ignore[no-untyped-def]
     """Where row ``i`` of ``rows`` stands in ``table`` (distinct rows with their ``slots``), or -1."""
     size_mask = slots.shape[0] - 1
@@ -334,7 +371,7 @@ def _find(rows, i, table, slots):  # type: ignore[no-untyped-def]
         slot = (slot + 1) & size_mask
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def distinct(rows):  # type: ignore[no-untyped-def]
     """The distinct rows of ``rows`` in order of first occurrence, and their hash slots.
 
@@ -371,7 +408,7 @@ def distinct(rows):  # type: ignore[no-untyped-def]
     return out[:n_out].copy(), slots
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def lookup(rows, table, slots):  # type: ignore[no-untyped-def]
     """Where the rows of ``rows`` stand in ``table`` (distinct rows with their ``slots``, see :func:`distinct`).
 
@@ -387,7 +424,7 @@ def lookup(rows, table, slots):  # type: ignore[no-untyped-def]
     return found[:n].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
     """The next list: the distinct rows ``ext``, then the distinct actions of the productions ``sat_idx``
     other than ``ext_acts`` (the actions among ``ext``).
@@ -396,7 +433,9 @@ def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: i
     """
     n_ext, n_words = ext.shape
     out = np.empty((n_ext + sat_idx.shape[0], n_words), dtype=np.uint64)
-    out[:n_ext] = ext
+    for i in range(n_ext):  # (a loop, not ``out[:n_ext] = ext``: a slice assignment compiles numba's shape-error text)
+        for j in range(n_words):
+            out[i, j] = ext[i, j]
     n_out = n_ext
     seen = np.zeros(action_rows.shape[0], dtype=np.bool_)
     for a in ext_acts:
@@ -416,7 +455,7 @@ def union_distinct(ext, ext_acts, sat_idx, prod_action, action_rows):  # type: i
     return out[:n_out], act_ids[:n_act].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignore[no-untyped-def]
     """As :func:`union_distinct` for a posting whose actions are not known: each distinct satisfied
     action is first looked up in ``ext``'s ``slots`` (see :func:`distinct`)."""
@@ -428,13 +467,13 @@ def union_probing(ext, slots, sat_idx, prod_action, action_rows):  # type: ignor
         if checked[a]:
             continue
         checked[a] = True
-        if _find(action_rows, a, ext, slots) >= 0:
+        if _find(action_rows, np.int64(a), ext, slots) >= 0:  # an int64 row index, as lookup's: one specialisation
             in_ext[n_in] = a
             n_in += 1
     return union_distinct(ext, in_ext[:n_in], sat_idx, prod_action, action_rows)
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def content_hash(rows):  # type: ignore[no-untyped-def]
     """A 64-bit hash of all of ``rows``, position-dependent (a memo key; :func:`same_rows` decides equality).
 
@@ -447,7 +486,7 @@ def content_hash(rows):  # type: ignore[no-untyped-def]
     return h ^ (h >> _S32)
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def same_rows(a, b):  # type: ignore[no-untyped-def]
     """Whether two row arrays are equal (a branch-free pass, so that it vectorises)."""
     if a.shape != b.shape:

@@ -221,7 +221,7 @@ class ArrayMatcher:
         self._n_cond = len(compiled.cond_value)
         self._index_triggers(compiled)
         self._prod_action = np.array(compiled.prod_action, dtype=np.int32)
-        self._action_rows = ints_to_rows(list(compiled.actions), compiled.width)
+        self._action_rows = _read_only(ints_to_rows(list(compiled.actions), compiled.width))
         module = _load_kernels() if use_numba in (None, True) else None
         if use_numba and module is None:
             raise MissingExtraError("fast", "numba", "the numba matcher")
@@ -269,6 +269,7 @@ class ArrayMatcher:
     def __setstate__(self, state: dict[str, Any]) -> None:
         use = state.pop("_module")
         self.__dict__.update(state)
+        self._action_rows = _read_only(self._action_rows)  # (an unpickled array is writable)
         self._module = _load_kernels() if use else None
         self._forget()
 
@@ -311,7 +312,7 @@ class ArrayMatcher:
         if built is not None and rows is built[0] and not rows.flags.writeable:
             cids, acts = built[1], built[2]
         else:
-            cids, acts = module.conditions_of(np.ascontiguousarray(rows), *self._probe_tables()), _NO_ACTIONS
+            cids, acts = self._conditions(_read_only(np.ascontiguousarray(rows))), _NO_ACTIONS
         sat, idx = module.satisfied(
             cids,
             acts,
@@ -330,8 +331,12 @@ class ArrayMatcher:
         self._last = (sat, idx)
         return sat  # type: ignore[no-any-return]
 
-    def _probe_tables(self) -> tuple[Any, ...]:
-        return (*self.tables()[:7], self._n_cond)
+    def _conditions(self, rows: Rows) -> npt.NDArray[np.int32]:
+        """The distinct conditions ``rows`` match, by the kernel of this width (a set compiles only that one)."""
+        module = self._module
+        assert module is not None  # only the compiled loop asks
+        kernel = module.conditions_of_one_word if self.words == 1 else module.conditions_of_words
+        return kernel(rows, *self.tables()[:7], self._n_cond)  # type: ignore[no-any-return]
 
     def union(self, ext: Rows, sat: npt.NDArray[np.bool_]) -> Rows:
         """The next list: the distinct rows of ``ext``, then the distinct actions of the satisfied productions.
@@ -379,6 +384,7 @@ class ArrayMatcher:
     def _prepare(self, ext: Rows) -> _Prepared:
         module = self._module
         assert module is not None  # union checked it
+        ext = _read_only(ext)  # rows reach the kernels read-only, as the feed's postings are: one specialisation
         key = (int(module.content_hash(ext)), len(ext)) if self.memo_bytes > 0 else None
         hit = self._memo.get(key) if key is not None else None
         if (
@@ -390,8 +396,9 @@ class ArrayMatcher:
                 self._memo.move_to_end(key)
             return hit
         rows, slots = module.distinct(ext)
-        cids = module.conditions_of(rows, *self._probe_tables())
-        prepared = _Prepared(None if len(rows) == len(ext) else ext.copy(), rows, cids, None, slots)
+        rows.flags.writeable = False
+        cids = self._conditions(rows)
+        prepared = _Prepared(None if len(rows) == len(ext) else _read_only(ext.copy()), rows, cids, None, slots)
         if key is None:
             return prepared
         if key in self._seen:  # a posting that comes back: keep it, with the actions among its rows
@@ -451,6 +458,16 @@ class ArrayMatcher:
 
 
 _NO_ACTIONS = np.empty(0, dtype=np.int32)
+
+
+def _read_only(rows: Rows) -> Rows:
+    """``rows``, or a read-only view of them. Numba compiles a kernel apart for read-only and writable
+    arrays; the feed's postings are read-only, so every row array reaches the kernels read-only."""
+    if not rows.flags.writeable:
+        return rows
+    view = rows.view()
+    view.flags.writeable = False
+    return view
 
 
 @dataclass(frozen=True, slots=True)

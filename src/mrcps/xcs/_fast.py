@@ -16,10 +16,9 @@ action set stay valid, and are dropped at the start of the next one, as in the P
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from mrcps._kernels import announce_first_compile
+from mrcps._kernels import announce_first_compile, jit
 
 announce_first_compile("the XCS kernels", __name__)
 
@@ -31,8 +30,15 @@ ST_SIZE, ST_T, ST_DEAD, ST_TOTAL = range(4)
 CROSS_TWO_POINT, CROSS_UNIFORM = 0, 1
 SELECT_ROULETTE, SELECT_TOURNAMENT = 0, 1
 
+# run_mux (and _mux_answer, which the tests call) are called from Python; the rest only from kernels.
+# The small helpers are plain kernels, not ``inline="always"``: numba's inliner types and lowers a
+# copy at every call site (the first compile took longer), while LLVM inlines the calls anyway (the
+# problems run as fast). Counters handed to a kernel start as ``np.int64(0)``.
+_entry = jit(entry=True)
+_helper = jit(entry=False)
 
-@numba.njit(cache=True, inline="always")
+
+@_helper
 def _next(rs):  # type: ignore[no-untyped-def]
     """splitmix64 (Steele, Lea & Flood 2014): the next 64 random bits."""
     z = rs[0] + np.uint64(0x9E3779B97F4A7C15)
@@ -42,18 +48,18 @@ def _next(rs):  # type: ignore[no-untyped-def]
     return z ^ (z >> np.uint64(31))
 
 
-@numba.njit(cache=True, inline="always")
+@_helper
 def _rand(rs):  # type: ignore[no-untyped-def]
     """A float in [0, 1)."""
     return float(_next(rs) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@numba.njit(cache=True, inline="always")
+@_helper
 def _randint(rs, n):  # type: ignore[no-untyped-def]
     return min(int(_rand(rs) * n), n - 1)
 
 
-@numba.njit(cache=True)
+@_helper
 def _bits_with_prob(rs, n, p):  # type: ignore[no-untyped-def]
     """An n-bit word whose bits are each 1 with probability p (bit n-1 is the first input)."""
     w = np.uint64(0)
@@ -62,7 +68,7 @@ def _bits_with_prob(rs, n, p):  # type: ignore[no-untyped-def]
     return w
 
 
-@numba.njit(cache=True)
+@_helper
 def _popcount(x):  # type: ignore[no-untyped-def]
     c = 0
     while x:
@@ -71,7 +77,7 @@ def _popcount(x):  # type: ignore[no-untyped-def]
     return c
 
 
-@numba.njit(cache=True)
+@_helper
 def _compact(mask, value, action, pred, err, fit, num, asz, exp, ts, st):  # type: ignore[no-untyped-def]
     j = 0
     for i in range(st[ST_SIZE]):
@@ -85,7 +91,7 @@ def _compact(mask, value, action, pred, err, fit, num, asz, exp, ts, st):  # typ
     st[ST_DEAD] = 0
 
 
-@numba.njit(cache=True)
+@_helper
 def _add(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a, p, e, f):  # type: ignore[no-untyped-def]
     i = st[ST_SIZE]
     mask[i], value[i], action[i] = m, v, a
@@ -96,7 +102,7 @@ def _add(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a, p,
     return i
 
 
-@numba.njit(cache=True, inline="always")
+@_helper
 def _vote(i, fit, num, asz, exp, av, ip, fp):  # type: ignore[no-untyped-def]
     """Classifier ``i``'s deletion vote: action-set size times numerosity, raised for an
     experienced one whose fitness per micro-classifier is below delta times the mean."""
@@ -107,7 +113,7 @@ def _vote(i, fit, num, asz, exp, av, ip, fp):  # type: ignore[no-untyped-def]
     return v
 
 
-@numba.njit(cache=True)
+@_helper
 def _delete(rs, fit, num, asz, exp, st, ip, fp):  # type: ignore[no-untyped-def]
     """DELETE FROM POPULATION: while more than N microclassifiers, one goes by deletion vote."""
     while st[ST_TOTAL] > ip[IP_N]:
@@ -139,7 +145,7 @@ def _delete(rs, fit, num, asz, exp, st, ip, fp):  # type: ignore[no-untyped-def]
             st[ST_DEAD] += 1
 
 
-@numba.njit(cache=True)
+@_helper
 def _match(sigma, mask, value, action, num, st, k, mset, counts):  # type: ignore[no-untyped-def]
     """The match set into ``mset``; returns its length and fills ``counts`` per action."""
     for a in range(k):
@@ -153,7 +159,7 @@ def _match(sigma, mask, value, action, num, st, k, mset, counts):  # type: ignor
     return n
 
 
-@numba.njit(cache=True)
+@_helper
 def _match_set(rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp, mset, counts):  # type: ignore[no-untyped-def]
     """GENERATE MATCH SET with covering until θ_mna actions are present."""
     while True:
@@ -182,12 +188,12 @@ def _match_set(rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, as
         _delete(rs, fit, num, asz, exp, st, ip, fp)
 
 
-@numba.njit(cache=True)
+@_helper
 def _more_general(gm, gv, sm, sv):  # type: ignore[no-untyped-def]
     return _popcount(gm) < _popcount(sm) and (gm & sm) == gm and (sv & gm) == gv
 
 
-@numba.njit(cache=True)
+@_helper
 def _update_set(aset, na, payoff, mask, value, pred, err, fit, num, asz, exp, st, ip, fp, rs):  # type: ignore[no-untyped-def]
     """UPDATE SET, UPDATE FITNESS, then action-set subsumption."""
     beta = fp[FP_BETA]
@@ -228,7 +234,7 @@ def _update_set(aset, na, payoff, mask, value, pred, err, fit, num, asz, exp, st
                     st[ST_DEAD] += 1
 
 
-@numba.njit(cache=True)
+@_helper
 def _select(rs, aset, na, fit, num, ip, fp):  # type: ignore[no-untyped-def]
     """A parent: roulette wheel on fitness, or a tournament (Butz, Sastry & Goldberg 2005): each
     microclassifier enters with probability τ, the highest fitness per microclassifier wins."""
@@ -263,7 +269,7 @@ def _select(rs, aset, na, fit, num, ip, fp):  # type: ignore[no-untyped-def]
     return last
 
 
-@numba.njit(cache=True)
+@_helper
 def _insert(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a, p, e, f):  # type: ignore[no-untyped-def]
     for i in range(st[ST_SIZE]):
         if num[i] > 0 and mask[i] == m and value[i] == v and action[i] == a:
@@ -275,7 +281,7 @@ def _insert(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a,
     _add(mask, value, action, pred, err, fit, num, asz, exp, ts, st, m, v, a, p, e, f)
 
 
-@numba.njit(cache=True)
+@_helper
 def _run_ga(rs, sigma, nbits, k, aset, na, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp):  # type: ignore[no-untyped-def]
     """RUN GA in the action set when its mean time stamp is θ_GA old."""
     tsum = 0.0
@@ -347,14 +353,14 @@ def _run_ga(rs, sigma, nbits, k, aset, na, mask, value, action, pred, err, fit, 
         _delete(rs, fit, num, asz, exp, st, ip, fp)
 
 
-@numba.njit(cache=True)
+@_entry
 def _mux_answer(sigma, nbits, address_bits):  # type: ignore[no-untyped-def]
     """The data bit the address selects; input 0 (the most significant bit of σ) comes first."""
     address = int(sigma >> np.uint64(nbits - address_bits))
     return int((sigma >> np.uint64(nbits - 1 - address_bits - address)) & np.uint64(1))
 
 
-@numba.njit(cache=True)
+@_entry
 def run_mux(  # type: ignore[no-untyped-def]
     problems,
     nbits,
@@ -394,7 +400,7 @@ def run_mux(  # type: ignore[no-untyped-def]
                 rs, sigma, nbits, k, mask, value, action, pred, err, fit, num, asz, exp, ts, st, ip, fp, mset, counts
             )
             if explore:
-                present = 0
+                present = np.int64(0)  # not the literal 0: numba would compile _randint for Literal[int](0) too
                 for b in range(k):
                     present += 1 if counts[b] > 0 else 0
                 r = _randint(rs, present)  # a random action among those in the match set
@@ -424,7 +430,7 @@ def run_mux(  # type: ignore[no-untyped-def]
             if not explore:
                 out[t] = 1 if correct else 0
                 continue
-            na = 0
+            na = np.int64(0)  # (as ``present``: else _update_set and _run_ga compile twice, 7 s)
             for j in range(n):
                 if action[mset[j]] == a:
                     aset[na] = mset[j]

@@ -6,15 +6,16 @@ exactly as the numpy path does.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from mrcps._kernels import announce_first_compile
+from mrcps._kernels import announce_first_compile, jit
 
 announce_first_compile("the XCS helpers", __name__)
 
+_entry = jit(entry=True, nogil=True)
 
-@numba.njit(cache=True, nogil=True)
+
+@_entry
 def deletion_index(asz, num, fit, exp, size, theta_del, delta, u):  # type: ignore[no-untyped-def]
     """The index the roulette wheel picks for ``u`` in [0, 1), or -1 when the population holds no one."""
     total = 0
@@ -45,7 +46,7 @@ def deletion_index(asz, num, fit, exp, size, theta_del, delta, u):  # type: igno
     return size - 1
 
 
-@numba.njit(cache=True, nogil=True)
+@_entry
 def update_set(a_set, payoff, exp, pred, err, asz, num, fit, beta, epsilon_0, alpha, nu):  # type: ignore[no-untyped-def]
     """UPDATE SET and UPDATE FITNESS of Butz & Wilson for the live members of ``a_set``, in place.
 
