@@ -158,8 +158,9 @@ def _print_human(result: dict[str, Any]) -> None:
         f"[{' '.join(result['argv'])}]"
     )
     for kernel, seconds in result["compile_cpu_s_by_kernel"].items():
-        sigs = result["signatures"].get(kernel, [])
-        print(f"    {seconds:7.2f} s  {kernel}  ({len(sigs)} signature{'s' if len(sigs) != 1 else ''})")
+        sigs = result["signatures"].get(kernel)  # (numba's own overloads are not listed)
+        count = "" if sigs is None else f"  ({len(sigs)} signature{'s' if len(sigs) != 1 else ''})"
+        print(f"    {seconds:7.2f} s  {kernel}{count}")
     if result["compiled_in_cached_run"]:
         print(f"    the cached run still compiled {result['compiled_in_cached_run']} kernel(s)")
 
