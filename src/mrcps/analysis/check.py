@@ -16,7 +16,8 @@
 Cost: parsing and duplicates are ``O(P log P)`` for ``P`` productions; dead productions are
 near-linear in ``P`` for any number of care masks (:func:`blocking_conditions`: a mask shared by
 many conditions projects the ``A`` actions once, any other condition leapfrogs over the sorted
-actions in a few dozen jumps, and falls back to the projection when the jumps cost more); the cover is a SAT problem (co-NP-complete), bounded by ``cover_timeout`` seconds and reported
+actions in a few dozen jumps, and falls back to the projection when the jumps cost more); the
+cover is a SAT problem (co-NP-complete), bounded by ``cover_timeout`` seconds and reported
 ``undecided`` when it runs out.
 
 These checks know nothing of robots; the check for contradictory robot control commands is
