@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mrcps.analysis.cover import CoverResult, single_message_cover
+from mrcps.analysis.cover import CoverResult, intersect, single_message_cover
 from mrcps.bits import mask_value
 from mrcps.production import Condition, Production, ProductionSet
 
@@ -243,23 +243,6 @@ class CheckReport:
             "externals": list(self.externals),
             "cover_excluded": self.uncovered_excluded,
         }
-
-
-def intersect(patterns: Iterable[str]) -> str | None:
-    """The pattern matched exactly by messages matching all ``patterns``; ``None`` if contradictory."""
-    out: list[str] | None = None
-    for p in patterns:
-        if out is None:
-            out = list(p)
-            continue
-        for i, ch in enumerate(p):
-            if ch == "*":
-                continue
-            if out[i] == "*":
-                out[i] = ch
-            elif out[i] != ch:
-                return None
-    return "".join(out) if out is not None else None
 
 
 def _compatible(cond: Condition, pattern: tuple[int, int]) -> bool:

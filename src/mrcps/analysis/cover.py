@@ -40,7 +40,7 @@ import numpy as np
 from mrcps.errors import ConfigError, MrcpsError, WidthError, cut
 from mrcps.production import Condition
 
-__all__ = ["CoverResult", "covers", "single_message_cover"]
+__all__ = ["CoverResult", "covers", "intersect", "single_message_cover"]
 
 _PATTERN = re.compile(r"[01*]+")
 
@@ -210,7 +210,7 @@ def single_message_cover(
             if len(c.pattern) != n:
                 raise WidthError(f"condition {cut(str(c))} has {len(c.pattern)} bits, expected {n}")
         if not any(c.negated for c in conds):
-            single = _intersect(conds)
+            single = intersect(c.pattern for c in conds)
             if single is not None:  # contradictory positives never fire: no clause
                 positive_only.append(single)
             continue
@@ -240,15 +240,18 @@ def single_message_cover(
     return _solve(every, n, solver, timeout)
 
 
-def _intersect(conds: Sequence[Condition]) -> str | None:
-    """The pattern of the messages matching all (positive) ``conds``; ``None`` if contradictory."""
-    out = list(conds[0].pattern)
-    for c in conds[1:]:
-        for i, ch in enumerate(c.pattern):
+def intersect(patterns: Iterable[str]) -> str | None:
+    """The pattern matched exactly by messages matching all ``patterns``; ``None`` if contradictory."""
+    out: list[str] | None = None
+    for p in patterns:
+        if out is None:
+            out = list(p)
+            continue
+        for i, ch in enumerate(p):
             if ch == "*":
                 continue
             if out[i] == "*":
                 out[i] = ch
             elif out[i] != ch:
                 return None
-    return "".join(out)
+    return "".join(out) if out is not None else None
