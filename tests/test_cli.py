@@ -80,11 +80,11 @@ def test_run_cycle_end_line(tmp_path, capsys) -> None:  # type: ignore[no-untype
 @pytest.mark.parametrize(
     ("args", "fragment"),
     [
-        (["run", "missing.prs"], "cannot read rule file"),
+        (["run", "missing.prs"], "cannot read the rule file"),
         (["run", str(CLYDE), "--init", "0001"], "--init"),
         (["run", str(CLYDE), "--init", "00x11"], "not a bit string"),
         (["run", str(CLYDE), "--repeat-feed"], "--repeat-feed needs --feed"),
-        (["run", str(CLYDE), "--feed", "nope.jsonl"], "cannot read feed"),
+        (["run", str(CLYDE), "--feed", "nope.jsonl"], "cannot read the feed"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(capsys, args: list[str], fragment: str) -> None:  # type: ignore[no-untyped-def]

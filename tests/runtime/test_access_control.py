@@ -175,6 +175,7 @@ def test_an_observer_started_first_cannot_take_a_robots_slot(tmp_path: Path) -> 
         codes = [p.wait(timeout=30) for p in squatters]
         real = [robot(k, f"robot{k}") for k in range(1, 5)]
         out, _ = sup.communicate(timeout=120)
+        ended = [p.wait(timeout=30) for p in real]  # the run's end ends its robots (before any kill below)
     finally:
         for p in [sup, *squatters, *real]:
             if p.poll() is None:
@@ -188,4 +189,4 @@ def test_an_observer_started_first_cannot_take_a_robots_slot(tmp_path: Path) -> 
     assert "already live" not in err and "robot 3 (bot3) joined" in err
     result = json.loads(out.decode().splitlines()[-1])
     assert result["steps"] == 15 and result["metrics"]["absent"] == []
-    assert [p.wait(timeout=30) for p in real] == [0, 0, 0, 0]
+    assert ended == [0, 0, 0, 0]

@@ -26,7 +26,7 @@ def run_benchmark(*args: str) -> dict[str, object]:
 
 
 def test_repeated_api_runs_are_combined_into_medians() -> None:
-    r = run_benchmark("--steps", "5", "--repeat", "2")
+    r = run_benchmark("--steps", "60", "--repeat", "2")  # enough steps to time (a figure under 20 ms is null)
     assert r["repeats"] == 2 and r["same_metrics"] is True and r["absences"] == []
     runs = r["distributed_steps_per_s_runs"]
     assert isinstance(runs, list) and len(runs) == 2 and all(x > 0 for x in runs)
