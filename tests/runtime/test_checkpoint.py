@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import pickle
 import signal
 import stat
@@ -435,6 +436,15 @@ def test_continuing_a_trace_of_another_run_or_a_short_one_is_refused_and_changes
     assert path.read_text().count("\n") == 2
     empty = tmp_path / "new.jsonl"
     assert continue_trace(empty, 5, sim) == 0 and not empty.exists()
+
+
+def test_continuing_a_fifo_as_the_trace_is_refused_unread(tmp_path: Path) -> None:
+    """A FIFO given to ``--trace`` with ``--resume`` hung the resume; it is refused at once."""
+    sim, _ = run_to("fleet", 3, 5)
+    fifo = tmp_path / "t.fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError, match=r"not a regular file \(a FIFO\)"):
+        continue_trace(fifo, 5, sim)
 
 
 @pytest.mark.network

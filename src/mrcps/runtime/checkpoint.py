@@ -39,8 +39,8 @@ from pathlib import Path
 from typing import Any
 
 from mrcps.errors import CheckpointError, ConfigError
-from mrcps.files import read_bounded, read_text
-from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP
+from mrcps.files import open_regular, read_bounded, read_text
+from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
 from mrcps.runtime.session import KeyPair
 from mrcps.runtime.sim_state import restore_sim, sim_state
 from mrcps.sim.scenario import Scenario
@@ -308,14 +308,18 @@ def continue_trace(path: Path, step: int, sim: Simulation) -> int:
     Raises:
         ConfigError: the file is not that trace (nothing is changed).
     """
-    try:
-        f = path.open("rb")
-    except FileNotFoundError:
+    if not path.exists():
         return 0
-    except OSError as exc:
-        raise ConfigError(f"--trace: cannot read {path}: {exc.strerror}") from None
+    f = open_regular(path, "trace to continue", option="--trace")  # a FIFO or a device is refused unread
+
+    def readline() -> bytes:
+        line = f.readline(MAX_TRACE_LINE_BYTES + 1)
+        if len(line) > MAX_TRACE_LINE_BYTES:
+            raise ConfigError(f"--trace {path}: a line longer than MAX_TRACE_LINE_BYTES ({MAX_TRACE_LINE_BYTES:,})")
+        return line
+
     with f:
-        head = f.readline()
+        head = readline()
         if not head:
             return 0
         header = _json_line(head)
@@ -328,7 +332,7 @@ def continue_trace(path: Path, step: int, sim: Simulation) -> int:
             )
         line, seen = b"", -1
         for seen in range(step + 1):
-            line = f.readline()
+            line = readline()
             if not line.endswith(b"\n") or _json_line(line).get("step") != seen:
                 break
         else:
