@@ -73,24 +73,32 @@ def test_each_user_publishes_only_its_own_robot_keys_and_observers_nothing(tmp_p
             "robot/01/join", "worker/2/post", "worker/5/post", "list", "end", "route/1", "cmd/1",
             "robot/1/welcome", "supervisor/x",
         ]  # fmt: skip
+        granted = {
+            ("robot/1/join", "robot1"),
+            ("robot/1/post", "robot1"),
+            ("worker/1/post", "robot1"),
+            ("robot/2/join", "robot2"),
+            ("worker/2/post", "robot2"),
+            ("list", "the list"),  # the supervisor's own
+        }
         for user, t in sessions.items():
-            for key in wanted:
-                t.put(keys.key(key), user.encode())
-            t.put("other/key", user.encode())
             for alias in ("1", "2", "3", "5", "01"):
                 t.declare_token(keys.alive(alias, user))
             t.declare_token(keys.key("supervisor", user))
-        for _ in range(20):
-            sup.put(keys.list, b"the list")
-            time.sleep(0.05)
-        deadline = time.monotonic() + 10
-        granted = {("robot/1/join", "robot1"), ("robot/2/join", "robot2"), ("alive/2/robot2", "")}
+        # every put is sent again until what is granted has all arrived (on a loaded machine a first
+        # put can beat the subscription's propagation): a denied put never arrives however often sent
+        deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
+            for user, t in sessions.items():
+                for key in wanted:
+                    t.put(keys.key(key), user.encode())
+                t.put("other/key", user.encode())
+            sup.put(keys.list, b"the list")
+            time.sleep(0.1)
             with lock:
-                seen = got | {(k, "") for k in tokens}
-            if granted <= seen:
+                done = granted <= got and {"alive/1/robot1", "alive/2/robot2"} <= tokens
+            if done and lists:
                 break
-            time.sleep(0.05)
         time.sleep(1.0)  # anything denied had as long to arrive as what was granted
         with lock:
             frames, live = set(got), set(tokens)
@@ -98,14 +106,7 @@ def test_each_user_publishes_only_its_own_robot_keys_and_observers_nothing(tmp_p
         for t in sessions.values():
             t.close()
         sup.close()
-    assert frames == {
-        ("robot/1/join", "robot1"),
-        ("robot/1/post", "robot1"),
-        ("worker/1/post", "robot1"),
-        ("robot/2/join", "robot2"),
-        ("worker/2/post", "robot2"),
-        ("list", "the list"),  # the supervisor's own
-    }
+    assert frames == granted
     assert live == {"alive/1/robot1", "alive/2/robot2"}
     assert "the list" in lists  # the observer reads
 
