@@ -43,6 +43,32 @@ COMMANDS = {
         "env = MRCWorldEnv('clyde', max_steps=3); env.reset(seed=0)\n"
         "env.step({a: env.action_space(a).sample() for a in env.agents})\n"
     ),
+    "render": (
+        "import tempfile, os\nfrom mrcps.cli import main\nd = tempfile.mkdtemp()\n"
+        "assert main(['sim', 'clyde', '--steps', '4', '--render', d + '/a.gif', '--plot', d + '/a.png',"
+        " '--show', '1@2', '--out-dir', d]) == 0\n"
+        "assert all(os.path.getsize(d + '/' + f) > 0 for f in ('a.gif', 'a.png'))\n"
+    ),
+    "viz": (
+        "import tempfile, os\nfrom mrcps.cli import main\nd = tempfile.mkdtemp()\n"
+        "assert main(['sim', 'clyde', '--steps', '4', '--trace', d + '/t.jsonl', '--mcap', d + '/a.mcap']) == 0\n"
+        "assert main(['export', d + '/t.jsonl', '--mcap', d + '/b.mcap']) == 0\n"
+    ),
+    "distributed": (
+        "from mrcps.runtime.zenoh_transport import ZenohTransport\n"
+        "ZenohTransport(['tcp/127.0.0.1:0']).close()  # a session on loopback: what supervisor and robot open\n"
+    ),
+    "view": (
+        "import mrcps.view.server  # the server mrcps view runs (aiohttp)\n"
+        "from mrcps.cli import main\n"
+        "import contextlib, io\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['view', '--help'])\n"
+    ),
+    "fast": (
+        "from mrcps.cli import main\n"
+        "assert main(['run', 'examples/clyde.prs', '--init', '00011', '--matcher', 'numba', '--quiet']) == 0\n"
+    ),
 }
 
 
