@@ -316,6 +316,13 @@ class TagLayout:
         if writer != "supervisor" and (robot is None or not 1 <= robot <= self.robots):
             raise ConfigError(f"robot index {robot} is outside 1..{self.robots}")
         v = from_bits(message) if isinstance(message, str) else message
+        if 0 <= v < 1 << self.width:  # allowed: answered before any text is built
+            tag = v >> self.payload
+            owner, secondary_value = tag >> SECONDARY_BITS, tag & 3
+            if owner == 0 and secondary_value == 0 and writes(writer, "global"):
+                return None
+            if 0 < owner <= self.robots and owner == robot and writes(writer, _KIND_OF[format(secondary_value, "02b")]):
+                return None
         who = (
             "the supervisor"
             if writer == "supervisor"
