@@ -1,12 +1,12 @@
 # mrcps developer commands. `make demo` runs the main job, `make test` the whole suite.
-# Both install from the lock files under requirements/ (exact versions and hashes, every
+# Both install from the lock files requirements-*.lock (exact versions and hashes, every
 # transitive dependency too), so two fresh machines get the same environment; `make lock`
 # refreshes them, `make test-latest` runs the suite on today's newest releases instead.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-LOCK_TEST := requirements/test.lock
-LOCK_DEMO := requirements/demo.lock
+LOCK_TEST := requirements-test.lock
+LOCK_DEMO := requirements-demo.lock
 # the lock is universal (every platform and Python >= 3.11, with markers); uv resolves it
 UV_COMPILE = $(BIN)/uv pip compile --quiet --universal --python-version 3.11 --generate-hashes \
 	--custom-compile-command 'make lock'
@@ -49,11 +49,11 @@ pytest: $(VENV)/.installed-test
 
 test: lint typecheck docs pytest
 
-# refresh both locks from pyproject.toml (and requirements/tools.in) at today's releases; the
+# refresh both locks from pyproject.toml (and requirements-tools.in) at today's releases; the
 # demo lock is held to the test lock's versions, so the two never disagree
 lock: $(VENV)/.installed-test
-	$(UV_COMPILE) pyproject.toml requirements/tools.in --all-extras -o $(LOCK_TEST) --upgrade
-	$(UV_COMPILE) pyproject.toml requirements/tools.in --extra fast --extra render -c $(LOCK_TEST) -o $(LOCK_DEMO) --upgrade
+	$(UV_COMPILE) pyproject.toml requirements-tools.in --all-extras -o $(LOCK_TEST) --upgrade
+	$(UV_COMPILE) pyproject.toml requirements-tools.in --extra fast --extra render -c $(LOCK_TEST) -o $(LOCK_DEMO) --upgrade
 
 # the suite against the newest releases (not the lock), in a venv of its own: drift shows here
 # before a `make lock` takes it in. Not run by CI.

@@ -1,4 +1,4 @@
-"""The lock files under ``requirements/`` against ``pyproject.toml``.
+"""The lock files ``requirements-*.lock`` against ``pyproject.toml``.
 
 A fresh machine installs exactly what the locks say (``make demo``, ``make test``), and a user who
 runs ``pip install mrcps`` gets whatever ``pyproject.toml``'s lower bounds admit: the two must agree,
@@ -18,7 +18,7 @@ from packaging.utils import canonicalize_name
 from packaging.version import Version
 
 ROOT = Path(__file__).resolve().parent.parent
-LOCKS = ROOT / "requirements"
+LOCKS = ROOT
 
 # ``name==version ; marker \`` at the start of a line; hashes and comments follow on other lines
 _PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)(\[[^\]]*\])?==([^\s;\\]+)\s*(?:;\s*([^\\]+?))?\s*\\?$")
@@ -47,7 +47,7 @@ def project() -> dict[str, list[Requirement]]:
 
 
 def tools() -> list[Requirement]:
-    lines = (LOCKS / "tools.in").read_text().splitlines()
+    lines = (LOCKS / "requirements-tools.in").read_text().splitlines()
     return [Requirement(line) for line in lines if line.strip() and not line.startswith("#")]
 
 
@@ -65,19 +65,19 @@ def _unsatisfied(requirements: list[Requirement], pins: dict[str, Version]) -> l
 
 
 def test_the_test_lock_satisfies_every_bound_in_pyproject() -> None:
-    pins = locked(LOCKS / "test.lock")
+    pins = locked(LOCKS / "requirements-test.lock")
     every = [req for reqs in project().values() for req in reqs] + tools()
     assert _unsatisfied(every, pins) == []
 
 
 def test_the_demo_lock_holds_what_make_demo_installs_at_the_test_locks_versions() -> None:
-    demo, test = locked(LOCKS / "demo.lock"), locked(LOCKS / "test.lock")
+    demo, test = locked(LOCKS / "requirements-demo.lock"), locked(LOCKS / "requirements-test.lock")
     groups = project()
     assert _unsatisfied(groups[""] + groups["fast"] + groups["render"] + tools(), demo) == []
     assert {name: version for name, version in demo.items() if test.get(name) != version} == {}
 
 
-@pytest.mark.parametrize("name", ["test.lock", "demo.lock"])
+@pytest.mark.parametrize("name", ["requirements-test.lock", "requirements-demo.lock"])
 def test_every_pin_carries_a_hash(name: str) -> None:
     text = (LOCKS / name).read_text()
     blocks = re.split(r"\n(?=[A-Za-z0-9])", text.split("\n", 2)[2])
