@@ -124,7 +124,10 @@ def test_read_lines_caps_a_line_and_names_it(tmp_path: Path) -> None:
         list(read_lines(path, "trace", limit=10))
 
 
-@given(st.lists(st.text(alphabet=st.characters(exclude_characters="\n\r"), max_size=30), max_size=8), st.booleans())
+_LINE = st.text(alphabet=st.characters(codec="utf-8", exclude_characters="\n\r"), max_size=30)  # text a file can hold
+
+
+@given(st.lists(_LINE, max_size=8), st.booleans())
 def test_read_lines_gives_the_lines_of_the_text(lines: list[str], crlf: bool) -> None:
     import tempfile
 
