@@ -40,11 +40,20 @@ Examples:
     Decoded(robot=3, kind='control', payload='100', addressee=None)
     >>> layout.may_write("robot", 3, "1111100"), layout.may_write("robot", 3, "0000100")
     (True, False)
+
+Many messages at once (arrays of ints; what the world, the lock supervisor and the wire use):
+
+    >>> import numpy as np
+    >>> m = layout.encode_many(np.array([3, 0]), np.array([KIND_CODES["control"], 0]), np.array([4, 5]))
+    >>> [format(int(v), "07b") for v in m]
+    ['1110100', '0000101']
+    >>> layout.robots_of(m).tolist(), layout.kinds_of(m).tolist(), layout.payloads_of(m).tolist()
+    ([3, 0], [2, 0], [4, 5])
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,9 +61,11 @@ import numpy as np
 from mrcps.bits import from_bits, mask_value
 from mrcps.errors import ConfigError, MessageError, WidthError, cut
 from mrcps.limits import check_limit
+from mrcps.message_list import rows_to_ints
 
 __all__ = [
     "KINDS",
+    "KIND_CODES",
     "SECONDARY",
     "SECONDARY_BITS",
     "SEGMENT_WRITERS",
@@ -72,6 +83,9 @@ SECONDARY = {"external": "00", "internal": "01", "control": "10", "posted-global
 #: Every segment kind; ``global`` has no robot.
 KINDS = ("global", "external", "internal", "control", "posted-global")
 _KIND_OF = {v: k for k, v in SECONDARY.items()}
+#: Secondary tags as numbers (what the array methods of :class:`TagLayout` take and give); the
+#: global segment is robot 0 with code 0.
+KIND_CODES = {kind: int(bits, 2) for kind, bits in SECONDARY.items()}
 
 #: Who may write each segment kind (paper §3.2); for a robot's kinds, the writer is robot ``k``'s
 #: own (its camera, its productions). This table is the only place the rule is written.
@@ -90,6 +104,15 @@ WRITERS: dict[str, str] = {
 }
 #: per writer, a lookup by secondary tag: may it write robot ``k``'s segment with that tag?
 _ROBOT_KINDS = {w: np.array([SEGMENT_WRITERS[_KIND_OF[format(t, "02b")]] == w for t in range(4)]) for w in WRITERS}
+
+
+def _shift(a: np.ndarray, bits: int) -> np.ndarray:
+    """``a >> bits`` for int64, uint64 or object arrays."""
+    return np.asarray(a >> (np.uint64(bits) if a.dtype == np.uint64 else bits))
+
+
+def _as(x: np.ndarray | int, dtype: type) -> np.ndarray:
+    return np.asarray(x).astype(dtype)
 
 
 def writes(writer: str, kind: str) -> bool:
@@ -370,7 +393,7 @@ class TagLayout:
         if self.width > 64:
             raise ConfigError(f"writable() takes messages of at most 64 bits; the system's are {self.width}")
         m = np.asarray(messages, dtype=np.uint64)
-        tag = (m >> np.uint64(self.payload)).astype(np.int64)
+        tag = self.tags_of(m)
         owner = tag >> SECONDARY_BITS
         ok = (tag == 0) if writes(writer, "global") else np.zeros(m.shape, dtype=np.bool_)
         if robots is not None:
@@ -383,6 +406,62 @@ class TagLayout:
         if self.width < 64:
             ok &= (m >> np.uint64(self.width)) == 0
         return np.asarray(ok, dtype=np.bool_)
+
+    # many messages at once ----------------------------------------------------------------------
+    # Messages are arrays of ints: int64 or uint64 (a width of at most 64 bits) or Python ints in
+    # an object array (any width); engine rows (2-D uint64, most significant word first) too.
+
+    @property
+    def dtype(self) -> type:
+        """The array type that holds this layout's messages: ``int64`` up to 62 bits, else ``object``."""
+        return np.int64 if self.width <= 62 else object
+
+    def tags_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
+        """Each message's whole tag (primary and secondary, ``m >> k``), as ``int64``."""
+        a = np.asarray(messages)
+        if a.ndim == 2:  # engine rows
+            words = a.shape[1]
+            if self.payload >= 64 * (words - 1):  # the tag lies in the first word
+                return np.asarray(a[:, 0] >> np.uint64(self.payload - 64 * (words - 1)), dtype=np.int64)
+            return np.array([v >> self.payload for v in rows_to_ints(a)], dtype=np.int64)
+        return np.asarray(_shift(a, self.payload), dtype=np.int64)
+
+    def robots_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
+        """Each message's primary tag, as ``int64``: its robot ``1..r``, or 0 for the global segment."""
+        return np.asarray(self.tags_of(messages) >> SECONDARY_BITS)
+
+    def kinds_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
+        """Each message's secondary tag, as ``int64`` (:data:`KIND_CODES`; 0 in the global segment)."""
+        return np.asarray(self.tags_of(messages) & 3)
+
+    def payloads_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
+        """Each message's payload (its low ``k`` bits), in the messages' own array type."""
+        a = np.asarray(messages)
+        low = (1 << self.payload) - 1
+        return np.asarray(a & (np.uint64(low) if a.dtype == np.uint64 else low))
+
+    def addressees_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
+        """Each addressed message's addressee (the first ``i`` payload bits), as ``int64``."""
+        self._check_addressing()
+        return np.asarray(_shift(self.payloads_of(messages), self.content_bits), dtype=np.int64)
+
+    def encode_many(self, robots: np.ndarray | int, kinds: np.ndarray | int, payloads: np.ndarray | int) -> np.ndarray:
+        """Messages from their parts (elementwise, scalars broadcast), in :attr:`dtype`: robot 0 with
+        kind 0 is the global segment. The parts are not checked: callers pass what they computed."""
+        dt = self.dtype
+        r, c, p = (_as(x, dt) for x in (robots, kinds, payloads))
+        return np.asarray((r << (SECONDARY_BITS + self.payload)) | (c << self.payload) | p)
+
+    def encode_addressed_many(
+        self, senders: np.ndarray | int, addressees: np.ndarray | int, contents: np.ndarray | int
+    ) -> np.ndarray:
+        """Addressed messages (as :meth:`addressed` makes them) from their parts, elementwise: sender
+        0 is the system supervisor (the global segment), ``1..r`` a robot (its posted-global one)."""
+        self._check_addressing()
+        s = np.asarray(senders)
+        kind = np.where(s == 0, 0, KIND_CODES["posted-global"])
+        a, c = (_as(x, self.dtype) for x in (addressees, contents))
+        return self.encode_many(s, kind, (a << self.content_bits) | c)
 
     # addressed messages -------------------------------------------------------------------------
 
