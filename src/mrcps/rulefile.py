@@ -35,6 +35,7 @@ from pathlib import Path
 from mrcps.errors import ConfigError, MrcpsError, RuleSyntaxError, cut
 from mrcps.files import read_bounded
 from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_RULE_BYTES, MAX_WIDTH
+from mrcps.policies import POLICIES
 from mrcps.production import Condition, Production, ProductionSet
 
 __all__ = [
@@ -51,8 +52,6 @@ __all__ = [
     "read_rule_text",
     "read_text_bounded",
 ]
-
-POLICIES = ("priority", "strength", "random", "bid")
 
 EMPTY_REASON = "no productions: a production set has one or more (paper, section II: production_set ::= <production>+)"
 

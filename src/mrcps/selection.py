@@ -1,6 +1,7 @@
 """Selection of the messages that fit the list's capacity (paper §II, step 4).
 
-When more than ``m`` distinct messages compete for the new list, ``m`` are kept:
+When more than ``m`` distinct messages compete for the new list, ``m`` are kept by the selection
+policy, a strategy of :mod:`mrcps.policies` (one class per policy, in one table):
 
 ``priority``
     by the best producing production's priority, then its strength, then file
@@ -14,15 +15,8 @@ When more than ``m`` distinct messages compete for the new list, ``m`` are kept:
     the highest effective bids (:mod:`mrcps.bidding`), carried in the candidates'
     ``strength`` field; ties by file order. Deterministic.
 
-**Candidates.** :func:`candidates` is the one function that turns satisfied productions into
-candidates, for every policy and every caller (the production system, the multi-robot system,
-the robot processors, learning): one candidate per distinct action (per robot, when asked),
-carrying its *best producer*'s rank — under ``bid`` the highest effective bid, otherwise the
-highest priority, then strength — with ties broken by ``order`` (file order; in a multi-robot
-system ``robot << 32 | index``, so it is the same wherever the matching ran). Candidates come
-in ``order`` of their best producer. :func:`best_per_message` merges candidates computed
-separately (robot by robot, on robot processors) into exactly what :func:`candidates` gives
-for the whole set.
+**Candidates** are built by :mod:`mrcps.candidates` (:func:`candidates`, one per distinct
+action, carrying its best producer's rank); this module re-exports its names.
 
 By default messages from the outside world are kept before internal ones; when
 they alone exceed ``m``, the first ``m`` posted are kept under ``priority`` and ``bid``
@@ -36,16 +30,21 @@ from __future__ import annotations
 
 import itertools
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
-import numpy.typing as npt
 
-from mrcps.bidding import BidParams, effective_bids, specificities
-from mrcps.errors import ConfigError
-from mrcps.production import ProductionSet
+from mrcps.candidates import (
+    Candidate,
+    CandidateArrays,
+    CandidateColumns,
+    Producers,
+    best_per_message,
+    candidate_arrays,
+    candidates,
+)
+from mrcps.policies import POLICIES, strategy
 
 __all__ = [
     "POLICIES",
@@ -58,21 +57,13 @@ __all__ = [
     "candidate_arrays",
     "candidates",
     "check_policy",
+    "deal_round_robin",
     "select",
     "select_fair",
 ]
 
-POLICIES = ("priority", "strength", "random", "bid")
-
-
-class Candidate(NamedTuple):
-    """A message competing for list space and the rank of its best producer (and its group: the robot)."""
-
-    message: int
-    priority: int
-    strength: float
-    order: int
-    group: int = 0
+#: the draws a policy that draws none is handed (never read)
+_NO_DRAWS = np.zeros(0, dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,213 +75,13 @@ class Selection:
     drew_random: bool
 
 
-@dataclass(frozen=True)
-class Producers:
-    """What ranks each production of a set as the producer of its action (arrays in file order).
-
-    Attributes:
-        actions: the distinct action values; ``action[i]`` indexes them.
-        action: per production, its action's index.
-        priority: per production.
-        strength: likewise.
-        specificity: likewise.
-        group: per production, its owner (the robot, 0-based; 0 in a plain set).
-        order: per production, the tie-break rank (``group << 32 | index within the group``).
-    """
-
-    actions: tuple[int, ...]
-    action: npt.NDArray[np.int64]
-    priority: npt.NDArray[np.int64]
-    strength: npt.NDArray[np.float64]
-    specificity: npt.NDArray[np.float64]
-    group: npt.NDArray[np.int64]
-    order: npt.NDArray[np.int64]
-
-    @classmethod
-    def of(cls, ps: ProductionSet, group: int | Sequence[int] = 0, local: Sequence[int] | None = None) -> Producers:
-        """The producers of ``ps``; ``group`` is one owner for all or one per production, ``local``
-        each production's index within its owner's set (default: its index in ``ps``)."""
-        n = len(ps)
-        action_of: dict[int, int] = {}
-        action = np.array([action_of.setdefault(p.action_value, len(action_of)) for p in ps], dtype=np.int64)
-        groups = np.full(n, group, dtype=np.int64) if isinstance(group, int) else np.asarray(group, dtype=np.int64)
-        idx = np.arange(n, dtype=np.int64) if local is None else np.asarray(local, dtype=np.int64)
-        return cls(
-            tuple(action_of),
-            action,
-            np.array([p.priority for p in ps], dtype=np.int64),
-            np.array([p.strength for p in ps], dtype=np.float64),
-            specificities(ps),
-            groups,
-            (groups << 32) | idx,
-        )
-
-
-class CandidateArrays(NamedTuple):
-    """Candidates as arrays, one entry per candidate (what :func:`candidates` makes tuples of):
-    ``action`` indexes :attr:`Producers.actions`; the rest as :class:`Candidate`'s fields."""
-
-    action: npt.NDArray[np.int64]
-    priority: npt.NDArray[np.int64]
-    strength: npt.NDArray[np.float64]
-    order: npt.NDArray[np.int64]
-    group: npt.NDArray[np.int64]
-
-
-class CandidateColumns(Sequence[Candidate]):
-    """Candidates of at most 64-bit messages held as columns (what robot processors post, merged
-    by the supervisor): the new list is made from :attr:`message` alone when it fits, and the
-    :class:`Candidate` tuples are made only when something asks for them (selection over
-    capacity, command priorities, a trace).
-
-    Args:
-        message: one entry per candidate.
-        priority: likewise.
-        strength: likewise.
-        order: likewise.
-        group: likewise.
-        policy: when given, the tuples are :func:`best_per_message` of the candidates under it.
-    """
-
-    def __init__(
-        self,
-        message: npt.NDArray[np.uint64],
-        priority: npt.NDArray[np.int64],
-        strength: npt.NDArray[np.float64],
-        order: npt.NDArray[np.uint64] | npt.NDArray[np.int64],
-        group: npt.NDArray[np.int64],
-        *,
-        policy: str | None = None,
-    ) -> None:
-        self.message, self.priority, self.strength, self.order, self.group = message, priority, strength, order, group
-        self._policy = policy
-        self._tuples: list[Candidate] | None = None
-
-    def tuples(self) -> list[Candidate]:
-        """The candidates as tuples (made once)."""
-        if self._tuples is None:
-            made = _tuples(self.message.tolist(), self.priority, self.strength, self.order, self.group)
-            self._tuples = best_per_message(made, self._policy) if self._policy is not None else made
-        return self._tuples
-
-    def __len__(self) -> int:
-        return len(self.tuples())
-
-    def __getitem__(self, i):  # type: ignore[no-untyped-def]
-        return self.tuples()[i]
-
-    def __iter__(self) -> Iterator[Candidate]:
-        return iter(self.tuples())
-
-
-def candidate_arrays(
-    producers: Producers,
-    satisfied: Sequence[int] | npt.NDArray[np.int64],
-    policy: str,
-    *,
-    strengths: npt.NDArray[np.float64] | None = None,
-    bid_params: BidParams | None = None,
-    noise: np.random.Generator | None = None,
-    by_group: bool = False,
-) -> CandidateArrays:
-    """:func:`candidates` as arrays (the same candidates in the same order, no tuples made): what
-    a robot processor hosting many robots puts on the wire in one piece."""
-    sat = np.asarray(satisfied, dtype=np.int64)
-    if not len(sat):
-        empty = np.zeros(0, dtype=np.int64)
-        return CandidateArrays(empty, empty, np.zeros(0, dtype=np.float64), empty, empty)
-    act = producers.action[sat]
-    pri = producers.priority[sat]
-    s = (producers.strength if strengths is None else strengths)[sat]
-    if policy == "bid":
-        s = effective_bids(s, producers.specificity[sat], bid_params or BidParams(), noise)
-        first_key = np.zeros(len(sat), dtype=np.int64)
-    else:
-        first_key = pri
-    grp = producers.group[sat] if by_group else np.zeros(len(sat), dtype=np.int64)
-    order = producers.order[sat]
-    idx = np.lexsort((order, -s, -first_key, act, grp))
-    head = np.ones(len(idx), dtype=np.bool_)
-    head[1:] = (act[idx[1:]] != act[idx[:-1]]) | (grp[idx[1:]] != grp[idx[:-1]])
-    best = idx[head]
-    best = best[np.argsort(order[best], kind="stable")]
-    return CandidateArrays(act[best], pri[best], s[best], order[best], producers.group[sat][best])
-
-
-def candidates(
-    producers: Producers,
-    satisfied: Sequence[int] | npt.NDArray[np.int64],
-    policy: str,
-    *,
-    strengths: npt.NDArray[np.float64] | None = None,
-    bid_params: BidParams | None = None,
-    noise: np.random.Generator | None = None,
-    by_group: bool = False,
-) -> list[Candidate]:
-    """The candidates the ``satisfied`` productions post: one per distinct action (per group and
-    action with ``by_group``), carrying its best producer's rank, in ``order`` of that producer.
-
-    Args:
-        producers: the set's producer table.
-        satisfied: indices of the satisfied productions.
-        policy: the selection policy (``bid`` ranks by effective bid; the others by priority, then strength).
-        strengths: current strengths (default: the productions' own).
-        bid_params: bidding parameters for ``bid`` (default: SCS's).
-        noise: draws the bid noise, one draw per satisfied production in index order, when given.
-        by_group: one candidate per group and action instead of per action.
-
-    Examples:
-        >>> from mrcps.rulefile import parse_rules
-        >>> ps = parse_rules("a: 0* / 11 priority=1\\nb: *0 / 11 priority=2\\nc: ** / 01\\n")
-        >>> [(c.message, c.priority, c.order) for c in candidates(Producers.of(ps), [0, 1, 2], "priority")]
-        [(3, 2, 1), (1, 0, 2)]
-    """
-    arrays = candidate_arrays(
-        producers, satisfied, policy, strengths=strengths, bid_params=bid_params, noise=noise, by_group=by_group
-    )
-    actions = producers.actions
-    messages = [actions[a] for a in arrays.action.tolist()]
-    return _tuples(messages, arrays.priority, arrays.strength, arrays.order, arrays.group)
-
-
-def _tuples(
-    messages: list[int], priority: np.ndarray, strength: np.ndarray, order: np.ndarray, group: np.ndarray
-) -> list[Candidate]:
-    """Candidate tuples from columns (the messages already as ints)."""
-    return [
-        Candidate(*c)
-        for c in zip(messages, priority.tolist(), strength.tolist(), order.tolist(), group.tolist(), strict=True)
-    ]
-
-
-def _rank_key(c: Candidate, policy: str) -> tuple[float, ...]:
-    if policy == "bid":
-        return (-c.strength, c.order)
-    return (-c.priority, -c.strength, c.order)
-
-
-def best_per_message(cands: Sequence[Candidate], policy: str) -> list[Candidate]:
-    """One candidate per message, its best by ``policy`` (as :func:`candidates` ranks), in ``order``.
-
-    Merging candidates computed group by group gives what :func:`candidates` computes for
-    the whole set at once.
-    """
-    best: dict[int, Candidate] = {}
-    for c in cands:
-        cur = best.get(c.message)
-        if cur is None or _rank_key(c, policy) < _rank_key(cur, policy):
-            best[c.message] = c
-    return sorted(best.values(), key=lambda c: c.order)
-
-
 def check_policy(policy: str) -> str:
     """Return ``policy`` if it is known.
 
     Raises:
         ConfigError: otherwise.
     """
-    if policy not in POLICIES:
-        raise ConfigError(f"unknown selection policy {policy!r}: expected one of {', '.join(POLICIES)}")
+    strategy(policy)
     return policy
 
 
@@ -299,19 +90,10 @@ def _ranking(cands: Sequence[Candidate], policy: str, rng: np.random.Generator) 
     n = len(cands)
     if n <= 1:
         return list(range(n)), False
+    rank = strategy(policy)
     _, pri, strength, order, _ = (np.array(col) for col in zip(*cands, strict=True))
-    if policy == "priority":
-        return np.lexsort((order, -strength.astype(np.float64), -pri)).tolist(), False
-    if policy == "bid":
-        return np.lexsort((order, -strength.astype(np.float64))).tolist(), False
-    u = rng.random(n)
-    if policy == "random":
-        keys = u
-    else:  # Efraimidis-Spirakis: key = u ** (1 / w); zero strengths come last, in random order
-        w = strength.astype(np.float64)
-        with np.errstate(divide="ignore"):
-            keys = np.where(w > 0, np.log(u) / np.where(w > 0, w, 1.0), -np.inf)
-    return np.lexsort((u, -keys)).tolist(), True
+    u = rng.random(n) if rank.draws else _NO_DRAWS
+    return np.lexsort(rank.sort_keys(pri, strength.astype(np.float64), order, u)).tolist(), rank.draws
 
 
 def _choose(cands: Sequence[Candidate], k: int, policy: str, rng: np.random.Generator) -> tuple[list[int], bool]:
@@ -376,23 +158,15 @@ def _rank_groups(
     sizes = np.array([len(g) for g in groups], dtype=np.int64)
     group = np.repeat(np.arange(len(groups), dtype=np.int64), sizes)
     msg, pri, strength, order, _ = (np.array(col) for col in zip(*flat, strict=True))
-    strength = strength.astype(np.float64)
+    rank = strategy(policy)
     drew = False
-    if policy == "priority":
-        idx = np.lexsort((order, -strength, -pri, group))
-    elif policy == "bid":
-        idx = np.lexsort((order, -strength, group))
-    else:
+    u = _NO_DRAWS
+    if rank.draws:
         drawn = sizes[group] > 1  # a group of one is not ranked, and draws nothing
         u = np.zeros(len(flat))
         u[drawn] = rng.random(int(drawn.sum()))
         drew = bool(drawn.any())
-        if policy == "random":
-            keys = u
-        else:
-            with np.errstate(divide="ignore"):
-                keys = np.where(strength > 0, np.log(u) / np.where(strength > 0, strength, 1.0), -np.inf)
-        idx = np.lexsort((u, -keys, group))
+    idx = np.lexsort((*rank.sort_keys(pri, strength.astype(np.float64), order, u), group))
     ranked = msg[idx].tolist()
     bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
     return [ranked[a:b] for a, b in itertools.pairwise(bounds)], drew
@@ -428,12 +202,12 @@ def deal_round_robin(
 def _choose_external(
     external: Sequence[int], capacity: int, policy: str, rng: np.random.Generator
 ) -> tuple[list[int], bool]:
-    """Indices of the external messages kept first: all that fit; beyond, the first posted under
-    ``priority`` and ``bid``, a uniform draw otherwise."""
+    """Indices of the external messages kept first: all that fit; beyond, the first posted under a
+    policy that draws no random numbers (``priority``, ``bid``), a uniform draw otherwise."""
     if len(external) <= capacity:
         return list(range(len(external))), False
     cands = [Candidate(m, 0, 1.0, i) for i, m in enumerate(external)]
-    return _choose(cands, capacity, "priority" if policy in ("priority", "bid") else "random", rng)
+    return _choose(cands, capacity, "random" if strategy(policy).draws else "priority", rng)
 
 
 def select_fair(
