@@ -33,6 +33,8 @@ from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
 from mrcps.errors import ConfigError
+from mrcps.files import file_size
+from mrcps.limits import MAX_FILE_BYTES
 
 __all__ = [
     "OneLineParser",
@@ -165,17 +167,11 @@ def output_path(*suffixes: str) -> Callable[[str], str]:
 
 def input_file(text: str) -> str:
     """An ``argparse`` type: a regular file to read, of bounded size (``/dev/zero`` is refused, not read)."""
-    import stat
-
-    from mrcps.sim.scenario import MAX_FILE_BYTES
-
     try:
-        st = Path(text).stat()
-    except OSError as exc:
-        raise argparse.ArgumentTypeError(f"cannot read {_cut(text, 300)!r}: {exc.strerror}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r} is not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
+        size = file_size(text, "input file")
+    except ConfigError as exc:  # the reason alone: argparse names the option
+        raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r}: {exc.reason}") from None
+    if size > MAX_FILE_BYTES:
         raise argparse.ArgumentTypeError(f"{_cut(text, 300)!r} has more than {MAX_FILE_BYTES} bytes")
     return text
 

@@ -41,7 +41,7 @@ from pathlib import Path
 from mrcps.errors import ConfigError, LimitError
 from mrcps.limits import MAX_RULE_BYTES, MAX_TRACE_LINE_BYTES
 
-__all__ = ["open_regular", "read_bounded", "read_lines", "read_text"]
+__all__ = ["file_size", "open_regular", "read_bounded", "read_lines", "read_text"]
 
 #: bytes read at a time (a file is never read in one allocation of its limit)
 CHUNK = 1 << 20
@@ -90,6 +90,17 @@ def open_regular(path: str | Path, what: str, *, option: str | None = None) -> i
     except BaseException:
         os.close(fd)
         raise
+
+
+def file_size(path: str | Path, what: str, *, option: str | None = None) -> int:
+    """The size in bytes of the regular file ``path``, opened as :func:`open_regular` opens it and
+    not read (what checks a file named now and read later, such as a scenario's programs).
+
+    Raises:
+        ConfigError: not a readable regular file (:func:`open_regular`).
+    """
+    with open_regular(path, what, option=option) as f:
+        return os.fstat(f.fileno()).st_size
 
 
 def read_bounded(path: str | Path, what: str, limit: int = MAX_RULE_BYTES, *, option: str | None = None) -> bytes:

@@ -25,6 +25,7 @@ __all__ = [
     "LIMITS",
     "MAX_CAPACITY",
     "MAX_DIGITS",
+    "MAX_FILE_BYTES",
     "MAX_GRID",
     "MAX_LOOKAHEAD_SAMPLES",
     "MAX_PAYOFF",
@@ -58,6 +59,8 @@ MAX_POPULATION = 1_000_000
 MAX_STEP = 10**12
 #: the size of a rule, system or feed file read into memory, in bytes
 MAX_RULE_BYTES = 256 << 20
+#: the size of a scenario or program file (a larger one, or one that is not a regular file, is refused)
+MAX_FILE_BYTES = 64 * 2**20
 #: the size of a key, password or ``--users`` file, in bytes (a few hundred bytes a robot)
 MAX_SMALL_FILE_BYTES = 1 << 20
 #: one line of a trace file, in bytes (a trace is read a line at a time, so its length is not bounded)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,6 +51,7 @@ __all__ = [
     "parse_rules",
     "read_rule_text",
     "read_text_bounded",
+    "unique_labels",
 ]
 
 EMPTY_REASON = "no productions: a production set has one or more (paper, section II: production_set ::= <production>+)"
@@ -402,19 +403,35 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
     raws, parsed = parse_raw(text, path=path)
     if not raws or parsed.width is None:
         raise RuleSyntaxError(EMPTY_REASON, path=path)
-    seen: dict[str, int] = {}
     productions = []
     parsed_conditions: dict[str, Condition] = {}
-    for index, raw in enumerate(raws, 1):
-        label = raw.label or f"p{index}"
-        if label in seen:
-            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
-        seen[label] = raw.line
+    for raw, label in zip(raws, unique_labels(raws, path=path), strict=True):
         conds = tuple(
             parsed_conditions.get(c) or parsed_conditions.setdefault(c, Condition.parse(c)) for c in raw.conditions
         )
         productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
     return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
+
+
+def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>") -> list[str]:
+    """Each production's label (its own, else ``p<position>``), checked unique: the one check of
+    plain rule files and robot-relative programs.
+
+    Raises:
+        RuleSyntaxError: a label given twice, at its second production's line.
+
+    Examples:
+        >>> raws, _ = parse_raw("a: 0 / 1\\n1 / 0\\n")
+        >>> unique_labels(raws)
+        ['a', 'p2']
+    """
+    seen: dict[str, int] = {}
+    for index, raw in enumerate(raws, 1):
+        label = raw.label or f"p{index}"
+        if label in seen:
+            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
+        seen[label] = raw.line
+    return list(seen)
 
 
 def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:

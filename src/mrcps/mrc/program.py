@@ -55,7 +55,7 @@ from pathlib import Path
 from mrcps.errors import ConfigError, RuleSyntaxError, cut
 from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, SEGMENT_WRITERS, WRITERS, TagLayout, writes
 from mrcps.production import Condition, Production, ProductionSet
-from mrcps.rulefile import EMPTY_REASON, RawProduction, Token, TokenError, parse_raw, read_rule_text
+from mrcps.rulefile import EMPTY_REASON, RawProduction, Token, TokenError, parse_raw, read_rule_text, unique_labels
 
 __all__ = ["RobotProgram", "load_program", "parse_program", "read_token"]
 
@@ -295,12 +295,7 @@ def parse_program(text: str, *, path: str | Path = "<string>") -> RobotProgram:
             f"width {parsed.width} is too narrow",
             path=path,
         )
-    seen: dict[str, int] = {}
-    for index, raw in enumerate(raws, 1):
-        label = raw.label or f"p{index}"
-        if label in seen:
-            raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
-        seen[label] = raw.line
+    unique_labels(raws, path=path)
     return RobotProgram(
         tuple(raws), parsed.width - SECONDARY_BITS, parsed.capacity, parsed.policy, parsed.externals, str(path)
     )

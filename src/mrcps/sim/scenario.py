@@ -24,15 +24,14 @@ Built-in scenarios (``mrcps sim NAME``) are shipped in ``examples/scenarios``:
 from __future__ import annotations
 
 import math
-import os
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError
-from mrcps.files import open_regular, read_text
-from mrcps.limits import MAX_GRID, MAX_POPULATION, MAX_ROBOTS, MAX_WIDTH
+from mrcps.files import file_size, read_text
+from mrcps.limits import MAX_FILE_BYTES, MAX_GRID, MAX_POPULATION, MAX_ROBOTS, MAX_WIDTH
 from mrcps.mrc.config import SystemConfig, parse_system_tables
 from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.resources import example_path
@@ -43,8 +42,6 @@ from mrcps.sim.world import WorldConfig
 __all__ = ["BUILTIN", "MAX_FILE_BYTES", "Scenario", "load_scenario"]
 
 BUILTIN = ("clyde", "clyde-demo", "clyde-random", "fleet", "fleet-motion", "fleet-nolock", "relay")
-#: the largest scenario or program file read (a larger one, or one that is not a regular file, is refused)
-MAX_FILE_BYTES = 64 * 2**20
 
 
 @dataclass
@@ -211,8 +208,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
 def _check_file(path: Path, where: str) -> None:
     """Refuse what is not a regular file of at most :data:`MAX_FILE_BYTES` (``where`` names it)."""
     try:
-        with open_regular(path, "program") as f:
-            size = os.fstat(f.fileno()).st_size
+        size = file_size(path, "program")
     except ConfigError as exc:
         raise ConfigError(f"{where}: {path}: {exc.reason}") from None
     if size > MAX_FILE_BYTES:
