@@ -73,6 +73,16 @@ DEFAULT_WEIGHTS = {
 }
 
 
+def _weight(where: str, value: float) -> float:
+    """``value`` as a weight, if its magnitude is at most :data:`~mrcps.limits.MAX_PAYOFF_WEIGHT` (the one check)."""
+    if not abs(value) <= MAX_PAYOFF_WEIGHT:  # NaN too
+        raise ConfigError(
+            f"{where}: a weight of magnitude at most {MAX_PAYOFF_WEIGHT:g} (MAX_PAYOFF_WEIGHT: "
+            f"the payoff stays finite over any run), got {value!r}"
+        )
+    return float(value)
+
+
 class Metrics:
     """Per-robot event counts: ``counts[j - 1, k]`` is robot ``j``'s count of ``METRICS[k]``.
 
@@ -127,21 +137,12 @@ class PayoffFunction:
                 raise ConfigError(f"{where}.{key}: unknown metric (expected one of {', '.join(metrics)})")
             if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
                 raise ConfigError(f"{where}.{key}: expected a finite number, got {value!r}")
-            if abs(value) > MAX_PAYOFF_WEIGHT:
-                raise ConfigError(
-                    f"{where}.{key}: a weight of magnitude at most {MAX_PAYOFF_WEIGHT:g} (MAX_PAYOFF_WEIGHT: "
-                    f"the payoff stays finite over any run), got {value!r}"
-                )
-            weights[key] = float(value)
+            weights[key] = _weight(f"{where}.{key}", value)
         return cls(weights)
 
     def __post_init__(self) -> None:
         for key, value in self.weights.items():
-            if not abs(value) <= MAX_PAYOFF_WEIGHT:  # NaN too
-                raise ConfigError(
-                    f"payoff.{key}: a weight of magnitude at most {MAX_PAYOFF_WEIGHT:g} (MAX_PAYOFF_WEIGHT), "
-                    f"got {value!r}"
-                )
+            _weight(f"payoff.{key}", value)
 
     @cached_property
     def vector(self) -> np.ndarray:

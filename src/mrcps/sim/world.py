@@ -153,8 +153,7 @@ class WorldConfig:
         if 2 * max(self.robot_radius, RADIUS["elephant"]) >= min(self.width, self.height):
             raise ConfigError("world.width and world.height must exceed a robot's and an elephant's diameter")
         if self.locks:
-            # the look-ahead samples each ray every half radius (sim/simulation.py, _fan): bounded first
-            samples = (self.lock_lookahead * self.robot_fast_speed + self.robot_radius / 2) / (self.robot_radius / 2)
+            samples = self.lookahead_samples  # bounded first: the supervisor samples every one each step
             if not samples <= MAX_LOOKAHEAD_SAMPLES:
                 raise ConfigError(
                     f"world: with locks the look-ahead samples {_count(samples)} points a ray "
@@ -163,6 +162,13 @@ class WorldConfig:
                     "robot_fast_speed or lock_lookahead"
                 )
         return self
+
+    @property
+    def lookahead_samples(self) -> float:
+        """How many points the lock supervisor's look-ahead samples along each ray: one every half
+        radius, out to ``lock_lookahead`` steps at the fast speed and half a radius more
+        (:meth:`~mrcps.sim.lock_supervisor.LockSupervisor.fan` takes the ceiling)."""
+        return (self.lock_lookahead * self.robot_fast_speed + self.robot_radius / 2) / (self.robot_radius / 2)
 
     @property
     def quadrants(self) -> int:
@@ -266,6 +272,9 @@ class Occupants:
         heading: likewise.
     """
 
+    #: derived from the arrays (the per-occupant views), not state of their own
+    _CACHES: ClassVar[tuple[str, ...]] = ("_views",)
+
     def __init__(self, kinds: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> None:
         self.kind = np.asarray(kinds, dtype=np.int8)
         self.x = np.asarray(x, dtype=np.float64)
@@ -367,6 +376,9 @@ class Bodies:
 
     A trail is kept as one ``(n, 2)`` snapshot of all positions per recorded step.
     """
+
+    #: the per-robot views, and the trails (pictures, kept only with ``trails``: not part of a checkpoint)
+    _CACHES: ClassVar[tuple[str, ...]] = ("_views", "snapshots")
 
     def __init__(self, x: np.ndarray, y: np.ndarray, radius: float) -> None:
         self.x = np.asarray(x, dtype=np.float64)
