@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrcps._kernels import announce_first_compile, jit
+from mrcps.xcs._kernels import update_members
 
 announce_first_compile("the XCS kernels", __name__)
 
@@ -196,24 +197,7 @@ def _more_general(gm, gv, sm, sv):  # type: ignore[no-untyped-def]
 @_helper
 def _update_set(aset, na, payoff, mask, value, pred, err, fit, num, asz, exp, st, ip, fp, rs):  # type: ignore[no-untyped-def]
     """UPDATE SET, UPDATE FITNESS, then action-set subsumption."""
-    beta = fp[FP_BETA]
-    size = 0.0
-    for j in range(na):
-        size += num[aset[j]]
-    acc_sum = 0.0
-    for j in range(na):
-        i = aset[j]
-        exp[i] += 1
-        rate = 1.0 / exp[i] if exp[i] < 1.0 / beta else beta
-        pred[i] += rate * (payoff - pred[i])
-        err[i] += rate * (abs(payoff - pred[i]) - err[i])
-        asz[i] += rate * (size - asz[i])
-        kap = 1.0 if err[i] < fp[FP_EPS0] else fp[FP_ALPHA] * (err[i] / fp[FP_EPS0]) ** (-fp[FP_NU])
-        acc_sum += kap * num[i]
-    for j in range(na):
-        i = aset[j]
-        kap = 1.0 if err[i] < fp[FP_EPS0] else fp[FP_ALPHA] * (err[i] / fp[FP_EPS0]) ** (-fp[FP_NU])
-        fit[i] += beta * (kap * num[i] / acc_sum - fit[i])
+    update_members(aset, na, payoff, exp, pred, err, asz, num, fit, fp[FP_BETA], fp[FP_EPS0], fp[FP_ALPHA], fp[FP_NU])
     if ip[IP_AS_SUB]:
         best = -1
         best_c = 0

@@ -13,6 +13,7 @@ from mrcps._kernels import announce_first_compile, jit
 announce_first_compile("the XCS helpers", __name__)
 
 _entry = jit(entry=True, nogil=True)
+_helper = jit(entry=False, nogil=True)
 
 
 @_entry
@@ -53,22 +54,32 @@ def update_set(a_set, payoff, exp, pred, err, asz, num, fit, beta, epsilon_0, al
     Returns the live members (the numpy path's ``a_set[num[a_set] > 0]``).
     """
     live = a_set[num[a_set] > 0]
+    update_members(live, live.shape[0], payoff, exp, pred, err, asz, num, fit, beta, epsilon_0, alpha, nu)
+    return live
+
+
+@_helper
+def update_members(members, n, payoff, exp, pred, err, asz, num, fit, beta, epsilon_0, alpha, nu):  # type: ignore[no-untyped-def]
+    """UPDATE SET, then UPDATE FITNESS (Butz & Wilson 2002) of ``members[:n]``, in place: the one
+    update of :func:`update_set` and of the compiled multiplexer loop (:mod:`mrcps.xcs._fast`)."""
     size = 0.0
-    for i in live:
-        size += num[i]
+    for j in range(n):
+        size += num[members[j]]
     acc_sum = 0.0
-    kappa = np.empty(live.shape[0])
-    for n in range(live.shape[0]):
-        i = live[n]
+    for j in range(n):
+        i = members[j]
         exp[i] += 1
         rate = 1.0 / exp[i] if exp[i] < 1.0 / beta else beta
         pred[i] += rate * (payoff - pred[i])
         err[i] += rate * (abs(payoff - pred[i]) - err[i])
         asz[i] += rate * (size - asz[i])
-        k = 1.0 if err[i] < epsilon_0 else alpha * (err[i] / epsilon_0) ** (-nu)
-        kappa[n] = k * num[i]
-        acc_sum += kappa[n]
-    for n in range(live.shape[0]):
-        i = live[n]
-        fit[i] += beta * (kappa[n] / acc_sum - fit[i])
-    return live
+        acc_sum += _accuracy(err[i], epsilon_0, alpha, nu) * num[i]
+    for j in range(n):
+        i = members[j]
+        fit[i] += beta * (_accuracy(err[i], epsilon_0, alpha, nu) * num[i] / acc_sum - fit[i])
+
+
+@_helper
+def _accuracy(err, epsilon_0, alpha, nu):  # type: ignore[no-untyped-def]
+    """κ: 1 below the error threshold ε₀, else α (ε / ε₀)^−ν."""
+    return 1.0 if err < epsilon_0 else alpha * (err / epsilon_0) ** (-nu)
