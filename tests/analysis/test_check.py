@@ -40,7 +40,7 @@ def test_duplicates_and_never_firing() -> None:
         ("not-covered", "note", ()),
     ]
     assert fails(report.findings, strict=True) and not fails(report.findings)
-    assert report.uncovered_excluded == []  # e, with its negated condition, is in the cover (issue 21)
+    assert report.to_json()["cover_excluded"] == []  # e, with its negated condition, is in the cover (issue 21)
     # with another declared external set, c becomes live
     assert check_productions(ps, ["11**"]).never_fire == [("a", "00*1"), ("b", "0001")]
 
@@ -52,7 +52,7 @@ def test_cover_uses_conjunction_intersections() -> None:
     ps = parse_rules("a: 1*, 0* / 00\nb: 0* / 00\n")
     report = check_productions(ps)
     assert not report.cover.covered and report.cover.witness is not None
-    assert report.cover.witness.startswith("1") and report.uncovered_excluded == []  # a never fires
+    assert report.cover.witness.startswith("1")  # a never fires
 
 
 def test_every_finding_kind_has_a_stable_code_and_severity() -> None:
@@ -62,7 +62,6 @@ def test_every_finding_kind_has_a_stable_code_and_severity() -> None:
         "never-fires": "warning",
         "not-covered": "note",
         "cover-undecided": "note",
-        "cover-excluded": "note",
         "no-externals": "note",
         "contradictory-commands": "note",
         "unowned-segment": "error",

@@ -35,8 +35,6 @@ never-fires              warning   a positive condition matches no action and no
 not-covered              note      a list on which nothing fires (§II allows it: the outside
                                    world, or another halting construct, keeps the system going)
 cover-undecided          note      the cover check ran out of its time bound
-cover-excluded           note      no longer reported (negated conditions are in the cover
-                                   now); the code stays registered
 no-externals             note      no external patterns declared: only actions reach the list
 =======================  ========  ===========================================================
 
@@ -169,7 +167,6 @@ DUPLICATE = finding_kind("duplicate-productions", W, "same conditions (as a set)
 NEVER_FIRES = finding_kind("never-fires", W, "a positive condition matches no action and no external message")
 NOT_COVERED = finding_kind("not-covered", N, "a list on which nothing fires: the list can empty (§II allows it)")
 COVER_UNDECIDED = finding_kind("cover-undecided", N, "the cover check ran out of its time bound")
-COVER_EXCLUDED = finding_kind("cover-excluded", N, "negated or contradictory conditions: left out of the cover")
 NO_EXTERNALS = finding_kind("no-externals", N, "no external patterns declared: only the set's actions reach the list")
 del W, N
 
@@ -183,7 +180,6 @@ class CheckReport:
         never_fire: labels of productions that can never be satisfied, with the condition to blame.
         cover: whether the single-message patterns cover {0,1}^n, with a witness when not.
         externals: the external patterns assumed.
-        uncovered_excluded: labels left out of the cover (negated or contradictory conditions).
 
     :attr:`findings` lists them as :class:`Finding` objects; ``ok`` is false only when one of
     them is an error (duplicates and dead productions are warnings, the cover a note).
@@ -193,7 +189,6 @@ class CheckReport:
     never_fire: list[tuple[str, str]]
     cover: CoverResult
     externals: tuple[str, ...]
-    uncovered_excluded: list[str] = field(default_factory=list)
     #: per production, the positive condition that keeps it from firing (see :func:`blocking_conditions`)
     blocked: list[Condition | None] = field(default_factory=list, repr=False, compare=False)
 
@@ -219,10 +214,6 @@ class CheckReport:
                     "it empties there unless the outside world posts (§II)"
                 )
             )
-        if self.uncovered_excluded:
-            left = ", ".join(self.uncovered_excluded)
-            why = f"left out of the cover (negated or contradictory conditions): {left}"
-            out.append(COVER_EXCLUDED.at(why, self.uncovered_excluded))
         return out
 
     @property
@@ -241,7 +232,7 @@ class CheckReport:
             "cover": self.cover.verdict,
             "uncovered_witness": self.cover.witness,
             "externals": list(self.externals),
-            "cover_excluded": self.uncovered_excluded,
+            "cover_excluded": [],  # nothing is left out of the cover (issue 21): kept for the stable --json line
         }
 
 
@@ -462,4 +453,4 @@ def check_productions(
     blocked = blocking_conditions(ps, ext)
     never = [(p.label, str(c)) for p, c in zip(ps, blocked, strict=True) if c is not None]
     cover = single_message_cover((p.conditions for p in ps), ps.width, timeout=cover_timeout)
-    return CheckReport(duplicates, never, cover, ext, [], blocked)
+    return CheckReport(duplicates, never, cover, ext, blocked)
