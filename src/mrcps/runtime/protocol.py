@@ -36,11 +36,25 @@ from typing import Any
 
 from mrcps.errors import FrameError
 
-__all__ = ["MAX_FRAME", "FrameError", "Keys", "canonical_id", "decode", "encode", "short"]
+__all__ = [
+    "MAX_FRAME",
+    "MAX_ROBOT_IDS",
+    "FrameError",
+    "Keys",
+    "canonical_id",
+    "decode",
+    "encode",
+    "robot_ids",
+    "robot_of_user",
+    "short",
+]
 
 MAX_FRAME = 16 << 20
 """The largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)."""
+MAX_ROBOT_IDS = 4096
+"""The most robot ids one reference names (:func:`robot_ids`: the robots one process hosts)."""
 _CANONICAL = re.compile(r"[1-9][0-9]{0,8}")
+_ROBOT_USER = re.compile(r"robot([0-9]+)")
 
 
 @dataclass(frozen=True)
@@ -75,6 +89,31 @@ class Keys:
         """A robot processor's liveliness token."""
         return self.key("alive", k, nonce)
 
+    def robot_of(self, key: str, what: str = "robot", robots: int | None = None) -> int | None:
+        """The robot (or worker batch) ``k`` a key ``mrcps/<system>/<what>/<k>/<x>`` names: ``None``
+        unless the key has that shape, ``k`` is canonical (:func:`canonical_id`) and, with
+        ``robots``, at most ``robots``. The one parser of ids out of keys.
+
+        Args:
+            key: a key expression (as a subscription or liveliness watch delivers it).
+            what: its third chunk: ``robot``, ``worker`` or ``alive``.
+            robots: the system's robot count, when ids past it name nothing.
+
+        Examples:
+            >>> keys = Keys("s")
+            >>> keys.robot_of("mrcps/s/robot/3/post"), keys.robot_of("mrcps/s/robot/03/post")
+            (3, None)
+            >>> keys.robot_of("mrcps/s/worker/2/post", "worker"), keys.robot_of("mrcps/s/robot/9/join", robots=4)
+            (2, None)
+            >>> keys.robot_of("mrcps/t/robot/3/post"), keys.robot_of("mrcps/s/robot/3")
+            (None, None)
+        """
+        parts = key.split("/")
+        if len(parts) != 5 or parts[0] != "mrcps" or parts[1] != self.system or parts[2] != what:
+            return None
+        k = canonical_id(parts[3])
+        return k if k is not None and (robots is None or k <= robots) else None
+
     def published_by(self, k: int) -> builtins.list[str]:  # ``list`` is a key here
         """The key expressions robot k's processor publishes on (and the only ones user ``robot<k>``
         may, with ``--users``): its join and post, its worker batch's post (with ``--users`` a
@@ -102,6 +141,48 @@ def canonical_id(text: str) -> int | None:
         (2, None, None, None)
     """
     return int(text) if _CANONICAL.fullmatch(text) else None
+
+
+def robot_ids(text: str) -> list[int]:
+    """The robot ids a reference names: ``K``, ``A-B`` or a comma-separated mix, each id canonical,
+    none repeated, at most :data:`MAX_ROBOT_IDS`.
+
+    Raises:
+        ValueError: not such a reference (the message says what is expected).
+
+    Examples:
+        >>> robot_ids("3"), robot_ids("1-4"), robot_ids("1,3,5-7")
+        ([3], [1, 2, 3, 4], [1, 3, 5, 6, 7])
+        >>> robot_ids("02")
+        Traceback (most recent call last):
+        ValueError: expected robot ids like 3, 1-64 or 1,3,5-8, got '02'
+    """
+    out: list[int] = []
+    for part in text.split(","):
+        lo, sep, hi = part.partition("-")
+        a, b = canonical_id(lo), canonical_id(hi) if sep else canonical_id(lo)
+        if a is None or b is None or b < a:
+            raise ValueError(f"expected robot ids like 3, 1-64 or 1,3,5-8, got {text!r}")
+        out += range(a, b + 1)
+        if len(out) > MAX_ROBOT_IDS:
+            raise ValueError(f"at most {MAX_ROBOT_IDS:,} robots in one process")
+    if len(set(out)) != len(out):
+        raise ValueError(f"robot ids repeat in {text!r}")
+    return out
+
+
+def robot_of_user(user: str) -> tuple[bool, int | None]:
+    """Whether a user name has the form ``robot<digits>``, and the robot it names canonically.
+
+    With access control, user ``robot<k>`` is robot k's processor; ``robot01`` or ``robot0`` has the
+    form but names no robot (key parsing would read another id); any other name is an observer.
+
+    Examples:
+        >>> robot_of_user("robot3"), robot_of_user("robot03"), robot_of_user("observer")
+        ((True, 3), (True, None), (False, None))
+    """
+    number = _ROBOT_USER.fullmatch(user)
+    return (number is not None, canonical_id(number[1]) if number is not None else None)
 
 
 def short(text: object, limit: int = 80) -> str:
