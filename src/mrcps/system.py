@@ -16,6 +16,25 @@ A run repeats steps until a terminal condition (:meth:`ProductionSystem.run`):
   numbers, so that the repetition really is forever;
 * ``max_steps``.
 
+**Extending the engine.** A system built on this one (the multi-robot system
+:class:`~mrcps.mrc.system.MRCSystem`, a worker's :class:`~mrcps.runtime.worker.HostedSet`)
+uses these public seams and nothing private:
+
+* *grouping*: the constructor's ``group`` and ``local`` arrays (each production's group, for
+  instance its robot 0-based, and its index within the group) and ``by_group`` (rank candidates
+  within their group); :meth:`ProductionSystem.load` recompiles with new ones, keeping the list;
+* *over-capacity selection*: the constructor's ``choose``, a :data:`Choose` function given the
+  outside world's messages and the competing candidates when the list overflows (default:
+  :func:`mrcps.selection.select` under the system's policy);
+* *records*: :meth:`ProductionSystem.start` and :meth:`ProductionSystem.advance` make a step's
+  new list and return it as a :class:`ListMade` without building a record; a subclass's
+  ``reset``/``step`` build their own, complete record from it (:meth:`ProductionSystem.record_of`
+  gives the core one). ``advance(external, candidates)`` makes the list from candidates matched
+  elsewhere (robot processors) instead of matching here; :meth:`ProductionSystem.encode` checks a
+  posting first (an :class:`Encoded` is passed back as is);
+* *reading the list*: :attr:`ProductionSystem.messages`, :meth:`ProductionSystem.list_rows`,
+  :attr:`ProductionSystem.labels`, :attr:`ProductionSystem.producers`.
+
 Examples:
     >>> from mrcps.rulefile import parse_rules
     >>> ps = parse_rules("00011 / 10000\\n10000 / 10001\\n")
@@ -24,161 +43,120 @@ Examples:
     [['00011'], ['10000'], ['10001'], []]
     >>> run.end.end
     'halt'
+
+    A step's list before any record, and the core record made from it:
+
+    >>> system = ProductionSystem(ps)
+    >>> made = system.start(["00011"])
+    >>> made.step, list(made.values()), system.list_rows().tolist()
+    (0, [3], [[3]])
+    >>> system.record_of(system.advance()).fired
+    ['p1']
 """
 
 from __future__ import annotations
 
 import gc
 import hashlib
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, NamedTuple, cast
 
 import numpy as np
+import numpy.typing as npt
 
+from mrcps._backends import MATCHERS, ArrayBackend, IntBackend, as_ints, make_backend
 from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError
-from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
-from mrcps.message_list import MessageList, Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
+from mrcps.matching import ArrayMatcher, CompiledSet, ReferenceMatcher
+from mrcps.message_list import MessageList, Rows, encode_messages, ints_to_rows
 from mrcps.production import ProductionSet
 from mrcps.selection import Candidate, CandidateColumns, Producers, Selection, candidates, check_policy, select
 from mrcps.trace import EndRecord, StepRecord
 from mrcps.world import OutsideWorld, Posting, Silence
 
-__all__ = ["CYCLE_WINDOW", "MATCHERS", "CycleDetector", "ProductionSystem", "Run"]
+__all__ = [
+    "CYCLE_WINDOW",
+    "MATCHERS",
+    "Choose",
+    "CycleDetector",
+    "Encoded",
+    "ListMade",
+    "ProductionSystem",
+    "Run",
+]
 
-MATCHERS = ("auto", "reference", "hash", "numpy", "numba")
+Groups = npt.NDArray[np.int64] | int
+"""Each production's group (an array) or one group for all (an int)."""
 
-#: Above this many productions ``auto`` picks the vectorised matcher.
-AUTO_ARRAY_THRESHOLD = 256
-
-
-class _IntBackend:
-    """Lists as sorted tuples of ints; matching by :class:`HashMatcher` or the reference."""
-
-    def __init__(self, compiled: CompiledSet, matcher: HashMatcher | ReferenceMatcher) -> None:
-        self.matcher = matcher
-        self.actions = [compiled.actions[a] for a in compiled.prod_action]
-
-    def encode(self, posting: Posting, width: int) -> list[int]:
-        if isinstance(posting, np.ndarray) and posting.dtype == np.uint64 and posting.shape[1:] == (1,) and width < 64:
-            values: list[int] = posting[:, 0].tolist()  # one word: the ints directly (a feed's encoded rows)
-            if not values or max(values) >> width == 0:
-                return values
-        return encode_messages(posting, width)  # checks, and raises with the reason
-
-    def from_ints(self, values: Iterable[int]) -> tuple[int, ...]:
-        return tuple(sorted(set(values)))
-
-    def to_ints(self, state: tuple[int, ...]) -> Sequence[int]:
-        return state
-
-    def satisfied(self, state: tuple[int, ...]) -> list[int]:
-        return self.matcher.satisfied_ints(state)
-
-    def nothing(self) -> list[int]:
-        return []
-
-    def sat_indices(self, sat: list[int]) -> list[int]:
-        return sat
-
-    def key(self, state: tuple[int, ...]) -> tuple[int, ...]:
-        return state
-
-    def union_values(self, ext: list[int], values: np.ndarray, capacity: int | None) -> tuple[int, ...] | None:
-        new = {*ext, *values.tolist()}
-        if capacity is not None and len(new) > capacity:
-            return None
-        return tuple(sorted(new))
-
-    def fast_union(self, sat: list[int], ext: list[int], capacity: int | None) -> tuple[int, ...] | None:
-        new = set(ext)
-        actions = self.actions
-        new.update([actions[i] for i in sat])
-        if capacity is not None and len(new) > capacity:
-            return None
-        return tuple(sorted(new))
+Choose = Callable[[list[int], list[Candidate]], Selection]
+"""Over-capacity selection: given the outside world's distinct messages (in posting order) and the
+candidates competing with them (those whose message the world did not post), the new list's
+messages and the dropped ones. Called only when the list overflows the capacity."""
 
 
-class _ArrayBackend:
-    """Lists as sorted unique ``uint64`` rows; matching by :class:`ArrayMatcher`."""
+class Encoded(NamedTuple):
+    """A posting checked and encoded by :meth:`ProductionSystem.encode`, in the engine's form."""
 
-    def __init__(self, compiled: CompiledSet, matcher: ArrayMatcher) -> None:
-        self.matcher = matcher
-        self.width = compiled.width
-        self.words = words_for(compiled.width)
-        self.prod_action = np.array(compiled.prod_action, dtype=np.int64)
-        self.action_rows = ints_to_rows(list(compiled.actions), compiled.width)
-
-    def encode(self, posting: Posting, width: int) -> Rows | list[int]:
-        if isinstance(posting, np.ndarray):
-            top = width - 64 * (self.words - 1)  # bits used in the first word
-            if (
-                posting.dtype != np.uint64
-                or posting.ndim != 2
-                or posting.shape[1] != self.words
-                or (top < 64 and len(posting) and int(posting[:, 0].max()) >> top)
-            ):
-                encode_messages(posting, width)  # raises with the reason
-            return posting
-        if self.words == 1 and isinstance(posting, list) and posting and all(type(m) is int for m in posting):
-            # a list of plain ints (the simulation's camera messages): checked and converted at once
-            if min(posting) < 0 or max(posting) >> width:
-                encode_messages(posting, width)  # raises with the reason
-            return np.array(posting, dtype=np.uint64).reshape(-1, 1)
-        return encode_messages(posting, width)
-
-    def _rows(self, values: Rows | Sequence[int]) -> Rows:
-        return values if isinstance(values, np.ndarray) else ints_to_rows(list(values), self.width)
-
-    def from_ints(self, values: Rows | Iterable[int]) -> Rows:
-        return _unique_rows(self._rows(values if isinstance(values, np.ndarray) else list(values)))
-
-    def to_ints(self, state: Rows) -> Sequence[int]:
-        return rows_to_ints(state)
-
-    def satisfied(self, state: Rows) -> np.ndarray:
-        return self.matcher.satisfied_mask(state)
-
-    def nothing(self) -> np.ndarray:
-        return np.zeros(len(self.prod_action), dtype=np.bool_)
-
-    def sat_indices(self, sat: np.ndarray) -> list[int]:
-        return [int(i) for i in np.flatnonzero(sat)]
-
-    def fast_union(self, sat: np.ndarray, ext: Rows | list[int], capacity: int | None) -> Rows | None:
-        ext_rows = self._rows(ext)
-        if self.matcher.compiled_loop:  # the matcher builds the list, and next step matches it from memory
-            new: Rows = self.matcher.union(ext_rows, sat)
-        else:
-            hit = np.zeros(len(self.action_rows), dtype=np.bool_)
-            hit[self.prod_action[sat]] = True
-            new = _unique_rows(np.concatenate([ext_rows, self.action_rows[hit]]))
-        if capacity is not None and len(new) > capacity:
-            return None
-        return new
-
-    def union_values(self, ext: Rows | list[int], values: np.ndarray, capacity: int | None) -> Rows | None:
-        """``ext`` and one-word message ``values`` as a list, or ``None`` over ``capacity``."""
-        new = np.unique(np.concatenate([self._rows(ext)[:, 0], values.astype(np.uint64, copy=False)])).reshape(-1, 1)
-        if capacity is not None and len(new) > capacity:
-            return None
-        return new
-
-    def key(self, state: Rows) -> bytes:
-        return _unique_rows(state).tobytes()
+    value: Any
 
 
-def _unique_rows(rows: Rows) -> Rows:
-    if rows.shape[1] == 1:
-        return np.unique(rows[:, 0]).reshape(-1, 1)
-    if not len(rows):
-        return rows
-    order = np.lexsort(rows.T[::-1])
-    rows = rows[order]
-    keep = np.ones(len(rows), dtype=np.bool_)
-    keep[1:] = (rows[1:] != rows[:-1]).any(axis=1)
-    return rows[keep]
+class ListMade:
+    """One step's new list as the engine made it, before any record: what a record is built from,
+    and what a system hands to whoever must see the list before its record exists.
+
+    Attributes:
+        step: the step number (0 is the initial list).
+        width: the message width.
+        count: the number of messages on the list.
+        state: the list as the engine holds it: ``uint64`` rows (most significant word first) or
+            ascending ints.
+        dropped: messages that competed for the list but did not fit.
+        drew_random: whether capacity selection drew random numbers.
+        candidates: the candidates the list was chosen from, when they were made (over capacity,
+            or posted elsewhere); ``None`` otherwise.
+        matched: whether this system matched the previous list (not at step 0, not from posts).
+    """
+
+    __slots__ = ("_backend", "_ext", "_sat", "candidates", "count", "drew_random", "dropped", "state", "step", "width")
+
+    def __init__(
+        self,
+        step: int,
+        width: int,
+        state: Any,
+        backend: IntBackend | ArrayBackend,
+        sat: Any,
+        ext: Any,
+        dropped: list[int],
+        drew_random: bool,
+        candidates: Sequence[Candidate] | None,
+    ) -> None:
+        self.step, self.width, self.state, self.count = step, width, state, len(state)
+        self._backend, self._sat, self._ext = backend, sat, ext
+        self.dropped, self.drew_random, self.candidates = dropped, drew_random, candidates
+
+    @property
+    def matched(self) -> bool:
+        return self._sat is not None
+
+    def values(self) -> Sequence[int]:
+        """The list's messages as ascending ints."""
+        backend: Any = self._backend
+        return backend.to_ints(self.state)  # type: ignore[no-any-return]
+
+    def rows(self) -> Rows:
+        """The list's messages as ``uint64`` rows (most significant word first)."""
+        return self.state if isinstance(self.state, np.ndarray) else ints_to_rows(list(self.state), self.width)
+
+    def satisfied(self) -> Sequence[int]:
+        """Indices (ascending) of the productions the previous list satisfied (none unless matched)."""
+        backend: Any = self._backend
+        return () if self._sat is None else backend.sat_indices(self._sat)
+
+    def external(self) -> list[int]:
+        """The outside world's messages posted for this list, as given."""
+        return as_ints(self._ext)
 
 
 class ProductionSystem:
@@ -193,6 +171,11 @@ class ProductionSystem:
         external_first: keep messages from the outside world before internal ones.
         matcher: ``auto`` (hash for small sets, vectorised for large), ``reference``, ``hash``,
             ``numpy`` or ``numba``.
+        group: each production's group (an array, or one group for all), for candidates ranked
+            within their group and for the group bits of their order.
+        local: each production's index within its group (default: within the whole set).
+        by_group: over capacity, rank candidates within their group (one per group and message).
+        choose: over-capacity selection (default: :func:`mrcps.selection.select` under ``policy``).
 
     Attributes:
         strengths: the current strength of every production (``bid`` and ``strength`` rank by it;
@@ -213,6 +196,10 @@ class ProductionSystem:
         seed: int | None = None,
         external_first: bool = True,
         matcher: str = "auto",
+        group: Groups = 0,
+        local: npt.NDArray[np.int64] | None = None,
+        by_group: bool = False,
+        choose: Choose | None = None,
     ) -> None:
         self.capacity = capacity if capacity is not None else productions.capacity
         if self.capacity is not None and self.capacity < 1:
@@ -222,38 +209,50 @@ class ProductionSystem:
         self.rng = np.random.default_rng(seed)
         self.bid_params = BidParams()
         self.noise: np.random.Generator | None = None
+        self.by_group = by_group
+        self._choose = choose or self._select
         self._matcher_kind = matcher
-        self._by_group = False
-        self._load(productions)
+        self._state: Any = None
+        self.load(productions, group=group, local=local)
         self.step_index = 0
-        self._state: Any = self._backend.from_ints(())
 
-    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
-        """Compile ``productions`` for matching and candidate building (the list is kept)."""
+    def load(
+        self,
+        productions: ProductionSet,
+        *,
+        group: Groups = 0,
+        local: npt.NDArray[np.int64] | None = None,
+    ) -> None:
+        """Compile ``productions`` for matching and candidate building; the list is kept and the
+        strengths are the new productions' own.
+
+        Args:
+            productions: the new production set.
+            group: as the constructor's.
+            local: likewise.
+        """
         old = getattr(self, "_backend", None)
         self.productions = productions
         self.width = productions.width
         self._labels = [p.label for p in productions]
         self._compiled = CompiledSet.build(productions)
-        self._producers = Producers.of(productions, group, local)
+        self._producers = Producers.of(
+            productions, cast("Sequence[int] | int", group), cast("Sequence[int] | None", local)
+        )
         self.strengths = self._producers.strength.copy()
-        self._backend = self._make_backend(self._matcher_kind)
+        self._backend = make_backend(self._matcher_kind, self._compiled, productions)
         self._matched: tuple[Any, Any, Any] | None = None
-        if old is not None:
-            self._state = self._backend.from_ints(old.to_ints(self._state))
+        self._state = self._backend.from_ints(() if old is None else old.to_ints(self._state))
 
-    def _make_backend(self, matcher: str) -> _IntBackend | _ArrayBackend:
-        if matcher not in MATCHERS:
-            raise ConfigError(f"unknown matcher {matcher!r}: expected one of {', '.join(MATCHERS)}")
-        if matcher == "auto":
-            matcher = "hash" if len(self.productions) <= AUTO_ARRAY_THRESHOLD else "numba"
-            if matcher == "numba":
-                return _ArrayBackend(self._compiled, ArrayMatcher(self._compiled))
-        if matcher == "reference":
-            return _IntBackend(self._compiled, ReferenceMatcher(self.productions))
-        if matcher == "hash":
-            return _IntBackend(self._compiled, HashMatcher(self._compiled))
-        return _ArrayBackend(self._compiled, ArrayMatcher(self._compiled, use_numba=matcher == "numba"))
+    @property
+    def labels(self) -> list[str]:
+        """Every production's label, in the set's order."""
+        return self._labels
+
+    @property
+    def producers(self) -> Producers:
+        """The compiled producers (actions, priorities, strengths, groups) candidates are built from."""
+        return self._producers
 
     @property
     def matcher_name(self) -> str:
@@ -268,6 +267,19 @@ class ProductionSystem:
         """The current message list."""
         return MessageList(self._backend.to_ints(self._state), self.width)
 
+    def list_rows(self) -> Rows:
+        """The current list as ``uint64`` rows, one per message (most significant word first), ascending."""
+        state = self._state
+        return state if isinstance(state, np.ndarray) else ints_to_rows(list(state), self.width)
+
+    def encode(self, posting: Posting) -> Encoded:
+        """``posting`` checked and encoded once, for :meth:`advance` (which takes it as is).
+
+        Raises:
+            WidthError, MessageError: for a malformed message.
+        """
+        return Encoded(self._backend.encode(posting, self.width))
+
     def reset(self, messages: Posting = ()) -> StepRecord:
         """Erase the list and place the initial messages on it (step 0).
 
@@ -276,8 +288,7 @@ class ProductionSystem:
         Raises:
             WidthError, MessageError: for a malformed message.
         """
-        self.step_index = 0
-        return self._build(self._backend.encode(messages, self.width), None)
+        return self.record_of(self.start(messages))
 
     def step(self, external: Posting = ()) -> StepRecord:
         """Run one step: match, erase, post the satisfied actions and ``external``.
@@ -285,24 +296,65 @@ class ProductionSystem:
         Raises:
             WidthError, MessageError: for a malformed external message (the list is left as it was).
         """
-        ext = self._backend.encode(external, self.width)
-        sat = self._match()
+        return self.record_of(self.advance(external))
+
+    def start(self, messages: Posting | Encoded = ()) -> ListMade:
+        """:meth:`reset` without the record: the initial list (step 0).
+
+        Raises:
+            WidthError, MessageError: for a malformed message.
+        """
+        ext = messages.value if isinstance(messages, Encoded) else self._backend.encode(messages, self.width)
+        self.step_index = 0
+        return self._make(ext, None)
+
+    def advance(self, external: Posting | Encoded = (), candidates: Sequence[Candidate] | None = None) -> ListMade:
+        """:meth:`step` without the record; with ``candidates``, the new list is made from them (what
+        productions matched elsewhere post: robot processors, group and order set) instead of
+        matching here.
+
+        Raises:
+            WidthError, MessageError: for a malformed external message (the list is left as it was).
+        """
+        ext = external.value if isinstance(external, Encoded) else self._backend.encode(external, self.width)
+        sat = self._match() if candidates is None else None
         self.step_index += 1
-        return self._build(ext, sat)
+        return self._make(ext, sat, candidates)
+
+    def record_of(self, made: ListMade) -> StepRecord:
+        """The core record of a list this system made."""
+        return StepRecord(
+            made.step,
+            made.width,
+            made.count,
+            made.values,
+            made.satisfied,
+            self._labels,
+            made.dropped,
+            made.external,
+            made.drew_random,
+        )
 
     def satisfied_now(self) -> list[int]:
         """Indices (ascending) of the productions the current list satisfies: the ones the next
         step fires. Matching is done once per list; the next :meth:`step` reuses it."""
         return self._backend.sat_indices(self._match())
 
-    def satisfied_by(self, messages: Posting) -> list[int]:
+    def satisfied_by(self, messages: Posting, *, whole: int | None = None) -> list[int]:
         """Indices (ascending) of the productions a list of ``messages`` would satisfy (nothing
-        on an empty one); the system's own list and matching state are not touched."""
-        ints = sorted(set(_as_ints(self._backend.encode(messages, self.width))))
-        if not ints:
-            return []
+        on an empty one); the system's own list and matching state are not touched.
+
+        Args:
+            messages: the list.
+            whole: when ``messages`` are the part of a list that these productions can match (a
+                routed list), the whole list's size: nothing fires only when the whole is empty.
+        """
         backend: Any = self._backend  # either backend: its own state form, in and out
-        return list(backend.sat_indices(backend.satisfied(backend.from_ints(ints))))
+        encoded = backend.encode(messages, self.width)
+        if not (len(encoded) if whole is None else whole):
+            return []
+        state = backend.from_ints(encoded if isinstance(backend, ArrayBackend) else as_ints(encoded))
+        return list(backend.sat_indices(backend.satisfied(state)))
 
     def _match(self) -> Any:
         """The current list's satisfied set, in the backend's form, matched at most once per list."""
@@ -328,7 +380,7 @@ class ProductionSystem:
             by_group=by_group,
         )
 
-    def _build(self, ext: Any, sat: Any, posted: Sequence[Candidate] | None = None) -> StepRecord:
+    def _make(self, ext: Any, sat: Any, posted: Sequence[Candidate] | None = None) -> ListMade:
         """Make the new list from ``ext`` and the satisfied productions ``sat`` (``None`` at reset),
         or from candidates ``posted`` elsewhere (robot processors)."""
         backend = self._backend
@@ -341,50 +393,27 @@ class ProductionSystem:
             state = backend.union_values(ext, posted.message, self.capacity)
         elif posted is not None:
             cands = list(posted)
-            union = {*_as_ints(ext), *(c.message for c in cands)}
+            union = {*as_ints(ext), *(c.message for c in cands)}
             if self.capacity is None or len(union) <= self.capacity:
                 state = backend.from_ints(union)
         elif sat is None:
-            fits = self.capacity is None or len(set(_as_ints(ext))) <= self.capacity
+            fits = self.capacity is None or len(set(as_ints(ext))) <= self.capacity
             state = backend.from_ints(ext) if fits else None
         else:
             state = backend.fast_union(sat, ext, self.capacity)
         if state is None:  # over capacity: the selection policy decides
             if cands is None:
-                cands = self.candidates(backend.sat_indices(sat) if sat is not None else [], by_group=self._by_group)
-            external = list(dict.fromkeys(_as_ints(ext)))
+                cands = self.candidates(backend.sat_indices(sat) if sat is not None else [], by_group=self.by_group)
+            external = list(dict.fromkeys(as_ints(ext)))
             ext_set = set(external)
             chosen = self._choose(external, [c for c in cands if c.message not in ext_set])
             state, dropped, drew = backend.from_ints(chosen.kept), chosen.dropped, chosen.drew_random
         self._state = state
-        return self._record(state, sat, dropped, ext, drew, cands)
+        return ListMade(self.step_index, self.width, state, backend, sat, ext, dropped, drew, cands)
 
-    def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
-        """Choose the new list when ``external`` and ``cands`` overflow the capacity."""
+    def _select(self, external: list[int], cands: list[Candidate]) -> Selection:
+        """The default over-capacity selection: :func:`mrcps.selection.select` under the policy."""
         return select(external, cands, self.capacity, self.policy, self.rng, external_first=self.external_first)
-
-    def _record(
-        self, state: Any, sat: Any, dropped: list[int], ext: Any, drew: bool, cands: Sequence[Candidate] | None
-    ) -> StepRecord:
-        backend = self._backend
-        record = self._record_type(
-            self.step_index,
-            self.width,
-            len(state),
-            lambda: backend.to_ints(state),
-            (lambda: backend.sat_indices(sat)) if sat is not None else (lambda: ()),
-            self._labels,
-            dropped,
-            lambda: _as_ints(ext),
-            drew,
-        )
-        self._annotate(record, state, sat, cands)
-        return record
-
-    _record_type: type[StepRecord] = StepRecord
-
-    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> None:
-        """Add to a step's record (the multi-robot system interprets its commands here)."""
 
     def state_key(self) -> bytes | tuple[int, ...]:
         """A hashable, exact key of the current list (for cycle detection)."""
@@ -517,10 +546,6 @@ def settled_heap() -> Iterator[None]:
         if _frozen_by_runs:
             gc.unfreeze()
             _frozen_by_runs = False
-
-
-def _as_ints(ext: Any) -> list[int]:
-    return rows_to_ints(ext) if isinstance(ext, np.ndarray) else list(ext)
 
 
 class Run:

@@ -33,6 +33,20 @@ class StepRecord:
         step: the step number (0 is the initial list).
         count: the number of messages on the new list.
         drew_random: whether capacity selection drew random numbers for this list.
+
+    Args:
+        step: the step number.
+        width: the message width.
+        count: the number of messages on the new list.
+        values: gives the new list's messages as ints (called when first asked).
+        fired: gives the indices into ``labels`` of the productions that fired.
+        labels: the labels ``fired`` indexes.
+        dropped: the messages that did not fit.
+        external: gives the outside world's messages for this list.
+        drew_random: whether capacity selection drew random numbers.
+        satisfied: gives the indices into the system's set of the productions that fired, when
+            they are not ``fired``'s (a step merged from robot processors' posts, whose ``labels``
+            are the labels they reported); default ``fired``.
     """
 
     __slots__ = (
@@ -41,6 +55,7 @@ class StepRecord:
         "_external",
         "_fired",
         "_labels",
+        "_satisfied",
         "_values",
         "_width",
         "count",
@@ -59,6 +74,8 @@ class StepRecord:
         dropped: Sequence[int],
         external: Callable[[], Iterable[int]],
         drew_random: bool,
+        *,
+        satisfied: Callable[[], Iterable[int]] | None = None,
     ) -> None:
         self.step = step
         self._width = width
@@ -69,6 +86,7 @@ class StepRecord:
         self._dropped = dropped
         self._external = external
         self.drew_random = drew_random
+        self._satisfied = satisfied if satisfied is not None else fired
 
     @cached_property
     def values(self) -> list[int]:
@@ -83,8 +101,7 @@ class StepRecord:
     @cached_property
     def satisfied(self) -> list[int]:
         """Indices (ascending) of the productions the previous list satisfied, in the system's set."""
-        made_elsewhere = self.__dict__.get("_satisfied")  # a step merged from robot processors' posts
-        return list(made_elsewhere() if made_elsewhere is not None else self._fired())
+        return list(self._satisfied())
 
     @cached_property
     def fired(self) -> list[str]:

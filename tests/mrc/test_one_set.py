@@ -106,5 +106,5 @@ def test_compiled_set_owner_and_local_index() -> None:
     prog = parse_program("a: 00000 / 01000\nb: 01000 / 10000\n")
     mrc = MRCSystem([RobotSpec("x", prog), RobotSpec("y", parse_program("c: 00001 / 10001\n"))], payload=3)
     assert len(mrc.productions) == 3
-    assert [mrc.robot_of(i) for i in range(3)] == [(0, 0), (0, 1), (1, 0)]
+    assert [mrc.robot_of(i) for i in range(3)] == [(1, 0), (1, 1), (2, 0)]  # robots 1…r
     assert mrc.productions.productions[2].label == "y.c"

@@ -11,6 +11,7 @@ from mrcps.mrc.program import load_program
 from mrcps.mrc.system import MRCSystem, RobotPosting, RobotSpec
 from mrcps.runtime.frames import candidate_array
 from mrcps.selection import candidates
+from mrcps.system import ListMade
 
 CLYDE_PROG = load_program(CLYDE)
 
@@ -23,11 +24,11 @@ def postings(mrc: MRCSystem, as_arrays: bool) -> list[RobotPosting | None]:
     """What each robot's processor would post on the current list (the in-process system's own match)."""
     sat = mrc.satisfied_now()
     per: list[list] = [[] for _ in mrc.specs]
-    for c in candidates(mrc._producers, sat, mrc.policy, strengths=mrc.strengths, by_group=True):
+    for c in candidates(mrc.producers, sat, mrc.policy, strengths=mrc.strengths, by_group=True):
         per[c.group].append(c)
     fired: list[list[str]] = [[] for _ in mrc.specs]
     for i in sat:
-        fired[mrc.robot_of(i)[0]].append(mrc._labels[i])
+        fired[mrc.robot_of(i)[0] - 1].append(mrc.labels[i])
     out: list[RobotPosting | None] = []
     for j, cands in enumerate(per):
         body = candidate_array(cands, mrc.width) if as_arrays else tuple(cands)
@@ -77,21 +78,21 @@ def test_an_absent_robot_posts_nothing_in_either_form() -> None:
 
 
 def test_made_sees_the_new_list_before_its_commands_are_interpreted() -> None:
-    """``step_with(made=...)`` hands over the record once the list is made: its messages are the
-    step's, the system already holds them, and no robot has acted on them yet."""
+    """``step_with(made=...)`` hands over the list once it is made (a :class:`ListMade`, not a record):
+    its messages are the step's, the system already holds them, and no robot has acted on them yet."""
     mrc = fleet(3)
     mrc.reset([mrc.layout.encode(k, "external", "011") for k in (1, 2, 3)])  # every robot sees a rat
     mrc.step_with([], postings(mrc, True))  # its sightings become control messages on the next list
-    seen: list[tuple[list[str], bool, list[object]]] = []
+    seen: list[tuple[list[int], list[list[int]], list[object]]] = []
 
-    def made(record) -> None:  # type: ignore[no-untyped-def]
-        seen.append((record.messages, hasattr(record, "acted"), [r.state for r in mrc.robots]))
+    def made(new: ListMade) -> None:
+        seen.append((list(new.values()), mrc.list_rows().tolist(), [r.state for r in mrc.robots]))
 
     before = [r.state for r in mrc.robots]
     rec = mrc.step_with([], postings(mrc, True), made=made)
     assert len(seen) == 1
-    messages, acted_yet, states = seen[0]
-    assert messages == rec.messages and not acted_yet and states == before
+    values, rows, states = seen[0]
+    assert values == rec.values and rows == [[v] for v in rec.values] and states == before
     assert rec.acted and [r.state for r in mrc.robots] != before  # the commands ran after
     mrc.step_with([], postings(mrc, True))  # and the hook is for that one step only
     assert len(seen) == 1

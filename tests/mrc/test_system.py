@@ -157,14 +157,14 @@ def test_a_primary_tag_above_r_names_no_robot() -> None:
 
 def test_set_program_recompiles_one_robot_and_keeps_the_others_strengths_and_the_list() -> None:
     mrc = clyde_fleet(3, payload=3, policy="bid")
-    mrc.set_strengths(0, [float(i) for i in range(7)])
-    mrc.set_strengths(2, [9.0] * 7)
+    mrc.set_strengths(1, [float(i) for i in range(7)])  # robots are numbered 1…r
+    mrc.set_strengths(3, [9.0] * 7)
     mrc.reset([mrc.layout.encode(2, "external", "011")])
     before = mrc.messages
-    mrc.set_program(1, parse_program("only: 00011 / 10001 strength=4\n"), [4.0])
+    mrc.set_program(2, parse_program("only: 00011 / 10001 strength=4\n"), [4.0])
     assert mrc.messages == before and len(mrc.productions) == 15
     assert list(mrc.strengths[:7]) == [float(i) for i in range(7)] and list(mrc.strengths[8:]) == [9.0] * 7
-    assert mrc.robot_of(7) == (1, 0) and mrc.step().robots[1].commands == ["LEFT"]
+    assert mrc.robot_of(7) == (2, 0) and mrc.step().robots[1].commands == ["LEFT"]
     with pytest.raises(ConfigError):  # a program that does not compile changes nothing
-        mrc.set_program(1, parse_program("@2.posted:000 / @3.posted:001\n"))
+        mrc.set_program(2, parse_program("@2.posted:000 / @3.posted:001\n"))
     assert len(mrc.productions) == 15

@@ -35,6 +35,7 @@ from mrcps.learning.bidding import BidParams, bid, specificity
 from mrcps.learning.ga import GAParams, Rule, breed, cover, crowding_victim
 from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.system import MRCStepRecord
+from mrcps.mrc.tags import SECONDARY
 from mrcps.rulefile import RawProduction
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
@@ -75,7 +76,7 @@ def random_rules(
     """``count`` random productions: a random external or control condition, a random command action."""
     out = []
     for n in range(count):
-        seg = "00" if rng.random() < 0.6 else "10"
+        seg = SECONDARY["external"] if rng.random() < 0.6 else SECONDARY["control"]
         body = "".join("01*"[int(rng.integers(3))] for _ in range(payload))
         out.append(Rule([seg + body], actions[int(rng.integers(len(actions)))], f"r{n + 1}", strength))
     return out
@@ -127,9 +128,9 @@ class AdaptiveSimulation:
         self.floored = 0.0
         self.created = 0.0
         self._serial = 0
-        books = self.mrc.codebooks
+        books, control = self.mrc.codebooks, SECONDARY["control"]
         self._actions = [
-            ["10" + code[: self.payload[j]] for code, _ in books[j].items() if set(code[self.payload[j] :]) <= {"0"}]
+            [control + code[: self.payload[j]] for code, _ in books[j].items() if set(code[self.payload[j] :]) <= {"0"}]
             for j in range(len(self.rules))
         ]
         self._previous: list[int] = []
@@ -139,15 +140,15 @@ class AdaptiveSimulation:
     def _compile(self, robots: Iterable[int]) -> None:
         """Give these robots (0-based) their rules as their programs, with their strengths (one
         recompilation of the system's set for all of them)."""
-        changed = {
-            j: (program_of(self.rules[j], self.mrc.specs[j].program.payload), [r.strength for r in self.rules[j]])
+        changed = {  # keyed by robot (1…r)
+            j + 1: (program_of(self.rules[j], self.mrc.specs[j].program.payload), [r.strength for r in self.rules[j]])
             for j in robots
         }
         if not changed:
             return
         self.mrc.set_programs(changed)  # type: ignore[arg-type]
-        for j in changed:
-            self._specs[j] = [specificity(p) for p in self.mrc.sets[j]]
+        for k in changed:
+            self._specs[k - 1] = [specificity(p) for p in self.mrc.sets[k - 1]]
 
     def total_strength(self) -> float:
         """The sum of every rule's strength."""
@@ -165,8 +166,8 @@ class AdaptiveSimulation:
         else:
             sats: list[list[int]] = [[] for _ in self.rules]
             for g in record.satisfied:
-                j, i = self.mrc.robot_of(g)
-                sats[j].append(i)
+                k, i = self.mrc.robot_of(g)
+                sats[k - 1].append(i)
             new_list = set(record.values)
             sets = self.mrc.sets
             winners = [[i for i in sat if sets[j][i].action_value in new_list] for j, sat in enumerate(sats)]
@@ -181,7 +182,7 @@ class AdaptiveSimulation:
                 self._evolve(record)
         self._previous = record.values
         for j, rules in enumerate(self.rules):
-            self.mrc.set_strengths(j, [r.strength for r in rules])
+            self.mrc.set_strengths(j + 1, [r.strength for r in rules])
 
     def _credit(
         self,

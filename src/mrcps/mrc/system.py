@@ -3,12 +3,13 @@
 Each robot has its own production set, compiled from a robot-relative program for its index
 (:mod:`mrcps.mrc.program`). The robots' sets are compiled into **one** production set for the
 whole system, with an owner (the robot) and an index within its robot's set for every
-production, and matched **once** per step by the fast matcher: a production of robot ``j``
-refers only to robot ``j``'s segments and the shared ones, so matching all sets at once
+production, and matched **once** per step by the fast matcher: a production of robot ``k``
+refers only to robot ``k``'s segments and the shared ones, so matching all sets at once
 against the one list gives what each robot processor would find on its own (a hypothesis test
 compares it with per-robot matching). :class:`MRCSystem` *is* a
-:class:`~mrcps.system.ProductionSystem` over that set: one step, one candidate function
-(:func:`mrcps.selection.candidates`), one run loop.
+:class:`~mrcps.system.ProductionSystem` over that set, extended through its public seams (the
+grouping arrays, the over-capacity ``choose``, the list made before its record): one step, one
+candidate function (:func:`mrcps.selection.candidates`), one run loop.
 
 The robots' postings and the outside world's messages are merged into the new list under the
 list's capacity ``m``, optionally with per-robot fairness (:func:`mrcps.selection.select_fair`).
@@ -16,12 +17,12 @@ list's capacity ``m``, optionally with per-robot fairness (:func:`mrcps.selectio
 they count against ``m``: the outside world's protected messages come first, then the robots',
 dealt round-robin from robot ``step mod r`` (so that no robot is always last), at most
 ``protect_share`` of them per robot (default ``ceil(m / (r + 1))``, a robot's fair share of the
-list); the rest compete like any other message. Then each robot's control messages on the
-new list (read from the control segment's tag bits, for all robots at once) are translated by its
-codebook into robot control commands, interpretation conflicts are resolved
-(:mod:`mrcps.mrc.conflicts`), and the commands are applied to the robot's state model
-(:mod:`mrcps.mrc.robot`); refusals and conflicts are recorded. Only robots with control messages
-do any work: interpretation is O(r + m) a step.
+list); the rest compete like any other message. Then each robot's control messages on the new
+list are interpreted (:mod:`mrcps.mrc.interpret`) and the step's record is built, complete
+(:mod:`mrcps.mrc.records`).
+
+Robots are numbered 1…r in every method here, as in the paper; 0-based only inside arrays
+(:attr:`MRCSystem.owner`, a candidate's ``group``) and in a record's ``acted`` keys.
 
 Examples:
     >>> from mrcps.mrc.program import parse_program
@@ -33,6 +34,8 @@ Examples:
     >>> rec = mrc.step()
     >>> rec.messages, rec.robots[0].commands
     (['0110000'], ['HALT'])
+    >>> mrc.robot_of(2)   # production 2 of the whole set is robot 2's first
+    (2, 0)
 """
 
 from __future__ import annotations
@@ -47,25 +50,23 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mrcps.errors import ConfigError
-from mrcps.message_list import rows_to_ints
 from mrcps.mrc.commands import Codebook, RobotCommand
-from mrcps.mrc.conflicts import Conflict, resolve
+from mrcps.mrc.conflicts import resolve
+from mrcps.mrc.interpret import Interpreter, default_codebook
+from mrcps.mrc.overflow import Overflow
 from mrcps.mrc.program import RobotProgram
-from mrcps.mrc.robot import Nothing, Outcome, Robot, RobotState, Surroundings
+from mrcps.mrc.records import MRCStepRecord, RobotStep
+from mrcps.mrc.robot import Nothing, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
-from mrcps.production import Condition, ProductionSet
+from mrcps.production import ProductionSet
 from mrcps.selection import (
     Candidate,
     CandidateColumns,
     Selection,
     best_per_message,
     candidates,
-    deal_round_robin,
-    select,
-    select_fair,
 )
-from mrcps.system import ProductionSystem
-from mrcps.trace import StepRecord
+from mrcps.system import ListMade, ProductionSystem
 from mrcps.world import Posting
 
 __all__ = [
@@ -86,7 +87,7 @@ def refuse_unowned(layout: TagLayout, productions: ProductionSet, robots: np.nda
     Args:
         layout: the system's tag layout.
         productions: the productions.
-        robots: each production's robot (1..r).
+        robots: each production's robot (1…r).
 
     Raises:
         ConfigError: naming the first such production and the segment.
@@ -127,72 +128,23 @@ class RobotSpec:
 
 
 class RobotPosting(NamedTuple):
-    """What one robot processor posts for a step: its candidate messages and the labels that fired."""
+    """Transitional: :class:`mrcps.runtime.postings.RobotPosting` is the wire's posting; this one
+    stays until the supervisor moves to it (removed by the lead)."""
 
-    candidates: tuple[Candidate, ...] | np.ndarray  # tuples, or a batched post's structured array
+    candidates: Any  # transitional: tuples, or a batched post's structured array
     fired: tuple[str, ...]
 
 
-@dataclass(slots=True)
-class RobotStep:
-    """What one robot did in one step."""
-
-    index: int
-    name: str
-    fired: list[str]
-    commands: list[str]
-    outcomes: list[Outcome]
-    conflicts: list[Conflict]
-
-    def to_json(self) -> dict[str, Any]:
-        """``{"name", "fired", "commands", "refused", "conflicts"}``."""
-        return {
-            "name": self.name,
-            "fired": self.fired,
-            "commands": self.commands,
-            "refused": [{"command": o.name, "reason": o.reason} for o in self.outcomes if not o.applied],
-            "conflicts": [c.to_json() for c in self.conflicts],
-        }
-
-
-class MRCStepRecord(StepRecord):
-    """A step record with what each robot did.
-
-    ``robots`` lists every robot's :class:`RobotStep` (index order, built when first asked);
-    ``acted`` holds only the robots that had control messages this step (0-based index → step),
-    which is what a world with a thousand robots iterates.
-    """
-
-    acted: dict[int, RobotStep]
-    _fired_by: Callable[[], list[list[str]]]
-    _names: Sequence[str]
-
-    @cached_property
-    def robots(self) -> list[RobotStep]:
-        """Every robot's step, in index order."""
-        fired = self._fired_by()
-        out = []
-        for j, name in enumerate(self._names):
-            done = self.acted.get(j)
-            if done is None:
-                out.append(RobotStep(j + 1, name, fired[j], [], [], []))
-            else:
-                done.fired = fired[j]
-                out.append(done)
-        return out
-
-    def to_json(self) -> dict[str, Any]:
-        """The core record plus ``"robots": {"1": {...}, …}``."""
-        out = super().to_json()
-        out["robots"] = {str(r.index): r.to_json() for r in self.robots}
-        return out
+Made = Callable[[ListMade], None]
+"""Called with a step's :class:`~mrcps.system.ListMade` once its list exists, before its control
+messages are interpreted (interpreting does not change the list: a supervisor sends it out then)."""
 
 
 class MRCSystem(ProductionSystem):
     """r production sets and one shared message list.
 
     Args:
-        robots: the robots, indexed 1..r in this order.
+        robots: the robots, robot ``k`` (1…r) at index ``k - 1``.
         payload: the payload width k; defaults to the widest program's payload.
         capacity: the list capacity m (default: no limit).
         policy: ``priority``, ``strength``, ``random`` or ``bid``.
@@ -206,6 +158,11 @@ class MRCSystem(ProductionSystem):
         protect_share: at most this many of one robot's protected messages are kept first
             (default ``ceil(m / (r + 1))``).
         matcher: as :class:`~mrcps.system.ProductionSystem`'s.
+
+    Attributes:
+        owner: each production's robot, 0-based (an array).
+        offsets: where robot ``k``'s productions begin in the whole set (index ``k - 1``; one more
+            entry, the set's size).
 
     Raises:
         ConfigError: no robots, duplicate names, a program wider than the payload, and the like.
@@ -241,251 +198,232 @@ class MRCSystem(ProductionSystem):
         self.fairness = fairness
         self.surroundings: Surroundings = surroundings or Nothing()
         self.sets: list[ProductionSet] = [
-            spec.program.compile(self.layout, j, prefix=f"{spec.name}.") for j, spec in enumerate(robots, 1)
+            spec.program.compile(self.layout, k, prefix=f"{spec.name}.") for k, spec in enumerate(robots, 1)
         ]
-        default_book = _default_codebook(self.layout.payload)
-        self.codebooks = [spec.codebook or default_book for spec in robots]
-        tables: dict[int, dict[int, RobotCommand]] = {}
-        for book in self.codebooks:
-            tables.setdefault(id(book), _code_table(book))
-        self._decode = [tables[id(book)] for book in self.codebooks]
-        self._book_of = [id(book) for book in self.codebooks]
-        self._plans: dict[tuple[int, tuple[int, ...]], _Plan] = {}
+        book = default_codebook(self.layout.payload)
+        self.codebooks = [spec.codebook or book for spec in robots]
+        self._interpreter = Interpreter(self.layout, self.codebooks, conflicts)
         self.robots = [
-            Robot(j, subroutines=spec.subroutines, epsilon=spec.epsilon, state=spec.state)
-            for j, spec in enumerate(robots, 1)
+            Robot(k, subroutines=spec.subroutines, epsilon=spec.epsilon, state=spec.state)
+            for k, spec in enumerate(robots, 1)
         ]
-        self._protect = [(c.mask, c.value) for c in map(Condition, protect)]
         if protect_share is not None and protect_share < 0:
             raise ConfigError(f"protect_share must be >= 0, got {protect_share}")
         share = math.ceil(capacity / (len(robots) + 1)) if capacity is not None else None
         self.protect_share = protect_share if protect_share is not None else share
+        self._overflow = Overflow(len(robots), self.layout.width, protect, self.protect_share)
+        self._protect = self._overflow.patterns  # transitional: analysis/explain.py reads it
+        self._names = names
+        combined, local = self._combined()
         super().__init__(
-            self._combined(),
+            combined,
             capacity=capacity,
             policy=policy or "priority",
             seed=seed,
             external_first=external_first,
             matcher=matcher,
+            group=self.owner,
+            local=local,
+            by_group=fairness,
+            choose=self._choose,
         )
-        self._by_group = fairness
-        self._names = [spec.name for spec in self.specs]
 
     # --- the one compiled set ---------------------------------------------------------------
 
-    def _combined(self) -> ProductionSet:
-        prods = tuple(p for ps in self.sets for p in ps.productions)
-        return ProductionSet(prods, self.layout.width)
-
-    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
+    def _combined(self) -> tuple[ProductionSet, np.ndarray]:
+        """The robots' sets as one, with each production's robot (:attr:`owner`) and index within
+        its robot's set; refused when a production writes a segment its robot may not."""
         self.__dict__.pop("_label_index", None)
+        productions = ProductionSet(tuple(p for ps in self.sets for p in ps.productions), self.layout.width)
         sizes = [len(ps) for ps in self.sets]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self.owner = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
-        local_index = np.arange(int(self.offsets[-1]), dtype=np.int64) - self.offsets[self.owner]
         refuse_unowned(self.layout, productions, self.owner + 1)
-        super()._load(productions, self.owner, local_index)
+        return productions, np.arange(int(self.offsets[-1]), dtype=np.int64) - self.offsets[self.owner]
 
     def set_program(self, robot: int, program: RobotProgram, strengths: Sequence[float] | None = None) -> None:
-        """Give robot ``robot`` (0-based) a new program (learning's offspring); the list is kept.
+        """Give robot ``robot`` (1…r) a new program (learning's offspring); the list is kept.
 
         Args:
+            robot: the robot (1…r).
+            program: its new program.
             strengths: the new productions' current strengths (default: the program's own).
         """
         self.set_programs({robot: (program, strengths)})
 
     def set_programs(self, programs: dict[int, tuple[RobotProgram, Sequence[float] | None]]) -> None:
-        """Give several robots (0-based) new programs and strengths at once: one recompilation of the
-        whole set, whatever their number; the other robots keep their strengths.
+        """Give several robots (keys 1…r) new programs and strengths at once: one recompilation of
+        the whole set, whatever their number; the other robots keep their strengths.
 
         Raises:
             ConfigError: a program that does not compile for its robot (nothing is changed then).
         """
+        for k in programs:
+            self._check_robot(k)
         compiled = {
-            j: program.compile(self.layout, j + 1, prefix=f"{self.specs[j].name}.")
-            for j, (program, _) in programs.items()
+            k: program.compile(self.layout, k, prefix=f"{self.specs[k - 1].name}.")
+            for k, (program, _) in programs.items()
         }
         kept = {j: self.strengths[self.offsets[j] : self.offsets[j + 1]].copy() for j in range(len(self.sets))}
-        for j, ps in compiled.items():
-            self.specs[j] = replace(self.specs[j], program=programs[j][0])
-            self.sets[j] = ps
-        self._load(self._combined())
+        for k, ps in compiled.items():
+            self.specs[k - 1] = replace(self.specs[k - 1], program=programs[k][0])
+            self.sets[k - 1] = ps
+        combined, local = self._combined()
+        self.load(combined, group=self.owner, local=local)
         for j in range(len(self.sets)):
-            if j not in compiled:
+            given = programs.get(j + 1)
+            if given is None:
                 self.strengths[self.offsets[j] : self.offsets[j + 1]] = kept[j]
-            elif programs[j][1] is not None:
-                self.set_strengths(j, programs[j][1])  # type: ignore[arg-type]
+            elif given[1] is not None:
+                self.set_strengths(j + 1, given[1])
 
     def set_strengths(self, robot: int, strengths: Sequence[float]) -> None:
-        """Set the current strengths of robot ``robot``'s (0-based) productions, in its file order."""
-        lo, hi = int(self.offsets[robot]), int(self.offsets[robot + 1])
+        """Set the current strengths of robot ``robot``'s (1…r) productions, in its file order."""
+        self._check_robot(robot)
+        lo, hi = int(self.offsets[robot - 1]), int(self.offsets[robot])
         if len(strengths) != hi - lo:
-            raise ConfigError(f"robot {robot + 1} has {hi - lo} productions, got {len(strengths)} strengths")
+            raise ConfigError(f"robot {robot} has {hi - lo} productions, got {len(strengths)} strengths")
         self.strengths[lo:hi] = strengths
+
+    def _check_robot(self, robot: int) -> None:
+        if not 1 <= robot <= len(self.specs):
+            raise ConfigError(f"no robot {robot}: the system has robots 1..{len(self.specs)}")
 
     @cached_property
     def _label_index(self) -> dict[str, int]:
-        return {label: i for i, label in enumerate(self._labels)}
+        return {label: i for i, label in enumerate(self.labels)}
 
     def robot_of(self, production: int) -> tuple[int, int]:
-        """The robot (0-based) that owns production ``production`` of the whole set, and its index there."""
+        """The robot (1…r) that owns production ``production`` of the whole set, and its index there."""
         j = int(self.owner[production])
-        return j, production - int(self.offsets[j])
+        return j + 1, production - int(self.offsets[j])
 
     # --- steps --------------------------------------------------------------------------------
 
     def reset(self, messages: Posting = ()) -> MRCStepRecord:
         """Place the initial messages on the list (step 0) and interpret its control messages."""
-        record = super().reset(messages)
-        assert isinstance(record, MRCStepRecord)
-        return record
+        return self._record(self.start(messages), None, None)
 
     def step(self, external: Posting = ()) -> MRCStepRecord:
         """Match every robot's set against the list (at once), rebuild it, and run the robots' commands."""
-        record = super().step(external)
-        assert isinstance(record, MRCStepRecord)
-        return record
+        return self._record(self.advance(external), None, None)
 
     def step_with(
         self,
         external: Posting,
-        postings: Sequence[RobotPosting | None],
-        made: Callable[[MRCStepRecord], None] | None = None,
+        candidates: CandidateColumns | Sequence[Candidate] | Sequence[Any],  # transitional: Any, the postings
+        fired: Sequence[Sequence[str] | None] | None = None,
+        *,
+        made: Made | Callable[[Any], None] | None = None,  # transitional: Any
     ) -> MRCStepRecord:
-        """A step whose matching was done elsewhere (by robot processors): merge their postings.
+        """A step whose matching was done elsewhere (by robot processors): make the list from their
+        candidates (:func:`mrcps.runtime.postings.merge_postings` merges a step's posts into them).
 
         Args:
             external: the outside world's messages for the new list.
-            postings: per robot (index order), what its processor posted, or ``None`` when it is
-                absent: its segment then gets nothing from it.
-            made: called with the step's record as soon as the new list is made, before its
-                control messages are interpreted (interpreting does not change the list: a
-                supervisor sends it out then, and the processors match it meanwhile); the
-                record's ``acted`` is filled in after.
+            candidates: every robot's candidates, each with its robot's ``group`` (0-based) and
+                ``order`` (``group << 32 | index``) set.
+            fired: per robot (robot ``k`` at index ``k - 1``), the labels its processor reported,
+                or ``None`` when it is absent.
+            made: called with the new list as soon as it is made, before its control messages are
+                interpreted (:data:`Made`).
 
         Raises:
-            ConfigError: a posting list of the wrong length, or a candidate in a segment its robot may
-                not write (the ownership table, :meth:`~mrcps.mrc.tags.TagLayout.writable`); nothing
-                changes then.
+            ConfigError: ``fired`` of the wrong length, or a candidate in a segment its robot may
+                not write (the ownership table, :meth:`~mrcps.mrc.tags.TagLayout.writable`);
+                nothing changes then.
         """
-        if len(postings) != len(self.specs):
-            raise ConfigError(f"expected {len(self.specs)} postings, got {len(postings)}")
-        ext = self._backend.encode(external, self.width)  # checked as step() checks it
-        # a processor's candidates are its robot's: group and the order's robot bits are set here
-        policy = None if self.fairness else self.policy
-        cands: Sequence[Candidate]
-        if self.width <= 64:
-            cands = _posted_columns(postings, policy)
-            owned = self.layout.writable("robot", cands.group + 1, cands.message)
-            if not owned.all():  # the ownership table, for every candidate at once
-                i = int(np.argmin(owned))
-                why = self.layout.refusal("robot", int(cands.group[i]) + 1, int(cands.message[i]))
-                raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
-            self.step_index += 1
-        else:
-            for j, p in enumerate(postings):
-                for c in _posted_tuples(p.candidates) if p else ():
-                    why = self.layout.refusal("robot", j + 1, c.message)
-                    if why is not None:
-                        raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
-            self.step_index += 1
-            low = (1 << 32) - 1
-            cands = [
-                c._replace(group=j, order=j << 32 | c.order & low)
-                for j, p in enumerate(postings)
-                if p
-                for c in _posted_tuples(p.candidates)
-            ]
-            if policy is not None:
-                cands = best_per_message(cands, policy)
-        self._posted_fired = [list(p.fired) if p else [] for p in postings]
-        self._made = made
-        try:
-            record = self._build(ext, None, cands)
-        finally:
-            self._posted_fired = self._made = None
-        assert isinstance(record, MRCStepRecord)
-        return record
+        if fired is None:  # transitional: the supervisor moves to merge_postings and step_with(…, fired); lead removes
+            postings: Sequence[Any] = candidates
+            fired, candidates = [p.fired if p else None for p in postings], _transitional_tuples(postings)
+        if len(fired) != len(self.specs):
+            raise ConfigError(f"expected {len(self.specs)} postings, got {len(fired)}")
+        ext = self.encode(external)  # checked as step() checks it
+        cands = self._owned(candidates)
+        return self._record(self.advance(ext, cands), fired, made)
 
-    _posted_fired: list[list[str]] | None = None
-    _made: Callable[[MRCStepRecord], None] | None = None
+    def _owned(self, cands: CandidateColumns | Sequence[Candidate]) -> Sequence[Candidate]:
+        """``cands`` checked against the ownership table (all at once, up to 64 bits), ranked one per
+        message under the policy unless the list is dealt by robot."""
+        policy = None if self.fairness else self.policy
+        layout, width = self.layout, self.width
+        if width <= 64 and not isinstance(cands, CandidateColumns):
+            cands = _columns(cands)
+        if isinstance(cands, CandidateColumns):
+            owned = layout.writable("robot", cands.group + 1, cands.message)
+            if not owned.all():
+                i = int(np.argmin(owned))
+                self._refuse(layout.refusal("robot", int(cands.group[i]) + 1, int(cands.message[i])))
+            col = cands
+            return CandidateColumns(col.message, col.priority, col.strength, col.order, col.group, policy=policy)
+        for c in cands:
+            self._refuse(layout.refusal("robot", c.group + 1, c.message))
+        return best_per_message(cands, policy) if policy is not None else list(cands)
+
+    def _refuse(self, why: str | None) -> None:
+        if why is not None:
+            raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
 
     def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
-        capacity = self.capacity
-        assert capacity is not None  # only called when the list overflows
-        keep: list[int] = []
-        if self._protect:
-            keep = self._keep_protected(external, cands, capacity)
-            if keep:
-                taken = set(keep)
-                external = [m for m in external if m not in taken]
-                cands = [c for c in cands if c.message not in taken]
-                capacity -= len(keep)
-        if capacity == 0:
-            chosen = Selection([], [*external, *dict.fromkeys(c.message for c in cands)], False)
-        elif self.fairness:
-            groups: list[list[Candidate]] = [[] for _ in self.specs]
-            for c in cands:
-                groups[c.group].append(c)
-            chosen = select_fair(
-                external,
-                groups,
-                capacity,
-                self.policy,
-                self.rng,
-                external_first=self.external_first,
-                start=self.step_index,
+        """Over-capacity selection (the engine's ``choose``): :meth:`~mrcps.mrc.overflow.Overflow.choose`."""
+        assert self.capacity is not None  # only called when the list overflows
+        return self._overflow.choose(
+            external,
+            cands,
+            self.capacity,
+            policy=self.policy,
+            rng=self.rng,
+            external_first=self.external_first,
+            fair=self.fairness,
+            step=self.step_index,
+        )
+
+    def protected(self, messages: list[int]) -> list[bool]:
+        """Whether each message is protected (kept first when the list overflows), for all at once."""
+        return self._overflow.protected(messages)
+
+    _protected = protected  # transitional: analysis/explain.py reads it (with ``_protect``)
+
+    # --- interpretation and the record --------------------------------------------------------
+
+    def _record(
+        self, made: ListMade, fired: Sequence[Sequence[str] | None] | None, on_made: Callable[[Any], None] | None
+    ) -> MRCStepRecord:
+        """Hand the list to ``on_made``, interpret its commands, and build the step's record."""
+        if on_made is not None:
+            on_made(made)
+        acted = self._interpreter.interpret(
+            made.state, self.robots, self._names, self.surroundings, lambda: self._command_priorities(made)
+        )
+        base = (made.step, made.width, made.count, made.values)
+        if fired is None:  # matched here
+            return MRCStepRecord(
+                *base,
+                made.satisfied,
+                self.labels,
+                made.dropped,
+                made.external,
+                made.drew_random,
+                fired_by=lambda: self._fired_by_robot(made.satisfied()),
+                names=self._names,
+                acted=acted,
             )
-        else:
-            chosen = select(external, cands, capacity, self.policy, self.rng, external_first=self.external_first)
-        return Selection([*keep, *chosen.kept], chosen.dropped, chosen.drew_random)
-
-    def _keep_protected(self, external: list[int], cands: list[Candidate], capacity: int) -> list[int]:
-        """The protected messages kept first: the outside world's (the supervisor's), then the robots',
-        dealt round-robin from robot ``step % r``, at most ``protect_share`` each, all within ``capacity``."""
-        keep = [m for m, p in zip(external, self._protected(external), strict=True) if p][:capacity]
-        share = self.protect_share if self.protect_share is not None else capacity
-        queues: list[list[int]] = [[] for _ in self.specs]
-        for c, p in zip(cands, self._protected([c.message for c in cands]), strict=True):
-            if p and len(queues[c.group]) < share:
-                queues[c.group].append(c.message)
-        deal_round_robin(queues, capacity, self.step_index, keep, set(keep))
-        return keep
-
-    def _protected(self, messages: list[int]) -> list[bool]:
-        """Whether each message is protected, for all at once."""
-        if not messages:
-            return []
-        if self.width <= 64:
-            values = np.array(messages, dtype=np.uint64)
-            hit = np.zeros(len(values), dtype=np.bool_)
-            for mask, value in self._protect:
-                hit |= (values & np.uint64(mask)) == np.uint64(value)
-            return [bool(h) for h in hit.tolist()]
-        return [any(m & mask == value for mask, value in self._protect) for m in messages]
-
-    # --- interpretation -----------------------------------------------------------------------
-
-    _record_type = MRCStepRecord
-
-    def _annotate(self, record: StepRecord, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> None:
-        assert isinstance(record, MRCStepRecord)
-        posted = self._posted_fired
-        if posted is not None:
-            labels = [label for f in posted for label in f]
-            record._labels = labels
-            record._fired = lambda: range(len(labels))
-            record._fired_by = lambda: posted
+        posted = [list(f) if f else [] for f in fired]
+        labels = [label for f in posted for label in f]
+        return MRCStepRecord(
+            *base,
+            lambda: range(len(labels)),
+            labels,
+            made.dropped,
+            made.external,
+            made.drew_random,
             # indices into the whole set of the labels the processors reported (a processor running a
             # program of its own reports labels the set does not have: they are left out)
-            record.__dict__["_satisfied"] = lambda: self._posted_satisfied(posted)
-        else:
-            fired_idx = record._fired
-            record._fired_by = lambda: self._fired_by_robot(fired_idx())
-        record._names = self._names
-        if self._made is not None:
-            self._made(record)
-        record.acted = self._interpret(state, sat, cands)
+            satisfied=lambda: self._posted_satisfied(posted),
+            fired_by=lambda: posted,
+            names=self._names,
+            acted=acted,
+        )
 
     def _posted_satisfied(self, posted: list[list[str]]) -> list[int]:
         """Indices into the whole set of the labels the processors reported, each its own robot's."""
@@ -498,190 +436,57 @@ class MRCSystem(ProductionSystem):
                     out.append(i)
         return sorted(out)
 
-    def _fired_by_robot(self, fired: Any) -> list[list[str]]:
+    def _fired_by_robot(self, fired: Sequence[int]) -> list[list[str]]:
         idx = [int(i) for i in fired]
-        labels = self._labels
+        labels = self.labels
         names = [labels[i] for i in idx]
         cuts = np.searchsorted(np.array(idx, dtype=np.int64), self.offsets[1:-1]).tolist()
         bounds = [0, *cuts, len(names)]
         return [names[a:b] for a, b in itertools.pairwise(bounds)]
-
-    def _controls(self, state: Any) -> list[tuple[int, tuple[int, ...]]]:
-        """Control payloads on the list, by robot (0-based, ascending), read from the tag bits of all
-        messages at once; sorted, each robot's payloads come together and in order."""
-        k, n = self.layout.payload, len(self.specs)
-        if isinstance(state, np.ndarray) and state.shape[1] == 1:
-            v = state[:, 0]
-            v = np.sort(v[((v >> np.uint64(k)) & np.uint64(3)) == np.uint64(2)])
-            robot = (v >> np.uint64(k + 2)).astype(np.int64)
-            keep = (robot > 0) & (robot <= n)  # a primary tag above r names no robot
-            robot, code = robot[keep], (v[keep] & np.uint64((1 << k) - 1)).astype(np.int64)
-            if not len(robot):
-                return []
-            starts = np.flatnonzero(np.diff(robot, prepend=-1))
-            codes = code.tolist()
-            bounds = [*starts.tolist(), len(codes)]
-            return [
-                (r - 1, tuple(codes[a:b])) for r, a, b in zip(robot[starts].tolist(), bounds, bounds[1:], strict=False)
-            ]
-        ints = rows_to_ints(state) if isinstance(state, np.ndarray) else state
-        out: dict[int, list[int]] = {}
-        low = (1 << k) - 1
-        for m in ints:
-            owner = m >> (k + 2)
-            if (m >> k) & 3 == 2 and 0 < owner <= n:
-                out.setdefault(owner - 1, []).append(m & low)
-        return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
 
     def posts_of(self, satisfied: Sequence[int]) -> list[int]:
         """The distinct messages (ascending) that the productions ``satisfied`` post, before
         capacity selection: what the robots send to the next list."""
         if not len(satisfied):
             return []
-        producers = self._producers
+        producers = self.producers
         actions = producers.actions
         which = np.unique(producers.action[np.asarray(satisfied, dtype=np.int64)]).tolist()
         return sorted(actions[a] for a in which)
 
     def commands_in(self, messages: Sequence[int]) -> dict[int, tuple[RobotCommand, ...]]:
-        """The commands the control messages among ``messages`` give each robot (from 1), after
-        conflict resolution; nothing is applied and no random number is drawn. With the
-        ``priority`` resolver, precedence decides here (the posters' ranks are not known)."""
-        out: dict[int, tuple[RobotCommand, ...]] = {}
-        for j, codes in self._controls(list(messages)):
-            plan = self._plan(j, codes, None)
-            if not plan.cacheable:
-                plan = self._plan(j, codes, {})
-            if plan.kept:
-                out[j + 1] = plan.kept
-        return out
+        """The commands the control messages among ``messages`` give robot ``k`` (1…r, the key),
+        after conflict resolution (:meth:`~mrcps.mrc.interpret.Interpreter.commands_in`)."""
+        return self._interpreter.commands_in(messages)
 
-    def _interpret(self, state: Any, sat: Any, cands: Sequence[Candidate] | None) -> dict[int, RobotStep]:
-        acted: dict[int, RobotStep] = {}
-        priority_of: dict[int, int] | None = None
-        plans, book_of, robots, names, env = self._plans, self._book_of, self.robots, self._names, self.surroundings
-        for j, codes in self._controls(state):
-            key = (book_of[j], codes)
-            plan = plans.get(key)
-            if plan is None:
-                plan = self._plan(j, codes, None)
-                if plan.cacheable:
-                    if len(plans) > 4096:
-                        plans.clear()
-                    plans[key] = plan
-            if not plan.cacheable:  # several commands under the priority resolver: the posters' priorities decide
-                if priority_of is None:
-                    priority_of = self._command_priorities(sat, cands)
-                base = (j + 1) << (self.layout.payload + 2) | 0b10 << self.layout.payload
-                plan = self._plan(j, codes, {c: priority_of.get(base | c, 0) for c in codes})
-            apply = robots[j].apply
-            outcomes = [apply(c, env) for c in plan.kept]
-            if plan.unknown:
-                outcomes[:0] = plan.unknown
-            acted[j] = RobotStep(j + 1, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
-        return acted
-
-    def _plan(self, j: int, codes: tuple[int, ...], code_priority: dict[int, int] | None) -> _Plan:
-        """What robot ``j``'s control payloads ``codes`` ask for: commands, unknown codes, conflicts."""
-        table, k = self._decode[j], self.layout.payload
-        commands: list[RobotCommand] = []
-        unknown: list[Outcome] = []
-        priorities: dict[RobotCommand, int] = {}
-        for code in codes:
-            cmd = table.get(code)
-            if cmd is None:
-                bits = format(code, f"0{k}b")
-                unknown.append(
-                    Outcome(None, False, f"no command in the codebook for control payload {bits}", code=bits)
-                )
-                continue
-            commands.append(cmd)
-            if code_priority is not None:
-                p = code_priority.get(code, 0)
-                priorities[cmd] = max(priorities.get(cmd, p), p)
-        if self.conflicts == "priority" and code_priority is None and len(set(commands)) > 1:
-            return _Plan((), (), (), [], cacheable=False)
-        kept, conflicts = resolve(commands, self.conflicts, priorities or None)
-        return _Plan(tuple(kept), tuple(unknown), tuple(conflicts), [str(c) for c in kept])
-
-    def _command_priorities(self, sat: Any, cands: Sequence[Candidate] | None) -> dict[int, int]:
+    def _command_priorities(self, made: ListMade) -> dict[int, int]:
         """Each posted message's priority: its best candidate's (as selection ranks them)."""
+        cands = made.candidates
         if cands is None:  # the ranks without bid noise: interpreting draws no random numbers
-            sat_idx = self._backend.sat_indices(sat) if sat is not None else []
             cands = candidates(
-                self._producers, sat_idx, self.policy, strengths=self.strengths, bid_params=self.bid_params
+                self.producers, made.satisfied(), self.policy, strengths=self.strengths, bid_params=self.bid_params
             )
         return {c.message: c.priority for c in best_per_message(cands, self.policy)}
 
 
-@dataclass(frozen=True)
-class _Plan:
-    """One robot's interpretation of a set of control payloads (cached: the same codes mean the same)."""
-
-    kept: tuple[RobotCommand, ...]
-    unknown: tuple[Outcome, ...]
-    conflicts: tuple[Conflict, ...]
-    names: list[str]
-    cacheable: bool = True
-
-
-def _posted_columns(postings: Sequence[RobotPosting | None], policy: str | None) -> CandidateColumns:
-    """Every posting's candidates (one-word messages) as columns, each robot's group and order set."""
-    parts, groups = [], []
-    structured = [p.candidates for p in postings if p and isinstance(p.candidates, np.ndarray)]
-    if structured and len(structured) == sum(1 for p in postings if p):  # batched posts only: one concatenation
-        dtypes = {c.dtype for c in structured}
-        whole = (  # one dtype (the usual case): joined as bytes, which skips numpy's field promotion
-            np.frombuffer(b"".join(c.tobytes() for c in structured), dtype=structured[0].dtype)
-            if len(dtypes) == 1
-            else np.concatenate(structured)
-        )
-        parts.append((whole["m"][:, 0], whole["p"], whole["s"], whole["o"]))
-        groups = [(j, len(p.candidates)) for j, p in enumerate(postings) if p]
-    else:
-        for j, p in enumerate(postings):
-            if not p:
-                continue
-            c = p.candidates
-            if isinstance(c, np.ndarray):  # a batched post's structured array (message words, p, s, o)
-                parts.append((c["m"][:, 0], c["p"], c["s"], c["o"]))
-            else:
-                parts.append(
-                    (
-                        np.array([x.message for x in c], dtype=np.uint64),
-                        np.array([x.priority for x in c], dtype=np.int64),
-                        np.array([x.strength for x in c], dtype=np.float64),
-                        np.array([x.order for x in c], dtype=np.uint64),
-                    )
-                )
-            groups.append((j, len(c)))
-    if not parts:  # every robot absent (or silent): no candidates, not a failure
-        parts.append((np.zeros(0, np.uint64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.uint64)))
-    message, priority, strength, order = (np.concatenate(col) for col in zip(*parts, strict=True))
-    group = np.repeat(np.array([j for j, _ in groups], dtype=np.int64), [n for _, n in groups])
-    order = (group.astype(np.uint64) << np.uint64(32)) | (order.astype(np.uint64) & np.uint64((1 << 32) - 1))
+def _columns(cands: Sequence[Candidate]) -> CandidateColumns:
+    """Candidate tuples (one-word messages) as columns."""
     return CandidateColumns(
-        message.astype(np.uint64, copy=False),
-        priority.astype(np.int64, copy=False),
-        strength.astype(np.float64, copy=False),
-        order,
-        group,
-        policy=policy,
+        np.array([c.message for c in cands], dtype=np.uint64),
+        np.array([c.priority for c in cands], dtype=np.int64),
+        np.array([c.strength for c in cands], dtype=np.float64),
+        np.array([c.order for c in cands], dtype=np.uint64),
+        np.array([c.group for c in cands], dtype=np.int64),
     )
 
 
-def _posted_tuples(c: Sequence[Candidate] | np.ndarray) -> Sequence[Candidate]:
-    """A posting's candidates as tuples (a batched post's structured array converted)."""
-    if not isinstance(c, np.ndarray):
-        return c
-    messages = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
-    return [Candidate(*t) for t in zip(messages, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
-
-
-def _default_codebook(payload: int) -> Codebook:
-    return Codebook.default(payload) if payload >= 3 else Codebook({}, payload)
-
-
-def _code_table(book: Codebook) -> dict[int, RobotCommand]:
-    """A codebook as payload value → command."""
-    return {int(code, 2): cmd for code, cmd in book.items()}
+def _transitional_tuples(postings: Sequence[Any]) -> list[Candidate]:
+    """Transitional (removed by the lead with the old ``step_with`` form): postings as candidates."""
+    out = []
+    for j, p in enumerate(postings):
+        c = p.candidates if p else ()
+        if isinstance(c, np.ndarray):
+            words = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
+            c = [Candidate(*t) for t in zip(words, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
+        out += [x._replace(group=j, order=j << 32 | x.order & 0xFFFFFFFF) for x in c]
+    return out

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from mrcps.bidding import BidParams
-from mrcps.message_list import ints_to_rows, rows_to_ints
+from mrcps.message_list import ints_to_rows
 from mrcps.production import ProductionSet
 from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
 from mrcps.runtime.protocol import FrameError, Keys, canonical_id, short
@@ -58,14 +58,11 @@ class HostedSet(ProductionSystem):
         sizes = [len(ps) for _, ps in sets]
         self.robot_ids = np.array([k for k, _ in sets], dtype=np.int64)
         self._group = np.repeat(self.robot_ids - 1, sizes)
-        self._local = np.concatenate([np.arange(n, dtype=np.int64) for n in sizes]) if sets else np.zeros(0, np.int64)
+        local = np.concatenate([np.arange(n, dtype=np.int64) for n in sizes]) if sets else np.zeros(0, np.int64)
         prods = tuple(p for _, ps in sets for p in ps.productions)
-        super().__init__(ProductionSet(prods, width), policy=policy)
+        super().__init__(ProductionSet(prods, width), policy=policy, group=self._group, local=local)
         self.bid_params = bid_params
         self.hosts = frozenset(int(k) for k in self.robot_ids.tolist())
-
-    def _load(self, productions: ProductionSet, group: Any = 0, local: Any = None) -> None:
-        super()._load(productions, self._group, self._local)
 
     def answer_arrays(
         self, rows: np.ndarray, total: int, robots: Sequence[int]
@@ -77,7 +74,7 @@ class HostedSet(ProductionSystem):
         robot's number of candidates, and each robot's fired labels joined by newlines (UTF-8)."""
         sat = self._satisfied(rows, total)
         arrays = candidate_arrays(
-            self._producers, sat, self.policy, strengths=self.strengths, bid_params=self.bid_params, by_group=True
+            self.producers, sat, self.policy, strengths=self.strengths, bid_params=self.bid_params, by_group=True
         )
         words = self._action_rows.shape[1]
         out = np.zeros(len(arrays.order), dtype=cand_dtype(words))
@@ -92,12 +89,9 @@ class HostedSet(ProductionSystem):
         return out, (hi - lo).tolist(), self._fired(sat, wanted)
 
     def _satisfied(self, rows: np.ndarray, total: int) -> list[int]:
-        if total == 0 or not len(self.productions):
-            return []  # "nothing fires on an empty list" (the whole list, not the routed part)
-        backend: Any = self._backend  # either backend: rows for the vectorised one, ints for the hash one
-        array = self.matcher_name in ("numpy", "numba")
-        state = backend.from_ints(rows if array else rows_to_ints(rows))
-        return list(backend.sat_indices(backend.satisfied(state)))
+        if not len(self.productions):
+            return []
+        return self.satisfied_by(rows, whole=total)  # "nothing fires on an empty list": the whole list
 
     def _fired(self, sat: Sequence[int], wanted: np.ndarray) -> list[bytes]:
         """The fired labels of each robot of ``wanted`` (0-based, ascending), joined by newlines
@@ -113,13 +107,13 @@ class HostedSet(ProductionSystem):
 
     @cached_property
     def _label_bytes(self) -> list[bytes]:
-        return [label.encode("utf-8") for label in self._labels]
+        return [label.encode("utf-8") for label in self.labels]
 
     @cached_property
     def _action_rows(self) -> np.ndarray:
         """Each distinct action as the wire's words (least significant first; the engine's rows
         are most significant first)."""
-        return np.ascontiguousarray(ints_to_rows(list(self._producers.actions), self.productions.width)[:, ::-1])
+        return np.ascontiguousarray(ints_to_rows(list(self.producers.actions), self.productions.width)[:, ::-1])
 
 
 class Worker:
