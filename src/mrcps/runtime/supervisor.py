@@ -38,7 +38,6 @@ import numpy as np
 from mrcps.errors import ConfigError
 from mrcps.message_list import ints_to_rows, rows_to_ints
 from mrcps.mrc.system import MRCStepRecord, RobotPosting
-from mrcps.rulefile import read_rule_text
 from mrcps.runtime.admissions import JOIN_BURST, JOIN_RATE, SIGNED_REFUSALS_PER_SECOND, Admissions
 from mrcps.runtime.attendance import Attendance
 from mrcps.runtime.batches import PostVerifier
@@ -46,6 +45,7 @@ from mrcps.runtime.checkpoint import CheckpointError, CheckpointKey, read_checkp
 from mrcps.runtime.events import MAX_QUEUED_BYTES, MAX_QUEUED_EVENTS, Event, EventQueue
 from mrcps.runtime.frames import encode_list, encode_route
 from mrcps.runtime.gathering import Gathering, GatheringWorld, Inbox, read_absences
+from mrcps.runtime.programs import ProgramFiles, program_files
 from mrcps.runtime.protocol import MAX_FRAME, Keys, encode, short
 from mrcps.runtime.ratelimit import Budget, RefusalLog
 from mrcps.runtime.routes import Routes
@@ -133,13 +133,7 @@ class Supervisor:
         self.scenario = scenario
         self.n = self.sim.n
         self.replay = read_absences(Path(replay), self.n) if replay is not None else {}
-        self._programs = [_program_files(spec) for spec in self.sim.mrc.specs]
-        for spec, ps in zip(self.sim.mrc.specs, self.sim.mrc.sets, strict=True):
-            if spec.controller == "program" and not len(ps):
-                path = getattr(spec.program, "path", "?")
-                raise ConfigError(
-                    f"robot {spec.name}: program {path}: no productions (a production set has one or more)"
-                )
+        self._programs = ProgramFiles(self.sim.mrc.specs, self.sim.mrc.sets)
         layout = self.sim.layout
         self._last_strings: list[str] | None = last
         self._rows = ints_to_rows([int(m, 2) for m in last], layout.width)
@@ -273,7 +267,7 @@ class Supervisor:
             "name": self.sim.mrc.specs[k - 1].name,
             "robots": self.n,
             "payload": self.sim.layout.payload,
-            "programs": [read_rule_text(p) for p in self._programs[k - 1]],
+            "programs": self._programs.texts(k),
             "policy": self.sim.mrc.policy,
             "bid": dataclasses.asdict(self.sim.mrc.bid_params),
             "step_timeout": self.step_timeout,
@@ -418,29 +412,4 @@ class Supervisor:
             )
 
 
-def _program_files(spec: Any) -> list[str]:
-    """The files a robot's program was read from (combined programs join their paths with ``+``).
-
-    Raises:
-        ConfigError: a part is not a file (a ``+`` in a file name cannot be told from a combination),
-            a program not read from a file, or a robot without a program.
-    """
-    program = getattr(spec, "program", None)
-    if getattr(spec, "controller", "program") != "program":
-        raise ConfigError(
-            f"robot {spec.name} runs the {spec.controller!r} controller: remote robot processors run programs only"
-        )
-    if program is None or str(program.path).startswith("<"):
-        where = "none" if program is None else program.path
-        raise ConfigError(
-            f"robot {spec.name}: its program was not read from a file ({where}): a robot processor is sent "
-            "its program files' text"
-        )
-    parts = str(program.path).split("+")
-    for part in parts:
-        if not Path(part).is_file():
-            raise ConfigError(
-                f"robot {spec.name}: program path {program.path!r}: {part!r} is not a file "
-                "(a '+' joins combined programs and cannot appear in a program file's name)"
-            )
-    return parts
+_program_files = program_files  # the name the tests import
