@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import signal
-import socket
 import sys
 import time
 from collections.abc import Callable
@@ -19,7 +17,8 @@ from mrcps.cli_support import open_output
 from mrcps.errors import ConfigError
 from mrcps.files import read_text
 from mrcps.limits import MAX_SMALL_FILE_BYTES
-from mrcps.runtime.protocol import Keys, canonical_id
+from mrcps.runtime.protocol import Keys, robot_ids
+from mrcps.runtime.users import access_rules, check_users, read_users
 from mrcps.sim.scenario import BUILTIN, load_scenario
 from mrcps.system import settled_heap
 
@@ -56,19 +55,11 @@ _steps = _count(1)
 
 
 def _ids(text: str) -> list[int]:
-    """Robot ids: ``K``, ``A-B`` or a comma-separated mix, canonical, at most 4,096."""
-    out: list[int] = []
-    for part in text.split(","):
-        lo, sep, hi = part.partition("-")
-        a, b = canonical_id(lo), canonical_id(hi) if sep else canonical_id(lo)
-        if a is None or b is None or b < a:
-            raise argparse.ArgumentTypeError(f"expected robot ids like 3, 1-64 or 1,3,5-8, got {text!r}")
-        out += range(a, b + 1)
-        if len(out) > 4096:
-            raise argparse.ArgumentTypeError("at most 4,096 robots in one process")
-    if len(set(out)) != len(out):
-        raise argparse.ArgumentTypeError(f"robot ids repeat in {text!r}")
-    return out
+    """An argument type: robot ids (:func:`mrcps.runtime.protocol.robot_ids`)."""
+    try:
+        return robot_ids(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_parsers(sub: Any) -> None:
@@ -164,71 +155,7 @@ def add_parsers(sub: Any) -> None:
     )
 
 
-_ROBOT_USER = re.compile(r"robot([0-9]+)")
-
-
-def _users(path: str) -> dict[str, str]:
-    """The ``user:password`` lines of a ``--users`` file.
-
-    A user ``robot<k>`` is robot k's processor and must name ``k`` canonically (``robot1``, never
-    ``robot01`` or ``robot0``: key parsing would read another id); any other name is an observer.
-
-    Raises:
-        ConfigError: unreadable, a line that is not ``user:password``, a non-canonical robot
-            name or a repeated user (one line naming the file and line).
-    """
-    out: dict[str, str] = {}
-    lines = read_text(path, "users file", MAX_SMALL_FILE_BYTES, option="--users").splitlines()
-    for n, line in enumerate(lines, 1):
-        user, sep, pw = line.partition(":")
-        if not sep or not user or not user.isprintable() or user != user.strip():
-            raise ConfigError(
-                f"{path}:{n}: expected user:password (no blank or comment lines: Zenoh reads the file too)"
-            )
-        number = _ROBOT_USER.fullmatch(user)
-        if number is not None and canonical_id(number[1]) is None:
-            digits = number[1].lstrip("0")
-            hint = (
-                "robots are numbered from 1"
-                if not digits
-                else f"write robot{digits}"
-                if len(digits) <= 9
-                else "a robot id has at most 9 digits"
-            )
-            raise ConfigError(
-                f"{path}:{n}: user {user!r} names no robot canonically ({hint}; "
-                "a name not of the form robot<k> is a read-only observer)"
-            )
-        if user in out:
-            raise ConfigError(f"{path}:{n}: user {user!r} appears twice (one line per user)")
-        out[user] = pw
-    return out
-
-
-def _acl(keys: Keys, users: dict[str, str]) -> dict[str, list[str]]:
-    """What each user may publish on: user ``robot<k>`` robot k's own keys
-    (:meth:`~mrcps.runtime.protocol.Keys.published_by`); any other user (an observer) nothing."""
-    acl: dict[str, list[str]] = {}
-    for user in users:
-        number = _ROBOT_USER.fullmatch(user)
-        k = canonical_id(number[1]) if number is not None else None
-        acl[user] = keys.published_by(k) if k is not None else []
-    return acl
-
-
-def _check_users(users: dict[str, str], robots: int, path: str) -> None:
-    """Every robot of the run needs its user (no other user may publish its keys).
-
-    Raises:
-        ConfigError: some robot has no user ``robot<k>``.
-    """
-    missing = [k for k in range(1, robots + 1) if f"robot{k}" not in users]
-    if missing:
-        shown = ", ".join(f"robot{k}" for k in missing[:8]) + (", …" if len(missing) > 8 else "")
-        raise ConfigError(
-            f"--users {path}: no user for {len(missing)} of the {robots} robots ({shown}): only user "
-            "robot<k> may join as robot k; add a line robot<k>:PASSWORD for each"
-        )
+_acl = access_rules  # the name the tests import
 
 
 def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
@@ -241,9 +168,9 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
     keys = Keys(args.system)
     auth = None
     if args.users:
-        users = _users(args.users)
-        _check_users(users, len(scenario.system.robots), args.users)
-        auth = ZenohAuth(dictionary=users, acl=_acl(keys, users), dictionary_file=Path(args.users))
+        users = read_users(args.users)
+        check_users(users, len(scenario.system.robots), args.users)
+        auth = ZenohAuth(dictionary=users, acl=access_rules(keys, users), dictionary_file=Path(args.users))
     with ExitStack() as stack:
         # the output is checked (and opened) before anything runs: a bad path is one line, exit 2
         trace = stack.enter_context(_open_trace(args.trace, bool(args.resume))) if args.trace else None
@@ -344,44 +271,11 @@ def _summary(result: dict[str, Any]) -> str:
     )
 
 
-def _reachable(endpoint: str) -> bool:
-    """Whether something accepts TCP connections at a ``tcp/HOST:PORT`` endpoint."""
-    proto, _, address = endpoint.partition("/")
-    host, _, port = address.rpartition(":")
-    if proto != "tcp" or not port.isdigit():
-        return False
-    try:
-        with socket.create_connection((host.strip("[]"), int(port)), timeout=1.0):
-            return True
-    except OSError:
-        return False
-
-
-def _check_authenticated(transport: Any, connect: list[str], user: str, wait: float) -> None:
-    """With ``--user``: a supervisor that is listening but forms no Zenoh session with us refused
-    our credentials (Zenoh drops the link silently; without this the join would just time out).
-
-    Raises:
-        ConfigError: an authentication failure.
-    """
-    deadline = time.monotonic() + wait
-    while time.monotonic() < deadline:
-        if transport.peers():
-            return
-        time.sleep(0.1)
-    listening = [e for e in connect if _reachable(e)]
-    if listening and not transport.peers():
-        raise ConfigError(
-            f"authentication failed at {', '.join(listening)}: the supervisor refused user {user!r} "
-            "(wrong user name or password in --password-file)"
-        )
-
-
 def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps robot`` until the supervisor ends the run (or the process is stopped)."""
     from mrcps.runtime.session import read_public
     from mrcps.runtime.worker import Worker
-    from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport
+    from mrcps.runtime.zenoh_transport import ZenohAuth, ZenohTransport, check_authenticated
 
     auth = None
     if args.user:
@@ -393,7 +287,7 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     transport = ZenohTransport(args.listen or ["tcp/127.0.0.1:0"], args.connect, auth)
     if auth is not None:
         try:
-            _check_authenticated(transport, args.connect, args.user, min(args.join_timeout, 5.0))
+            check_authenticated(transport, args.connect, args.user, min(args.join_timeout, 5.0))
         except ConfigError:
             transport.close()
             raise

@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import json
 import re
+import socket
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +24,7 @@ from typing import Any
 from mrcps.errors import ConfigError
 from mrcps.runtime.transport import Handler, LivenessHandler
 
-__all__ = ["ZenohAuth", "ZenohTransport", "zenoh_config"]
+__all__ = ["ZenohAuth", "ZenohTransport", "check_authenticated", "reachable", "zenoh_config"]
 
 
 def _zenoh() -> Any:
@@ -221,3 +223,42 @@ class ZenohTransport:
         self._publishers.clear()
         self._matching.clear()
         self.session.close()
+
+
+def reachable(endpoint: str) -> bool:
+    """Whether something accepts TCP connections at a ``tcp/HOST:PORT`` endpoint."""
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not port.isdigit():
+        return False
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=1.0):
+            return True
+    except OSError:
+        return False
+
+
+def check_authenticated(transport: ZenohTransport, connect: Sequence[str], user: str, wait: float) -> None:
+    """With credentials: a supervisor that is listening but forms no Zenoh session with us refused
+    them (Zenoh drops the link silently; without this the join would just time out).
+
+    Args:
+        transport: our session, opened with the credentials.
+        connect: the supervisor's endpoints.
+        user: the user name (said in the error).
+        wait: seconds to wait for a peer.
+
+    Raises:
+        ConfigError: an authentication failure.
+    """
+    deadline = time.monotonic() + wait
+    while time.monotonic() < deadline:
+        if transport.peers():
+            return
+        time.sleep(0.1)
+    listening = [e for e in connect if reachable(e)]
+    if listening and not transport.peers():
+        raise ConfigError(
+            f"authentication failed at {', '.join(listening)}: the supervisor refused user {user!r} "
+            "(wrong user name or password in --password-file)"
+        )
