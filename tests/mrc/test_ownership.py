@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from mrcps.errors import ConfigError, RuleSyntaxError
 from mrcps.mrc.program import load_program, parse_program
-from mrcps.mrc.system import MRCSystem, RobotPosting, RobotSpec, refuse_unowned
+from mrcps.mrc.system import MRCSystem, RobotSpec, refuse_unowned
 from mrcps.mrc.tags import SECONDARY, SEGMENT_WRITERS, WRITERS, TagLayout
 from mrcps.rulefile import parse_rules
 from mrcps.selection import Candidate
@@ -101,13 +101,13 @@ def test_a_forged_posting_is_refused_in_process_and_nothing_changes() -> None:
     mrc.reset([])
     forged = int("0000" + "10" + "01" + "00", 2)  # the global tag, robot 2, NEED, quadrant 0
     own = int(mrc.layout.encode(1, "internal", "000001"), 2)
-    postings = [RobotPosting((Candidate(own, 0, 1.0, 0), Candidate(forged, 0, 1.0, 1)), ()), None]
+    posted = [Candidate(own, 0, 1.0, 0, 0), Candidate(forged, 0, 1.0, 1, 0)]  # both robot 1's (group 0)
     with pytest.raises(
         ConfigError, match="refused the postings of step 1: robot 1 may not post 0000100100 in the global"
     ):
-        mrc.step_with([], postings)
+        mrc.step_with([], posted, [(), None])
     assert mrc.step_index == 0
-    rec = mrc.step_with([], [RobotPosting((Candidate(own, 0, 1.0, 0),), ()), None])
+    rec = mrc.step_with([], posted[:1], [(), None])
     assert rec.messages == [format(own, "010b")]
 
 

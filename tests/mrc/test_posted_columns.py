@@ -1,5 +1,6 @@
 """Merging posts held as columns (a worker's batched post) equals merging candidate tuples, and
-both equal the in-process step: same list, same drops, same commands, under every policy."""
+both equal the in-process step: same list, same drops, same commands, under every policy
+(:func:`mrcps.runtime.postings.merge_postings`, then :meth:`MRCSystem.step_with`)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mrcps.mrc.program import load_program
-from mrcps.mrc.system import MRCSystem, RobotPosting, RobotSpec
+from mrcps.mrc.records import MRCStepRecord
+from mrcps.mrc.system import MRCSystem, RobotSpec
+from mrcps.mrc.system import RobotPosting as OldPosting
 from mrcps.runtime.frames import candidate_array
+from mrcps.runtime.postings import RobotPosting, merge_postings
 from mrcps.selection import candidates
 from mrcps.system import ListMade
 
@@ -18,6 +22,12 @@ CLYDE_PROG = load_program(CLYDE)
 
 def fleet(n: int, **kw: object) -> MRCSystem:
     return MRCSystem([RobotSpec(f"r{j}", CLYDE_PROG) for j in range(1, n + 1)], payload=3, **kw)  # type: ignore[arg-type]
+
+
+def step_with(mrc: MRCSystem, feed: list[str], posts: list[RobotPosting | None], **kw: object) -> MRCStepRecord:
+    """A step from robot processors' posts, as the supervisor makes it."""
+    cands, fired = merge_postings(posts, mrc.width)
+    return mrc.step_with(feed, cands, fired, **kw)  # type: ignore[arg-type]
 
 
 def postings(mrc: MRCSystem, as_arrays: bool) -> list[RobotPosting | None]:
@@ -57,7 +67,7 @@ def test_columns_merge_as_tuples_and_as_the_in_process_step(
         feed = [layout.encode(1, "external", "011")]
         posted = [postings(systems[1], as_arrays=False), postings(systems[2], as_arrays=True)]
         want = systems[0].step(feed)
-        got = [systems[1].step_with(feed, posted[0]), systems[2].step_with(feed, posted[1])]
+        got = [step_with(systems[1], feed, posted[0]), step_with(systems[2], feed, posted[1])]
         for rec in got:
             assert rec.messages == want.messages
             assert rec.dropped == want.dropped
@@ -73,7 +83,7 @@ def test_an_absent_robot_posts_nothing_in_either_form() -> None:
         mrc.reset([mrc.layout.encode(2, "external", "011"), mrc.layout.encode(3, "external", "010")])
     pa, pb = postings(a, False), postings(b, True)
     pa[1] = pb[1] = None
-    ra, rb = a.step_with([], pa), b.step_with([], pb)
+    ra, rb = step_with(a, [], pa), step_with(b, [], pb)
     assert ra.messages == rb.messages and not any(b.layout.decode(m).robot == 2 for m in rb.messages)
 
 
@@ -82,19 +92,19 @@ def test_made_sees_the_new_list_before_its_commands_are_interpreted() -> None:
     its messages are the step's, the system already holds them, and no robot has acted on them yet."""
     mrc = fleet(3)
     mrc.reset([mrc.layout.encode(k, "external", "011") for k in (1, 2, 3)])  # every robot sees a rat
-    mrc.step_with([], postings(mrc, True))  # its sightings become control messages on the next list
+    step_with(mrc, [], postings(mrc, True))  # its sightings become control messages on the next list
     seen: list[tuple[list[int], list[list[int]], list[object]]] = []
 
     def made(new: ListMade) -> None:
         seen.append((list(new.values()), mrc.list_rows().tolist(), [r.state for r in mrc.robots]))
 
     before = [r.state for r in mrc.robots]
-    rec = mrc.step_with([], postings(mrc, True), made=made)
+    rec = step_with(mrc, [], postings(mrc, True), made=made)
     assert len(seen) == 1
     values, rows, states = seen[0]
     assert values == rec.values and rows == [[v] for v in rec.values] and states == before
     assert rec.acted and [r.state for r in mrc.robots] != before  # the commands ran after
-    mrc.step_with([], postings(mrc, True))  # and the hook is for that one step only
+    step_with(mrc, [], postings(mrc, True))  # and the hook is for that one step only
     assert len(seen) == 1
 
 
@@ -105,7 +115,19 @@ def test_every_robot_absent_in_one_step_gives_the_outside_worlds_list() -> None:
     for system in (mrc, ref):
         system.reset([system.layout.encode(1, "external", "011")])
     feed = [mrc.layout.encode(2, "external", "010")]
-    rec = mrc.step_with(feed, [None, None])
-    assert rec.messages == ref.step_with(feed, [RobotPosting((), ()), RobotPosting((), ())]).messages
+    rec = step_with(mrc, feed, [None, None])
+    assert rec.messages == step_with(ref, feed, [RobotPosting((), ()), RobotPosting((), ())]).messages
     assert [mrc.layout.decode(m).robot for m in rec.messages] == [2]
-    assert mrc.step_with([], postings(mrc, True)).messages == ref.step_with([], postings(ref, True)).messages
+    assert step_with(mrc, [], postings(mrc, True)).messages == step_with(ref, [], postings(ref, True)).messages
+
+
+def test_the_transitional_form_of_step_with_equals_the_new_one() -> None:
+    """Transitional (removed with ``step_with(external, postings)`` once the supervisor moves)."""
+    a, b = fleet(3, capacity=4), fleet(3, capacity=4)
+    for mrc in (a, b):
+        mrc.reset([mrc.layout.encode(k, "external", "011") for k in (1, 2, 3)])
+    for as_arrays in (True, False, True):
+        new = postings(a, as_arrays)
+        old = [OldPosting(p.candidates, p.fired) if p else None for p in postings(b, as_arrays)]
+        ra, rb = step_with(a, [], new), b.step_with([], old)
+        assert ra.to_json() == rb.to_json() and ra.satisfied == rb.satisfied

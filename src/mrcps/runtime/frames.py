@@ -57,8 +57,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from mrcps.mrc.system import RobotPosting
 from mrcps.mrc.tags import TagLayout
+from mrcps.runtime.postings import RobotPosting
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate
 
@@ -69,6 +69,7 @@ __all__ = [
     "bad_candidates",
     "cand_dtype",
     "candidate_array",
+    "candidate_faults",
     "check_tag",
     "decode_batch_columns",
     "decode_list",
@@ -405,62 +406,80 @@ def _tag_matches(mac: Any, signed: bytes, tag: bytes) -> bool:
     return hmac.compare_digest(h.digest(), tag)
 
 
+#: why a candidate is refused, in the order the rules are checked (0: it is not)
+ROBOT, WIDTH, OWNER, STRENGTH, PRIORITY, ORDER = range(1, 7)
+
+
+def candidate_faults(cands: np.ndarray, robots: np.ndarray | int, layout: TagLayout) -> np.ndarray:
+    """Per candidate (``robots``: each one's poster, or one robot for all), the first rule it breaks,
+    as ``int8`` (0: none; :data:`ROBOT` … :data:`ORDER`, the order the rules are checked in): a robot
+    in 1..r, a message of the system's width, in a segment its robot may write (the ownership table,
+    :meth:`~mrcps.mrc.tags.TagLayout.writable`), a finite strength, a priority in ``[-2**62, 2**62)``,
+    an order naming one of its robot's productions (``order >> 32 == k - 1``). All candidates at
+    once; messages of more than 64 bits are checked one by one."""
+    n, width = len(cands), layout.width
+    fault = np.zeros(n, dtype=np.int8)
+    if not n:
+        return fault
+    robot = np.broadcast_to(np.asarray(robots, dtype=np.int64), (n,))
+    known = (robot >= 1) & (robot <= layout.robots)
+    if cands["m"].shape[1] == 1:
+        m = cands["m"][:, 0]
+        wide = (m >> np.uint64(width)) != 0 if width < 64 else np.zeros(n, dtype=np.bool_)
+        owned = layout.writable("robot", robot, m)
+    else:
+        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
+        wide = np.array([v >> width != 0 for v in messages], dtype=np.bool_)
+        owned = np.array(
+            [
+                ok and layout.refusal("robot", k, v) is None
+                for k, v, ok in zip(robot.tolist(), messages, known.tolist(), strict=True)
+            ],
+            dtype=np.bool_,
+        )
+    rules = (
+        (~known, ROBOT),
+        (wide, WIDTH),
+        (~owned, OWNER),
+        (~np.isfinite(cands["s"]), STRENGTH),
+        ((cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62), PRIORITY),
+        ((cands["o"] >> np.uint64(32)).astype(np.int64) != robot - 1, ORDER),
+    )
+    for broken, code in reversed(rules):  # the first rule broken is the one kept
+        fault[broken] = code
+    return fault
+
+
 def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> np.ndarray:
     """Per candidate of a whole batch (``robots``: each one's poster), whether it breaks a rule of
-    :func:`validate_candidates` (all at once: one pass for every robot of a worker).
-
-    Messages of more than 64 bits are checked one by one."""
-    if not len(cands):
-        return np.zeros(0, dtype=np.bool_)
-    if cands["m"].shape[1] != 1:
-        bad = np.zeros(len(cands), dtype=np.bool_)
-        for i, robot in enumerate(robots.tolist()):
-            try:
-                validate_candidates(cands[i : i + 1], robot, layout)
-            except FrameError:
-                bad[i] = True
-        return bad
-    m = cands["m"][:, 0]
-    bad = ~layout.writable("robot", robots, m)  # the ownership table (width included)
-    bad |= ~np.isfinite(cands["s"])
-    bad |= (cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62)
-    bad |= (cands["o"] >> np.uint64(32)).astype(np.int64) != robots - 1
-    return np.asarray(bad, dtype=np.bool_)
+    :func:`candidate_faults` (all at once: one pass for every robot of a worker)."""
+    return np.asarray(candidate_faults(cands, robots, layout) != 0, dtype=np.bool_)
 
 
 def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> None:
-    """Check a section's candidates as :func:`parse_post` does (segment ownership:
-    :meth:`~mrcps.mrc.tags.TagLayout.writable`, finite strengths, priorities in range, orders of
-    the robot's own productions), all at once (what :func:`bad_candidates` flags, with the reason).
+    """Check a section's candidates as :func:`parse_post` does, all at once (the rules of
+    :func:`candidate_faults`, what :func:`bad_candidates` flags, with the reason).
 
     Raises:
-        FrameError: naming the first thing wrong.
+        FrameError: naming the first rule broken (for ownership, by the first candidate breaking it).
     """
-    width = layout.width
     if not 1 <= robot <= layout.robots:
         raise FrameError(f"unknown robot id {robot} (the system has 1..{layout.robots})")
-    words = cands["m"].shape[1] if len(cands) else _words(width)
-    if words == 1:
-        m = cands["m"][:, 0]
-        if len(m) and width < 64 and int(m.max()) >> width:
-            raise FrameError(f"a candidate is not a {width}-bit message")
-        owned = layout.writable("robot", robot, m)  # the ownership table, all at once
-        if not owned.all():
-            raise FrameError(layout.refusal("robot", robot, int(m[int(np.argmin(owned))])) or "")
-    else:
-        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
-        if any(v >> width for v in messages):
-            raise FrameError(f"a candidate is not a {width}-bit message")
-        for v in messages:
-            why = layout.refusal("robot", robot, v)
-            if why is not None:
-                raise FrameError(why)
-    if not np.all(np.isfinite(cands["s"])):
-        raise FrameError(f"robot {robot}: a candidate's strength must be a finite number")
-    if not np.all((cands["p"] >= -(1 << 62)) & (cands["p"] < 1 << 62)):
-        raise FrameError(f"robot {robot}: a candidate's priority must be an integer in [-2**62, 2**62)")
-    if not np.all((cands["o"] >> np.uint64(32)) == np.uint64(robot - 1)):
-        raise FrameError(f"robot {robot}: a candidate's order is not one of its productions")
+    fault = candidate_faults(cands, robot, layout)
+    if not fault.any():
+        return
+    code = int(fault[fault > 0].min())
+    if code == WIDTH:
+        raise FrameError(f"a candidate is not a {layout.width}-bit message")
+    if code == OWNER:
+        row = cands["m"][int(np.argmax(fault == code))].tolist()
+        raise FrameError(layout.refusal("robot", robot, sum(int(w) << (64 * j) for j, w in enumerate(row))) or "")
+    what = {
+        STRENGTH: "strength must be a finite number",
+        PRIORITY: "priority must be an integer in [-2**62, 2**62)",
+        ORDER: "order is not one of its productions",
+    }
+    raise FrameError(f"robot {robot}: a candidate's {what[code]}")
 
 
 def _header(payload: bytes, kind: int, system: str, width: int) -> tuple[int, int, str, int, bytes]:

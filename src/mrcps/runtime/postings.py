@@ -1,0 +1,116 @@
+"""What robot processors post for a step, and the merge of a step's posts into the engine's candidates.
+
+A robot processor matches its robot's productions against the routed list and posts its
+candidates (message, priority, strength, order) and the labels that fired: a
+:class:`RobotPosting`, whose candidates are :class:`~mrcps.selection.Candidate` tuples (a post
+frame) or a batched post's structured array (fields ``m`` the message's words least significant
+first, ``p`` priority, ``s`` strength, ``o`` order: :func:`mrcps.runtime.frames.cand_dtype`).
+:func:`merge_postings` turns a step's postings, one per robot, into what
+:meth:`mrcps.mrc.system.MRCSystem.step_with` takes: every candidate with its robot's ``group``
+(0-based) and ``order`` (``group << 32 | index``), and each robot's fired labels (``None`` when
+it is absent). The wire format stops here: the engine never sees a structured array.
+
+Examples:
+    >>> from mrcps.selection import Candidate
+    >>> posts = [RobotPosting((Candidate(0b0101, 0, 1.0, 7),), ("a.r1",)), None]
+    >>> cands, fired = merge_postings(posts, width=4)
+    >>> [(c.message, c.group, c.order) for c in cands], fired
+    ([(5, 0, 7)], [('a.r1',), None])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from mrcps.selection import Candidate, CandidateColumns
+
+__all__ = ["RobotPosting", "merge_postings"]
+
+_LOW = (1 << 32) - 1
+
+
+class RobotPosting(NamedTuple):
+    """What one robot processor posts for a step.
+
+    Attributes:
+        candidates: its candidates: tuples (a post frame's), or a batched post's structured array.
+        fired: the labels of its productions that fired.
+    """
+
+    candidates: tuple[Candidate, ...] | np.ndarray
+    fired: tuple[str, ...]
+
+
+def merge_postings(
+    postings: Sequence[RobotPosting | None], width: int
+) -> tuple[CandidateColumns | list[Candidate], list[tuple[str, ...] | None]]:
+    """A step's postings (robot ``k``'s at index ``k - 1``, ``None`` when absent) as the engine's
+    candidates, each robot's group and the order's robot bits set, and each robot's fired labels.
+
+    Args:
+        postings: the step's postings.
+        width: the message width: up to 64 bits the candidates are columns, else tuples.
+    """
+    fired = [tuple(p.fired) if p else None for p in postings]
+    if width <= 64:
+        return _columns(postings), fired
+    out: list[Candidate] = []
+    for j, p in enumerate(postings):
+        if p:
+            out += [c._replace(group=j, order=j << 32 | c.order & _LOW) for c in _tuples(p.candidates)]
+    return out, fired
+
+
+def _columns(postings: Sequence[RobotPosting | None]) -> CandidateColumns:
+    """Every posting's candidates (one-word messages) as columns, each robot's group and order set."""
+    parts, groups = [], []
+    structured = [p.candidates for p in postings if p and isinstance(p.candidates, np.ndarray)]
+    if structured and len(structured) == sum(1 for p in postings if p):  # batched posts only: one concatenation
+        dtypes = {c.dtype for c in structured}
+        whole = (  # one dtype (the usual case): joined as bytes, which skips numpy's field promotion
+            np.frombuffer(b"".join(c.tobytes() for c in structured), dtype=structured[0].dtype)
+            if len(dtypes) == 1
+            else np.concatenate(structured)
+        )
+        parts.append((whole["m"][:, 0], whole["p"], whole["s"], whole["o"]))
+        groups = [(j, len(p.candidates)) for j, p in enumerate(postings) if p]
+    else:
+        for j, p in enumerate(postings):
+            if not p:
+                continue
+            c = p.candidates
+            if isinstance(c, np.ndarray):  # a batched post's structured array (message words, p, s, o)
+                parts.append((c["m"][:, 0], c["p"], c["s"], c["o"]))
+            else:
+                parts.append(
+                    (
+                        np.array([x.message for x in c], dtype=np.uint64),
+                        np.array([x.priority for x in c], dtype=np.int64),
+                        np.array([x.strength for x in c], dtype=np.float64),
+                        np.array([x.order for x in c], dtype=np.uint64),
+                    )
+                )
+            groups.append((j, len(c)))
+    if not parts:  # every robot absent (or silent): no candidates, not a failure
+        parts.append((np.zeros(0, np.uint64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.uint64)))
+    message, priority, strength, order = (np.concatenate(col) for col in zip(*parts, strict=True))
+    group = np.repeat(np.array([j for j, _ in groups], dtype=np.int64), [n for _, n in groups])
+    order = (group.astype(np.uint64) << np.uint64(32)) | (order.astype(np.uint64) & np.uint64(_LOW))
+    return CandidateColumns(
+        message.astype(np.uint64, copy=False),
+        priority.astype(np.int64, copy=False),
+        strength.astype(np.float64, copy=False),
+        order,
+        group,
+    )
+
+
+def _tuples(c: Sequence[Candidate] | np.ndarray) -> Sequence[Candidate]:
+    """A posting's candidates as tuples (a batched post's structured array converted)."""
+    if not isinstance(c, np.ndarray):
+        return c
+    messages = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
+    return [Candidate(*t) for t in zip(messages, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
