@@ -45,7 +45,15 @@ def test_layer_contracts_hold() -> None:
         pytest.skip("import-linter is not installed (test extra)")
     proc = subprocess.run([lint], capture_output=True, text=True, cwd=ROOT, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "Contracts: 5 kept, 0 broken." in proc.stdout
+    assert ", 0 broken." in proc.stdout
+    for contract in (
+        "Layers point one way",
+        "Only the command line imports the command line",
+        "The runtime, learning and XCS do not know each other",
+        "The simulated world never imports the web view or XCS",
+        "The network library stays behind the transport boundary",
+    ):
+        assert contract in proc.stdout, contract
 
 
 def test_every_cli_reports_an_unwritable_output_file_the_same_way(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

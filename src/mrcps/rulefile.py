@@ -49,6 +49,7 @@ __all__ = [
     "load_rules",
     "parse_raw",
     "parse_rules",
+    "parse_rules_with_lines",
     "read_rule_text",
     "read_text_bounded",
     "unique_labels",
@@ -400,22 +401,37 @@ def parse_rules(text: str, *, path: str | Path = "<string>") -> ProductionSet:
         RuleSyntaxError: when the text is malformed, including duplicate labels and a set without
             productions.
     """
+    return parse_rules_with_lines(text, path=path)[0]
+
+
+def parse_rules_with_lines(text: str, *, path: str | Path = "<string>") -> tuple[ProductionSet, dict[str, int]]:
+    """:func:`parse_rules`, with the line each production starts on, by label (where a check
+    reports a finding).
+
+    Raises:
+        RuleSyntaxError: as :func:`parse_rules`.
+
+    Examples:
+        >>> parse_rules_with_lines("a: 0 / 1\\n\\n1 / 0\\n")[1]
+        {'a': 1, 'p2': 3}
+    """
     raws, parsed = parse_raw(text, path=path)
     if not raws or parsed.width is None:
         raise RuleSyntaxError(EMPTY_REASON, path=path)
     productions = []
+    lines = unique_labels(raws, path=path)
     parsed_conditions: dict[str, Condition] = {}
-    for raw, label in zip(raws, unique_labels(raws, path=path), strict=True):
+    for raw, label in zip(raws, lines, strict=True):
         conds = tuple(
             parsed_conditions.get(c) or parsed_conditions.setdefault(c, Condition.parse(c)) for c in raw.conditions
         )
         productions.append(Production(conds, raw.action, label, raw.priority, raw.strength, raw.source, raw.protected))
-    return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals)
+    return ProductionSet(tuple(productions), parsed.width, parsed.capacity, parsed.policy, parsed.externals), lines
 
 
-def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>") -> list[str]:
-    """Each production's label (its own, else ``p<position>``), checked unique: the one check of
-    plain rule files and robot-relative programs.
+def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>") -> dict[str, int]:
+    """Each production's label (its own, else ``p<position>``) and its line, in file order, checked
+    unique: the one check of plain rule files and robot-relative programs.
 
     Raises:
         RuleSyntaxError: a label given twice, at its second production's line.
@@ -423,7 +439,7 @@ def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>
     Examples:
         >>> raws, _ = parse_raw("a: 0 / 1\\n1 / 0\\n")
         >>> unique_labels(raws)
-        ['a', 'p2']
+        {'a': 1, 'p2': 2}
     """
     seen: dict[str, int] = {}
     for index, raw in enumerate(raws, 1):
@@ -431,7 +447,7 @@ def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>
         if label in seen:
             raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
-    return list(seen)
+    return seen
 
 
 def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:

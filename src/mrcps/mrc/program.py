@@ -52,7 +52,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrcps.errors import ConfigError, RuleSyntaxError, cut
+from mrcps.errors import ConfigError, LimitError, RuleSyntaxError, cut
+from mrcps.limits import MAX_ROBOTS
 from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, SEGMENT_WRITERS, WRITERS, TagLayout, writes
 from mrcps.production import Condition, Production, ProductionSet
 from mrcps.rulefile import EMPTY_REASON, RawProduction, Token, TokenError, parse_raw, read_rule_text, unique_labels
@@ -139,6 +140,46 @@ class RobotProgram:
     def labels(self) -> list[str]:
         """Labels, unlabelled productions numbered ``p<position>``."""
         return [raw.label or f"p{i}" for i, raw in enumerate(self.productions, 1)]
+
+    def references(self) -> list[tuple[str, str]]:
+        """Each absolute reference of a condition or action, as written: ``(head, bits)`` with
+        ``head`` one of ``global``, ``J.posted`` or ``J>K`` (``J``, ``K`` an index, ``*`` or ``self``).
+
+        Examples:
+            >>> parse_program("@2.posted:01 / 1001\\n@1>3:1, 00** / @self>0:11\\n").references()
+            [('2.posted', '01'), ('1>3', '1'), ('self>0', '11')]
+        """
+        tokens = (t.lstrip("~") for raw in self.productions for t in (*raw.conditions, raw.action))
+        return [(head, bits) for head, bits in (t[1:].split(":", 1) for t in tokens if t.startswith("@"))]
+
+    def robots_named(self) -> list[int]:
+        """The robot indices (``1..``) the references name, sorted, once each (``self``, ``*`` and
+        0, the supervisor or every robot, name none).
+
+        Examples:
+            >>> parse_program("@2.posted:01 / 1001\\n@1>3:1, 00** / @self>0:11\\n").robots_named()
+            [1, 2, 3]
+        """
+        named = {int(who) for head, _ in self.references() for who in re.split(r"\.posted|>", head) if who.isdigit()}
+        return sorted(named - {0})
+
+    def smallest_system(self, robots: int = 1) -> tuple[int, int]:
+        """``(robots, payload)`` of the smallest system this program fits: at least ``robots``
+        robots and every robot it names, a payload wide enough for its addressed content (after
+        the addressee tag).
+
+        Raises:
+            LimitError: it names a robot past :data:`~mrcps.limits.MAX_ROBOTS`.
+
+        Examples:
+            >>> parse_program("@3.posted:01 / 1001\\n@1>2:111, 00** / 1000\\n").smallest_system(2)
+            (3, 5)
+        """
+        count = max([robots, *self.robots_named()])
+        if count > MAX_ROBOTS:
+            raise LimitError("robots", count, MAX_ROBOTS, path=self.path)
+        addressed = max([0, *(len(bits) for head, bits in self.references() if ">" in head)])
+        return count, max(self.payload, addressed + TagLayout(count, 1).primary_bits)
 
     def combine(self, *others: RobotProgram) -> RobotProgram:
         """One program made of this one's productions followed by the others' (same payload width).
