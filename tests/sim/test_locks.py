@@ -232,7 +232,7 @@ def test_an_unlock_of_a_quadrant_the_disc_is_in_is_ignored_in_occupancy_mode() -
     sim = _fleet(0)
     assert sim.locks is not None
     held = sorted(sim.locks.held(1))
-    sim._unlock(np.array([1] * len(held)), np.array(held), sim._claims())
+    sim.lock_supervisor.unlock(np.array([1] * len(held)), np.array(held), sim.lock_supervisor.claims())
     assert sorted(sim.locks.held(1)) == held
     assert not sim.locks.unlock(2, held[0])  # nor can another robot unlock it
 
@@ -240,15 +240,15 @@ def test_an_unlock_of_a_quadrant_the_disc_is_in_is_ignored_in_occupancy_mode() -
 def test_an_unlock_of_a_quadrant_the_course_claims_again_is_ignored() -> None:
     sim = _fleet(0)
     assert sim.locks is not None
-    robot, cells, valid, k = sim._claims()
+    robot, cells, valid, k = sim.lock_supervisor.claims()
     ahead = {int(q) for q in cells[0, k:][valid[0, k:]]} - {int(q) for q in cells[0, :k][valid[0, :k]]}
     free = [q for q in sorted(ahead) if sim.locks.holder[q] == 0]
     assert free, "robot 1's look-ahead reaches a free quadrant at the start"
     q = free[0]
     sim.locks.holder[q] = 1  # as if granted
-    sim._unlock(np.array([1]), np.array([q]), (robot, cells, valid, k))
+    sim.lock_supervisor.unlock(np.array([1]), np.array([q]), (robot, cells, valid, k))
     assert sim.locks.holder[q] == 1  # still ahead of it: kept
-    sim._unlock(np.array([1]), np.array([q]), (robot, cells, np.zeros_like(valid), k))
+    sim.lock_supervisor.unlock(np.array([1]), np.array([q]), (robot, cells, np.zeros_like(valid), k))
     assert sim.locks.holder[q] == 0  # no longer claimed: released
 
 
@@ -262,11 +262,11 @@ def test_the_supervisor_claims_the_course_a_pending_turn_sets() -> None:
     mrc.reset([close_elephant])
     assert mrc.commands_in(mrc.posts_of(mrc.satisfied_now())) == {1: (RobotCommand(Command.TURN),)}
     heading = mrc.robots[0].state.heading
-    first = sim._turned_courses()[0]
+    first = sim.lock_supervisor.turned_courses()[0]
     assert first[0].tolist() == [1]
     assert first[1].tolist() == [pytest.approx((heading + 180.0) % 360.0)]
-    valid = sim._claims()[2]
-    plain_valid = sim._fan(np.fromiter((r.state.course for r in mrc.robots), np.float64, sim.n))[1]
+    valid = sim.lock_supervisor.claims()[2]
+    plain_valid = sim.lock_supervisor.fan(np.fromiter((r.state.course for r in mrc.robots), np.float64, sim.n))[1]
     assert valid[0].sum() > plain_valid[0].sum()  # robot 1 claims more: the fan behind it
 
 

@@ -14,6 +14,7 @@ import pytest
 from mrcps.errors import ConfigError
 from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.resources import example_path
+from mrcps.sim.advance import count_outcomes, move_robots
 from mrcps.sim.camera import camera_payload
 from mrcps.sim.locks import lock_productions
 from mrcps.sim.scale import measure_scale, scale_scenario_text
@@ -89,7 +90,7 @@ def test_walls_stop_a_robot_and_turn_it_to_the_centre() -> None:
     robot, body = sim.mrc.robots[0], sim.bodies[0]
     body.x, body.y = 97.5, 20.0
     robot.state = dataclasses.replace(robot.state, heading=10.0, course=10.0, motion="fast")
-    sim._move_robots()
+    move_robots(sim)
     toward_centre = math.degrees(math.atan2(50.0 - body.y, 50.0 - body.x)) % 360.0
     assert robot.state.motion is None and math.isclose(robot.state.heading, toward_centre)
     assert math.isclose(robot.state.course, toward_centre)  # coupled: the course follows
@@ -103,7 +104,7 @@ def test_a_moving_robot_catches_a_rat_which_runs_off() -> None:
     body.x, body.y = 50.0, 50.0
     rat.x, rat.y = 52.0, 50.0
     robot.state = dataclasses.replace(robot.state, heading=0.0, course=0.0, motion="move")
-    sim._move_robots()
+    move_robots(sim)
     assert sim.metrics[0]["rats_caught"] == 1
     assert math.hypot(rat.x - body.x, rat.y - body.y) >= 25
 
@@ -116,7 +117,7 @@ def test_grasp_counts_rats_grasped() -> None:
     robot.state = dataclasses.replace(robot.state, heading=0.0, course=0.0)
     out = robot.apply(RobotCommand(Command.GRASP), sim)
     assert out.applied
-    sim._apply_outcomes(0, [out])
+    count_outcomes(sim, [(1, [out])])
     assert sim.metrics[0]["rats_grasped"] == 1 and robot.state.holding is None
 
 

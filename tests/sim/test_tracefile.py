@@ -112,6 +112,6 @@ def test_a_robot_that_scanned_sees_all_around_it() -> None:
     sim.drive({j: [RobotCommand(Command.HALT)] for j in range(1, sim.n + 1)})
     sim.drive({2: [RobotCommand(Command.SCAN)]})
     sim.post(sim.step_index + 1)
-    assert sim._panorama is not None and 2 in sim._panorama[1]
+    assert 2 in sim.cameras.scanned_last()
     for r in world_json(sim)["robots"]:
         assert r["sees"] == [s.occupant.id for _, s in sim.camera_log.get(r["robot"], [])]

@@ -18,10 +18,11 @@ write and kept), so a run without ``--key`` is signed too. ``--resume`` verifies
 is given (``--key``, else the key file beside the resumed file) and never with one the file
 names, so nobody who can write the checkpoint but not read the key can make it resume.
 
-``sim`` holds exactly the simulation's state that changes during a run
-(:mod:`mrcps.runtime.sim_state`). ``--resume`` rebuilds the simulation from the scenario and
-seed, then writes these fields back, each checked against the fresh simulation's (type, dtype,
-shape) and against its range, so a file from another scenario, another version, edited,
+``sim`` holds exactly the simulation's state that changes during a run: the snapshots of the
+world's parts (:meth:`mrcps.sim.simulation.Simulation.snapshot`). ``--resume`` rebuilds the
+simulation from the scenario and seed, then writes these fields back
+(:meth:`~mrcps.sim.simulation.Simulation.restore`), each checked by its part against the fresh
+simulation's (type, dtype, shape) and against its range, so a file from another scenario, another version, edited,
 corrupted, or well signed but inconsistent, is refused with one clear line naming the file and
 the field.
 """
@@ -42,7 +43,6 @@ from mrcps.errors import CheckpointError, ConfigError
 from mrcps.files import open_regular, read_bounded, read_text
 from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
 from mrcps.runtime.session import KeyPair
-from mrcps.runtime.sim_state import restore_sim, sim_state
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
@@ -68,6 +68,22 @@ _MAX_BYTES = 256 << 20
 _MAX_SEED = 2**128 - 1
 _BODY = {"scenario", "scenario_sha256", "seed", "step", "list", "absent", "sim"}
 _SIGNERS = {"supervisor-key": "the supervisor's --key", "key-file": "the key file beside it"}
+
+
+def sim_state(sim: Simulation) -> dict[str, Any]:
+    """The simulation's state that changes during a run, as JSON data (:meth:`Simulation.snapshot`)."""
+    return sim.snapshot()
+
+
+def restore_sim(sim: Simulation, state: Any, step: int | None = None) -> None:
+    """Write :func:`sim_state`'s data back into a fresh simulation of the same scenario and seed
+    (:meth:`Simulation.restore`).
+
+    Raises:
+        CheckpointError: a field is missing, has another type, dtype or shape than the fresh
+            one's, or a value out of range (one line naming the field).
+    """
+    sim.restore(state, step)
 
 
 # --- keys --------------------------------------------------------------------------------------
@@ -174,7 +190,7 @@ def write_checkpoint(
         "step": step,
         "list": list(messages),
         "absent": [[s, k, why[:MAX_REASON]] for s, k, why in absent],
-        "sim": sim_state(sim),
+        "sim": sim.snapshot(),
     }
     data = {"format": FORMAT, "version": VERSION, "signed_with": key.signed_with, "mac": key.mac(body), "body": body}
     tmp = path.with_name(path.name + ".tmp")
@@ -257,7 +273,7 @@ def _read(
     _check_list(messages, sim)
     _check_absent(absent, sim.n, step)
     sim.mrc.reset([int(m, 2) for m in messages])  # the list first: placing it interprets its commands,
-    restore_sim(sim, body["sim"], step)  # which the restored state then overwrites
+    sim.restore(body["sim"], step)  # which the restored state then overwrites
     sim.mrc.step_index = step
     return sim, step, list(messages), [(a[0], a[1], a[2]) for a in absent]
 

@@ -24,17 +24,24 @@ whose content is type ``00`` and the robot's quadrant (:func:`motion_messages`).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from mrcps.mrc.tags import TagLayout
+from mrcps.mrc.tags import KIND_CODES, TagLayout
+from mrcps.sim._state_checks import check_int, check_list, distinct, field
 from mrcps.sim.locks import MOTION, SupervisorCodec
 from mrcps.sim.spatial import Grid
 from mrcps.sim.world import DUCK, KIND_FEATURES, RAT, Bodies, Occupant, Occupants, WorldConfig
 
+if TYPE_CHECKING:
+    from mrcps.sim.motion import Physics
+
 __all__ = [
     "CameraImage",
+    "Cameras",
     "Sighting",
     "camera_payload",
     "cone_filter",
@@ -153,11 +160,8 @@ class CameraImage:
         keep = rank < cfg.max_camera_messages
         robots, occ, far = self.robot[keep], self.occupant[keep], self.distance[keep] > cfg.close_distance
         payload = KIND_FEATURES[self.occupants.kind[occ]] | far.astype(np.int64)
-        dtype = np.int64 if layout.width <= 62 else object
-        value = (robots.astype(dtype) << (layout.tag_bits + layout.payload - layout.primary_bits)) | (
-            payload.astype(dtype) << (layout.payload - 3)
-        )
-        return robots, value
+        features = payload.astype(layout.dtype) << (layout.payload - 3)  # the three feature bits first
+        return robots, layout.encode_many(robots, KIND_CODES["external"], features)
 
 
 def look(
@@ -196,3 +200,170 @@ def graspable_in(image: CameraImage, j: int, heading: float, reach: float, cfg: 
 def motion_messages(codec: SupervisorCodec, moving: np.ndarray, quadrants: np.ndarray) -> np.ndarray:
     """The motion detector's messages: type ``00`` and its quadrant, addressed to each moving robot."""
     return codec.encode(moving, np.full(len(moving), MOTION), quadrants)
+
+
+class Cameras:
+    """Every robot's camera image processor and the shared motion detector: the external and motion
+    messages of each list, and what the robots' surroundings queries see.
+
+    The image is computed once per change of the world (the bodies' and occupants' versions and
+    the robots' headings); a robot asking with another heading than its own (a state model
+    trying a turn) gets a one-robot image, kept until the next change. A SCAN applied in a step
+    makes the next list's messages of that robot all around it (:meth:`scan`).
+
+    Args:
+        cfg: the world.
+        layout: the system's tag layout.
+        physics: the bodies and occupants.
+        headings: every robot's heading now (robot ``j`` at ``j - 1``).
+        codec: the supervisor's codec, or ``None`` (no motion reports without it).
+    """
+
+    #: the snapshot's keys (:meth:`snapshot`)
+    KEYS: ClassVar[tuple[str, ...]] = ("scanned",)
+    #: the world and the parts it looks at: not part of a snapshot
+    _CONFIG: ClassVar[tuple[str, ...]] = ("cfg", "layout", "physics", "headings", "codec")
+    #: images: the current one, one robot's, and the last list's (rebuilt by the next :meth:`post`)
+    _CACHES: ClassVar[tuple[str, ...]] = ("_image", "_single", "_log", "_panorama")
+
+    def __init__(
+        self,
+        cfg: WorldConfig,
+        layout: TagLayout,
+        physics: Physics,
+        headings: Callable[[], np.ndarray],
+        codec: SupervisorCodec | None,
+    ) -> None:
+        self.cfg, self.layout, self.physics, self.headings, self.codec = cfg, layout, physics, headings, codec
+        self._image: CameraImage | None = None
+        self._single: tuple[int, float, tuple[int, int], CameraImage] | None = None
+        self._log: CameraImage | None = None
+        self._panorama: tuple[CameraImage, set[int]] | None = None
+        self._scanned: set[int] = set()  # robots whose SCAN was applied: the next image is all around them
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_image"] = state["_single"] = None  # recomputed on demand
+        return state
+
+    def _versions(self) -> tuple[int, int]:
+        return self.physics.bodies.version, self.physics.occupants.version
+
+    def _look(self, headings: np.ndarray, robots: np.ndarray | None = None, half: float | None = None) -> CameraImage:
+        ph = self.physics
+        return look(ph.bodies, headings, ph.occupants, ph.occupant_grid(), self.cfg, robots, half)
+
+    def image(self) -> CameraImage:
+        """Every robot's camera image now (computed once per change of the world)."""
+        img, headings = self._image, self.headings()
+        if img is None or img.versions != self._versions() or not (img.heading == headings).all():
+            img = self._image = self._look(headings)
+        return img
+
+    def image_for(self, robot: int, heading: float) -> CameraImage:
+        """An image holding robot ``robot``'s view with ``heading`` (the step's image when it matches)."""
+        img = self._image
+        if img is not None and img.heading_of(robot) == heading and img.versions == self._versions():
+            return img
+        s = self._single
+        if s is not None and s[0] == robot and s[1] == heading and s[2] == self._versions():
+            return s[3]
+        img = self._look(np.array([heading]), np.array([robot]))
+        self._single = (robot, heading, self._versions(), img)
+        return img
+
+    def scan(self, robot: int) -> None:
+        """Robot ``robot``'s SCAN was applied: its next list's image is all around it."""
+        self._scanned.add(robot)
+
+    def post(self, moving: Sequence[int]) -> list[np.ndarray]:
+        """The camera messages of the next list (all around the robots that scanned), then the
+        motion detector's reports of the ``moving`` robots (indices from 1), as int arrays."""
+        img = self.image()
+        self._log = img
+        robots, values = img.messages(self.layout, self.cfg)
+        self._panorama = None
+        if self._scanned:
+            idx = np.array(sorted(self._scanned), dtype=np.int64)
+            pano = self._look(self.headings(), idx, 180.0)
+            values = np.concatenate([values[~np.isin(robots, idx)], pano.messages(self.layout, self.cfg)[1]])
+            self._panorama, self._scanned = (pano, set(idx.tolist())), set()
+        parts = [values]
+        if self.cfg.motion_detector and moving and self.codec is not None:
+            idx, b = np.array(moving, dtype=np.int64), self.physics.bodies
+            parts.append(motion_messages(self.codec, idx, self.cfg.quadrants_of(b.x[idx - 1], b.y[idx - 1])))
+        return parts
+
+    def seen(self) -> list[list[int]]:
+        """The occupants behind each robot's camera messages on the last list posted (nearest first)."""
+        n, img = len(self.physics.bodies), self._log
+        if img is None:
+            return [[] for _ in range(n)]
+        cap = self.cfg.max_camera_messages
+        counts = np.minimum(np.diff(img.start), cap)
+        rank = np.arange(len(img.robot)) - img.start[img.robot - 1]
+        flat = img.occupant[rank < cap].tolist()
+        ends = np.cumsum(counts).tolist()
+        out = [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
+        if self._panorama is not None:  # robots that scanned posted all around them
+            pano, robots = self._panorama
+            for j in robots:
+                a = int(pano.start[j - 1])
+                out[j - 1] = pano.occupant[a : min(int(pano.start[j]), a + cap)].tolist()
+        return out
+
+    def scanned_last(self) -> frozenset[int]:
+        """The robots whose last list's camera messages were all around them (they scanned)."""
+        return frozenset(self._panorama[1]) if self._panorama is not None else frozenset()
+
+    def log(self) -> Mapping[int, list[tuple[str, Sighting]]]:
+        """The camera messages of the last list posted, per robot, with what they show."""
+        if self._log is None:
+            return {}
+        return _CameraLog(self._log, self.layout, self.cfg, self._panorama)
+
+    def snapshot(self) -> dict[str, Any]:
+        """What changes during a run, as JSON data: the robots whose SCAN takes the next image."""
+        return {"scanned": sorted(self._scanned)}
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Write :meth:`snapshot`'s data back (distinct robots ``1..r``); the images are rebuilt.
+
+        Raises:
+            CheckpointError: a field that is missing, of another type, or out of range.
+        """
+        n = len(self.physics.bodies)
+        scanned = check_list(field(data, "scanned", "sim"), "sim.scanned", n, "robots")
+        self._scanned = set(distinct([check_int(j, "sim.scanned", 1, n) for j in scanned], "sim.scanned"))
+        self._image = self._single = self._log = None
+
+
+class _CameraLog(Mapping[int, list[tuple[str, Sighting]]]):
+    """Robot → its camera messages (bit strings) with their sightings, built on demand (a robot that
+    scanned: its all-around image)."""
+
+    def __init__(
+        self,
+        image: CameraImage,
+        layout: TagLayout,
+        cfg: WorldConfig,
+        panorama: tuple[CameraImage, set[int]] | None = None,
+    ) -> None:
+        self.image, self.layout, self.cfg, self.panorama = image, layout, cfg, panorama
+
+    def __getitem__(self, robot: int) -> list[tuple[str, Sighting]]:
+        if not 1 <= robot <= len(self.image.start) - 1:
+            raise KeyError(robot)
+        image = self.image
+        if self.panorama is not None and robot in self.panorama[1]:
+            image = self.panorama[0]
+        seen = image.sightings(robot)[: self.cfg.max_camera_messages]
+        robots, values = image.messages(self.layout, self.cfg)
+        mine = values[robots == robot].tolist()
+        return [(format(v, f"0{self.layout.width}b"), s) for v, s in zip(mine, seen, strict=True)]
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(range(1, len(self.image.start)))
+
+    def __len__(self) -> int:
+        return len(self.image.start) - 1

@@ -79,12 +79,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
 from mrcps.bits import mask_value
-from mrcps.errors import ConfigError
+from mrcps.errors import CheckpointError, ConfigError
 from mrcps.mrc.tags import TagLayout
+from mrcps.sim._state_checks import LOOSE, Bounds, array_data, check_int, check_list, from_array
 
 __all__ = [
     "GRANT",
@@ -160,24 +162,24 @@ class SupervisorCodec:
             )
         self.type_shift = c - 2
         self.q_shift = c - 2 - self.qbits
-        self.dtype: type = np.int64 if layout.width <= 62 else object
+        self.dtype: type = layout.dtype
 
     def content(self, kind: int, quadrant: int) -> str:
         """The content bits of a message of type ``kind`` about ``quadrant`` (as :meth:`TagLayout.addressed` takes)."""
         bits = format(kind, "02b") + format(quadrant, f"0{self.qbits}b")
         return bits.ljust(self.layout.content_bits, "0")
 
-    def _typed(self, head: str, kind: int) -> str:
-        i = self.layout.tag_bits + self.layout.primary_bits
-        return head[:i] + format(kind, "02b") + head[i + 2 :]
-
     def pattern(self, kind: int) -> str:
         """The pattern of every supervisor message of type ``kind``."""
-        return self._typed(self.layout.addressed(0, None), kind)
+        return self.layout.addressed(0, None, self._typed(kind))
 
     def robot_pattern(self, kind: int) -> str:
         """The pattern of every robot's message of type ``kind`` to the supervisor."""
-        return self._typed(self.layout.addressed(None, 0), kind)
+        return self.layout.addressed(None, 0, self._typed(kind))
+
+    def _typed(self, kind: int) -> str:
+        """The content pattern of every message of type ``kind`` (any quadrant)."""
+        return format(kind, "02b").ljust(self.layout.content_bits, "*")
 
     @property
     def request_pattern(self) -> str:
@@ -192,11 +194,8 @@ class SupervisorCodec:
     def encode(self, addressee: np.ndarray, kind: np.ndarray, quadrant: np.ndarray) -> np.ndarray:
         """Supervisor messages to ``addressee`` of type ``kind`` about ``quadrant`` (elementwise), as ints."""
         dt = self.dtype
-        return (
-            (np.asarray(addressee).astype(dt) << self.layout.content_bits)
-            | (np.asarray(kind).astype(dt) << self.type_shift)
-            | (np.asarray(quadrant).astype(dt) << self.q_shift)
-        )
+        content = (np.asarray(kind).astype(dt) << self.type_shift) | (np.asarray(quadrant).astype(dt) << self.q_shift)
+        return self.layout.encode_addressed_many(0, addressee, content)
 
     def requests(self, values: list[int], kind: int = REQUEST) -> tuple[np.ndarray, np.ndarray]:
         """The robots' lock messages of type ``kind`` among ``values``: ``(senders, quadrants)``.
@@ -208,8 +207,8 @@ class SupervisorCodec:
         v: np.ndarray = np.array(values, dtype=self.dtype)
         mask, value = mask_value(self.robot_pattern(kind))
         v = v[(v & mask) == value]
-        sender = (v >> (self.layout.tag_bits - self.layout.primary_bits + self.layout.payload)).astype(np.int64)
-        q = ((v >> self.q_shift) & ((1 << self.qbits) - 1)).astype(np.int64)
+        sender = self.layout.robots_of(v)
+        q = ((self.layout.payloads_of(v) >> self.q_shift) & ((1 << self.qbits) - 1)).astype(np.int64)
         ok = (sender >= 1) & (sender <= self.layout.robots) & (q < self.quadrants)
         return sender[ok], q[ok]
 
@@ -235,6 +234,8 @@ class LockManager:
     """
 
     ENTERED = -(10**9)
+    #: fixed by the world: not part of a snapshot
+    _CONFIG: ClassVar[tuple[str, ...]] = ("quadrants", "grace")
 
     def __init__(self, quadrants: int, grace: int = 8) -> None:
         self.quadrants = quadrants
@@ -243,6 +244,45 @@ class LockManager:
         self.granted_at = np.zeros(quadrants, dtype=np.int64)
         self.pending: list[Request] = []
         self.grants = 0
+
+    def snapshot(self) -> dict[str, Any]:
+        """The lock table as JSON data: ``{holder, granted_at, grants, pending}``."""
+        return {
+            "holder": array_data(self.holder),
+            "granted_at": array_data(self.granted_at),
+            "grants": self.grants,
+            "pending": [[r.robot, sorted(r.quadrants), r.since, r.renewed] for r in self.pending],
+        }
+
+    def restore(self, value: Any, robots: int, bounds: Bounds = LOOSE) -> None:
+        """Write :meth:`snapshot`'s data back (holders ``0..robots``, steps within ``bounds``).
+
+        Raises:
+            CheckpointError: a field that is missing, of another type, dtype or shape, or out of range.
+        """
+        n, q, step = robots, self.quadrants, bounds.step
+        if not isinstance(value, dict) or set(value) != {"holder", "granted_at", "grants", "pending"}:
+            raise CheckpointError("sim.locks: expected an object {holder, granted_at, grants, pending}")
+        self.holder = from_array(value["holder"], self.holder, "sim.locks.holder", lo=0, hi=n)
+        granted = from_array(value["granted_at"], self.granted_at, "sim.locks.granted_at", lo=self.ENTERED, hi=step)
+        if ((granted < 0) & (granted != self.ENTERED)).any():
+            raise CheckpointError(f"sim.locks.granted_at: expected steps 0..{step:,} or {self.ENTERED:,} (entered)")
+        self.granted_at = granted
+        self.grants = check_int(value["grants"], "sim.locks.grants", 0, bounds.count * q)
+        out, seen = [], set()
+        for r in check_list(value["pending"], "sim.locks.pending", n, "requests"):
+            if not (isinstance(r, list) and len(r) == 4 and isinstance(r[1], list)):
+                raise CheckpointError("sim.locks.pending: expected [robot, [quadrants…], since, renewed] entries")
+            robot = check_int(r[0], "sim.locks.pending: robot", 1, n)
+            if robot in seen:
+                raise CheckpointError(f"sim.locks.pending: robot {robot} requests twice")
+            seen.add(robot)
+            since = check_int(r[2], "sim.locks.pending: since", 0, step)
+            renewed = check_int(r[3], "sim.locks.pending: renewed", since, step)
+            qs = check_list(r[1], "sim.locks.pending: quadrants", q, "quadrants")
+            wanted = frozenset(check_int(x, "sim.locks.pending: quadrant", 0, q - 1) for x in qs)
+            out.append(Request(robot, wanted, since, renewed))
+        self.pending = out
 
     def held(self, robot: int) -> frozenset[int]:
         """The quadrants ``robot`` holds."""

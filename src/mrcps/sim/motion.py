@@ -21,9 +21,12 @@ collisions). Every step is a handful of numpy passes over all bodies:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from mrcps.errors import CheckpointError
+from mrcps.sim._state_checks import VERSION_MAX, array_data, check_int, field, from_array, rng_data, set_rng
 from mrcps.sim.spatial import SMALL, Grid
 from mrcps.sim.world import ELEPHANT, KINDS, RADIUS, RAT, Bodies, Occupants, WorldConfig
 
@@ -60,6 +63,16 @@ class Physics:
         robots: how many robots.
         rng: the world's generator (placement, wandering, respawning).
     """
+
+    #: the snapshot's keys (:meth:`snapshot`)
+    KEYS: ClassVar[tuple[str, ...]] = ("rng", "occupants", "bodies")
+    #: fixed by the world and the start: not part of a snapshot
+    _CONFIG: ClassVar[tuple[str, ...]] = (
+        "cfg", "elephants", "rats", "start_heading", "catch_distance", "robot_cell", "rat_reach",
+        "_xmax", "_ymax", "_sigma", "_speed", "small",
+    )  # fmt: skip
+    #: the indexes, rebuilt from the positions on demand
+    _CACHES: ClassVar[tuple[str, ...]] = ("_grids", "_pairs")
 
     def __init__(self, cfg: WorldConfig, robots: int, rng: np.random.Generator) -> None:
         self.cfg = cfg
@@ -124,6 +137,49 @@ class Physics:
         state["_grids"] = {}  # indexes are rebuilt on demand
         state["_pairs"] = None
         return state
+
+    # --- state -------------------------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, Any]:
+        """What changes during a run, as JSON data: the world's generator, the occupants, the bodies."""
+        occ, bodies = self.occupants, self.bodies
+        return {
+            "rng": rng_data(self.rng),
+            "occupants": {
+                "kind": array_data(occ.kind),
+                "x": array_data(occ.x),
+                "y": array_data(occ.y),
+                "heading": array_data(occ.heading),
+                "radius": array_data(np.asarray(occ.radius, dtype=np.float64)),
+                "version": occ.version,
+            },
+            "bodies": {"x": array_data(bodies.x), "y": array_data(bodies.y), "version": bodies.version},
+        }
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Write :meth:`snapshot`'s data back (positions inside the arena, headings in ``[0, 360]``,
+        kinds and radii the scenario's); the indexes are rebuilt from the restored arrays.
+
+        Raises:
+            CheckpointError: a field that is missing, of another type, dtype or shape, or out of range.
+        """
+        set_rng(self.rng, field(data, "rng", "sim"), "sim.rng")
+        o, occ, cfg = field(data, "occupants", "sim"), self.occupants, self.cfg
+        for name in ("kind", "radius"):  # fixed by the scenario: checked, never written
+            value = from_array(field(o, name, "sim.occupants"), np.asarray(getattr(occ, name)), f"sim.occupants.{name}")
+            if not np.array_equal(value, getattr(occ, name)):
+                raise CheckpointError(f"sim.occupants.{name}: differs from the scenario's (occupants keep their kinds)")
+        occ.x = from_array(field(o, "x", "sim.occupants"), occ.x, "sim.occupants.x", lo=0.0, hi=cfg.width)
+        occ.y = from_array(field(o, "y", "sim.occupants"), occ.y, "sim.occupants.y", lo=0.0, hi=cfg.height)
+        heading = field(o, "heading", "sim.occupants")
+        occ.heading = from_array(heading, occ.heading, "sim.occupants.heading", lo=0.0, hi=360.0)
+        occ.version = check_int(field(o, "version", "sim.occupants"), "sim.occupants.version", 0, VERSION_MAX)
+        bodies, bo = self.bodies, field(data, "bodies", "sim")
+        bodies.x = from_array(field(bo, "x", "sim.bodies"), bodies.x, "sim.bodies.x", lo=0.0, hi=cfg.width)
+        bodies.y = from_array(field(bo, "y", "sim.bodies"), bodies.y, "sim.bodies.y", lo=0.0, hi=cfg.height)
+        bodies.version = check_int(field(bo, "version", "sim.bodies"), "sim.bodies.version", 0, VERSION_MAX)
+        self._grids.clear()
+        self._pairs = None
 
     # --- placement ---------------------------------------------------------------------------
 

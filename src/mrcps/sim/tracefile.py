@@ -132,25 +132,6 @@ def _round(a: np.ndarray) -> list[float]:
     return out
 
 
-def _sees(sim: Simulation) -> list[list[int]]:
-    """The occupants behind each robot's camera messages on the last list posted (nearest first)."""
-    n, img = sim.n, sim._log
-    if img is None:
-        return [[] for _ in range(n)]
-    cap = sim.cfg.max_camera_messages
-    counts = np.minimum(np.diff(img.start), cap)
-    rank = np.arange(len(img.robot)) - img.start[img.robot - 1]
-    flat = img.occupant[rank < cap].tolist()
-    ends = np.cumsum(counts).tolist()
-    out = [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
-    if sim._panorama is not None:  # robots that scanned posted all around them
-        pano, robots = sim._panorama
-        for j in robots:
-            a = int(pano.start[j - 1])
-            out[j - 1] = pano.occupant[a : min(int(pano.start[j]), a + cap)].tolist()
-    return out
-
-
 def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, Any]:
     """The ``world`` of a step line: robots, occupants and the lock table now.
 
@@ -169,7 +150,7 @@ def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, A
     acted = getattr(record, "acted", {})
     robots = []
     for j, (x, y, h, c, s, sees) in enumerate(
-        zip(_round(b.x), _round(b.y), heading, course, states, _sees(sim), strict=True), 1
+        zip(_round(b.x), _round(b.y), heading, course, states, sim.cameras.seen(), strict=True), 1
     ):
         held = s.holding
         row: dict[str, Any] = {
@@ -266,7 +247,7 @@ def decode_message(sim: Simulation, message: str) -> dict[str, Any]:
 
 def _lock(sim: Simulation, robot: int, kind: str, payload: str) -> tuple[str, int, int] | None:
     """(type, robot, quadrant) of a lock-protocol or motion message, else ``None``."""
-    codec = sim._codec
+    codec = sim.supervisor_codec
     if codec is None or kind not in ("global", "posted-global"):
         return None
     i = sim.layout.primary_bits
@@ -303,7 +284,7 @@ def _meaning(sim: Simulation, robot: int, kind: str, payload: str) -> str:
 def lock_events(sim: Simulation, messages: Sequence[str]) -> list[dict[str, Any]]:
     """The lock protocol's messages among ``messages``: ``{"event", "robot", "quadrant"}`` (NEED, GRANT,
     LEFT from the supervisor to ``robot``; REQUEST, UNLOCK from ``robot``; MOTION reports left out)."""
-    if sim._codec is None:
+    if sim.supervisor_codec is None:
         return []
     cache = _LOCKS.get(sim)
     if cache is None:
