@@ -3,19 +3,13 @@
 :class:`Simulation` is at once the multi-robot system's *outside world* (it posts the camera
 messages, the motion detector's reports and the supervisor's lock messages into each list, and
 reads every finished list) and its robots' *surroundings* (what ALIGN aims at, what GRASP can
-take, which motion the locks forbid). It composes the parts of the world, each owning its
-state with ``snapshot()``/``restore()``: the bodies and their physics (:class:`~mrcps.sim.motion.Physics`),
-the cameras and the motion detector (:class:`~mrcps.sim.camera.Cameras`), the lock protocol
-(:class:`~mrcps.sim.lock_supervisor.LockSupervisor`) and the metrics and payoff
-(:class:`~mrcps.sim.scoring.Scoring`). One step: the world posts camera, motion and lock
-messages into list ``t``; every robot's production set is matched against list ``t-1``; control
-messages on list ``t`` become commands, conflicts are resolved, and the robots' state models
-apply them (``random`` robots draw one legal command instead); then the world advances
-(:func:`mrcps.sim.advance.advance`: it moves, is counted and scored, and the lock supervisor
-reads the robots' UNLOCK and REQUEST messages and prepares the next NEED, GRANT and LEFT).
-
-Every part works on arrays of all robots and occupants with a spatial index: a step costs
-O(robots + occupants). An empty list never ends a simulation: a run goes its full number of steps.
+take, which motion the locks forbid). It composes the world's parts, each owning its state
+(``snapshot()``/``restore()``): :class:`~mrcps.sim.motion.Physics`, :class:`~mrcps.sim.camera.Cameras`,
+:class:`~mrcps.sim.lock_supervisor.LockSupervisor` and :class:`~mrcps.sim.scoring.Scoring`. A
+step: the world posts list ``t``; the productions match list ``t-1``; list ``t``'s control
+messages become commands the robots' state models apply (``random`` robots draw one legal
+command); then the world advances (:func:`mrcps.sim.advance.advance`). A run goes its full
+number of steps (an empty list never ends it); a step costs O(robots + occupants).
 """
 
 from __future__ import annotations
@@ -32,6 +26,7 @@ from mrcps.mrc.commands import Command, RobotCommand
 from mrcps.mrc.robot import Outcome, RobotState
 from mrcps.mrc.system import MRCStepRecord, MRCSystem
 from mrcps.mrc.tags import TagLayout
+from mrcps.sim import tracefile
 from mrcps.sim._robot_states import restore_states, states_data
 from mrcps.sim._state_checks import Bounds, check_int, field, rng_data, set_rng
 from mrcps.sim.advance import advance
@@ -54,9 +49,8 @@ class Simulation:
     Args:
         scenario: the scenario.
         seed: overrides the scenario's seed.
-        trails: keep every robot's path (``bodies.snapshots``, one snapshot of the positions per
-            step: :func:`~mrcps.sim.render.draw_world`'s trails, ``Body.trail``). Off by default, so
-            a run's memory does not grow with its steps.
+        trails: keep every robot's path (``bodies.snapshots``: ``Body.trail``, the pictures' trails;
+            off by default, so that a run's memory does not grow with its steps).
         system_overrides: options passed on to the multi-robot system (capacity, policy, …).
 
     Raises:
@@ -110,11 +104,6 @@ class Simulation:
     # --- the parts' state, by the names other modules read ----------------------------------------
 
     @property
-    def rng(self) -> np.random.Generator:
-        """The world's generator (the physics')."""
-        return self.physics.rng
-
-    @property
     def bodies(self) -> Bodies:
         """The robots' bodies (robot ``j`` is ``bodies[j - 1]``)."""
         return self.physics.bodies
@@ -133,11 +122,6 @@ class Simulation:
     def metrics(self) -> Metrics:
         """The per-robot metrics."""
         return self.scoring.metrics
-
-    @property
-    def counts_before(self) -> np.ndarray:
-        """The metric counts before the last step (the trace's per-step events are the difference)."""
-        return self.scoring.counts_before
 
     @property
     def payoff(self) -> list[float]:
@@ -228,9 +212,9 @@ class Simulation:
     def drive(self, commands: dict[int, list[RobotCommand]]) -> list[list[Outcome]]:
         """Run one step for controllers outside the production system (the PettingZoo adapter).
 
-        Each robot's commands are resolved for conflicts and applied to its state model; then
-        the world advances exactly as in a production-system step, the lock supervisor
-        requesting and releasing for the robots (they have no productions to post them).
+        Each robot's commands are resolved for conflicts and applied to its state model; then the
+        world advances as in a production-system step (the lock supervisor requests and releases
+        for the robots, which have no productions to post REQUEST and UNLOCK).
 
         Returns:
             Each robot's outcomes, in index order.
@@ -262,15 +246,11 @@ class Simulation:
 
     def trace_line(self, record: StepRecord) -> dict[str, Any]:
         """A ``--trace`` step line of ``record`` (:func:`mrcps.sim.tracefile.step_line`)."""
-        from mrcps.sim.tracefile import step_line
-
-        return step_line(self, record)
+        return tracefile.step_line(self, record)
 
     def trace_header(self, steps: int | None = None) -> dict[str, Any]:
         """The ``--trace`` header line (:func:`mrcps.sim.tracefile.header`)."""
-        from mrcps.sim.tracefile import header
-
-        return header(self, steps)
+        return tracefile.header(self, steps)
 
     def metrics_json(self) -> dict[str, Any]:
         """Run totals and per-robot metrics."""
@@ -278,9 +258,6 @@ class Simulation:
         return self.scoring.totals(grants, [spec.name for spec in self.mrc.specs])
 
     # --- state ---------------------------------------------------------------------------------
-
-    def _parts(self) -> tuple[Physics, Cameras, LockSupervisor, Scoring]:
-        return self.physics, self.cameras, self.lock_supervisor, self.scoring
 
     def snapshot(self) -> dict[str, Any]:
         """What changes during a run, as JSON data: the parts' snapshots (disjoint keys) and the
@@ -291,7 +268,7 @@ class Simulation:
             "step_index": self.step_index,
             "robots": states_data(self.mrc.robots, self.occupants),
         }
-        for part in self._parts():
+        for part in (self.physics, self.cameras, self.lock_supervisor, self.scoring):
             data = part.snapshot()
             assert not data.keys() & out.keys(), f"{type(part).__name__} repeats {sorted(data.keys() & out.keys())}"
             out.update(data)
@@ -302,12 +279,11 @@ class Simulation:
 
         Args:
             data: the data.
-            step: the checkpoint's step (default: the data's ``step_index``); every value is checked
-                against what ``step`` steps can reach (:class:`~mrcps.sim._state_checks.Bounds`).
+            step: the checkpoint's step (default: the data's ``step_index``): every value is checked
+                against what ``step`` steps can reach.
 
         Raises:
-            CheckpointError: a field is missing, has another type, dtype or shape than the fresh
-                one's, or a value out of range (one line naming the field).
+            CheckpointError: a field missing, of another type, dtype or shape, or out of range (naming it).
         """
         if not isinstance(data, dict):
             raise CheckpointError("sim: expected an object")

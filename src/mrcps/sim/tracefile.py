@@ -193,7 +193,7 @@ def metrics_json(sim: Simulation) -> dict[str, float]:
 
 def events_json(sim: Simulation) -> list[dict[str, Any]]:
     """This step's events: ``{"robot", "kind", "count"}`` for every increment of :data:`EVENT_METRICS`."""
-    delta = sim.metrics.counts[:, _EVENT_COLUMNS] - sim.counts_before[:, _EVENT_COLUMNS]
+    delta = sim.metrics.counts[:, _EVENT_COLUMNS] - sim.scoring.counts_before[:, _EVENT_COLUMNS]
     rows, cols = np.nonzero(delta)
     return [
         {"robot": r + 1, "kind": EVENT_METRICS[c], "count": int(delta[r, c])}
