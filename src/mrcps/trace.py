@@ -6,7 +6,8 @@ nothing for its trace. ``to_json()`` gives the stable ``--json`` line::
 
     {"step": t, "messages": [...], "fired": [...], "dropped": [...], "external": [...]}
 
-and :class:`EndRecord` the closing line::
+and :class:`EndRecord` the closing line (a record is built from the engine's :class:`ListMade`, the
+step's new list before any record)::
 
     {"end": "halt"|"cycle"|"fixed_point"|"max_steps", "step": t, "period": p, "cycle_start": s}
 """
@@ -17,11 +18,17 @@ import json
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
 
 from mrcps.bits import to_bits
+from mrcps.message_list import Rows, ints_to_rows, rows_to_ints
 
-__all__ = ["END_REASONS", "EndRecord", "StepRecord", "write_jsonl"]
+if TYPE_CHECKING:
+    from mrcps.selection import Candidate
+
+__all__ = ["END_REASONS", "EndRecord", "ListMade", "StepRecord", "write_jsonl"]
 
 END_REASONS = ("halt", "cycle", "fixed_point", "max_steps")
 
@@ -135,6 +142,74 @@ class StepRecord:
 
     def __repr__(self) -> str:
         return f"StepRecord(step={self.step}, messages={self.messages})"
+
+
+class ListMade:
+    """One step's new list as the engine made it, before any record: what a record is built from,
+    and what a system hands to whoever must see the list before its record exists.
+
+    Attributes:
+        step: the step number (0 is the initial list).
+        width: the message width.
+        count: the number of messages on the list.
+        state: the list as the engine holds it: ``uint64`` rows (most significant word first) or
+            ascending ints.
+        dropped: messages that competed for the list but did not fit.
+        drew_random: whether capacity selection drew random numbers.
+        candidates: the candidates the list was chosen from, when they were made (over capacity,
+            or posted elsewhere); ``None`` otherwise.
+
+    Args:
+        step: the step number.
+        width: the message width.
+        state: the list, in the engine's form.
+        backend: the engine's backend that holds it (converts it and the satisfied set).
+        sat: the satisfied set in the backend's form (``None``: not matched here).
+        ext: the outside world's messages, in the engine's form.
+        dropped: the messages that did not fit.
+        drew_random: whether selection drew random numbers.
+        candidates: the candidates, when made.
+    """
+
+    __slots__ = ("_backend", "_ext", "_sat", "candidates", "count", "drew_random", "dropped", "state", "step", "width")
+
+    def __init__(
+        self,
+        step: int,
+        width: int,
+        state: Any,
+        backend: Any,
+        sat: Any,
+        ext: Any,
+        dropped: list[int],
+        drew_random: bool,
+        candidates: Sequence[Candidate] | None,
+    ) -> None:
+        self.step, self.width, self.state, self.count = step, width, state, len(state)
+        self._backend, self._sat, self._ext = backend, sat, ext
+        self.dropped, self.drew_random, self.candidates = dropped, drew_random, candidates
+
+    @property
+    def matched(self) -> bool:
+        """Whether the system matched the previous list (not at step 0, not from posts)."""
+        return self._sat is not None
+
+    def values(self) -> Sequence[int]:
+        """The list's messages as ascending ints."""
+        return self._backend.to_ints(self.state)  # type: ignore[no-any-return]
+
+    def rows(self) -> Rows:
+        """The list's messages as ``uint64`` rows (most significant word first)."""
+        return self.state if isinstance(self.state, np.ndarray) else ints_to_rows(list(self.state), self.width)
+
+    def satisfied(self) -> Sequence[int]:
+        """Indices (ascending) of the productions the previous list satisfied (none unless matched)."""
+        return () if self._sat is None else self._backend.sat_indices(self._sat)
+
+    def external(self) -> list[int]:
+        """The outside world's messages posted for this list, as given."""
+        ext = self._ext
+        return rows_to_ints(ext) if isinstance(ext, np.ndarray) else list(ext)
 
 
 @dataclass(frozen=True)

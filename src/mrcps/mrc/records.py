@@ -7,16 +7,19 @@ interpreted, never patched after.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
+import numpy as np
+
 from mrcps.mrc.conflicts import Conflict
 from mrcps.mrc.robot import Outcome
-from mrcps.trace import StepRecord
+from mrcps.trace import ListMade, StepRecord
 
-__all__ = ["MRCStepRecord", "RobotStep"]
+__all__ = ["MRCStepRecord", "Recorder", "RobotStep"]
 
 
 @dataclass(slots=True)
@@ -116,3 +119,81 @@ class MRCStepRecord(StepRecord):
         out = super().to_json()
         out["robots"] = {str(r.index): r.to_json() for r in self.robots}
         return out
+
+
+class Recorder:
+    """Builds a step's :class:`MRCStepRecord`, complete, from the engine's
+    :class:`~mrcps.trace.ListMade` and the robots' interpreted steps.
+
+    Args:
+        labels: every production's label, in the whole set's order.
+        owner: each production's robot, 0-based (an array).
+        offsets: where robot ``k``'s productions begin (index ``k - 1``; one more entry, the size).
+        names: each robot's name, in robot order.
+    """
+
+    def __init__(self, labels: Sequence[str], owner: np.ndarray, offsets: np.ndarray, names: Sequence[str]) -> None:
+        self.labels, self.owner, self.offsets, self.names = labels, owner, offsets, names
+        self._index: dict[str, int] | None = None
+
+    def matched(self, made: ListMade, acted: dict[int, RobotStep]) -> MRCStepRecord:
+        """The record of a list matched by the system itself."""
+        return MRCStepRecord(
+            made.step,
+            made.width,
+            made.count,
+            made.values,
+            made.satisfied,
+            self.labels,
+            made.dropped,
+            made.external,
+            made.drew_random,
+            fired_by=lambda: self._fired_by_robot(made.satisfied()),
+            names=self.names,
+            acted=acted,
+        )
+
+    def posted(
+        self, made: ListMade, fired: Sequence[Sequence[str] | None], acted: dict[int, RobotStep]
+    ) -> MRCStepRecord:
+        """The record of a list made from robot processors' posts: ``fired[k - 1]`` the labels robot
+        ``k``'s processor reported (``None``: absent)."""
+        posted = [list(f) if f else [] for f in fired]
+        labels = [label for f in posted for label in f]
+        return MRCStepRecord(
+            made.step,
+            made.width,
+            made.count,
+            made.values,
+            lambda: range(len(labels)),
+            labels,
+            made.dropped,
+            made.external,
+            made.drew_random,
+            satisfied=lambda: self._posted_satisfied(posted),
+            fired_by=lambda: posted,
+            names=self.names,
+            acted=acted,
+        )
+
+    def _posted_satisfied(self, posted: list[list[str]]) -> list[int]:
+        """Indices into the whole set of the labels the processors reported, each its own robot's (a
+        processor running a program of its own reports labels the set does not have: left out)."""
+        if self._index is None:
+            self._index = {label: i for i, label in enumerate(self.labels)}
+        index, owner = self._index, self.owner
+        out = []
+        for j, labels in enumerate(posted):
+            for label in labels:
+                i = index.get(label)
+                if i is not None and owner[i] == j:
+                    out.append(i)
+        return sorted(out)
+
+    def _fired_by_robot(self, fired: Sequence[int]) -> list[list[str]]:
+        idx = [int(i) for i in fired]
+        labels = self.labels
+        names = [labels[i] for i in idx]
+        cuts = np.searchsorted(np.array(idx, dtype=np.int64), self.offsets[1:-1]).tolist()
+        bounds = [0, *cuts, len(names)]
+        return [names[a:b] for a, b in itertools.pairwise(bounds)]

@@ -40,11 +40,9 @@ Examples:
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -55,7 +53,7 @@ from mrcps.mrc.conflicts import resolve
 from mrcps.mrc.interpret import Interpreter, default_codebook
 from mrcps.mrc.overflow import Overflow
 from mrcps.mrc.program import RobotProgram
-from mrcps.mrc.records import MRCStepRecord, RobotStep
+from mrcps.mrc.records import MRCStepRecord, Recorder, RobotStep
 from mrcps.mrc.robot import Nothing, Robot, RobotState, Surroundings
 from mrcps.mrc.tags import TagLayout
 from mrcps.production import ProductionSet
@@ -227,13 +225,13 @@ class MRCSystem(ProductionSystem):
             by_group=fairness,
             choose=self._choose,
         )
+        self._recorder = Recorder(self.labels, self.owner, self.offsets, names)
 
     # --- the one compiled set ---------------------------------------------------------------
 
     def _combined(self) -> tuple[ProductionSet, np.ndarray]:
         """The robots' sets as one, with each production's robot (:attr:`owner`) and index within
         its robot's set; refused when a production writes a segment its robot may not."""
-        self.__dict__.pop("_label_index", None)
         productions = ProductionSet(tuple(p for ps in self.sets for p in ps.productions), self.layout.width)
         sizes = [len(ps) for ps in self.sets]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
@@ -270,6 +268,7 @@ class MRCSystem(ProductionSystem):
             self.sets[k - 1] = ps
         combined, local = self._combined()
         self.load(combined, group=self.owner, local=local)
+        self._recorder = Recorder(self.labels, self.owner, self.offsets, self._names)
         for j in range(len(self.sets)):
             given = programs.get(j + 1)
             if given is None:
@@ -288,10 +287,6 @@ class MRCSystem(ProductionSystem):
     def _check_robot(self, robot: int) -> None:
         if not 1 <= robot <= len(self.specs):
             raise ConfigError(f"no robot {robot}: the system has robots 1..{len(self.specs)}")
-
-    @cached_property
-    def _label_index(self) -> dict[str, int]:
-        return {label: i for i, label in enumerate(self.labels)}
 
     def robot_of(self, production: int) -> tuple[int, int]:
         """The robot (1…r) that owns production ``production`` of the whole set, and its index there."""
@@ -395,54 +390,9 @@ class MRCSystem(ProductionSystem):
         acted = self._interpreter.interpret(
             made.state, self.robots, self._names, self.surroundings, lambda: self._command_priorities(made)
         )
-        base = (made.step, made.width, made.count, made.values)
         if fired is None:  # matched here
-            return MRCStepRecord(
-                *base,
-                made.satisfied,
-                self.labels,
-                made.dropped,
-                made.external,
-                made.drew_random,
-                fired_by=lambda: self._fired_by_robot(made.satisfied()),
-                names=self._names,
-                acted=acted,
-            )
-        posted = [list(f) if f else [] for f in fired]
-        labels = [label for f in posted for label in f]
-        return MRCStepRecord(
-            *base,
-            lambda: range(len(labels)),
-            labels,
-            made.dropped,
-            made.external,
-            made.drew_random,
-            # indices into the whole set of the labels the processors reported (a processor running a
-            # program of its own reports labels the set does not have: they are left out)
-            satisfied=lambda: self._posted_satisfied(posted),
-            fired_by=lambda: posted,
-            names=self._names,
-            acted=acted,
-        )
-
-    def _posted_satisfied(self, posted: list[list[str]]) -> list[int]:
-        """Indices into the whole set of the labels the processors reported, each its own robot's."""
-        index, owner = self._label_index, self.owner
-        out = []
-        for j, labels in enumerate(posted):
-            for label in labels:
-                i = index.get(label)
-                if i is not None and owner[i] == j:
-                    out.append(i)
-        return sorted(out)
-
-    def _fired_by_robot(self, fired: Sequence[int]) -> list[list[str]]:
-        idx = [int(i) for i in fired]
-        labels = self.labels
-        names = [labels[i] for i in idx]
-        cuts = np.searchsorted(np.array(idx, dtype=np.int64), self.offsets[1:-1]).tolist()
-        bounds = [0, *cuts, len(names)]
-        return [names[a:b] for a, b in itertools.pairwise(bounds)]
+            return self._recorder.matched(made, acted)
+        return self._recorder.posted(made, fired, acted)
 
     def posts_of(self, satisfied: Sequence[int]) -> list[int]:
         """The distinct messages (ascending) that the productions ``satisfied`` post, before
