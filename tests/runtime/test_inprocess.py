@@ -231,7 +231,7 @@ def test_a_distributed_record_names_the_satisfied_productions_of_the_whole_set(t
     for got, want in zip(sup.run(60), sim.run(60), strict=True):
         assert got.satisfied == want.satisfied
         owners |= {sup.sim.mrc.robot_of(i)[0] for i in got.satisfied}
-    assert owners == {0, 1}  # both robots' productions fired, and are named by their index in the whole set
+    assert owners == {1, 2}  # both robots' productions fired, and are named by their robot (1…r) in the whole set
 
 
 def test_every_absence_is_recorded_in_the_trace_with_its_reason() -> None:

@@ -10,7 +10,7 @@ robot's effector commands (channel 2); checkpoint; go on.
 Faults: a processor that dies (its liveliness token disappears) or stalls past the step
 timeout is marked absent; its segment stays empty and its robot halts; the others go on; it
 may join again. Each event is one line on stderr naming the robot. Frames are validated
-(:func:`mrcps.runtime.protocol.parse_post`); refused ones are logged and never reach the list.
+(:func:`mrcps.runtime.frames.parse_post`); refused ones are logged and never reach the list.
 
 The supervisor composes parts that each own their state: the event queue
 (:mod:`~mrcps.runtime.events`), the rate-limited log (:mod:`~mrcps.runtime.ratelimit`), the
@@ -143,16 +143,8 @@ class Supervisor:
         self._events = EventQueue(Budget(JOIN_BURST, JOIN_RATE), MAX_FRAME)  # joins per robot id (0: the rest)
         self._table = SessionTable(self.n)
         self._attendance = Attendance([spec.name for spec in self.sim.mrc.specs], self._log.say, absent)
-        self._admissions = Admissions(
-            transport,
-            keys,
-            self._table,
-            self._attendance,
-            self._log,
-            self._welcome,
-            key,
-            Budget(SIGNED_REFUSALS_PER_SECOND, SIGNED_REFUSALS_PER_SECOND),
-        )
+        # joins answered, refusals signed with ``key`` at most SIGNED_REFUSALS_PER_SECOND a second
+        self._admissions = Admissions(transport, keys, self._table, self._attendance, self._log, self._welcome, key)
         self._inbox = Inbox(self._attendance)
         self._verifier = PostVerifier(
             keys, layout, self._table, self._attendance, self._inbox, self._admissions, self._log
