@@ -1,4 +1,4 @@
-"""Bit strings and ternary patterns (paper §II).
+"""Internal: bit strings and ternary patterns (paper §II).
 
 Messages are n-bit strings over {0,1}; conditions are n-character strings over
 {0,1,*}. Internally a message is a Python ``int`` (bit ``n-1`` is the first

@@ -1,4 +1,4 @@
-"""Helpers shared by every command-line module: one vocabulary of options, output files,
+"""Internal: helpers shared by every command-line module: one vocabulary of options, output files,
 progress bars, curves, and what an interrupted run has measured.
 
 **One vocabulary** (issue 13): the same idea has the same option name, unit and validation in

@@ -1,4 +1,4 @@
-"""The one reader of the files a user names: regular files only, of bounded size, never blocking.
+"""Internal: the one reader of the files a user names: regular files only, of bounded size, never blocking.
 
 Every file mrcps reads on a user's behalf (rule files, feeds, system and scenario ``.toml``
 files, ``--users``, ``--key``, ``--supervisor-key``, ``--password-file``, ``--resume``,

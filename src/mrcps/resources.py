@@ -1,4 +1,4 @@
-"""Files shipped with mrcps: the examples (programs, feeds, scenarios)."""
+"""Internal: files shipped with mrcps: the examples (programs, feeds, scenarios)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Routing the message list by segment: which segments each robot's compiled program can match.
+"""Internal: routing the message list by segment: which segments each robot's compiled program can match.
 
 A message's segment is its tag, the top ``i + 2`` bits (:mod:`mrcps.mrc.tags`): ``tag = m >> k``
 for payload width ``k``. A condition fixes some tag bits (a robot-relative program compiles its

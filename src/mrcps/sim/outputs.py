@@ -1,4 +1,4 @@
-"""What a run or a replay writes from its trace lines: ``--trace``, ``--render``, ``--plot``, ``--mcap``.
+"""Internal: what a run or a replay writes from its trace lines: ``--trace``, ``--render``, ``--plot``, ``--mcap``.
 
 :class:`Outputs` builds each step line once (:func:`mrcps.sim.tracefile.step_line`) and gives it
 to every output asked for, so ``mrcps sim`` and ``mrcps replay``/``mrcps export`` draw and export

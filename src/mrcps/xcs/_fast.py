@@ -1,4 +1,4 @@
-"""Whole single-step problems compiled (numba, the ``fast`` extra): the multiplexer loop of ``mrcps xcs``.
+"""Internal: whole single-step problems compiled (numba, the ``fast`` extra): the multiplexer loop of ``mrcps xcs``.
 
 :func:`run_mux` runs explore problems, each followed by an exploit problem, on the population
 arrays of :class:`mrcps.xcs.system.XCS` in place, with the same steps as its Python methods

@@ -1,4 +1,4 @@
-"""Compiled helpers for XCS (numba, the ``fast`` extra); :mod:`mrcps.xcs.system` falls back to numpy.
+"""Internal: compiled helpers for XCS (numba, the ``fast`` extra); :mod:`mrcps.xcs.system` falls back to numpy.
 
 ``deletion_index`` is the roulette wheel of DELETE FROM POPULATION over deletion votes, computed
 exactly as the numpy path does.
