@@ -15,7 +15,7 @@ Examples:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar, Protocol
+from typing import TYPE_CHECKING, ClassVar, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +32,7 @@ __all__ = [
     "BidPolicy",
     "PriorityPolicy",
     "RandomPolicy",
+    "RankColumns",
     "Ranked",
     "SelectionPolicy",
     "StrengthPolicy",
@@ -53,6 +54,14 @@ class Ranked(Protocol):
 
 
 Arrays = tuple[npt.NDArray[np.generic], ...]
+
+
+class RankColumns(NamedTuple):
+    """The ranks of many candidates, one entry each (what :meth:`SelectionPolicy.sort_keys` sorts)."""
+
+    priority: npt.NDArray[np.int64]
+    strength: npt.NDArray[np.float64]
+    order: npt.NDArray[np.int64]
 
 
 class SelectionPolicy:
@@ -82,16 +91,10 @@ class SelectionPolicy:
         """The key of a candidate among those of one message: the smallest is the best."""
         return (-c.priority, -c.strength, c.order)
 
-    def sort_keys(
-        self,
-        priority: npt.NDArray[np.int64],
-        strength: npt.NDArray[np.float64],
-        order: npt.NDArray[np.int64],
-        u: npt.NDArray[np.float64],
-    ) -> Arrays:
-        """The :func:`numpy.lexsort` keys (least significant first) that rank candidates best first;
-        ``u`` holds one uniform draw per candidate when :attr:`draws` (else it is not read)."""
-        return (order, -strength, -priority)
+    def sort_keys(self, c: RankColumns, u: npt.NDArray[np.float64]) -> Arrays:
+        """The :func:`numpy.lexsort` keys (least significant first) that rank the candidates ``c``
+        best first; ``u`` holds one uniform draw per candidate when :attr:`draws` (else it is not read)."""
+        return (c.order, -c.strength, -c.priority)
 
 
 class PriorityPolicy(SelectionPolicy):
@@ -107,15 +110,9 @@ class StrengthPolicy(SelectionPolicy):
     name = "strength"
     draws = True
 
-    def sort_keys(
-        self,
-        priority: npt.NDArray[np.int64],
-        strength: npt.NDArray[np.float64],
-        order: npt.NDArray[np.int64],
-        u: npt.NDArray[np.float64],
-    ) -> Arrays:
+    def sort_keys(self, c: RankColumns, u: npt.NDArray[np.float64]) -> Arrays:
         with np.errstate(divide="ignore"):
-            keys = np.where(strength > 0, np.log(u) / np.where(strength > 0, strength, 1.0), -np.inf)
+            keys = np.where(c.strength > 0, np.log(u) / np.where(c.strength > 0, c.strength, 1.0), -np.inf)
         return (u, -keys)
 
 
@@ -125,13 +122,7 @@ class RandomPolicy(SelectionPolicy):
     name = "random"
     draws = True
 
-    def sort_keys(
-        self,
-        priority: npt.NDArray[np.int64],
-        strength: npt.NDArray[np.float64],
-        order: npt.NDArray[np.int64],
-        u: npt.NDArray[np.float64],
-    ) -> Arrays:
+    def sort_keys(self, c: RankColumns, u: npt.NDArray[np.float64]) -> Arrays:
         return (u, -u)
 
 
@@ -155,14 +146,8 @@ class BidPolicy(SelectionPolicy):
     def rank_key(self, c: Ranked) -> tuple[float, ...]:
         return (-c.strength, c.order)
 
-    def sort_keys(
-        self,
-        priority: npt.NDArray[np.int64],
-        strength: npt.NDArray[np.float64],
-        order: npt.NDArray[np.int64],
-        u: npt.NDArray[np.float64],
-    ) -> Arrays:
-        return (order, -strength)
+    def sort_keys(self, c: RankColumns, u: npt.NDArray[np.float64]) -> Arrays:
+        return (c.order, -c.strength)
 
 
 #: the one table of selection policies: name -> strategy, in the order they are listed

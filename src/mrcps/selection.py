@@ -44,7 +44,7 @@ from mrcps.candidates import (
     candidate_arrays,
     candidates,
 )
-from mrcps.policies import POLICIES, strategy
+from mrcps.policies import POLICIES, RankColumns, strategy
 
 __all__ = [
     "POLICIES",
@@ -93,7 +93,7 @@ def _ranking(cands: Sequence[Candidate], policy: str, rng: np.random.Generator) 
     rank = strategy(policy)
     _, pri, strength, order, _ = (np.array(col) for col in zip(*cands, strict=True))
     u = rng.random(n) if rank.draws else _NO_DRAWS
-    return np.lexsort(rank.sort_keys(pri, strength.astype(np.float64), order, u)).tolist(), rank.draws
+    return np.lexsort(rank.sort_keys(RankColumns(pri, strength.astype(np.float64), order), u)).tolist(), rank.draws
 
 
 def _choose(cands: Sequence[Candidate], k: int, policy: str, rng: np.random.Generator) -> tuple[list[int], bool]:
@@ -166,7 +166,7 @@ def _rank_groups(
         u = np.zeros(len(flat))
         u[drawn] = rng.random(int(drawn.sum()))
         drew = bool(drawn.any())
-    idx = np.lexsort((*rank.sort_keys(pri, strength.astype(np.float64), order, u), group))
+    idx = np.lexsort((*rank.sort_keys(RankColumns(pri, strength.astype(np.float64), order), u), group))
     ranked = msg[idx].tolist()
     bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
     return [ranked[a:b] for a, b in itertools.pairwise(bounds)], drew
