@@ -8,7 +8,9 @@ first, ``p`` priority, ``s`` strength, ``o`` order: :func:`mrcps.runtime.frames.
 :func:`merge_postings` turns a step's postings, one per robot, into what
 :meth:`mrcps.mrc.system.MRCSystem.step_with` takes: every candidate with its robot's ``group``
 (0-based) and ``order`` (``group << 32 | index``), and each robot's fired labels (``None`` when
-it is absent). The wire format stops here: the engine never sees a structured array.
+it is absent). The wire format stops here: the engine never sees a structured array. The rules
+a post's candidates must keep are one rule set (:func:`candidate_faults`), asked of a whole batch
+(:func:`bad_candidates`) or of one section with the reason (:func:`validate_candidates`).
 
 Examples:
     >>> from mrcps.selection import Candidate
@@ -25,9 +27,23 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mrcps.mrc.tags import TagLayout
+from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate, CandidateColumns
 
-__all__ = ["RobotPosting", "merge_postings"]
+__all__ = [
+    "ORDER",
+    "OWNER",
+    "PRIORITY",
+    "ROBOT",
+    "STRENGTH",
+    "WIDTH",
+    "RobotPosting",
+    "bad_candidates",
+    "candidate_faults",
+    "merge_postings",
+    "validate_candidates",
+]
 
 _LOW = (1 << 32) - 1
 
@@ -114,3 +130,79 @@ def _tuples(c: Sequence[Candidate] | np.ndarray) -> Sequence[Candidate]:
         return c
     messages = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
     return [Candidate(*t) for t in zip(messages, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
+
+
+#: why a candidate is refused, in the order the rules are checked (0: it is not)
+ROBOT, WIDTH, OWNER, STRENGTH, PRIORITY, ORDER = range(1, 7)
+
+
+def candidate_faults(cands: np.ndarray, robots: np.ndarray | int, layout: TagLayout) -> np.ndarray:
+    """Per candidate (``robots``: each one's poster, or one robot for all), the first rule it breaks,
+    as ``int8`` (0: none; :data:`ROBOT` … :data:`ORDER`, the order the rules are checked in): a robot
+    in 1..r, a message of the system's width, in a segment its robot may write (the ownership table,
+    :meth:`~mrcps.mrc.tags.TagLayout.writable`), a finite strength, a priority in ``[-2**62, 2**62)``,
+    an order naming one of its robot's productions (``order >> 32 == k - 1``). All candidates at
+    once; messages of more than 64 bits are checked one by one."""
+    n, width = len(cands), layout.width
+    fault = np.zeros(n, dtype=np.int8)
+    if not n:
+        return fault
+    robot = np.broadcast_to(np.asarray(robots, dtype=np.int64), (n,))
+    known = (robot >= 1) & (robot <= layout.robots)
+    if cands["m"].shape[1] == 1:
+        m = cands["m"][:, 0]
+        wide = (m >> np.uint64(width)) != 0 if width < 64 else np.zeros(n, dtype=np.bool_)
+        owned = layout.writable("robot", robot, m)
+    else:
+        messages = [sum(int(w) << (64 * j) for j, w in enumerate(row)) for row in cands["m"].tolist()]
+        wide = np.array([v >> width != 0 for v in messages], dtype=np.bool_)
+        owned = np.array(
+            [
+                ok and layout.refusal("robot", k, v) is None
+                for k, v, ok in zip(robot.tolist(), messages, known.tolist(), strict=True)
+            ],
+            dtype=np.bool_,
+        )
+    rules = (
+        (~known, ROBOT),
+        (wide, WIDTH),
+        (~owned, OWNER),
+        (~np.isfinite(cands["s"]), STRENGTH),
+        ((cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62), PRIORITY),
+        ((cands["o"] >> np.uint64(32)).astype(np.int64) != robot - 1, ORDER),
+    )
+    for broken, code in reversed(rules):  # the first rule broken is the one kept
+        fault[broken] = code
+    return fault
+
+
+def bad_candidates(cands: np.ndarray, robots: np.ndarray, layout: TagLayout) -> np.ndarray:
+    """Per candidate of a whole batch (``robots``: each one's poster), whether it breaks a rule of
+    :func:`candidate_faults` (all at once: one pass for every robot of a worker)."""
+    return np.asarray(candidate_faults(cands, robots, layout) != 0, dtype=np.bool_)
+
+
+def validate_candidates(cands: np.ndarray, robot: int, layout: TagLayout) -> None:
+    """Check a section's candidates as :func:`~mrcps.runtime.frames.parse_post` does, all at once (the rules of
+    :func:`candidate_faults`, what :func:`bad_candidates` flags, with the reason).
+
+    Raises:
+        FrameError: naming the first rule broken (for ownership, by the first candidate breaking it).
+    """
+    if not 1 <= robot <= layout.robots:
+        raise FrameError(f"unknown robot id {robot} (the system has 1..{layout.robots})")
+    fault = candidate_faults(cands, robot, layout)
+    if not fault.any():
+        return
+    code = int(fault[fault > 0].min())
+    if code == WIDTH:
+        raise FrameError(f"a candidate is not a {layout.width}-bit message")
+    if code == OWNER:
+        row = cands["m"][int(np.argmax(fault == code))].tolist()
+        raise FrameError(layout.refusal("robot", robot, sum(int(w) << (64 * j) for j, w in enumerate(row))) or "")
+    what = {
+        STRENGTH: "strength must be a finite number",
+        PRIORITY: "priority must be an integer in [-2**62, 2**62)",
+        ORDER: "order is not one of its productions",
+    }
+    raise FrameError(f"robot {robot}: a candidate's {what[code]}")
