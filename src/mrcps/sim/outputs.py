@@ -75,11 +75,11 @@ class Outputs:
         check_output(plot, "--plot", FORMATS)
         check_output(mcap, "--mcap", (".mcap",))
         if render:
-            from mrcps.sim.render import _pil
+            from mrcps.sim.drawing import _pil
 
             _pil()
         if plot:
-            from mrcps.sim.render import _matplotlib
+            from mrcps.sim.drawing import _matplotlib
 
             _matplotlib()
         if mcap:
