@@ -52,6 +52,7 @@ from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import resolve
 from mrcps.mrc.interpret import Interpreter, default_codebook
 from mrcps.mrc.overflow import Overflow
+from mrcps.mrc.ownership import owned_candidates, refuse_unowned
 from mrcps.mrc.program import RobotProgram
 from mrcps.mrc.records import MRCStepRecord, Recorder, RobotStep
 from mrcps.mrc.robot import Nothing, Robot, RobotState, Surroundings
@@ -75,30 +76,6 @@ __all__ = [
     "RobotStep",
     "refuse_unowned",
 ]
-
-
-def refuse_unowned(layout: TagLayout, productions: ProductionSet, robots: np.ndarray) -> None:
-    """Refuse a production whose action lies in a segment its robot may not write (the ownership
-    table, :data:`~mrcps.mrc.tags.SEGMENT_WRITERS`), all productions at once. Every (re)load of an
-    :class:`MRCSystem` runs it, whatever built the set (the compiler, learning's offspring).
-
-    Args:
-        layout: the system's tag layout.
-        productions: the productions.
-        robots: each production's robot (1…r).
-
-    Raises:
-        ConfigError: naming the first such production and the segment.
-    """
-    if layout.width <= 64:
-        actions = np.fromiter((p.action_value for p in productions), dtype=np.uint64, count=len(productions))
-        bad = np.flatnonzero(~layout.writable("robot", robots, actions)).tolist()
-    else:
-        owners = robots.tolist()
-        bad = [i for i, p in enumerate(productions) if not layout.may_write("robot", owners[i], p.action_value)]
-    if bad:
-        p = productions[bad[0]]
-        raise ConfigError(f"production {p.label}: {layout.refusal('robot', int(robots[bad[0]]), p.action_value)}")
 
 
 @dataclass(frozen=True)
@@ -334,30 +311,9 @@ class MRCSystem(ProductionSystem):
         if len(fired) != len(self.specs):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(fired)}")
         ext = self.encode(external)  # checked as step() checks it
-        cands = self._owned(candidates)
+        policy = None if self.fairness else self.policy  # one candidate per message, unless dealt by robot
+        cands = owned_candidates(self.layout, candidates, policy, self.step_index + 1)
         return self._record(self.advance(ext, cands), fired, made)
-
-    def _owned(self, cands: CandidateColumns | Sequence[Candidate]) -> Sequence[Candidate]:
-        """``cands`` checked against the ownership table (all at once, up to 64 bits), ranked one per
-        message under the policy unless the list is dealt by robot."""
-        policy = None if self.fairness else self.policy
-        layout, width = self.layout, self.width
-        if width <= 64 and not isinstance(cands, CandidateColumns):
-            cands = _columns(cands)
-        if isinstance(cands, CandidateColumns):
-            owned = layout.writable("robot", cands.group + 1, cands.message)
-            if not owned.all():
-                i = int(np.argmin(owned))
-                self._refuse(layout.refusal("robot", int(cands.group[i]) + 1, int(cands.message[i])))
-            col = cands
-            return CandidateColumns(col.message, col.priority, col.strength, col.order, col.group, policy=policy)
-        for c in cands:
-            self._refuse(layout.refusal("robot", c.group + 1, c.message))
-        return best_per_message(cands, policy) if policy is not None else list(cands)
-
-    def _refuse(self, why: str | None) -> None:
-        if why is not None:
-            raise ConfigError(f"refused the postings of step {self.step_index + 1}: {why}")
 
     def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
         """Over-capacity selection (the engine's ``choose``): :meth:`~mrcps.mrc.overflow.Overflow.choose`."""
@@ -417,17 +373,6 @@ class MRCSystem(ProductionSystem):
                 self.producers, made.satisfied(), self.policy, strengths=self.strengths, bid_params=self.bid_params
             )
         return {c.message: c.priority for c in best_per_message(cands, self.policy)}
-
-
-def _columns(cands: Sequence[Candidate]) -> CandidateColumns:
-    """Candidate tuples (one-word messages) as columns."""
-    return CandidateColumns(
-        np.array([c.message for c in cands], dtype=np.uint64),
-        np.array([c.priority for c in cands], dtype=np.int64),
-        np.array([c.strength for c in cands], dtype=np.float64),
-        np.array([c.order for c in cands], dtype=np.uint64),
-        np.array([c.group for c in cands], dtype=np.int64),
-    )
 
 
 def _transitional_tuples(postings: Sequence[Any]) -> list[Candidate]:
