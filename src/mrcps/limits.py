@@ -24,6 +24,7 @@ from mrcps.errors import ConfigError, LimitError
 __all__ = [
     "LIMITS",
     "MAX_CAPACITY",
+    "MAX_CONTRADICTIONS",
     "MAX_DIGITS",
     "MAX_FILE_BYTES",
     "MAX_GRID",
@@ -51,6 +52,8 @@ MAX_ROBOTS = 4096
 MAX_PRODUCTIONS = 1_000_000
 #: list capacity m
 MAX_CAPACITY = 1_000_000
+#: the contradictory-command pairs ``mrcps check`` lists at most (the check stops at the limit)
+MAX_CONTRADICTIONS = 1000
 #: the side of a simulated grid world, in cells (256 x 256 at most)
 MAX_GRID = 256
 #: a population (classifiers of a learning system, rats of a scenario)

@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from mrcps.analysis.check import Finding, Severity, blocking_conditions, finding_kind
+from mrcps.limits import MAX_CONTRADICTIONS
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import conflicting
 from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, SEGMENT_WRITERS, WRITERS, writes
@@ -156,10 +157,6 @@ def _exclusive(a: Production, b: Production) -> bool:
             if not c.negated and any(d.negated and _within(c, d) for d in y.conditions):
                 return True
     return False
-
-
-#: the most contradictions :func:`contradictory_productions` lists by default
-MAX_CONTRADICTIONS = 1000
 
 
 def contradictory_productions(
