@@ -43,6 +43,7 @@ from mrcps.errors import CheckpointError, ConfigError
 from mrcps.files import open_regular, read_bounded, read_text
 from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
 from mrcps.runtime.session import KeyPair
+from mrcps.runtime.sim_state import restore_sim, sim_state  # re-exported: what the tests and docs call them
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
@@ -68,22 +69,6 @@ _MAX_BYTES = 256 << 20
 _MAX_SEED = 2**128 - 1
 _BODY = {"scenario", "scenario_sha256", "seed", "step", "list", "absent", "sim"}
 _SIGNERS = {"supervisor-key": "the supervisor's --key", "key-file": "the key file beside it"}
-
-
-def sim_state(sim: Simulation) -> dict[str, Any]:
-    """The simulation's state that changes during a run, as JSON data (:meth:`Simulation.snapshot`)."""
-    return sim.snapshot()
-
-
-def restore_sim(sim: Simulation, state: Any, step: int | None = None) -> None:
-    """Write :func:`sim_state`'s data back into a fresh simulation of the same scenario and seed
-    (:meth:`Simulation.restore`).
-
-    Raises:
-        CheckpointError: a field is missing, has another type, dtype or shape than the fresh
-            one's, or a value out of range (one line naming the field).
-    """
-    sim.restore(state, step)
 
 
 # --- keys --------------------------------------------------------------------------------------

@@ -20,6 +20,10 @@ The sweep turns the camera through a full circle, so the vision vector ends wher
 The motion detector ("a motion detection device which could identify all robot's that
 were in motion") posts, each step, one global message per moving robot, addressed to it,
 whose content is type ``00`` and the robot's quadrant (:func:`motion_messages`).
+
+:class:`Cameras` is the simulated world's part that runs both: it keeps the images (the
+current one, a robot's own when it asks with another heading, the last list's) and the robots
+whose SCAN takes the next image, which is all its snapshot holds.
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ list, which is as fast as the supervisor's NEED → HALT.
 The lock table keeps each quadrant's holder in a numpy array. For controllers outside the
 production system (:meth:`~mrcps.sim.simulation.Simulation.drive`, the PettingZoo adapter),
 which cannot post REQUEST and UNLOCK, the supervisor acts for them: it requests what the
-interlock stopped them at and releases what their disc left (:meth:`LockManager.settle`).
+interlock stopped them at and releases what their disc left (:meth:`LockManager.settle`). The
+protocol itself, run each step, is :class:`~mrcps.sim.lock_supervisor.LockSupervisor`.
 """
 
 from __future__ import annotations

@@ -16,6 +16,9 @@ collisions). Every step is a handful of numpy passes over all bodies:
 * **Occupants**: a rat flees the nearest robot closer than ``rat_flee_distance``, otherwise it
   wanders, as Clyde does (slower, straighter); ducks and humans stroll (:meth:`Physics.move_occupants`).
 * **Collisions**: two robots collide when their centres are closer than the sum of their radii.
+
+Its state (the world's generator, the occupants' and bodies' arrays) is :meth:`Physics.snapshot`;
+:meth:`Physics.restore` checks it and drops the indexes, rebuilt from the restored arrays.
 """
 
 from __future__ import annotations
