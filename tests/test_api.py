@@ -305,3 +305,12 @@ def test_importing_mrcps_imports_no_optional_extra() -> None:
     code = f"import sys, mrcps\nprint([e for e in {EXTRAS!r} if e in sys.modules])"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
+
+
+def test_a_lazy_export_is_refused_when_two_modules_define_it_or_it_names_a_module() -> None:
+    from mrcps._exports import lazy_exports
+
+    with pytest.raises(ValueError, match="Simulation is exported from both simulation and world"):
+        lazy_exports("mrcps.sim", {"simulation": ("Simulation",), "world": ("Simulation",)})
+    with pytest.raises(ValueError, match="train names a module of the package"):
+        lazy_exports("mrcps.learning", {"train": ("train",)})
