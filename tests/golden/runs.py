@@ -11,8 +11,9 @@ Record them again only when an output is meant to change (and say so in the chan
     .venv/bin/python tests/golden/runs.py            # every run
     .venv/bin/python tests/golden/runs.py sim-fleet  # one
 
-A checkpoint's ``mac`` is keyed with a random key made for the run, so it is replaced by
-``"<mac>"`` before the comparison; everything it signs is compared.
+A checkpoint's ``mac`` is keyed with a random key made for the run, and its ``scenario_sha256``
+hashes the program files' paths (another checkout, another digest), so both are replaced by
+placeholders before the comparison; everything else is compared.
 """
 
 from __future__ import annotations
@@ -48,8 +49,10 @@ def _cli(cwd: Path, *args: str) -> bytes:
 
 
 def _unmac(data: bytes) -> bytes:
-    """A checkpoint with its (randomly keyed) MAC replaced by a placeholder."""
-    return re.sub(rb'"mac": ?"[0-9a-f]+"', b'"mac": "<mac>"', data)
+    """A checkpoint with its (randomly keyed) MAC and its scenario digest (which hashes the program
+    files' paths, so it differs from one checkout to another) replaced by placeholders."""
+    data = re.sub(rb'"mac": ?"[0-9a-f]+"', b'"mac": "<mac>"', data)
+    return re.sub(rb'"scenario_sha256": ?"[0-9a-f]+"', b'"scenario_sha256": "<digest>"', data)
 
 
 def sim_run(scenario: str) -> Callable[[Path], Outputs]:
