@@ -198,14 +198,14 @@ class Simulation:
         """Apply the random controllers, then advance the world (:func:`~mrcps.sim.advance.advance`)."""
         if not isinstance(record, MRCStepRecord):
             raise TypeError("a Simulation reads the records of its multi-robot system")
-        outcomes: dict[int, list[Outcome]] | None = None
+        outcomes: list[tuple[int, list[Outcome]]] | None = None
         if record.step > 0:  # only the robots that had control messages did anything (record.acted)
-            outcomes = {j + 1: list(r.outcomes) for j, r in record.acted.items()}
+            acted = {j + 1: list(r.outcomes) for j, r in record.acted.items()}
             for j in self._random_robots:
-                outcomes[j] = [*outcomes.get(j, ()), self._random_command(j)]
+                acted[j] = [*acted.get(j, ()), self._random_command(j)]
+            outcomes = sorted(acted.items())
         conflicts = {j + 1: len(r.conflicts) for j, r in record.acted.items() if r.conflicts}
-        advance(self, record.step, sorted(outcomes.items()) if outcomes is not None else None, conflicts,
-                record.values, record)  # fmt: skip
+        advance(self, record.step, outcomes, conflicts, record.values, record)
         for observe in self.observers:
             observe(self, record)
 
