@@ -97,7 +97,9 @@ class PostVerifier:
                 self.log.refuse(f"refused a post from robot {k}: {exc}")
             return
         assert session is not None  # a post opens only under a session's key
-        self.inbox.accept(k, session, posting)
+        # transitional: parse_post gives the wire's posting (mrcps.runtime.postings); the merge takes
+        # either, and the supervisor's parts move to it with the import above (the lead's switch)
+        self.inbox.accept(k, session, RobotPosting(*posting))
 
     def batch(self, key: str, payload: bytes) -> None:
         """A worker's batched post on ``key`` (``worker/<b>/post``): its good sections handed on."""
