@@ -261,3 +261,28 @@ def test_supervisor_messages_are_the_layouts_addressed_messages(
         noise = [int(layout.addressed(s, 0, codec.content(kind ^ 1, q)), 2) for s, q in zip(senders, qs, strict=True)]
         s_got, q_got = codec.requests(noise + posted, kind)
         assert (s_got.tolist(), q_got.tolist()) == (senders, qs)
+
+
+def _drive(sim: Simulation, rng: np.random.Generator, steps: int) -> list[str]:
+    """``steps`` steps of random commands outside the production system: each step's outcomes and snapshot."""
+    out = []
+    for _ in range(steps):
+        commands = {}
+        for j, book in enumerate(sim.mrc.codebooks, 1):
+            known = [c for _, c in book.items()]
+            commands[j] = [known[int(rng.integers(len(known)))] for _ in range(int(rng.integers(0, 3)))]
+        outcomes = sim.drive(commands)
+        done = [[(str(o.command), o.applied, o.reason) for o in outs] for outs in outcomes]
+        out.append(json.dumps([done, sim.snapshot(), sim.last_payoff], sort_keys=True))
+    return out
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.sampled_from(SCENARIOS), st.integers(0, 10**6), st.integers(0, 25), st.integers(1, 10))
+def test_a_restored_simulation_drives_as_the_one_it_was_taken_from(scenario: str, seed: int, k: int, m: int) -> None:
+    """The one advance without productions (the lock supervisor requests and releases for the robots)."""
+    sim = Simulation(load_scenario(scenario), seed=seed)
+    _drive(sim, np.random.default_rng(seed), k)
+    again = Simulation(sim.scenario, seed=seed)
+    again.restore(json.loads(json.dumps(sim.snapshot())))
+    assert _drive(again, np.random.default_rng(k), m) == _drive(sim, np.random.default_rng(k), m)
