@@ -27,13 +27,20 @@ __all__ = [
     "MAX_CONTRADICTIONS",
     "MAX_DIGITS",
     "MAX_FILE_BYTES",
+    "MAX_FRAME",
     "MAX_GRID",
+    "MAX_JOIN",
+    "MAX_LABEL",
+    "MAX_LABELS",
     "MAX_LOOKAHEAD_SAMPLES",
     "MAX_PAYOFF",
     "MAX_PAYOFF_WEIGHT",
     "MAX_POPULATION",
     "MAX_PRODUCTIONS",
+    "MAX_QUEUED_BYTES",
+    "MAX_QUEUED_EVENTS",
     "MAX_ROBOTS",
+    "MAX_ROBOT_IDS",
     "MAX_RULE_BYTES",
     "MAX_SMALL_FILE_BYTES",
     "MAX_STEP",
@@ -80,6 +87,22 @@ MAX_PAYOFF_WEIGHT = 1e6
 MAX_PAYOFF = 1e12
 #: decimal digits of an integer read from a file (longer ones are refused before conversion)
 MAX_DIGITS = 18
+
+# the distributed runtime's frames and queues (what one message on the network may make it hold)
+#: the largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)
+MAX_FRAME = 16 << 20
+#: the most robot ids one reference names (``--id 1-64``: the robots one process hosts)
+MAX_ROBOT_IDS = 4096
+#: the largest join frame read, in bytes (a join is about 700)
+MAX_JOIN = 4096
+#: the most fired labels one section of a post carries
+MAX_LABELS = 1 << 16
+#: the longest fired label, in characters
+MAX_LABEL = 256
+#: events (frames, liveliness changes) waiting for the supervisor; past it new ones are dropped
+MAX_QUEUED_EVENTS = 1 << 16
+#: bytes of frames waiting for the supervisor; past it new ones are dropped
+MAX_QUEUED_BYTES = 256 << 20
 
 #: limit name -> maximum, as named in errors
 LIMITS: dict[str, int] = {

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from mrcps.limits import MAX_JOIN
 from mrcps.runtime.attendance import Attendance
 from mrcps.runtime.frames import HEADER
 from mrcps.runtime.protocol import FrameError, Keys, decode, encode
@@ -29,8 +30,6 @@ JOIN_RATE = 4.0
 """Joins a second each key is refilled with (a robot processor sends one every 0.25 s until it is
 answered); joins past the burst and the rate are dropped before they are queued, and counted in
 ``dropped_events``, so a join flood costs the steps a few microseconds a join."""
-MAX_JOIN = 4096
-"""The largest join frame read, in bytes (a join is about 700)."""
 SIGNED_REFUSALS_PER_SECOND = 10.0
 """Refusals signed with the supervisor's long-term key (one modexp each) answered a second, in all."""
 NOTICE_INTERVAL = 0.5

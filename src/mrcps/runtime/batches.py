@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mrcps.limits import MAX_LABEL, MAX_LABELS
 from mrcps.mrc.system import RobotPosting
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime.admissions import Admissions
@@ -36,11 +37,6 @@ from mrcps.runtime.session import open_robot_frame
 from mrcps.runtime.sessions import Session, SessionTable
 
 __all__ = ["BatchKey", "PostVerifier"]
-
-MAX_LABELS = 1 << 16
-"""The most fired labels one section carries."""
-MAX_LABEL = 256
-"""The longest fired label, in characters."""
 
 
 class BatchKey(NamedTuple):

@@ -13,14 +13,11 @@ import time
 from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
 
+from mrcps.limits import MAX_QUEUED_BYTES, MAX_QUEUED_EVENTS
 from mrcps.runtime.ratelimit import Budget
 
 __all__ = ["MAX_QUEUED_BYTES", "MAX_QUEUED_EVENTS", "Event", "EventQueue", "Kind"]
 
-MAX_QUEUED_EVENTS = 1 << 16
-"""Events (frames, liveliness changes) waiting for the supervisor; past it new ones are dropped."""
-MAX_QUEUED_BYTES = 256 << 20
-"""Bytes of frames waiting for the supervisor; past it new ones are dropped."""
 
 Kind = Literal["join", "post", "batch", "alive"]
 """What an event is: a robot's join or post, a worker's batched post, a liveliness change."""

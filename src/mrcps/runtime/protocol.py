@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mrcps.errors import FrameError
+from mrcps.limits import MAX_FRAME, MAX_ROBOT_IDS
 
 __all__ = [
     "MAX_FRAME",
@@ -49,10 +50,6 @@ __all__ = [
     "short",
 ]
 
-MAX_FRAME = 16 << 20
-"""The largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)."""
-MAX_ROBOT_IDS = 4096
-"""The most robot ids one reference names (:func:`robot_ids`: the robots one process hosts)."""
 _CANONICAL = re.compile(r"[1-9][0-9]{0,8}")
 _ROBOT_USER = re.compile(r"robot([0-9]+)")
 
