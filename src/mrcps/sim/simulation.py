@@ -8,8 +8,8 @@ take, which motion the locks forbid). It composes the world's parts, each owning
 :class:`~mrcps.sim.lock_supervisor.LockSupervisor` and :class:`~mrcps.sim.scoring.Scoring`. A
 step: the world posts list ``t``; the productions match list ``t-1``; list ``t``'s control
 messages become commands the robots' state models apply (``random`` robots draw one legal
-command); then the world advances (:func:`mrcps.sim.advance.advance`). A run goes its full
-number of steps (an empty list never ends it); a step costs O(robots + occupants).
+command: :mod:`mrcps.sim.controllers`); then the world advances (:func:`mrcps.sim.advance.advance`).
+A run goes its full number of steps (an empty list never ends it); a step costs O(robots + occupants).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 from mrcps.errors import CheckpointError, ConfigError
 from mrcps.limits import MAX_STEP
-from mrcps.mrc.commands import Command, RobotCommand
+from mrcps.mrc.commands import RobotCommand
 from mrcps.mrc.robot import Outcome, RobotState
 from mrcps.mrc.system import MRCStepRecord, MRCSystem
 from mrcps.mrc.tags import TagLayout
@@ -31,6 +31,7 @@ from mrcps.sim._robot_states import restore_states, states_data
 from mrcps.sim._state_checks import Bounds, check_int, field, rng_data, set_rng
 from mrcps.sim.advance import advance
 from mrcps.sim.camera import CameraImage, Cameras, Sighting, graspable_in
+from mrcps.sim.controllers import apply_commands, random_outcome
 from mrcps.sim.lock_supervisor import INTERLOCK, LockSupervisor
 from mrcps.sim.locks import LockManager, SupervisorCodec
 from mrcps.sim.metrics import METRICS, Metrics
@@ -202,7 +203,7 @@ class Simulation:
         if record.step > 0:  # only the robots that had control messages did anything (record.acted)
             acted = {j + 1: list(r.outcomes) for j, r in record.acted.items()}
             for j in self._random_robots:
-                acted[j] = [*acted.get(j, ()), self._random_command(j)]
+                acted[j] = [*acted.get(j, ()), random_outcome(self, j)]
             outcomes = sorted(acted.items())
         conflicts = {j + 1: len(r.conflicts) for j, r in record.acted.items() if r.conflicts}
         advance(self, record.step, outcomes, conflicts, record.values, record)
@@ -219,22 +220,9 @@ class Simulation:
         Returns:
             Each robot's outcomes, in index order.
         """
-        from mrcps.mrc.conflicts import resolve
-
-        outcomes: list[list[Outcome]] = []
-        conflicts: dict[int, int] = {}
-        for j, robot in enumerate(self.mrc.robots, 1):
-            kept, lost = resolve(commands.get(j, []), self.mrc.conflicts)
-            outcomes.append([robot.apply(c, self) for c in kept])
-            conflicts[j] = len(lost)
+        outcomes, conflicts = apply_commands(self, commands)
         advance(self, self.step_index + 1, enumerate(outcomes, 1), conflicts, None, None)
         return outcomes
-
-    def _random_command(self, j: int) -> Outcome:
-        robot = self.mrc.robots[j - 1]
-        commands = [c for _, c in self.mrc.codebooks[j - 1].items()]
-        legal = robot.legal(commands, self) or [RobotCommand(Command.HALT)]
-        return robot.apply(legal[int(self.ctrl_rng.integers(len(legal)))], self)
 
     # --- running -------------------------------------------------------------------------------
 
