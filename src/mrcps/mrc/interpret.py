@@ -27,6 +27,7 @@ __all__ = ["Interpreter", "default_codebook"]
 
 _CONTROL = KIND_CODES["control"]
 _PLANS_KEPT = 4096  # cached plans, cleared beyond
+_SHORT = 64  # lists of ints up to this long are read message by message, longer ones as arrays
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,9 @@ class Interpreter:
         self._decode = [tables[id(book)] for book in codebooks]
         self._book_of = [id(book) for book in codebooks]
         self._plans: dict[tuple[int, tuple[int, ...]], _Plan] = {}
+        # a control message's tag (TagLayout.tags_of) -> its robot, 0-based: short lists are read by lookup
+        tags = layout.tags_of(layout.encode_many(np.arange(1, layout.robots + 1), _CONTROL, 0)).tolist()
+        self._control_tag = dict(zip(tags, range(layout.robots), strict=True))
 
     def controls(self, messages: Any) -> list[tuple[int, tuple[int, ...]]]:
         """Control payloads among ``messages`` (engine rows or ints), by robot (0-based, ascending),
@@ -66,9 +70,9 @@ class Interpreter:
         if isinstance(messages, np.ndarray) and messages.shape[1] == 1:
             v = messages[:, 0]
         else:
-            if not len(messages):
-                return []
-            ints = rows_to_ints(messages) if isinstance(messages, np.ndarray) else list(messages)
+            ints = rows_to_ints(messages) if isinstance(messages, np.ndarray) else messages
+            if len(ints) <= _SHORT:
+                return self._short_controls(ints)
             v = np.array(ints, dtype=np.uint64 if layout.width <= 64 else object)
         v = np.sort(v[layout.kinds_of(v) == _CONTROL])
         robot = layout.robots_of(v)
@@ -80,6 +84,17 @@ class Interpreter:
         starts = np.flatnonzero(np.diff(robot, prepend=-1))
         bounds = [*starts.tolist(), len(codes)]
         return [(r - 1, tuple(codes[a:b])) for r, a, b in zip(robot[starts].tolist(), bounds, bounds[1:], strict=False)]
+
+    def _short_controls(self, ints: Sequence[int]) -> list[tuple[int, tuple[int, ...]]]:
+        """:meth:`controls` of a short list of ints, one tag lookup a message (no array set-up)."""
+        robot_of, k = self._control_tag, self.layout.payload
+        low = (1 << k) - 1  # the payload (TagLayout.payloads_of)
+        out: dict[int, list[int]] = {}
+        for m in ints:
+            j = robot_of.get(m >> k)  # the tag (TagLayout.tags_of)
+            if j is not None:
+                out.setdefault(j, []).append(m & low)
+        return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
 
     def commands_in(self, messages: Sequence[int]) -> dict[int, tuple[RobotCommand, ...]]:
         """The commands the control messages among ``messages`` give robot ``k`` (1…r, the key),
