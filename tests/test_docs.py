@@ -8,7 +8,9 @@ and that the option lists the docs print are the code's own.
 
 from __future__ import annotations
 
+import ast
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -52,15 +54,39 @@ def test_every_public_module_has_an_api_page() -> None:
     assert [m for m in public if m not in documented] == []
 
 
-def test_the_layout_page_names_every_module() -> None:
-    sections = re.split(r"^## ", (DOCS / "layout.md").read_text(), flags=re.M)[1:]
-    folders = {re.search(r"`(?:src/mrcps/|([a-z]+)/)`", s.splitlines()[0]).group(1) or "": s for s in sections}
-    missing = []
-    for path in sorted(SRC.rglob("*.py")):
-        folder = path.parent.relative_to(SRC).as_posix().replace(".", "")
-        if f"| `{path.name}` |" not in folders.get(folder, ""):
-            missing.append(path.relative_to(SRC).as_posix())
-    assert missing == []
+def first_line(path: Path) -> str:
+    """A module's docstring summary (its first paragraph: what it is), as the layout page shows it."""
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    summary = " ".join(doc.strip().split("\n\n")[0].split())
+    summary = re.sub(r":[a-z]+:`~?([^`]+)`", r"`\1`", summary)  # reST roles, as Markdown code
+    return summary.replace("``", "`")
+
+
+def layout_page(text: str) -> str:
+    """The layout page with every section's table made from the tree: one row per module of the
+    section's folder (``## core: `src/mrcps/```, ``## sim: `sim/```), its first docstring line."""
+    sections = re.split(r"(?m)^(?=## )", text)
+    out = [sections[0]]
+    for section in sections[1:]:
+        head = section.splitlines()[0]
+        found = re.search(r"`(?:src/mrcps/|([a-z]+)/)`", head)
+        if found is None:
+            out.append(section)
+            continue
+        folder = SRC / (found.group(1) or "")
+        rows = [f"| `{p.name}` | {first_line(p)} |" for p in sorted(folder.glob("*.py"))]
+        table = "| module | what it is |\n|---|---|\n" + "\n".join(rows) + "\n"
+        before, _, after = section.partition("| module | what it is |\n|---|---|\n")
+        rest = re.sub(r"\A(?:\|.*\|\n)*", "", after)
+        out.append(before + table + rest)
+    return "".join(out)
+
+
+def test_the_layout_page_is_the_tree() -> None:
+    """Every module of the package has its row, with its docstring's first line, and no row names a
+    module that is gone (``python tests/test_docs.py`` writes the tables anew)."""
+    text = (DOCS / "layout.md").read_text(encoding="utf-8")
+    assert text == layout_page(text), "docs/layout.md differs from the tree: run python tests/test_docs.py"
 
 
 @pytest.mark.parametrize(
@@ -82,3 +108,9 @@ def test_docstring_examples_use_the_section_name_the_api_reference_renders() -> 
         if line.strip() == "Example:"
     ]
     assert offenders == []
+
+
+if __name__ == "__main__":  # write docs/layout.md's tables from the tree
+    page = DOCS / "layout.md"
+    page.write_text(layout_page(page.read_text(encoding="utf-8")), encoding="utf-8")
+    sys.exit(0)

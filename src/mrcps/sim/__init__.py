@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from mrcps.sim.env import MRCWorldEnv, ProgramPolicy
     from mrcps.sim.explain import explain_agenda, explain_production, resolve_label
     from mrcps.sim.figures import compare_bars, learning_curve, trajectories, xcs_curve
+    from mrcps.sim.lock_supervisor import LockSupervisor
     from mrcps.sim.locks import (
         GRANT,
         LEFT,
@@ -59,6 +60,7 @@ if TYPE_CHECKING:
     )
     from mrcps.sim.scale import measure_scale, scale_scenario_text
     from mrcps.sim.scenario import BUILTIN, MAX_FILE_BYTES, Scenario, load_scenario
+    from mrcps.sim.scoring import Scoring
     from mrcps.sim.simulation import INTERLOCK, Simulation
     from mrcps.sim.tracefile import EVENT_METRICS, decode_list, decode_message, read_trace, world_json
     from mrcps.sim.world import (
@@ -119,6 +121,8 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "quadrant_bits",
     ),
     "motion": ("RESPAWN_DISTANCE", "Moved", "Physics"),
+    "lock_supervisor": ("LockSupervisor",),
+    "scoring": ("Scoring",),
     "tracefile": ("EVENT_METRICS", "decode_list", "decode_message", "read_trace", "world_json"),
     "render": (
         "EVENTS",
@@ -164,6 +168,7 @@ __all__ = [
     "Event",
     "EventLog",
     "LockManager",
+    "LockSupervisor",
     "MRCWorldEnv",
     "McapExport",
     "Metrics",
@@ -175,6 +180,7 @@ __all__ = [
     "ProgramPolicy",
     "Request",
     "Scenario",
+    "Scoring",
     "Sighting",
     "Simulation",
     "SupervisorCodec",
