@@ -24,6 +24,7 @@ from mrcps.errors import ConfigError, LimitError
 __all__ = [
     "LIMITS",
     "MAX_CAPACITY",
+    "MAX_CHECKPOINT_BYTES",
     "MAX_CONTRADICTIONS",
     "MAX_DIGITS",
     "MAX_FILE_BYTES",
@@ -39,6 +40,7 @@ __all__ = [
     "MAX_PRODUCTIONS",
     "MAX_QUEUED_BYTES",
     "MAX_QUEUED_EVENTS",
+    "MAX_REASON",
     "MAX_ROBOTS",
     "MAX_ROBOT_IDS",
     "MAX_RULE_BYTES",
@@ -103,6 +105,10 @@ MAX_LABEL = 256
 MAX_QUEUED_EVENTS = 1 << 16
 #: bytes of frames waiting for the supervisor; past it new ones are dropped
 MAX_QUEUED_BYTES = 256 << 20
+#: the size of a checkpoint file read back (``--resume``), in bytes
+MAX_CHECKPOINT_BYTES = 256 << 20
+#: characters of an absence's reason kept in a checkpoint (a replayed one is cut to this)
+MAX_REASON = 300
 
 #: limit name -> maximum, as named in errors
 LIMITS: dict[str, int] = {

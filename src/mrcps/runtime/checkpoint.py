@@ -41,7 +41,7 @@ from typing import Any
 
 from mrcps.errors import CheckpointError, ConfigError
 from mrcps.files import open_regular, read_bounded, read_text
-from mrcps.limits import MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
+from mrcps.limits import MAX_CHECKPOINT_BYTES, MAX_REASON, MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
 from mrcps.runtime.session import KeyPair
 from mrcps.runtime.sim_state import restore_sim, sim_state  # re-exported: what the tests and docs call them
 from mrcps.sim.scenario import Scenario
@@ -63,9 +63,6 @@ __all__ = [
 
 FORMAT = "mrcps-checkpoint"
 VERSION = 4
-MAX_REASON = 300
-"""Characters of an absence's reason (the supervisor's reasons are short; a replayed one is cut to this)."""
-_MAX_BYTES = 256 << 20
 _MAX_SEED = 2**128 - 1
 _BODY = {"scenario", "scenario_sha256", "seed", "step", "list", "absent", "sim"}
 _SIGNERS = {"supervisor-key": "the supervisor's --key", "key-file": "the key file beside it"}
@@ -208,7 +205,7 @@ def read_checkpoint(
 def _verified_body(path: Path, supervisor_key: KeyPair | None) -> dict[str, Any]:
     """The body of the checkpoint at ``path``, once its MAC is verified."""
     try:
-        raw = read_bounded(path, "checkpoint", _MAX_BYTES)
+        raw = read_bounded(path, "checkpoint", MAX_CHECKPOINT_BYTES)
     except ConfigError as exc:
         raise CheckpointError(exc.reason) from None
     try:

@@ -30,7 +30,8 @@ import numpy as np
 
 __all__ = ["Grid", "within_reference"]
 
-#: the most cells a grid uses (keys then fit in int16, which numpy sorts by radix)
+#: the most cells a grid uses (keys then fit in int16, which numpy sorts by radix): how the index
+#: works, not a size a user can ask for, so it is not one of mrcps.limits
 MAX_CELLS = 32767
 #: up to this many (query, point) pairs, every pair is a candidate: cheaper than the index
 SMALL = 4096
