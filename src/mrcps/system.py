@@ -29,9 +29,10 @@ uses these public seams and nothing private:
 * *records*: :meth:`ProductionSystem.start` and :meth:`ProductionSystem.advance` make a step's
   new list and return it as a :class:`~mrcps.trace.ListMade` without building a record; a
   subclass's ``reset``/``step`` (the only methods it overrides, both public) build their own,
-  complete record from it (:meth:`ProductionSystem.record_of` gives the core one). ``advance(external, candidates)`` makes the list from candidates matched
-  elsewhere (robot processors) instead of matching here; :meth:`ProductionSystem.encode` checks a
-  posting first (an :class:`Encoded` is passed back as is);
+  complete record from it (:meth:`ProductionSystem.record_of` gives the core one).
+  ``advance(external, candidates)`` makes the list from candidates matched elsewhere (robot
+  processors) instead of matching here; :meth:`ProductionSystem.encode` checks a posting first
+  (an :class:`Encoded` is passed back as is);
 * *reading the list*: :attr:`ProductionSystem.messages`, :meth:`ProductionSystem.list_rows`,
   :attr:`ProductionSystem.labels`, :attr:`ProductionSystem.producers`.
 
