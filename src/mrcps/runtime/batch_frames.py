@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from mrcps.runtime.frame_header import BATCH, cand_dtype, candidate_array, frame, nonce_bytes, read_header, words_of
+from mrcps.runtime._frame_header import BATCH, cand_dtype, candidate_array, frame, nonce_bytes, read_header, words_of
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate
 

@@ -1,6 +1,6 @@
 """Binary list and post frames (README, "Distributed runtime", "Frames on the wire").
 
-The header and what every frame shares are in :mod:`mrcps.runtime.frame_header`, batched posts in
+The header and what every frame shares are in :mod:`mrcps.runtime._frame_header`, batched posts in
 :mod:`mrcps.runtime.batch_frames`, the rules a post's candidates keep in
 :mod:`mrcps.runtime.postings`; this module re-exports them.
 
@@ -56,18 +56,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from mrcps.mrc.tags import TagLayout
-from mrcps.runtime.batch_frames import (
-    BATCH_TAG,
-    SECTION,
-    BatchColumns,
-    batch_key,
-    check_tag,
-    decode_batch_columns,
-    encode_batch,
-    encode_batch_array,
-    section_mac,
-)
-from mrcps.runtime.frame_header import (
+from mrcps.runtime._frame_header import (
     HEADER,
     LIST,
     POST,
@@ -78,6 +67,17 @@ from mrcps.runtime.frame_header import (
     read_header,
     system_id,
     words_of,
+)
+from mrcps.runtime.batch_frames import (
+    BATCH_TAG,
+    SECTION,
+    BatchColumns,
+    batch_key,
+    check_tag,
+    decode_batch_columns,
+    encode_batch,
+    encode_batch_array,
+    section_mac,
 )
 from mrcps.runtime.postings import RobotPosting, bad_candidates, candidate_faults, validate_candidates
 from mrcps.runtime.protocol import FrameError
