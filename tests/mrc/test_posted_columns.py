@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 from mrcps.mrc.program import load_program
 from mrcps.mrc.records import MRCStepRecord
 from mrcps.mrc.system import MRCSystem, RobotSpec
-from mrcps.mrc.system import RobotPosting as OldPosting
 from mrcps.runtime.frames import candidate_array
 from mrcps.runtime.postings import RobotPosting, merge_postings
 from mrcps.selection import candidates
@@ -119,15 +118,3 @@ def test_every_robot_absent_in_one_step_gives_the_outside_worlds_list() -> None:
     assert rec.messages == step_with(ref, feed, [RobotPosting((), ()), RobotPosting((), ())]).messages
     assert [mrc.layout.decode(m).robot for m in rec.messages] == [2]
     assert step_with(mrc, [], postings(mrc, True)).messages == step_with(ref, [], postings(ref, True)).messages
-
-
-def test_the_transitional_form_of_step_with_equals_the_new_one() -> None:
-    """Transitional (removed with ``step_with(external, postings)`` once the supervisor moves)."""
-    a, b = fleet(3, capacity=4), fleet(3, capacity=4)
-    for mrc in (a, b):
-        mrc.reset([mrc.layout.encode(k, "external", "011") for k in (1, 2, 3)])
-    for as_arrays in (True, False, True):
-        new = postings(a, as_arrays)
-        old = [OldPosting(p.candidates, p.fired) if p else None for p in postings(b, as_arrays)]
-        ra, rb = step_with(a, [], new), b.step_with([], old)
-        assert ra.to_json() == rb.to_json() and ra.satisfied == rb.satisfied

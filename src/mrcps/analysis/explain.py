@@ -221,7 +221,7 @@ def agenda(system: ProductionSystem, record: StepRecord, listed: Sequence[str]) 
     kept, dropped, external = set(record.messages), set(record.dropped), set(record.external)
     ranked = _ranks(cands, system.policy, by_group)
     weakest = _weakest_kept(cands, kept, external, system.policy, by_group)
-    is_protected = getattr(system, "_protected", None) if getattr(system, "_protect", None) else None
+    is_protected = getattr(system, "protected", None)
     internal = [v for v, m in zip(record.values, record.messages, strict=True) if m not in external]
     protected = sum(is_protected(internal)) if is_protected is not None else 0  # the robots' protected ones
     entries = []

@@ -119,7 +119,7 @@ class Interpreter:
     ) -> dict[int, RobotStep]:
         """Apply the commands of the control messages among ``messages`` (engine rows or ints) to
         ``robots`` (robot ``k`` at index ``k - 1``); return the steps of the robots that had
-        control messages, keyed 0-based.
+        control messages, keyed by robot (1…r).
 
         Args:
             messages: the new list.
@@ -150,7 +150,7 @@ class Interpreter:
             outcomes = [apply(c, env) for c in plan.kept]
             if plan.unknown:
                 outcomes[:0] = plan.unknown
-            acted[j] = RobotStep(j + 1, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
+            acted[j + 1] = RobotStep(j + 1, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
         return acted
 
     def _plan(self, j: int, codes: tuple[int, ...], code_priority: dict[int, int] | None) -> _Plan:

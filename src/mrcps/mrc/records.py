@@ -7,6 +7,7 @@ interpreted, never patched after.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -57,8 +58,8 @@ class MRCStepRecord(StepRecord):
     """A step record with what each robot did.
 
     ``robots`` lists every robot's :class:`RobotStep` (index order, built when first asked);
-    ``acted`` holds only the robots that had control messages this step (keyed 0-based: robot
-    ``k`` is key ``k - 1``), which is what a world with a thousand robots iterates.
+    ``acted`` holds only the robots that had control messages this step (robot ``k``, 1…r, is
+    key ``k``), which is what a world with a thousand robots iterates.
 
     Args:
         step: as :class:`~mrcps.trace.StepRecord`'s.
@@ -73,7 +74,7 @@ class MRCStepRecord(StepRecord):
         satisfied: likewise.
         fired_by: gives each robot's fired labels, in robot order.
         names: each robot's name, in robot order.
-        acted: the steps of the robots that had control messages (keyed 0-based).
+        acted: the steps of the robots that had control messages (keyed by robot, 1…r).
     """
 
     acted: dict[int, RobotStep]
@@ -106,12 +107,11 @@ class MRCStepRecord(StepRecord):
         fired = self._fired_by()
         out = []
         for j, name in enumerate(self._names):
-            done = self.acted.get(j)
+            done = self.acted.get(j + 1)
             if done is None:
                 out.append(RobotStep(j + 1, name, fired[j], [], [], []))
-            else:
-                done.fired = fired[j]
-                out.append(done)
+            else:  # the interpreter's step, with the labels that fired (a copy: acted stays as built)
+                out.append(dataclasses.replace(done, fired=fired[j]))
         return out
 
     def to_json(self) -> dict[str, Any]:

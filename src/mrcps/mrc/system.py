@@ -22,7 +22,7 @@ list are interpreted (:mod:`mrcps.mrc.interpret`) and the step's record is built
 (:mod:`mrcps.mrc.records`).
 
 Robots are numbered 1…r in every method here, as in the paper; 0-based only inside arrays
-(:attr:`MRCSystem.owner`, a candidate's ``group``) and in a record's ``acted`` keys.
+(:attr:`MRCSystem.owner`, a candidate's ``group``).
 
 Examples:
     >>> from mrcps.mrc.program import parse_program
@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -71,7 +70,6 @@ from mrcps.world import Posting
 __all__ = [
     "MRCStepRecord",
     "MRCSystem",
-    "RobotPosting",
     "RobotSpec",
     "RobotStep",
     "refuse_unowned",
@@ -100,14 +98,6 @@ class RobotSpec:
     epsilon: float = 15.0
     state: RobotState = field(default_factory=RobotState)
     controller: str = "program"
-
-
-class RobotPosting(NamedTuple):
-    """Transitional: :class:`mrcps.runtime.postings.RobotPosting` is the wire's posting; this one
-    stays until the supervisor moves to it (removed by the lead)."""
-
-    candidates: Any  # transitional: tuples, or a batched post's structured array
-    fired: tuple[str, ...]
 
 
 Made = Callable[[ListMade], None]
@@ -187,7 +177,6 @@ class MRCSystem(ProductionSystem):
         share = math.ceil(capacity / (len(robots) + 1)) if capacity is not None else None
         self.protect_share = protect_share if protect_share is not None else share
         self._overflow = Overflow(len(robots), self.layout.width, protect, self.protect_share)
-        self._protect = self._overflow.patterns  # transitional: analysis/explain.py reads it
         self._names = names
         combined, local = self._combined()
         super().__init__(
@@ -283,10 +272,10 @@ class MRCSystem(ProductionSystem):
     def step_with(
         self,
         external: Posting,
-        candidates: CandidateColumns | Sequence[Candidate] | Sequence[Any],  # transitional: Any, the postings
-        fired: Sequence[Sequence[str] | None] | None = None,
+        candidates: CandidateColumns | Sequence[Candidate],
+        fired: Sequence[Sequence[str] | None],
         *,
-        made: Made | Callable[[Any], None] | None = None,  # transitional: Any
+        made: Made | None = None,
     ) -> MRCStepRecord:
         """A step whose matching was done elsewhere (by robot processors): make the list from their
         candidates (:func:`mrcps.runtime.postings.merge_postings` merges a step's posts into them).
@@ -305,9 +294,6 @@ class MRCSystem(ProductionSystem):
                 not write (the ownership table, :meth:`~mrcps.mrc.tags.TagLayout.writable`);
                 nothing changes then.
         """
-        if fired is None:  # transitional: the supervisor moves to merge_postings and step_with(…, fired); lead removes
-            postings: Sequence[Any] = candidates
-            fired, candidates = [p.fired if p else None for p in postings], _transitional_tuples(postings)
         if len(fired) != len(self.specs):
             raise ConfigError(f"expected {len(self.specs)} postings, got {len(fired)}")
         ext = self.encode(external)  # checked as step() checks it
@@ -333,12 +319,10 @@ class MRCSystem(ProductionSystem):
         """Whether each message is protected (kept first when the list overflows), for all at once."""
         return self._overflow.protected(messages)
 
-    _protected = protected  # transitional: analysis/explain.py reads it (with ``_protect``)
-
     # --- interpretation and the record --------------------------------------------------------
 
     def _record(
-        self, made: ListMade, fired: Sequence[Sequence[str] | None] | None, on_made: Callable[[Any], None] | None
+        self, made: ListMade, fired: Sequence[Sequence[str] | None] | None, on_made: Made | None
     ) -> MRCStepRecord:
         """Hand the list to ``on_made``, interpret its commands, and build the step's record."""
         if on_made is not None:
@@ -373,15 +357,3 @@ class MRCSystem(ProductionSystem):
                 self.producers, made.satisfied(), self.policy, strengths=self.strengths, bid_params=self.bid_params
             )
         return {c.message: c.priority for c in best_per_message(cands, self.policy)}
-
-
-def _transitional_tuples(postings: Sequence[Any]) -> list[Candidate]:
-    """Transitional (removed by the lead with the old ``step_with`` form): postings as candidates."""
-    out = []
-    for j, p in enumerate(postings):
-        c = p.candidates if p else ()
-        if isinstance(c, np.ndarray):
-            words = [sum(int(w) << (64 * i) for i, w in enumerate(row)) for row in c["m"].tolist()]
-            c = [Candidate(*t) for t in zip(words, c["p"].tolist(), c["s"].tolist(), c["o"].tolist(), strict=True)]
-        out += [x._replace(group=j, order=j << 32 | x.order & 0xFFFFFFFF) for x in c]
-    return out

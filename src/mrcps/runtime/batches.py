@@ -16,7 +16,6 @@ from typing import NamedTuple
 import numpy as np
 
 from mrcps.limits import MAX_LABEL, MAX_LABELS
-from mrcps.mrc.system import RobotPosting
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime.admissions import Admissions
 from mrcps.runtime.attendance import Attendance
@@ -31,6 +30,7 @@ from mrcps.runtime.frames import (
     validate_candidates,
 )
 from mrcps.runtime.gathering import Inbox
+from mrcps.runtime.postings import RobotPosting
 from mrcps.runtime.protocol import FrameError, Keys, short
 from mrcps.runtime.ratelimit import RefusalLog
 from mrcps.runtime.session import open_robot_frame
@@ -93,9 +93,7 @@ class PostVerifier:
                 self.log.refuse(f"refused a post from robot {k}: {exc}")
             return
         assert session is not None  # a post opens only under a session's key
-        # transitional: parse_post gives the wire's posting (mrcps.runtime.postings); the merge takes
-        # either, and the supervisor's parts move to it with the import above (the lead's switch)
-        self.inbox.accept(k, session, RobotPosting(*posting))
+        self.inbox.accept(k, session, posting)
 
     def batch(self, key: str, payload: bytes) -> None:
         """A worker's batched post on ``key`` (``worker/<b>/post``): its good sections handed on."""

@@ -16,13 +16,14 @@ from typing import Protocol
 
 from mrcps.errors import ConfigError
 from mrcps.files import read_lines
-from mrcps.mrc.system import MRCStepRecord, RobotPosting
+from mrcps.mrc.system import MRCStepRecord
 from mrcps.runtime.admissions import Admissions
 from mrcps.runtime.attendance import Attendance
+from mrcps.runtime.postings import RobotPosting, merge_postings
 from mrcps.runtime.protocol import FrameError, decode
 from mrcps.runtime.sessions import Session, SessionTable
 from mrcps.sim.simulation import Simulation
-from mrcps.trace import StepRecord
+from mrcps.trace import ListMade, StepRecord
 from mrcps.world import Posting
 
 __all__ = ["Gathering", "GatheringWorld", "Inbox", "Supervising", "read_absences"]
@@ -45,8 +46,8 @@ class Supervising(Protocol):
         """Send the current list out (whole, and routed to each worker batch)."""
         ...
 
-    def made(self, record: MRCStepRecord) -> None:
-        """Take the list ``record`` made as the current one."""
+    def made(self, step: int) -> None:
+        """Take the list the system made for ``step`` as the current one."""
         ...
 
     def gather(self, step: int) -> list[RobotPosting | None]:
@@ -200,12 +201,13 @@ class GatheringWorld:
         new list as soon as it is made, so the processors match it while the supervisor
         interprets its commands and the world moves (the list depends on neither: :meth:`read`
         follows)."""
-        return self.sim.mrc.step_with(external, self._postings, made=self._made)
+        candidates, fired = merge_postings(self._postings, self.sim.mrc.width)
+        return self.sim.mrc.step_with(external, candidates, fired, made=self._made)
 
-    def _made(self, record: MRCStepRecord) -> None:
+    def _made(self, new: ListMade) -> None:
         """The new list is made (its commands are not yet interpreted): send it out."""
-        self.supervisor.made(record)
-        if record.step < self.last:
+        self.supervisor.made(new.step)
+        if new.step < self.last:
             self.supervisor.publish_list()
 
 

@@ -33,11 +33,9 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
-import numpy as np
-
 from mrcps.errors import ConfigError
 from mrcps.message_list import ints_to_rows, rows_to_ints
-from mrcps.mrc.system import MRCStepRecord, RobotPosting
+from mrcps.mrc.system import MRCStepRecord
 from mrcps.runtime.admissions import JOIN_BURST, JOIN_RATE, SIGNED_REFUSALS_PER_SECOND, Admissions
 from mrcps.runtime.attendance import Attendance
 from mrcps.runtime.batches import PostVerifier
@@ -45,6 +43,7 @@ from mrcps.runtime.checkpoint import CheckpointError, CheckpointKey, read_checkp
 from mrcps.runtime.events import MAX_QUEUED_BYTES, MAX_QUEUED_EVENTS, Event, EventQueue
 from mrcps.runtime.frames import encode_list, encode_route
 from mrcps.runtime.gathering import Gathering, GatheringWorld, Inbox, read_absences
+from mrcps.runtime.postings import RobotPosting
 from mrcps.runtime.programs import ProgramFiles, program_files
 from mrcps.runtime.protocol import MAX_FRAME, Keys, encode, short
 from mrcps.runtime.ratelimit import Budget, RefusalLog
@@ -296,7 +295,7 @@ class Supervisor:
         world = GatheringWorld(self, sim, steps)
         for record in mrc.run((), world, max_steps=steps, step=world.step, resume=resume):
             assert isinstance(record, MRCStepRecord)
-            self.made(record)
+            self.made(record.step)
             if record.step > 0 and record.acted:
                 self._send_commands(record)
             if self.trace is not None:  # the trace line is out before the checkpoint that follows it
@@ -329,16 +328,14 @@ class Supervisor:
             if time.monotonic() >= deadline or all(s.suspect is not None for s in sessions.values()):
                 return
 
-    def made(self, record: MRCStepRecord) -> None:
-        """Take the list ``record`` made as the current one (once)."""
-        if self._made_step == record.step:
+    def made(self, step: int) -> None:
+        """Take the list the system made for ``step`` as the current one (once)."""
+        if self._made_step == step:
             return
-        mrc = self.sim.mrc
-        self.step = record.step
-        state = mrc._state  # the new list as the engine holds it (rows or sorted ints)
-        self._rows = state if isinstance(state, np.ndarray) else ints_to_rows(list(state), mrc.width)
+        self.step = step
+        self._rows = self.sim.mrc.list_rows()  # the new list as engine rows
         self._last_strings = None
-        self._made_step = record.step
+        self._made_step = step
 
     def trace_line(self, record: MRCStepRecord, world: GatheringWorld | None = None) -> dict[str, Any]:
         """The simulation's trace line of ``record``, with ``"absent"`` (robot, reason) for the robots
@@ -361,7 +358,7 @@ class Supervisor:
             where = self.keys.key("cmd", route.batch)
             if not self.transport.wanted(where):
                 continue  # nobody listens to channel 2 (the robot processors do not need it)
-            acted = [(k, record.acted[k - 1]) for k in route.robots if k - 1 in record.acted and k in sessions]
+            acted = [(k, record.acted[k]) for k in route.robots if k in record.acted and k in sessions]
             if not acted:
                 continue
             body = {

@@ -27,7 +27,7 @@ from mrcps.bidding import BidParams
 from mrcps.message_list import ints_to_rows
 from mrcps.production import ProductionSet
 from mrcps.runtime.frames import cand_dtype, decode_route, encode_batch_array
-from mrcps.runtime.protocol import FrameError, Keys, canonical_id, short
+from mrcps.runtime.protocol import FrameError, Keys, short
 from mrcps.runtime.session import SignedFrame
 from mrcps.runtime.transport import Transport
 from mrcps.selection import candidate_arrays
@@ -207,8 +207,7 @@ class Worker:
 
     def _hosted_proc(self, key: str) -> RobotProcessor | None:
         """The hosted robot a key ``mrcps/<system>/robot/<k>/…`` names (else ``None``)."""
-        parts = key.split("/")
-        k = canonical_id(parts[3]) if len(parts) == 5 else None
+        k = self.keys.robot_of(key)
         return self.procs.get(k) if k is not None else None
 
     def _on_welcome(self, key: str, payload: bytes) -> None:

@@ -201,11 +201,11 @@ class Simulation:
             raise TypeError("a Simulation reads the records of its multi-robot system")
         outcomes: list[tuple[int, list[Outcome]]] | None = None
         if record.step > 0:  # only the robots that had control messages did anything (record.acted)
-            acted = {j + 1: list(r.outcomes) for j, r in record.acted.items()}
+            acted = {k: list(r.outcomes) for k, r in record.acted.items()}
             for j in self._random_robots:
                 acted[j] = [*acted.get(j, ()), random_outcome(self, j)]
             outcomes = sorted(acted.items())
-        conflicts = {j + 1: len(r.conflicts) for j, r in record.acted.items() if r.conflicts}
+        conflicts = {k: len(r.conflicts) for k, r in record.acted.items() if r.conflicts}
         advance(self, record.step, outcomes, conflicts, record.values, record)
         for observe in self.observers:
             observe(self, record)

@@ -167,7 +167,7 @@ def world_json(sim: Simulation, record: StepRecord | None = None) -> dict[str, A
             "refused": [],
             "conflicts_lost": [],
         }
-        done = acted.get(j - 1)
+        done = acted.get(j)
         if done is not None:
             row["commands"] = list(done.commands)
             row["refused"] = [{"command": r.name, "reason": r.reason} for r in done.outcomes if not r.applied]
