@@ -28,15 +28,18 @@ __all__ = [
     "MAX_CONTRADICTIONS",
     "MAX_DIGITS",
     "MAX_FILE_BYTES",
+    "MAX_FILE_NAME",
     "MAX_FRAME",
     "MAX_GRID",
     "MAX_JOIN",
     "MAX_LABEL",
     "MAX_LABELS",
     "MAX_LOOKAHEAD_SAMPLES",
+    "MAX_OCCUPANTS",
     "MAX_PAYOFF",
     "MAX_PAYOFF_WEIGHT",
     "MAX_POPULATION",
+    "MAX_PRIORITY",
     "MAX_PRODUCTIONS",
     "MAX_QUEUED_BYTES",
     "MAX_QUEUED_EVENTS",
@@ -44,6 +47,7 @@ __all__ = [
     "MAX_ROBOTS",
     "MAX_ROBOT_IDS",
     "MAX_RULE_BYTES",
+    "MAX_SEED",
     "MAX_SMALL_FILE_BYTES",
     "MAX_STEP",
     "MAX_SUBROUTINES",
@@ -89,6 +93,14 @@ MAX_PAYOFF_WEIGHT = 1e6
 MAX_PAYOFF = 1e12
 #: decimal digits of an integer read from a file (longer ones are refused before conversion)
 MAX_DIGITS = 18
+#: a seed (of a system or scenario file, ``--seed``, a checkpoint): what numpy's generators take as one int64
+MAX_SEED = 2**63 - 1
+#: occupants, and quadrants, of one simulated world (more is surely a typo, and would not fit in memory)
+MAX_OCCUPANTS = 10**7
+#: characters of a file name written in a system or scenario file
+MAX_FILE_NAME = 4096
+#: a candidate's priority lies in ``-MAX_PRIORITY .. MAX_PRIORITY - 1`` (what an int64 column holds with room)
+MAX_PRIORITY = 1 << 62
 
 # the distributed runtime's frames and queues (what one message on the network may make it hold)
 #: the largest frame accepted, in bytes (a list of 1,024 robots' messages is far smaller)

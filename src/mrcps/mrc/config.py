@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from mrcps.errors import ConfigError, LimitError, MrcpsError, RuleSyntaxError, cut
-from mrcps.limits import MAX_ROBOTS, MAX_RULE_BYTES, MAX_SUBROUTINES, check_limit
+from mrcps.limits import MAX_FILE_NAME, MAX_ROBOTS, MAX_RULE_BYTES, MAX_SEED, MAX_SUBROUTINES, check_limit
 from mrcps.mrc.commands import Codebook
 from mrcps.mrc.program import RobotProgram, load_program
 from mrcps.mrc.system import MRCSystem, RobotSpec
@@ -127,7 +127,7 @@ def _system_options(table: Any, path: Path) -> dict[str, Any]:
     if "capacity" in table:
         out["capacity"] = _bounded(table["capacity"], f"{where}.capacity", "an integer >= 1", 1, "capacity")
     if "seed" in table:
-        out["seed"] = _bounded(table["seed"], f"{where}.seed", "an integer >= 0", 0, high=2**63 - 1)
+        out["seed"] = _bounded(table["seed"], f"{where}.seed", "an integer >= 0", 0, high=MAX_SEED)
     return out
 
 
@@ -188,8 +188,8 @@ def _load_programs(value: Any, base: Path, where: str) -> RobotProgram:
     files = value if isinstance(value, list) else [value]
     if not files or not all(isinstance(f, str) for f in files):
         raise _error(where, f"expected a file name or a list of file names, got {_shown(value)}")
-    if any(len(f) > 4096 for f in files):
-        raise _error(where, "a file name longer than 4,096 characters")
+    if any(len(f) > MAX_FILE_NAME for f in files):
+        raise _error(where, f"a file name longer than {MAX_FILE_NAME:,} characters")
     try:
         programs = [load_program(base / f) for f in files]
         return programs[0].combine(*programs[1:])

@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from mrcps.limits import MAX_LABEL, MAX_LABELS
 from mrcps.runtime._frame_header import BATCH, cand_dtype, candidate_array, frame, nonce_bytes, read_header, words_of
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate
@@ -163,7 +164,7 @@ class BatchColumns(NamedTuple):
         bytes); ``None`` otherwise (then take each section alone: :meth:`labels`)."""
         first = self.label_bounds[0]
         blob = self.body[first : self.label_bounds[-1]]
-        if not blob.isascii() or len(blob) >= 1 << 16 or max(map(len, blob.split(b"\n")), default=0) > 256:
+        if not blob.isascii() or len(blob) >= MAX_LABELS or max(map(len, blob.split(b"\n")), default=0) > MAX_LABEL:
             return None
         text, bounds = blob.decode("ascii"), self.label_bounds
         return [tuple(text[a - first : b - first].split("\n")) if b > a else () for a, b in itertools.pairwise(bounds)]

@@ -41,7 +41,14 @@ from typing import Any
 
 from mrcps.errors import CheckpointError, ConfigError
 from mrcps.files import open_regular, read_bounded, read_text
-from mrcps.limits import MAX_CHECKPOINT_BYTES, MAX_REASON, MAX_SMALL_FILE_BYTES, MAX_STEP, MAX_TRACE_LINE_BYTES
+from mrcps.limits import (
+    MAX_CHECKPOINT_BYTES,
+    MAX_REASON,
+    MAX_SEED,
+    MAX_SMALL_FILE_BYTES,
+    MAX_STEP,
+    MAX_TRACE_LINE_BYTES,
+)
 from mrcps.runtime.session import KeyPair
 from mrcps.runtime.sim_state import restore_sim, sim_state  # re-exported: what the tests and docs call them
 from mrcps.sim.scenario import Scenario
@@ -63,7 +70,6 @@ __all__ = [
 
 FORMAT = "mrcps-checkpoint"
 VERSION = 4
-_MAX_SEED = 2**128 - 1
 _BODY = {"scenario", "scenario_sha256", "seed", "step", "list", "absent", "sim"}
 _SIGNERS = {"supervisor-key": "the supervisor's --key", "key-file": "the key file beside it"}
 
@@ -244,7 +250,7 @@ def _read(
     if body["scenario_sha256"] != scenario_digest(scenario):
         raise CheckpointError(f"written for another scenario ({str(body['scenario'])[:60]!r}) or other programs")
     seed, step, messages, absent = body["seed"], body["step"], body["list"], body["absent"]
-    if type(seed) is not int or not 0 <= seed <= _MAX_SEED:
+    if type(seed) is not int or not 0 <= seed <= MAX_SEED:
         raise CheckpointError("seed: expected an integer in 0..2**128-1")
     if type(step) is not int or not 0 <= step <= MAX_STEP:
         raise CheckpointError(f"step: expected an integer in 0..{MAX_STEP:,}")

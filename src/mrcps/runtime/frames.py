@@ -55,6 +55,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mrcps.limits import MAX_LABEL, MAX_LABELS, MAX_PRIORITY
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime._frame_header import (
     HEADER,
@@ -260,7 +261,7 @@ def parse_post(
         raise FrameError(f"not from the live processor of robot {robot} (unknown session {frame_nonce})")
     if step != expected_step:
         raise FrameError(f"{'stale' if step < expected_step else 'future'} step {step} (expected {expected_step})")
-    if len(fired) > 1 << 16 or any(len(x) > 256 for x in fired):
+    if len(fired) > MAX_LABELS or any(len(x) > MAX_LABEL for x in fired):
         raise FrameError("too many or too long fired labels")
     width = layout.width
     if not 1 <= robot <= layout.robots:
@@ -274,7 +275,7 @@ def parse_post(
             raise FrameError(refused)
         if not math.isfinite(c.strength):
             raise FrameError(f"strength of {bits} must be a finite number")
-        if not -(1 << 62) <= c.priority < 1 << 62:
+        if not -MAX_PRIORITY <= c.priority < MAX_PRIORITY:
             raise FrameError(f"priority of {bits} must be an integer in [-2**62, 2**62)")
         if c.order >> 32 != robot - 1:
             raise FrameError(f"candidate {bits} has order {c.order}, not one of robot {robot}'s productions")

@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mrcps.limits import MAX_PRIORITY
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate, CandidateColumns
@@ -168,7 +169,7 @@ def candidate_faults(cands: np.ndarray, robots: np.ndarray | int, layout: TagLay
         (wide, WIDTH),
         (~owned, OWNER),
         (~np.isfinite(cands["s"]), STRENGTH),
-        ((cands["p"] < -(1 << 62)) | (cands["p"] >= 1 << 62), PRIORITY),
+        ((cands["p"] < -MAX_PRIORITY) | (cands["p"] >= MAX_PRIORITY), PRIORITY),
         ((cands["o"] >> np.uint64(32)).astype(np.int64) != robot - 1, ORDER),
     )
     for broken, code in reversed(rules):  # the first rule broken is the one kept

@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 from mrcps.errors import ConfigError
-from mrcps.limits import MAX_LOOKAHEAD_SAMPLES
+from mrcps.limits import MAX_LOOKAHEAD_SAMPLES, MAX_OCCUPANTS
 
 __all__ = [
     "FEATURES",
@@ -117,8 +117,8 @@ class WorldConfig:
         "lock_grace",
         "lock_lookahead",
     )
-    #: more occupants or quadrants than this is surely a typo (and would not fit in memory)
-    LIMIT: ClassVar[int] = 10**7
+    #: more occupants or quadrants than this is surely a typo (:data:`~mrcps.limits.MAX_OCCUPANTS`)
+    LIMIT: ClassVar[int] = MAX_OCCUPANTS
 
     def check(self) -> WorldConfig:
         """Validate and return ``self``.
