@@ -122,7 +122,7 @@ def test_without_pillow_the_animation_is_one_clear_error(monkeypatch) -> None:  
 
 
 def test_the_display_says_how_many_messages_did_not_fit() -> None:
-    from mrcps.sim.render import _list_lines
+    from mrcps.sim.hud import list_lines
     from mrcps.sim.tracefile import decode_list as decoded
 
     sim = Simulation(load_scenario("clyde"), seed=0)
@@ -130,12 +130,12 @@ def test_the_display_says_how_many_messages_did_not_fit() -> None:
     messages = decoded(
         sim, sorted(layout.encode_padded(1, "external", p) for p in ("000", "001", "010", "011", "110", "111"))
     )
-    full = _list_lines(messages, 20, compact=False)
+    full = list_lines(messages, 20, compact=False)
     assert full[0][0] == "robot1.external" and len(full) == 5 and full[-1][0] == "+3 more"
-    short = _list_lines(messages, 3, compact=False)
+    short = list_lines(messages, 3, compact=False)
     assert len(short) == 3 and short[-1][0] == "… 5 more messages"
-    assert _list_lines([], 5, compact=True)[0][0].startswith("(empty")
-    (line,) = _list_lines(messages[:2], 5, compact=True)
+    assert list_lines([], 5, compact=True)[0][0].startswith("(empty")
+    (line,) = list_lines(messages[:2], 5, compact=True)
     assert line[0] == "robot1.external (2): human, close; human, far"
 
 
@@ -203,15 +203,15 @@ def test_the_animation_says_its_frame_stride(tmp_path) -> None:  # type: ignore[
 def test_the_fleet_display_wraps_long_list_entries_instead_of_cutting_them() -> None:
     from PIL import ImageDraw
 
-    from mrcps.sim.render import _list_lines, _Panel, segments
+    from mrcps.sim.hud import Panel, list_lines, segments
     from mrcps.sim.tracefile import step_line
 
     sim = Simulation(load_scenario("fleet"), seed=0)
     lines = [step_line(sim, record) for record in sim.run(100)]
     line = max(lines, key=lambda ln: max((len(m) for _, rows in segments(ln["list"]) for m in rows), default=0))
     img = Image.new("RGB", (330, 400), "white")
-    panel = _Panel(ImageDraw.Draw(img), 10, 8, 312, 380)
-    shown = _list_lines(line["list"], 200, compact=True, panel=panel)
+    panel = Panel(ImageDraw.Draw(img), 10, 8, 312, 380)
+    shown = list_lines(line["list"], 200, compact=True, panel=panel)
     assert not any("…" in text for text, _, _ in shown)
     assert all(indent + panel.d.textlength(text, font=panel.font) <= panel.width for text, _, indent in shown)
     entries, current = [], ""
@@ -224,7 +224,7 @@ def test_the_fleet_display_wraps_long_list_entries_instead_of_cutting_them() -> 
     entries.append(current)
     expected = [f"{seg} ({len(rows)}): " + "; ".join(m for _, m in rows) for seg, rows in segments(line["list"])]
     assert entries == expected and any(len(e) > panel.chars() for e in expected)
-    few = _list_lines(line["list"], 3, compact=True, panel=panel)
+    few = list_lines(line["list"], 3, compact=True, panel=panel)
     assert len(shown) > 3 and len(few) <= 3
     assert few[-1][0].startswith("… ") and few[-1][0].endswith("more messages")  # what did not fit, counted
 
@@ -252,10 +252,10 @@ def test_show_r_is_centred_on_the_robot_by_a_wall_and_captioned(tmp_path) -> Non
 
 
 def test_labels_stay_inside_the_part_of_the_arena_in_view() -> None:
-    from mrcps.sim.render import _Canvas
+    from mrcps.sim.drawing import Canvas
 
     arena = {"width": 100.0, "height": 100.0}
-    whole = _Canvas(arena, 400)
+    whole = Canvas(arena, 400)
     assert whole.clamp(390, 30) == 400 - 2 - 30 and whole.clamp(-5, 30) == 2
-    part = _Canvas(arena, 800, (-300, -100), view=(0, 0, 320, 320))  # a SHOW R window into a larger drawing
+    part = Canvas(arena, 800, (-300, -100), view=(0, 0, 320, 320))  # a SHOW R window into a larger drawing
     assert part.view == (0, 0, 320, 320) and part.clamp(310, 30) == 320 - 2 - 30

@@ -24,16 +24,27 @@ __all__ = [
     "COLOURS",
     "EVENTS",
     "EVENT_LABELS",
+    "GREY",
+    "INK",
     "KEY_EVENTS",
+    "KEY_LINE",
     "ROBOTS",
+    "Canvas",
     "Event",
+    "Trail",
+    "draw_arena",
+    "draw_key",
+    "draw_scale_bar",
     "draw_world",
+    "mono_font",
     "nice_length",
+    "require_matplotlib",
+    "require_pil",
     "robot_colour",
 ]
 
 COLOURS = {"human": (40, 90, 200), "duck": (230, 190, 20), "rat": (120, 70, 30), "elephant": (120, 120, 120)}
-_INK, _GREY = (20, 20, 20), (110, 110, 110)
+INK, GREY = (20, 20, 20), (110, 110, 110)
 ROBOTS = [(220, 40, 40), (30, 160, 60), (150, 40, 200), (240, 120, 0), (0, 160, 170), (200, 0, 120)]
 #: metric → (event name, marker colour): the events marked on the arena and the plot (a catch in magenta,
 #: a colour no occupant and none of the first robots wears, so that it is not read as a duck)
@@ -54,7 +65,12 @@ EVENT_LABELS = {
 PATH_LIMIT = 500
 
 
-def _pil() -> Any:
+def require_pil() -> Any:
+    """Pillow's ``(Image, ImageDraw)`` modules.
+
+    Raises:
+        ConfigError: Pillow is not installed (one line naming the ``render`` extra).
+    """
     try:
         from PIL import Image, ImageDraw
     except ImportError:
@@ -62,7 +78,12 @@ def _pil() -> Any:
     return Image, ImageDraw
 
 
-def _matplotlib() -> Any:
+def require_matplotlib() -> Any:
+    """matplotlib's ``Figure`` class.
+
+    Raises:
+        ConfigError: matplotlib is not installed (one line naming the ``render`` extra).
+    """
     try:
         from matplotlib.figure import Figure
     except ImportError:
@@ -71,7 +92,7 @@ def _matplotlib() -> Any:
 
 
 @cache
-def _font(size: int) -> Any:
+def mono_font(size: int) -> Any:
     """A monospaced font: matplotlib's DejaVu Sans Mono when installed, else Pillow's default."""
     from PIL import ImageFont
 
@@ -97,7 +118,7 @@ def _positions(line: dict[str, Any]) -> np.ndarray:
     return np.array([(r["x"], r["y"]) for r in robots], dtype=np.float64).reshape(len(robots), 2)
 
 
-class _Trail:
+class Trail:
     """The robots' positions over the last ``keep`` steps (every step if ``keep`` is ``None``)."""
 
     def __init__(self, keep: int | None = None) -> None:
@@ -132,7 +153,7 @@ class Event:
 # --- the arena -------------------------------------------------------------------------------
 
 
-class _Canvas:
+class Canvas:
     """World coordinates → pixels for an arena drawn ``size`` pixels across its longer side.
 
     ``view`` is the pixel box that shows (the arena's by default; a SHOW R picture shows a part of
@@ -185,23 +206,23 @@ def draw_world(
     """
     from mrcps.sim.tracefile import header, world_json
 
-    image_mod, draw_mod = _pil()
+    image_mod, draw_mod = require_pil()
     head = header(sim)
-    c = _Canvas(head["arena"], size)
+    c = Canvas(head["arena"], size)
     img = image_mod.new("RGB", (c.w, c.h), (255, 255, 255))
     snaps = sim.bodies.snapshots
     keep = len(snaps) if trails is True else int(trails)
     trail = snaps[-keep:] if keep > 1 else []
     line = {"step": sim.step_index, "world": world_json(sim)}
-    _draw_arena(draw_mod.Draw(img, "RGBA"), head, line, c, trail, events, recent, thin=trails is True)
+    draw_arena(draw_mod.Draw(img, "RGBA"), head, line, c, trail, events, recent, thin=trails is True)
     return img
 
 
-def _draw_arena(
+def draw_arena(
     d: Any,
     head: dict[str, Any],
     line: dict[str, Any],
-    c: _Canvas,
+    c: Canvas,
     trail: Sequence[np.ndarray],
     events: Sequence[Event],
     recent: int,
@@ -240,10 +261,10 @@ def _draw_arena(
         rad = max(2.0, radius[kind] * c.scale)
         d.ellipse([x - rad, y - rad, x + rad, y + rad], fill=COLOURS[kind])
         if kind == "elephant" and elephants == 1:
-            font = _font(10)
+            font = mono_font(10)
             tx = c.clamp(x - 14, d.textlength("Clyde", font=font))
             ty = y + rad + 1 if y + rad + 14 <= c.view[3] else y - rad - 13
-            d.text((tx, ty), "Clyde", fill=_GREY, font=font)
+            d.text((tx, ty), "Clyde", fill=GREY, font=font)
     for r in robots:
         colour = robot_colour(r["robot"])
         for i in r["sees"]:
@@ -263,14 +284,14 @@ def _draw_arena(
         d.line([(x, y), (hx, hy)], fill=(0, 0, 0), width=2)
     d.rectangle([c.ox, c.oy, c.ox + c.w - 1, c.oy + c.h - 1], outline=(0, 0, 0))
     if scale_bar:
-        _scale_bar(d, c.ox + 10, c.oy + c.h - 9, c.scale, max(width, height))
+        draw_scale_bar(d, c.ox + 10, c.oy + c.h - 9, c.scale, max(width, height))
 
 
 #: an old event's mark fades over this many steps, to this opacity (of 255)
 MARK_FADE, MARK_FLOOR = 250, 50
 
 
-def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: int, body: float = 0.0) -> None:
+def _draw_events(d: Any, c: Canvas, events: Sequence[Event], now: int, recent: int, body: float = 0.0) -> None:
     """Old events as small marks; the last ``recent`` steps' as rings with their name (a ring starts
     just outside a robot's disc, ``body`` pixels in radius, which is drawn over it)."""
     for e in events:
@@ -281,7 +302,7 @@ def _draw_events(d: Any, c: _Canvas, events: Sequence[Event], now: int, recent: 
             r = max(8.0, body + 4) + 10 * age / max(1, recent)
             fade = int(255 * (1 - 0.7 * age / max(1, recent)))
             d.ellipse([x - r, y - r, x + r, y + r], outline=(*colour, fade), width=3)
-            label, font = EVENT_LABELS[e.kind], _font(11)
+            label, font = EVENT_LABELS[e.kind], mono_font(11)
             width = d.textlength(label, font=font)
             tx = c.clamp(x - width / 2, width)
             ty = y - r - 15 if y - r - 15 >= c.view[1] + 2 else y + r + 2  # above the ring, or below at the top
@@ -305,25 +326,26 @@ def _mark(d: Any, kind: str, x: float, y: float, r: float, colour: tuple[int, ..
         d.line([(x - r, y + r), (x + r, y - r)], fill=colour, width=2)
 
 
-def _draw_key(d: Any, x: int, y: int, *, robots: int = 1) -> None:
+def draw_key(d: Any, x: int, y: int, *, robots: int = 1) -> None:
     """Two lines: the occupants' colours, then the events' marks (a collision only with two robots or more)."""
     x0 = x
     for kind, colour in COLOURS.items():
         d.ellipse([x, y + 3, x + 8, y + 11], fill=colour)
         name = "Clyde" if kind == "elephant" else kind
-        d.text((x + 11, y), name, fill=_GREY, font=_font(11))
+        d.text((x + 11, y), name, fill=GREY, font=mono_font(11))
         x += 20 + 7 * len(name)
-    x, y = x0, y + _KEY_LINE
+    x, y = x0, y + KEY_LINE
     for kind in KEY_EVENTS if robots > 1 else KEY_EVENTS[:-1]:
         name, colour = EVENTS[kind]
         _mark(d, kind, x + 4, y + 7, 5.0, colour)
-        d.text((x + 11, y), name, fill=_GREY, font=_font(11))
+        d.text((x + 11, y), name, fill=GREY, font=mono_font(11))
         x += 20 + 7 * len(name)
 
 
 #: the events the key names, in its order
 KEY_EVENTS = ("rats_caught", "elephant_contacts", "robot_collisions")
-_KEY_LINE = 16
+#: the height of one line of the key, in pixels
+KEY_LINE = 16
 
 
 def nice_length(span: float) -> float:
@@ -338,15 +360,15 @@ def nice_length(span: float) -> float:
     return max((m * power for m in (1.0, 2.0, 5.0) if m * power <= target), default=power)
 
 
-def _scale_bar(d: Any, x: float, y: float, scale: float, span: float) -> None:
+def draw_scale_bar(d: Any, x: float, y: float, scale: float, span: float) -> None:
     """A bar :func:`nice_length` (``span``) world units long, its left end at (x, y), ``scale`` pixels a unit."""
     length = nice_length(span)
     px = length * scale
-    font = _font(10)
+    font = mono_font(10)
     label = f"{length:g} units"
     width = max(px, d.textlength(label, font=font))
     d.rectangle([x - 3, y - 15, x + width + 3, y + 4], fill=(255, 255, 255, 190))
-    d.line([(x, y), (x + px, y)], fill=_INK, width=2)
-    d.line([(x, y - 4), (x, y + 3)], fill=_INK, width=1)
-    d.line([(x + px, y - 4), (x + px, y + 3)], fill=_INK, width=1)
-    d.text((x, y - 15), label, fill=_INK, font=font)
+    d.line([(x, y), (x + px, y)], fill=INK, width=2)
+    d.line([(x, y - 4), (x, y + 3)], fill=INK, width=1)
+    d.line([(x + px, y - 4), (x + px, y + 3)], fill=INK, width=1)
+    d.text((x, y - 15), label, fill=INK, font=font)

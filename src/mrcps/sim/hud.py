@@ -7,12 +7,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from mrcps.sim.drawing import _GREY, _INK, EVENTS, Event, _font, robot_colour
+from mrcps.sim.drawing import EVENTS, GREY, INK, Event, mono_font, robot_colour
 
 if TYPE_CHECKING:
     from mrcps.sim.simulation import Simulation
 
-__all__ = ["decode_list", "segments", "stride_text", "wrap"]
+__all__ = ["Panel", "decode_list", "draw_hud", "list_lines", "segments", "stride_text", "wrap"]
 
 # --- the list, decoded -----------------------------------------------------------------------
 
@@ -59,13 +59,13 @@ def wrap(text: str, chars: int) -> list[str]:
     return textwrap.wrap(text, max(4, chars), break_on_hyphens=False) or [""]
 
 
-class _Panel:
+class Panel:
     """Lines of text down a column: a line too long for it wraps, hanging under its start; text stops
     when the column is full."""
 
     def __init__(self, d: Any, x: int, y: int, width: int, bottom: int) -> None:
         self.d, self.x, self.y, self.width, self.bottom = d, x, y, width, bottom
-        self.font, self.bold = _font(11), _font(12)
+        self.font, self.bold = mono_font(11), mono_font(12)
 
     def chars(self, indent: int = 0, *, bold: bool = False) -> int:
         """How many characters fit on a line at ``indent`` pixels (the font is monospaced)."""
@@ -83,7 +83,7 @@ class _Panel:
     def room(self, lines: int = 1) -> bool:
         return self.y + lines * _LINE <= self.bottom
 
-    def line(self, text: str, fill: tuple[int, int, int] = _INK, indent: int = 0, *, bold: bool = False) -> bool:
+    def line(self, text: str, fill: tuple[int, int, int] = INK, indent: int = 0, *, bold: bool = False) -> bool:
         """Draw ``text`` (wrapped); ``False`` when the column had no room for all of it."""
         for part, at in self.lines(text, indent, bold=bold):
             if not self.room():
@@ -103,44 +103,48 @@ def stride_text(every: int) -> str:
     return "a frame every step" if every <= 1 else f"a frame every {every} steps"
 
 
-def _draw_hud(
+def draw_hud(
     d: Any,
     head: dict[str, Any],
     line: dict[str, Any],
-    p: _Panel,
+    p: Panel,
     events: Sequence[Event],
     total: int | None,
     every: int = 1,
 ) -> None:
+    """The heads-up display of one step line in panel ``p``: the run, each robot's commands, the list, the events.
+
+    ``total`` is the run's length in steps (``None`` when unknown), ``every`` the GIF's stride.
+    """
     metrics = line["metrics"]
     p.line(f"{head['scenario']} · seed {head['seed']}", bold=True)
     of = f" / {total}" if total is not None else ""
     p.line(f"step {line['step']}{of} · {stride_text(every)}", bold=True)
     p.line(f"rats caught {metrics['rats_caught'] + metrics['rats_grasped']} · Clyde contacts "
-           f"{metrics['elephant_contacts']}", _GREY)  # fmt: skip
+           f"{metrics['elephant_contacts']}", GREY)  # fmt: skip
     p.rule()
     robots, world = line["robots"], line["world"]["robots"]
     for r in world[:8]:
         j = r["robot"]
         p.line(f"robot {j} {robots[str(j)]['name']} · {r['motion']} · heading {r['heading']:.0f}°", robot_colour(j))
-        p.line("commands: " + (", ".join(robots[str(j)]["commands"]) or "—"), _INK, 14)
+        p.line("commands: " + (", ".join(robots[str(j)]["commands"]) or "—"), INK, 14)
     if len(world) > 8:
-        p.line(f"(+{len(world) - 8} more robots)", _GREY)
+        p.line(f"(+{len(world) - 8} more robots)", GREY)
     p.rule()
     p.line(f"message list ({len(line['messages'])})", bold=True)
     budget = (p.bottom - p.y - 4 * _LINE - 9) // _LINE  # leave room for the events
-    for text, colour, indent in _list_lines(line["list"], budget, compact=len(world) > 1, panel=p):
+    for text, colour, indent in list_lines(line["list"], budget, compact=len(world) > 1, panel=p):
         p.line(text, colour, indent)
     p.rule()
     p.line("events", bold=True)
     for e in events[-3:][::-1]:
         p.line(f"step {e.step}: {e.name} (robot {e.robot})", EVENTS[e.kind][1], 14)
     if not events:
-        p.line("none yet", _GREY, 14)
+        p.line("none yet", GREY, 14)
 
 
-def _list_lines(
-    decoded: Sequence[dict[str, Any]], budget: int, *, compact: bool, panel: _Panel | None = None
+def list_lines(
+    decoded: Sequence[dict[str, Any]], budget: int, *, compact: bool, panel: Panel | None = None
 ) -> list[tuple[str, tuple[int, int, int], int]]:
     """The decoded list (a step line's ``list``) as at most ``budget`` lines: a heading per segment and its messages
     (or, ``compact``, one entry per segment), ending with how many messages did not fit.
@@ -149,17 +153,17 @@ def _list_lines(
     budget), so no message is cut short: a segment that does not fit whole is left out and counted.
     """
     if not decoded:
-        return [("(empty: nothing fires)", _GREY, 14)]
+        return [("(empty: nothing fires)", GREY, 14)]
     lines: list[tuple[str, tuple[int, int, int], int]] = []
     shown = 0
     for segment, rows in segments(decoded):
         if compact:
-            block = [(f"{segment} ({len(rows)}): " + "; ".join(m for _, m in rows), _INK, 0)]
+            block = [(f"{segment} ({len(rows)}): " + "; ".join(m for _, m in rows), INK, 0)]
         else:
             keep = rows if len(rows) <= 4 else rows[:3]
-            block = [(segment, _GREY, 0)] + [(f"{bits}  {meaning}", _INK, 14) for bits, meaning in keep]
+            block = [(segment, GREY, 0)] + [(f"{bits}  {meaning}", INK, 14) for bits, meaning in keep]
             if len(keep) < len(rows):
-                block.append((f"+{len(rows) - len(keep)} more", _GREY, 14))
+                block.append((f"+{len(rows) - len(keep)} more", GREY, 14))
         if panel is not None:
             block = [(part, colour, at) for text, colour, indent in block for part, at in panel.lines(text, indent)]
         last = shown + len(rows) == len(decoded)
@@ -173,5 +177,5 @@ def _list_lines(
         lines += block
         shown += len(rows)
     if shown < len(decoded):
-        lines.append((f"… {len(decoded) - shown} more messages", _GREY, 0))
+        lines.append((f"… {len(decoded) - shown} more messages", GREY, 0))
     return lines

@@ -40,7 +40,7 @@ from typing import IO, Any
 
 from mrcps.errors import ConfigError
 
-__all__ = ["STEP_NS", "TOPICS", "McapExport", "export_trace"]
+__all__ = ["STEP_NS", "TOPICS", "McapExport", "export_trace", "require_mcap"]
 
 #: the log time of one step, in nanoseconds
 STEP_NS = 100_000_000
@@ -137,7 +137,12 @@ def schema_text(name: str) -> str:
     return json.dumps(_OWN_SCHEMAS[name], indent=2)
 
 
-def _writer_class() -> Any:
+def require_mcap() -> Any:
+    """The mcap library's ``Writer`` class.
+
+    Raises:
+        ConfigError: the mcap library is not installed (one line naming the ``viz`` extra).
+    """
     try:
         from mcap.writer import Writer
     except ImportError:
@@ -216,7 +221,7 @@ class McapExport:
     """
 
     def __init__(self, path: str | Path, head: dict[str, Any]) -> None:
-        writer = _writer_class()
+        writer = require_mcap()
         self.head = head
         try:
             self._file: IO[bytes] = Path(path).open("wb")  # noqa: SIM115 (closed by close(), a context manager's exit)

@@ -75,17 +75,17 @@ class Outputs:
         check_output(plot, "--plot", FORMATS)
         check_output(mcap, "--mcap", (".mcap",))
         if render:
-            from mrcps.sim.drawing import _pil
+            from mrcps.sim.drawing import require_pil
 
-            _pil()
+            require_pil()
         if plot:
-            from mrcps.sim.drawing import _matplotlib
+            from mrcps.sim.drawing import require_matplotlib
 
-            _matplotlib()
+            require_matplotlib()
         if mcap:
-            from mrcps.sim.mcap_export import _writer_class
+            from mrcps.sim.mcap_export import require_mcap
 
-            _writer_class()
+            require_mcap()
         return cls(render, plot, mcap, csv)
 
     @property

@@ -35,30 +35,28 @@ from typing import TYPE_CHECKING, Any
 
 from mrcps.errors import ConfigError
 from mrcps.sim.drawing import (
-    _INK,
-    _KEY_LINE,
     COLOURS,
     EVENT_LABELS,
     EVENTS,
+    INK,
     KEY_EVENTS,
+    KEY_LINE,
     PATH_LIMIT,
     ROBOTS,
+    Canvas,
     Event,
-    _draw_arena,
-    _draw_key,
-    _font,
-    _scale_bar,
-    _Trail,
+    Trail,
+    draw_arena,
+    draw_key,
+    draw_scale_bar,
     draw_world,
+    mono_font,
     nice_length,
+    require_matplotlib,
+    require_pil,
     robot_colour,
 )
-from mrcps.sim.drawing import _Canvas as _Canvas
-from mrcps.sim.drawing import _matplotlib as _matplotlib
-from mrcps.sim.drawing import _pil as _pil
-from mrcps.sim.hud import _draw_hud, decode_list, segments, stride_text, wrap
-from mrcps.sim.hud import _list_lines as _list_lines  # (tests import the helpers from here)
-from mrcps.sim.hud import _Panel as _Panel
+from mrcps.sim.hud import Panel, decode_list, draw_hud, segments, stride_text, wrap
 
 if TYPE_CHECKING:
     from mrcps.sim.simulation import Simulation
@@ -144,7 +142,7 @@ class Animator:
     def __init__(
         self, every: int = 1, size: int = 400, *, steps: int | None = None, panel: int = 330, start: int = 0
     ) -> None:
-        _pil()
+        require_pil()
         self.every = max(1, every)
         self.size = size
         self.steps = steps
@@ -153,7 +151,7 @@ class Animator:
         self.frames: list[Any] = []
         self.log = EventLog()
         self.head: dict[str, Any] | None = None
-        self._trail = _Trail(self.TRAIL)
+        self._trail = Trail(self.TRAIL)
 
     def __call__(self, sim: Simulation, record: StepRecord) -> None:
         """Observe one step."""
@@ -177,19 +175,19 @@ class Animator:
         """One step line's picture: the arena and, beside it, the heads-up display."""
         if self.head is None:
             raise ConfigError("the animator needs the trace's header before its first step line")
-        image_mod, draw_mod = _pil()
-        c = _Canvas(self.head["arena"], self.size, (0, 0))
+        image_mod, draw_mod = require_pil()
+        c = Canvas(self.head["arena"], self.size, (0, 0))
         height = max(c.h, 380 if self.panel else 0)
         img = image_mod.new("RGB", (c.w + self.panel, height), (255, 255, 255))
         d = draw_mod.Draw(img, "RGBA")
-        _draw_arena(d, self.head, line, c, self._trail.points, self.log.events, 6 * self.every)
+        draw_arena(d, self.head, line, c, self._trail.points, self.log.events, 6 * self.every)
         if self.panel:
             d.rectangle([c.w, 0, c.w + self.panel, height], fill=(250, 250, 248))
             d.line([(c.w, 0), (c.w, height)], fill=(0, 0, 0))
             if "robots" in line:
-                panel = _Panel(d, c.w + 10, 8, self.panel - 18, height - 24 - _KEY_LINE)  # the key below
-                _draw_hud(d, self.head, line, panel, self.log.events, self.steps, self.every)
-            _draw_key(d, c.w + 10, height - 20 - _KEY_LINE, robots=len(self.head["names"]))
+                panel = Panel(d, c.w + 10, 8, self.panel - 18, height - 24 - KEY_LINE)  # the key below
+                draw_hud(d, self.head, line, panel, self.log.events, self.steps, self.every)
+            draw_key(d, c.w + 10, height - 20 - KEY_LINE, robots=len(self.head["names"]))
         return img
 
     def comment(self) -> str:
@@ -231,10 +229,10 @@ class TrajectoryPlot:
     """
 
     def __init__(self) -> None:
-        _matplotlib()
+        require_matplotlib()
         self.log = EventLog()
         self.head: dict[str, Any] | None = None
-        self.robots = _Trail()
+        self.robots = Trail()
         self.occupant_x: list[list[float]] = []
         self.occupant_y: list[list[float]] = []
         self.last: dict[str, Any] | None = None
@@ -304,7 +302,7 @@ def show_view(sim: Simulation, robot: int, path: str | Path, size: int = 320) ->
     """
     from mrcps.sim.tracefile import header, world_json
 
-    image_mod, draw_mod = _pil()
+    image_mod, draw_mod = require_pil()
     if not 1 <= robot <= sim.n:
         raise ConfigError(f"SHOW {robot}: no such robot (robots are 1..{sim.n})")
     head, cfg = header(sim), sim.cfg
@@ -312,12 +310,12 @@ def show_view(sim: Simulation, robot: int, path: str | Path, size: int = 320) ->
     scale = size / (2 * cfg.vision_range)
     arena_px = scale * max(cfg.width, cfg.height)
     origin = (size / 2 - body.x * scale, size / 2 - (cfg.height - body.y) * scale)
-    c = _Canvas(head["arena"], arena_px, origin, view=(0, 0, size, size))
+    c = Canvas(head["arena"], arena_px, origin, view=(0, 0, size, size))
     full = image_mod.new("RGB", (size, size), (200, 200, 200))
     d = draw_mod.Draw(full, "RGBA")
     d.rectangle([c.ox, c.oy, c.ox + c.w, c.oy + c.h], fill=(255, 255, 255))
     line = {"step": sim.step_index, "world": world_json(sim)}
-    _draw_arena(d, head, line, c, [], (), 0, scale_bar=False)
+    draw_arena(d, head, line, c, [], (), 0, scale_bar=False)
     mask = image_mod.new("L", full.size, 90)
     half = cfg.cone_half_angle
     draw_mod.Draw(mask).pieslice([0, 0, size, size], -(st.heading + half), -(st.heading - half), fill=255)
@@ -331,9 +329,9 @@ def show_view(sim: Simulation, robot: int, path: str | Path, size: int = 320) ->
     od.line([(0, size), (size, size)], fill=(0, 0, 0))
     y = size + 6
     for k, text in enumerate(caption):
-        od.text((6, y), text, fill=robot_colour(robot) if k == 0 else _INK, font=_font(12 if k == 0 else 11))
+        od.text((6, y), text, fill=robot_colour(robot) if k == 0 else INK, font=mono_font(12 if k == 0 else 11))
         y += 14
-    _scale_bar(od, 10, size + band - 8, scale, 2 * cfg.vision_range)
+    draw_scale_bar(od, 10, size + band - 8, scale, 2 * cfg.vision_range)
     path = Path(path)
     out.save(path)
     return path
