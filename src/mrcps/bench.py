@@ -37,6 +37,7 @@ import numpy as np
 
 from mrcps.matching import ArrayMatcher
 from mrcps.message_list import Rows
+from mrcps.mrc.tags import KIND_CODES, KINDS, SECONDARY, TagLayout
 from mrcps.production import Production, ProductionSet
 from mrcps.resources import example_path
 from mrcps.rulefile import format_rules, load_rules
@@ -93,7 +94,8 @@ def fleet_workload(
 ) -> FleetWorkload:
     """Build the fleet workload (deterministic for a seed)."""
     rng = np.random.default_rng(seed)
-    payload, width = 16, 26
+    layout = TagLayout(robots, 16)
+    payload, width = layout.payload, layout.width
     shapes = []
     for _ in range(16):
         care = rng.choice(payload, size=int(rng.integers(8, 13)), replace=False)
@@ -103,7 +105,7 @@ def fleet_workload(
         bits = ["*"] * payload
         for c in shape:
             bits[c] = "01"[int(rng.integers(2))]
-        return f"{robot:08b}{segment:02b}" + "".join(bits)
+        return layout.tag(robot, KINDS[1 + segment]) + "".join(bits)
 
     prods: list[Production] = []
     first_conditions: list[str] = []
@@ -117,7 +119,7 @@ def fleet_workload(
             elif kind == 2:
                 conds.append("~" + pattern(r, 2, shapes[(k + 9) % 16]))
             segment = 1 + int(rng.integers(2))
-            action = f"{r:08b}{segment:02b}{int(rng.integers(1 << payload)):016b}"
+            action = layout.encode(r, KINDS[1 + segment], format(int(rng.integers(1 << payload)), f"0{payload}b"))
             prods.append(Production.of(conds, action, label=f"r{r}_{k}"))
     ps = ProductionSet.of(prods, width)
     postings = []
@@ -128,23 +130,24 @@ def fleet_workload(
         for i, j in enumerate(picks):
             c = first_conditions[j]
             msgs[i] = int("".join(ch if ch != "*" else "01"[int(rng.integers(2))] for ch in c), 2)
-        tags = rng.integers(1, robots + 1, size=external - half).astype(np.uint64)
-        msgs[half:] = (tags << np.uint64(18)) | rng.integers(0, 1 << payload, size=external - half).astype(np.uint64)
+        senders = rng.integers(1, robots + 1, size=external - half)
+        contents = rng.integers(0, 1 << payload, size=external - half)
+        msgs[half:] = layout.encode_many(senders, KIND_CODES["external"], contents).astype(np.uint64)
         postings.append(msgs.reshape(-1, 1))
     return FleetWorkload(ps, postings)
 
 
 def fleet_shaped_patterns(count: int, n: int = 64, seed: int = 0) -> list[str]:
     """Tag-prefixed patterns with 16 care shapes, like the fleet workload's conditions, at width ``n``."""
+    layout = TagLayout(255, n - 10)  # an 8-bit primary tag, like the fleet's 255 robots
     rng = np.random.default_rng(seed)
-    shapes = [rng.choice(np.arange(10, n), size=int(rng.integers(6, 14)), replace=False) for _ in range(16)]
+    free = np.arange(layout.tag_bits, n)  # the payload's bits
+    shapes = [rng.choice(free, size=int(rng.integers(6, 14)), replace=False) for _ in range(16)]
     out = []
     for i in range(count):
-        chars = ["*"] * n
-        tag = int(rng.integers(256))
-        for b in range(8):
-            chars[b] = "01"[(tag >> (7 - b)) & 1]
-        chars[8], chars[9] = "0", "01"[int(rng.integers(2))]
+        robot = int(rng.integers(layout.robots + 1))  # 0 is the global segment's primary tag
+        tag = layout.primary(robot) + SECONDARY[("external", "internal")[int(rng.integers(2))]]
+        chars = [*tag, *"*" * layout.payload]
         for c in shapes[i % 16]:
             chars[int(c)] = "01"[int(rng.integers(2))]
         out.append("".join(chars))

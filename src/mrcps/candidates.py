@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -34,7 +34,54 @@ __all__ = [
     "best_per_message",
     "candidate_arrays",
     "candidates",
+    "group_of",
+    "index_of",
+    "order_of",
 ]
+
+#: the bits of an ``order`` that hold the index within the group (the group is above them)
+ORDER_INDEX_BITS = 32
+_LOW = (1 << ORDER_INDEX_BITS) - 1
+
+
+def _n(x: Any, n: int) -> Any:
+    """``n`` in the type that shifts or masks ``x``: ``np.uint64`` for a ``uint64`` array."""
+    return np.uint64(n) if getattr(x, "dtype", None) == np.uint64 else n
+
+
+@overload
+def order_of(group: int, index: int) -> int: ...
+@overload
+def order_of(group: np.ndarray, index: np.ndarray | int) -> np.ndarray: ...
+@overload
+def order_of(group: int, index: np.ndarray) -> np.ndarray: ...
+def order_of(group: Any, index: Any) -> Any:
+    """The tie-break rank of production ``index`` of group (robot, 0-based) ``group``:
+    ``group << 32 | index`` (ints or arrays; a ``uint64`` array stays one).
+
+    Examples:
+        >>> order_of(2, 5), group_of(order_of(2, 5)), index_of(order_of(2, 5))
+        (8589934597, 2, 5)
+    """
+    return (group << _n(group, ORDER_INDEX_BITS)) | (index & _n(index, _LOW))
+
+
+@overload
+def group_of(order: int) -> int: ...
+@overload
+def group_of(order: np.ndarray) -> np.ndarray: ...
+def group_of(order: Any) -> Any:
+    """The group (robot, 0-based) an ``order`` names (ints or arrays)."""
+    return order >> _n(order, ORDER_INDEX_BITS)
+
+
+@overload
+def index_of(order: int) -> int: ...
+@overload
+def index_of(order: np.ndarray) -> np.ndarray: ...
+def index_of(order: Any) -> Any:
+    """The index within its group that an ``order`` names (ints or arrays)."""
+    return order & _n(order, _LOW)
 
 
 class Candidate(NamedTuple):
@@ -85,7 +132,7 @@ class Producers:
             np.array([p.strength for p in ps], dtype=np.float64),
             specificities(ps),
             groups,
-            (groups << 32) | idx,
+            order_of(groups, idx),
         )
 
 

@@ -209,7 +209,7 @@ def _checked_sets(args: argparse.Namespace) -> list[_Checked]:
         loader = () if args.plain else tuple(ownership_findings(plain))  # as mrcps sim would load it
         return [_Checked("", plain, reader, (*plain.externals, *extra), args.program, lines, loader)]
     assert program is not None  # read_prs returns one or the other
-    extra = _check_patterns(args.external, program.payload + 2)
+    extra = _check_patterns(args.external, program.width)
     ps, reader = _program_set(dataclasses.replace(program, externals=(*program.externals, *extra)), args.codebook)
     return [_Checked("", ps, reader, ps.externals, args.program, _program_lines(program))]
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mrcps.bits import to_bits
+from mrcps.candidates import index_of
 from mrcps.errors import ConfigError
 from mrcps.production import ProductionSet
 from mrcps.selection import Candidate
@@ -195,7 +196,7 @@ class Agenda:
 
 def _production_index(system: ProductionSystem, c: Candidate) -> int:
     """The index in the whole set of candidate ``c``'s best producer (``order`` is ``group << 32 | index``)."""
-    local = c.order & ((1 << 32) - 1)
+    local = index_of(c.order)
     offsets = getattr(system, "offsets", None)
     return int(offsets[c.group]) + local if offsets is not None else local
 

@@ -54,6 +54,7 @@ from pathlib import Path
 
 from mrcps.errors import ConfigError, LimitError, RuleSyntaxError, cut
 from mrcps.limits import MAX_ROBOTS
+from mrcps.mrc.segments import KIND_OF
 from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS, SEGMENT_WRITERS, WRITERS, TagLayout, writes
 from mrcps.production import Condition, Production, ProductionSet
 from mrcps.rulefile import EMPTY_REASON, RawProduction, Token, TokenError, parse_raw, read_rule_text, unique_labels
@@ -208,6 +209,11 @@ class RobotProgram:
             "+".join([self.path, *(o.path for o in others)]),
         )
 
+    @property
+    def width(self) -> int:
+        """The program's own (robot-relative) message width: the segment bits and the payload."""
+        return self.payload + SECONDARY_BITS
+
     def relative_set(self) -> ProductionSet | None:
         """The program as a plain production set of width ``2 + payload``, if it uses no references."""
         if any(t.lstrip("~").startswith("@") for raw in self.productions for t in (*raw.conditions, raw.action)):
@@ -224,7 +230,7 @@ class RobotProgram:
             )
             for raw, label in zip(self.productions, self.labels, strict=True)
         ]
-        return ProductionSet(tuple(prods), self.payload + SECONDARY_BITS, self.capacity, self.policy, self.externals)
+        return ProductionSet(tuple(prods), self.width, self.capacity, self.policy, self.externals)
 
     def compile(self, layout: TagLayout, robot: int, *, prefix: str = "") -> ProductionSet:
         """Absolute, tagged productions for robot ``robot`` of ``layout``.
@@ -272,52 +278,31 @@ class RobotProgram:
 
     def _absolute(self, token: str, layout: TagLayout, robot: int, action: bool) -> str:
         """One condition (``action=False``), action or external pattern, tagged and padded with 0."""
-        k, pad = layout.payload, "0"
         if not token.startswith("@"):
             seg, payload = token[:SECONDARY_BITS], token[SECONDARY_BITS:]
-            return layout.primary(robot) + seg + payload + pad * (k - len(payload))
+            return layout.pattern(robot, KIND_OF[seg], payload)
         head, bits = token[1:].split(":", 1)
         if head == "global":
-            return "0" * layout.tag_bits + bits + pad * (k - len(bits))
+            return layout.pattern(None, "global", bits)
         if head.endswith(".posted"):
-            return (
-                self._robot_tag(head[: -len(".posted")], layout, robot)
-                + SECONDARY["posted-global"]
-                + bits
-                + pad * (k - len(bits))
-            )
+            return layout.pattern(self._robot(head[: -len(".posted")], layout, robot), "posted-global", bits)
         sender, addressee = head.split(">")
-        content = layout.content_bits
-        if sender == "0":  # the system supervisor: addressed messages in the global segment
-            if content < 0:
-                raise ConfigError(f"addressed messages need a payload of at least {layout.primary_bits} bits")
-            if len(bits) > content:
-                raise ConfigError(f"addressed content {bits!r} has {len(bits)} bits; the system leaves {content}")
-            to = self._robot_tag(addressee, layout, robot, allow_zero=True)
-            return "0" * layout.tag_bits + to + bits + pad * (content - len(bits))
-        if content < 0:
-            raise ConfigError(f"addressed messages need a payload of at least {layout.primary_bits} bits")
-        if len(bits) > content:
-            raise ConfigError(f"addressed content {bits!r} has {len(bits)} bits; the system leaves {content}")
-        to = self._robot_tag(addressee, layout, robot, allow_zero=True)
-        return (
-            self._robot_tag(sender, layout, robot)
-            + SECONDARY["posted-global"]
-            + to
-            + bits
-            + pad * (content - len(bits))
-        )
+        content = layout.pad_content(bits)
+        to = self._robot(addressee, layout, robot, allow_zero=True)
+        # sender 0 is the system supervisor: addressed messages in the global segment
+        return layout.addressed(0 if sender == "0" else self._robot(sender, layout, robot), to, content)
 
     @staticmethod
-    def _robot_tag(who: str, layout: TagLayout, robot: int, allow_zero: bool = False) -> str:
+    def _robot(who: str, layout: TagLayout, robot: int, allow_zero: bool = False) -> int | None:
+        """The robot a reference names (``*``: any, ``None``; ``self``: ``robot``)."""
         if who == "*":
-            return "*" * layout.primary_bits
+            return None
         index = robot if who == "self" else int(who)
         if index == 0 and allow_zero:
-            return "0" * layout.primary_bits
+            return 0
         if not 1 <= index <= layout.robots:
             raise ConfigError(f"reference to robot {index}: the system has robots 1..{layout.robots}")
-        return layout.primary(index)
+        return index
 
 
 def parse_program(text: str, *, path: str | Path = "<string>") -> RobotProgram:

@@ -39,19 +39,19 @@ __all__ = ["own_tags", "reads", "tag_count"]
 
 def tag_count(layout: TagLayout) -> int:
     """How many tag values there are: ``2^(i + 2)``."""
-    return 1 << (layout.primary_bits + 2)
+    return layout.tag_count
 
 
 def reads(production_set: ProductionSet, layout: TagLayout) -> npt.NDArray[np.bool_]:
     """Per tag value, whether some condition of ``production_set`` (negated or not) can match a
     message with that tag."""
-    k, count = layout.payload, tag_count(layout)
+    count = layout.tag_count
     tags = np.arange(count, dtype=np.int64)
     out = np.zeros(count, dtype=np.bool_)
     seen: set[tuple[int, int]] = set()
     for p in production_set.productions:
         for c in p.conditions:
-            key = (c.mask >> k, c.value >> k)
+            key = (int(layout.tags_of(c.mask)), int(layout.tags_of(c.value)))
             if key in seen:
                 continue
             seen.add(key)
@@ -61,7 +61,8 @@ def reads(production_set: ProductionSet, layout: TagLayout) -> npt.NDArray[np.bo
 
 def own_tags(layout: TagLayout, robots: Iterable[int]) -> npt.NDArray[np.bool_]:
     """Per tag value, whether it is one of the segments of ``robots`` (1-based)."""
-    out = np.zeros(tag_count(layout), dtype=np.bool_)
+    out = np.zeros(layout.tag_count, dtype=np.bool_)
     for j in robots:
-        out[j << 2 : (j << 2) + 4] = True
+        tags = layout.robot_tags(j)
+        out[tags.start : tags.stop] = True
     return out

@@ -213,6 +213,37 @@ class TagLayout:
         """
         return self.segment(robot, kind).pattern[: self.tag_bits]
 
+    def pattern(self, robot: int | None, kind: str, bits: str) -> str:
+        """A pattern in robot ``robot``'s segment of ``kind`` (``robot=None``: any robot's; kind
+        ``global``: the global segment) whose payload is ``bits`` ({0,1,*}) padded with 0 bits at
+        the end (what a robot-relative program's shorter payloads mean).
+
+        Raises:
+            ConfigError: an unknown kind or robot index, or a robot for the global segment.
+
+        Examples:
+            >>> layout = TagLayout(3, 3)
+            >>> layout.pattern(None, "posted-global", "1*"), layout.pattern(None, "global", "1")
+            ('**111*0', '0000100')
+        """
+        return self.segment_pattern(robot, kind)[: self.tag_bits] + bits.ljust(self.payload, "0")
+
+    @property
+    def tag_count(self) -> int:
+        """How many tag values there are: ``2^(i + 2)``."""
+        return 1 << self.tag_bits
+
+    def robot_tags(self, robot: int) -> range:
+        """The tag values of robot ``robot``'s four segments (``0`` is the global segment's
+        primary tag, whose only segment is tag 0).
+
+        Examples:
+            >>> list(TagLayout(3, 3).robot_tags(2))
+            [8, 9, 10, 11]
+        """
+        first = robot << SECONDARY_BITS
+        return range(first, first + (1 << SECONDARY_BITS))
+
     def segments(self) -> Iterator[Segment]:
         """The global segment, then each robot's four segments."""
         yield self.segment()
@@ -310,8 +341,9 @@ class TagLayout:
         """The array type that holds this layout's messages: ``int64`` up to 62 bits, else ``object``."""
         return np.int64 if self.width <= 62 else object
 
-    def tags_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
-        """Each message's whole tag (primary and secondary, ``m >> k``), as ``int64``."""
+    def tags_of(self, messages: np.ndarray | Sequence[int] | int) -> np.ndarray:
+        """Each message's whole tag (primary and secondary, ``m >> k``), as ``int64`` (one message,
+        or a condition's mask or value: a 0-d array)."""
         a = np.asarray(messages)
         if a.ndim == 2:  # engine rows
             words = a.shape[1]
@@ -370,6 +402,18 @@ class TagLayout:
                 f"addressed messages need a payload of at least {self.primary_bits} bits (the addressee tag), "
                 f"got {self.payload}"
             )
+
+    def pad_content(self, bits: str) -> str:
+        """Addressed content ``bits`` ({0,1,*}) padded with 0 bits to :attr:`content_bits`.
+
+        Raises:
+            ConfigError: a payload too narrow for the addressee tag, or content wider than the
+                system leaves.
+        """
+        self._check_addressing()
+        if len(bits) > self.content_bits:
+            raise ConfigError(f"addressed content {bits!r} has {len(bits)} bits; the system leaves {self.content_bits}")
+        return bits.ljust(self.content_bits, "0")
 
     def addressed(self, sender: int | None, addressee: int | None, content: str | None = None) -> str:
         """An addressed message (``content`` given) or pattern (``content=None``; ``None`` tags mean any).

@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mrcps.candidates import group_of, index_of, order_of
 from mrcps.limits import MAX_PRIORITY
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime.protocol import FrameError
@@ -45,8 +46,6 @@ __all__ = [
     "merge_postings",
     "validate_candidates",
 ]
-
-_LOW = (1 << 32) - 1
 
 
 class RobotPosting(NamedTuple):
@@ -77,7 +76,7 @@ def merge_postings(
     out: list[Candidate] = []
     for j, p in enumerate(postings):
         if p:
-            out += [c._replace(group=j, order=j << 32 | c.order & _LOW) for c in _tuples(p.candidates)]
+            out += [c._replace(group=j, order=order_of(j, index_of(c.order))) for c in _tuples(p.candidates)]
     return out, fired
 
 
@@ -115,7 +114,7 @@ def _columns(postings: Sequence[RobotPosting | None]) -> CandidateColumns:
         parts.append((np.zeros(0, np.uint64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.uint64)))
     message, priority, strength, order = (np.concatenate(col) for col in zip(*parts, strict=True))
     group = np.repeat(np.array([j for j, _ in groups], dtype=np.int64), [n for _, n in groups])
-    order = (group.astype(np.uint64) << np.uint64(32)) | (order.astype(np.uint64) & np.uint64(_LOW))
+    order = order_of(group.astype(np.uint64), index_of(order.astype(np.uint64)))
     return CandidateColumns(
         message.astype(np.uint64, copy=False),
         priority.astype(np.int64, copy=False),
@@ -170,7 +169,7 @@ def candidate_faults(cands: np.ndarray, robots: np.ndarray | int, layout: TagLay
         (~owned, OWNER),
         (~np.isfinite(cands["s"]), STRENGTH),
         ((cands["p"] < -MAX_PRIORITY) | (cands["p"] >= MAX_PRIORITY), PRIORITY),
-        ((cands["o"] >> np.uint64(32)).astype(np.int64) != robot - 1, ORDER),
+        (group_of(cands["o"]).astype(np.int64) != robot - 1, ORDER),
     )
     for broken, code in reversed(rules):  # the first rule broken is the one kept
         fault[broken] = code
