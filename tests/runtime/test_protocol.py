@@ -92,3 +92,46 @@ def test_decoding_frames_is_total(payload: bytes) -> None:
     for decode in (decode_list, decode_post):
         with contextlib.suppress(FrameError):
             decode(payload, "s", 7)
+
+
+def _first_refusal(cands: list[Candidate], robot: int, layout: TagLayout) -> str | None:
+    """The candidate checks one by one, as parse_post wrote them before it used candidate_faults."""
+    width = layout.width
+    for c in cands:
+        bits = format(c.message, f"0{width}b")
+        if c.message >> width:
+            return f"candidate {c.message:#x} is not a {width}-bit message"
+        refused = layout.refusal("robot", robot, c.message)
+        if refused is not None:
+            return refused
+        if c.strength != c.strength or c.strength in (float("inf"), float("-inf")):
+            return f"strength of {bits} must be a finite number"
+        if not -(2**62) <= c.priority < 2**62:
+            return f"priority of {bits} must be an integer in [-2**62, 2**62)"
+        if c.order >> 32 != robot - 1:
+            return f"candidate {bits} has order {c.order}, not one of robot {robot}'s productions"
+    return None
+
+
+_CANDS = st.lists(
+    st.builds(
+        Candidate,
+        st.integers(0, (1 << 8) - 1),
+        st.sampled_from([0, 2**62 - 1, 2**62, -(2**62) - 1, -(2**62)]),
+        st.sampled_from([1.0, float("nan"), float("inf")]),
+        st.sampled_from([1 << 32, 1 << 32 | 5, 0, 2 << 32]),
+    ),
+    max_size=6,
+)
+
+
+@given(_CANDS)
+def test_a_posts_candidates_are_refused_for_the_first_rule_the_first_bad_one_breaks(cands: list[Candidate]) -> None:
+    frame = encode_post("s", 4, 2, NONCE, LAYOUT.width, cands, [])
+    want = _first_refusal(decode_post(frame, "s", LAYOUT.width)[3], 2, LAYOUT)
+    try:
+        parse(frame)
+    except FrameError as exc:
+        assert str(exc) == want
+    else:
+        assert want is None

@@ -49,13 +49,12 @@ every section is signed (one MAC a batch), and when it does not each section is 
 
 from __future__ import annotations
 
-import math
 import struct
 from collections.abc import Sequence
 
 import numpy as np
 
-from mrcps.limits import MAX_LABEL, MAX_LABELS, MAX_PRIORITY
+from mrcps.limits import MAX_LABEL, MAX_LABELS
 from mrcps.mrc.tags import TagLayout
 from mrcps.runtime._frame_header import (
     HEADER,
@@ -80,7 +79,16 @@ from mrcps.runtime.batch_frames import (
     encode_batch_array,
     section_mac,
 )
-from mrcps.runtime.postings import RobotPosting, bad_candidates, candidate_faults, validate_candidates
+from mrcps.runtime.postings import (
+    OWNER,
+    PRIORITY,
+    STRENGTH,
+    WIDTH,
+    RobotPosting,
+    bad_candidates,
+    candidate_faults,
+    validate_candidates,
+)
 from mrcps.runtime.protocol import FrameError
 from mrcps.selection import Candidate
 
@@ -263,20 +271,26 @@ def parse_post(
         raise FrameError(f"{'stale' if step < expected_step else 'future'} step {step} (expected {expected_step})")
     if len(fired) > MAX_LABELS or any(len(x) > MAX_LABEL for x in fired):
         raise FrameError("too many or too long fired labels")
-    width = layout.width
     if not 1 <= robot <= layout.robots:
         raise FrameError(f"unknown robot id {robot} (the system has 1..{layout.robots})")
-    for c in cands:
-        bits = format(c.message, f"0{width}b")
-        if c.message >> width:
-            raise FrameError(f"candidate {c.message:#x} is not a {width}-bit message")
-        refused = layout.refusal("robot", robot, c.message)
-        if refused is not None:
-            raise FrameError(refused)
-        if not math.isfinite(c.strength):
-            raise FrameError(f"strength of {bits} must be a finite number")
-        if not -MAX_PRIORITY <= c.priority < MAX_PRIORITY:
-            raise FrameError(f"priority of {bits} must be an integer in [-2**62, 2**62)")
-        if c.order >> 32 != robot - 1:
-            raise FrameError(f"candidate {bits} has order {c.order}, not one of robot {robot}'s productions")
+    fault = candidate_faults(candidate_array(cands, layout.width), robot, layout)
+    if fault.any():  # the first candidate breaking a rule, and the first rule it breaks
+        first = int(np.argmax(fault != 0))
+        raise FrameError(_fault_reason(cands[first], int(fault[first]), robot, layout))
     return RobotPosting(tuple(cands), tuple(fired))
+
+
+def _fault_reason(c: Candidate, fault: int, robot: int, layout: TagLayout) -> str:
+    """Why :func:`parse_post` refuses candidate ``c`` of robot ``robot``, which breaks rule ``fault``
+    of :func:`~mrcps.runtime.postings.candidate_faults`."""
+    width = layout.width
+    bits = format(c.message, f"0{width}b")
+    if fault == WIDTH:
+        return f"candidate {c.message:#x} is not a {width}-bit message"
+    if fault == OWNER:
+        return layout.refusal("robot", robot, c.message) or ""
+    if fault == STRENGTH:
+        return f"strength of {bits} must be a finite number"
+    if fault == PRIORITY:
+        return f"priority of {bits} must be an integer in [-2**62, 2**62)"
+    return f"candidate {bits} has order {c.order}, not one of robot {robot}'s productions"
