@@ -18,7 +18,7 @@ import json
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any, Self, TextIO
 
 import numpy as np
 
@@ -94,6 +94,49 @@ class StepRecord:
         self._external = external
         self.drew_random = drew_random
         self._satisfied = satisfied if satisfied is not None else fired
+
+    @classmethod
+    def of(
+        cls,
+        made: ListMade,
+        labels: Sequence[str],
+        *,
+        fired: Callable[[], Iterable[int]] | None = None,
+        satisfied: Callable[[], Iterable[int]] | None = None,
+        **extra: Any,
+    ) -> Self:
+        """The record of the list ``made``, complete: the one way every system builds one (a
+        subclass's own fields are ``extra``, passed on to its constructor).
+
+        Args:
+            made: the step's new list, as the engine made it.
+            labels: the labels ``fired`` indexes.
+            fired: gives the indices into ``labels`` of the productions that fired (default: the
+                productions ``made`` says the previous list satisfied).
+            satisfied: as the constructor's (default ``fired``).
+            extra: a subclass's own constructor arguments.
+
+        Examples:
+            >>> from mrcps.rulefile import parse_rules
+            >>> from mrcps.system import ProductionSystem
+            >>> system = ProductionSystem(parse_rules("00011 / 10000\\n"))
+            >>> _ = system.start(["00011"])
+            >>> StepRecord.of(system.advance(), system.labels).fired
+            ['p1']
+        """
+        return cls(
+            made.step,
+            made.width,
+            made.count,
+            made.values,
+            made.satisfied if fired is None else fired,
+            labels,
+            made.dropped,
+            made.external,
+            made.drew_random,
+            satisfied=satisfied,
+            **extra,
+        )
 
     @cached_property
     def values(self) -> list[int]:

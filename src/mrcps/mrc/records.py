@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -62,41 +62,25 @@ class MRCStepRecord(StepRecord):
     key ``k``), which is what a world with a thousand robots iterates.
 
     Args:
-        step: as :class:`~mrcps.trace.StepRecord`'s.
-        width: likewise.
-        count: likewise.
-        values: likewise.
-        fired: likewise.
-        labels: likewise.
-        dropped: likewise.
-        external: likewise.
-        drew_random: likewise.
-        satisfied: likewise.
+        core: :class:`~mrcps.trace.StepRecord`'s arguments (a record is built by
+            :meth:`~mrcps.trace.StepRecord.of` from the step's :class:`~mrcps.trace.ListMade`).
         fired_by: gives each robot's fired labels, in robot order.
         names: each robot's name, in robot order.
         acted: the steps of the robots that had control messages (keyed by robot, 1…r).
+        options: :class:`~mrcps.trace.StepRecord`'s keyword arguments.
     """
 
     acted: dict[int, RobotStep]
 
     def __init__(
         self,
-        step: int,
-        width: int,
-        count: int,
-        values: Callable[[], Sequence[int]],
-        fired: Callable[[], Iterable[int]],
-        labels: Sequence[str],
-        dropped: Sequence[int],
-        external: Callable[[], Iterable[int]],
-        drew_random: bool,
-        *,
-        satisfied: Callable[[], Iterable[int]] | None = None,
+        *core: Any,
         fired_by: Callable[[], list[list[str]]],
         names: Sequence[str],
         acted: dict[int, RobotStep],
+        **options: Any,
     ) -> None:
-        super().__init__(step, width, count, values, fired, labels, dropped, external, drew_random, satisfied=satisfied)
+        super().__init__(*core, **options)
         self._fired_by = fired_by
         self._names = names
         self.acted = acted
@@ -138,16 +122,9 @@ class Recorder:
 
     def matched(self, made: ListMade, acted: dict[int, RobotStep]) -> MRCStepRecord:
         """The record of a list matched by the system itself."""
-        return MRCStepRecord(
-            made.step,
-            made.width,
-            made.count,
-            made.values,
-            made.satisfied,
+        return MRCStepRecord.of(
+            made,
             self.labels,
-            made.dropped,
-            made.external,
-            made.drew_random,
             fired_by=lambda: self._fired_by_robot(made.satisfied()),
             names=self.names,
             acted=acted,
@@ -160,16 +137,10 @@ class Recorder:
         ``k``'s processor reported (``None``: absent)."""
         posted = [list(f) if f else [] for f in fired]
         labels = [label for f in posted for label in f]
-        return MRCStepRecord(
-            made.step,
-            made.width,
-            made.count,
-            made.values,
-            lambda: range(len(labels)),
+        return MRCStepRecord.of(
+            made,
             labels,
-            made.dropped,
-            made.external,
-            made.drew_random,
+            fired=lambda: range(len(labels)),
             satisfied=lambda: self._posted_satisfied(posted),
             fired_by=lambda: posted,
             names=self.names,

@@ -189,7 +189,7 @@ class MRCSystem(ProductionSystem):
             group=self.owner,
             local=local,
             by_group=fairness,
-            choose=self._choose,
+            choose=self._overflow_choose,
         )
         self._recorder = Recorder(self.labels, self.owner, self.offsets, names)
 
@@ -301,7 +301,7 @@ class MRCSystem(ProductionSystem):
         cands = owned_candidates(self.layout, candidates, policy, self.step_index + 1)
         return self._record(self.advance(ext, cands), fired, made)
 
-    def _choose(self, external: list[int], cands: list[Candidate]) -> Selection:
+    def _overflow_choose(self, external: list[int], cands: list[Candidate]) -> Selection:
         """Over-capacity selection (the engine's ``choose``): :meth:`~mrcps.mrc.overflow.Overflow.choose`."""
         assert self.capacity is not None  # only called when the list overflows
         return self._overflow.choose(
