@@ -102,8 +102,8 @@ def test_built_lists_and_prepared_postings_agree_with_reference(case, data) -> N
     (prepared once), hold duplicates, hold actions, or change in place, give the reference's steps."""
     ps, messages = case
     width = ps.width
-    matcher = ArrayMatcher(CompiledSet.build(ps), use_numba=True)
-    matcher.memo_bytes = data.draw(st.sampled_from([0, 1 << 20]))  # evicting at once, or keeping
+    memo = data.draw(st.sampled_from([0, 1 << 20]))  # evicting at once, or keeping
+    matcher = ArrayMatcher(CompiledSet.build(ps), use_numba=True, memo_bytes=memo)
     actions = [p.action for p in ps] or ["0" * width]
     pool = [
         data.draw(st.lists(st.sampled_from(messages + actions) if messages else st.sampled_from(actions), max_size=6))
@@ -155,8 +155,7 @@ def test_array_matcher_pickles_without_its_memory() -> None:
 @pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 def test_prepared_postings_are_kept_within_their_memory_bound() -> None:
     ps = parse_rules("1*** / 0001\n*1** / 0010\n")
-    m = ArrayMatcher(CompiledSet.build(ps), use_numba=True)
-    m.memo_bytes = 200
+    m = ArrayMatcher(CompiledSet.build(ps), use_numba=True, memo_bytes=200)
     rows = ints_to_rows([0b1000], 4)
     sat = m.satisfied_mask(rows)
     postings = [ints_to_rows([v, v ^ 0b0100], 4) for v in range(16)]
@@ -166,6 +165,20 @@ def test_prepared_postings_are_kept_within_their_memory_bound() -> None:
             assert set(rows_to_ints(built)) == set(rows_to_ints(p)) | {0b0001}
             assert m._memo_size <= m.memo_bytes
     assert 0 < len(m._memo) < len(postings)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_a_system_with_no_memo_bytes_prepares_every_posting_afresh() -> None:
+    from mrcps import ProductionSystem
+
+    ps = parse_rules("1*** / 0001\n*1** / 0010\n")
+    kept, fresh = ProductionSystem(ps, matcher="numba"), ProductionSystem(ps, matcher="numba", memo_bytes=0)
+    posting = ints_to_rows([0b1000, 0b0100], 4)
+    for system in (kept, fresh):
+        for _ in range(3):
+            system.step(posting.copy())
+    assert kept.step_index == fresh.step_index == 3
+    assert len(kept._backend.matcher._memo) == 1 and not fresh._backend.matcher._memo  # type: ignore[union-attr]
 
 
 @pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")

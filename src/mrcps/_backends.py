@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from mrcps.errors import ConfigError
-from mrcps.matching import ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
+from mrcps.matching import MEMO_BYTES, ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
 from mrcps.message_list import Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
 from mrcps.production import ProductionSet
 from mrcps.world import Posting
@@ -161,8 +161,11 @@ def unique_rows(rows: Rows) -> Rows:
     return rows[keep]
 
 
-def make_backend(matcher: str, compiled: CompiledSet, productions: ProductionSet) -> IntBackend | ArrayBackend:
-    """The backend of matcher ``matcher`` (one of :data:`MATCHERS`) for ``productions``.
+def make_backend(
+    matcher: str, compiled: CompiledSet, productions: ProductionSet, *, memo_bytes: int = MEMO_BYTES
+) -> IntBackend | ArrayBackend:
+    """The backend of matcher ``matcher`` (one of :data:`MATCHERS`) for ``productions``;
+    ``memo_bytes`` is the vectorised matcher's (:class:`~mrcps.matching.ArrayMatcher`).
 
     Raises:
         ConfigError: an unknown matcher.
@@ -172,12 +175,12 @@ def make_backend(matcher: str, compiled: CompiledSet, productions: ProductionSet
     if matcher == "auto":
         matcher = "hash" if len(productions) <= AUTO_ARRAY_THRESHOLD else "numba"
         if matcher == "numba":
-            return ArrayBackend(compiled, ArrayMatcher(compiled))
+            return ArrayBackend(compiled, ArrayMatcher(compiled, memo_bytes=memo_bytes))
     if matcher == "reference":
         return IntBackend(compiled, ReferenceMatcher(productions))
     if matcher == "hash":
         return IntBackend(compiled, HashMatcher(compiled))
-    return ArrayBackend(compiled, ArrayMatcher(compiled, use_numba=matcher == "numba"))
+    return ArrayBackend(compiled, ArrayMatcher(compiled, use_numba=matcher == "numba", memo_bytes=memo_bytes))
 
 
 def as_ints(ext: Any) -> list[int]:

@@ -35,7 +35,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from mrcps.matching import ArrayMatcher
+from mrcps.matching import MEMO_BYTES
 from mrcps.message_list import Rows
 from mrcps.mrc.tags import KIND_CODES, KINDS, SECONDARY, TagLayout
 from mrcps.production import Production, ProductionSet
@@ -236,8 +236,10 @@ def _rate(step: Callable[[], object], seconds: float, min_steps: int = 3) -> tup
             return n / elapsed, n
 
 
-def _engine_rate(ps: ProductionSet, feed: RowsFeed, matcher: str, seconds: float, warm: int = 3) -> tuple[float, int]:
-    system = ProductionSystem(ps, matcher=matcher)
+def _engine_rate(
+    ps: ProductionSet, feed: RowsFeed, matcher: str, seconds: float, warm: int = 3, memo_bytes: int = MEMO_BYTES
+) -> tuple[float, int]:
+    system = ProductionSystem(ps, matcher=matcher, memo_bytes=memo_bytes)
     run = system.run((), feed, max_steps=10**12)
     for _ in range(warm):
         next(run)
@@ -326,11 +328,7 @@ def _measure(
         numpy_rate, _ = _engine_rate(ps, feed, "numpy", seconds)
         result["numpy_steps_per_s"] = round(numpy_rate, 1)
         # every posting prepared afresh, as for a world that never posts the same thing twice
-        saved, ArrayMatcher.memo_bytes = ArrayMatcher.memo_bytes, 0
-        try:
-            fresh, _ = _engine_rate(ps, feed, "auto", seconds)
-        finally:
-            ArrayMatcher.memo_bytes = saved
+        fresh, _ = _engine_rate(ps, feed, "auto", seconds, memo_bytes=0)
         result["engine_fresh_postings_steps_per_s"] = round(fresh, 1)
     cli_rate, startup = _cli_rate(ps, feed, max(100, int(engine * seconds)))
     cli = cli_rate.per_second

@@ -35,7 +35,10 @@ from mrcps.errors import ConfigError, MissingExtraError, WidthError
 from mrcps.message_list import Rows, ints_to_rows, words_for
 from mrcps.production import ProductionSet
 
-__all__ = ["ArrayMatcher", "CompiledSet", "HashMatcher", "Matcher", "ReferenceMatcher", "make_matcher"]
+#: the default of :attr:`ArrayMatcher.memo_bytes`: 64 MiB of prepared postings
+MEMO_BYTES = 64 << 20
+
+__all__ = ["MEMO_BYTES", "ArrayMatcher", "CompiledSet", "HashMatcher", "Matcher", "ReferenceMatcher", "make_matcher"]
 
 _M64 = (1 << 64) - 1
 _M32 = (1 << 32) - 1
@@ -167,12 +170,16 @@ class ArrayMatcher:
     Args:
         compiled: the flattened production set.
         use_numba: run the compiled loop (requires numba); ``None`` uses it when installed.
+        memo_bytes: bytes of prepared external postings kept for reuse (:attr:`memo_bytes`; 0
+            prepares every posting afresh).
 
     Raises:
         MissingExtraError: ``use_numba=True`` without numba installed.
     """
 
-    def __init__(self, compiled: CompiledSet, *, use_numba: bool | None = None) -> None:
+    def __init__(self, compiled: CompiledSet, *, use_numba: bool | None = None, memo_bytes: int = MEMO_BYTES) -> None:
+        #: bytes of prepared external postings kept for reuse; the least recently used go first
+        self.memo_bytes = memo_bytes
         self.width = compiled.width
         self.words = w = words_for(compiled.width)
         by_group: list[list[int]] = [[] for _ in compiled.masks]
@@ -268,6 +275,7 @@ class ArrayMatcher:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         use = state.pop("_module")
+        state.setdefault("memo_bytes", MEMO_BYTES)  # (pickled before it was a parameter)
         self.__dict__.update(state)
         self._action_rows = _read_only(self._action_rows)  # (an unpickled array is writable)
         self._module = _load_kernels() if use else None
@@ -376,8 +384,6 @@ class ArrayMatcher:
         self._built = (rows, prepared.cids, acts)
         return rows  # type: ignore[no-any-return]
 
-    #: bytes of prepared external postings kept for reuse; the least recently used go first
-    memo_bytes = 64 << 20
     #: how many postings seen once are remembered (by hash) so that a second sighting is kept
     memo_seen = 4096
 

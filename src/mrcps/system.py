@@ -66,7 +66,7 @@ import numpy.typing as npt
 from mrcps._backends import MATCHERS, ArrayBackend, as_ints, make_backend
 from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError
-from mrcps.matching import ArrayMatcher, CompiledSet, ReferenceMatcher
+from mrcps.matching import MEMO_BYTES, ArrayMatcher, CompiledSet, ReferenceMatcher
 from mrcps.message_list import MessageList, Rows, ints_to_rows
 from mrcps.production import ProductionSet
 from mrcps.runloop import CYCLE_WINDOW, CycleDetector, Run, settled_heap
@@ -118,6 +118,8 @@ class ProductionSystem:
         local: each production's index within its group (default: within the whole set).
         by_group: over capacity, rank candidates within their group (one per group and message).
         choose: over-capacity selection (default: :func:`mrcps.selection.select` under ``policy``).
+        memo_bytes: bytes of prepared external postings the vectorised matcher keeps for reuse
+            (:attr:`mrcps.matching.ArrayMatcher.memo_bytes`; 0 prepares every posting afresh).
 
     Attributes:
         strengths: the current strength of every production (``bid`` and ``strength`` rank by it;
@@ -142,6 +144,7 @@ class ProductionSystem:
         local: npt.NDArray[np.int64] | None = None,
         by_group: bool = False,
         choose: Choose | None = None,
+        memo_bytes: int = MEMO_BYTES,
     ) -> None:
         self.capacity = capacity if capacity is not None else productions.capacity
         if self.capacity is not None and self.capacity < 1:
@@ -154,6 +157,7 @@ class ProductionSystem:
         self.by_group = by_group
         self._choose = choose or self._select
         self._matcher_kind = matcher
+        self._memo_bytes = memo_bytes
         self._state: Any = None
         self.load(productions, group=group, local=local)
         self.step_index = 0
@@ -182,7 +186,7 @@ class ProductionSystem:
             productions, cast("Sequence[int] | int", group), cast("Sequence[int] | None", local)
         )
         self.strengths = self._producers.strength.copy()
-        self._backend = make_backend(self._matcher_kind, self._compiled, productions)
+        self._backend = make_backend(self._matcher_kind, self._compiled, productions, memo_bytes=self._memo_bytes)
         self._matched: tuple[Any, Any, Any] | None = None
         self._state = self._backend.from_ints(() if old is None else old.to_ints(self._state))
 
