@@ -150,7 +150,7 @@ def test_catches_and_flight_go_to_the_nearest_robot(
         if j is not None:
             want[rat] = j + 1
     assert dict(zip(caught.tolist(), catcher.tolist(), strict=True)) == want
-    qi, rat_ids, d2 = ph.rat_pairs()
+    qi, rat_ids, d2 = ph._rat_pairs()
     for rat in range(len(rats)):
         flee = [(d, q) for q, r, d in zip(qi, rat_ids, d2, strict=True) if r == rat and d < 144.0]
         j = nearest_robot(ph, rat, ph.cfg.rat_flee_distance, True)
@@ -159,11 +159,11 @@ def test_catches_and_flight_go_to_the_nearest_robot(
 
 def test_respawned_rats_land_far_from_every_robot() -> None:
     ph = world_with([(50.0, 50.0), (20.0, 80.0)], [(51.0, 50.0), (21.0, 80.0), (5.0, 5.0)])
-    ph.rat_pairs()
+    ph._rat_pairs()
     ph.respawn(np.array([0, 1]))
     for rat in (0, 1):
         assert min(math.hypot(ph.occupants.x[rat] - x, ph.occupants.y[rat] - y) for x, y in [(50, 50), (20, 80)]) >= 25
-    _qi, rat_ids, _ = ph.rat_pairs()
+    _qi, rat_ids, _ = ph._rat_pairs()
     assert set(rat_ids.tolist()) <= {2}  # the kept pairs are still exact
     assert set(rat_ids.tolist()) == {r for r in range(3) if nearest_robot(ph, r, ph.rat_reach, False) is not None}
 

@@ -12,7 +12,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import mrcps.xcs.system as system
 from mrcps import ConfigError
 from mrcps.cli import main
 from mrcps.xcs.envs import MultiplexerEnv, Woods2Env, make_env
@@ -21,11 +20,11 @@ from mrcps.xcs.population import read_population, write_population
 from mrcps.xcs.runner import run_xcs
 from mrcps.xcs.system import XCS
 
-needs_numba = pytest.mark.skipif(system._FAST is None, reason="numba is not installed")
+needs_numba = pytest.mark.skipif(XCS.FAST is None, reason="numba is not installed")
 
 
 def test_butz_wilson_preset_step_by_step_is_the_run_of_before(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    monkeypatch.setattr(system, "_FAST", None)
+    monkeypatch.setattr(XCS, "FAST", None)
     run = run_xcs(make_env("mux6"), 600, seed=3, population=200, every=100, params=PRESETS["butz-wilson"])
     # the curve and population of the code before issue 15 (commit b55e97c), same seed
     assert run.performance == [(100, 0.7), (200, 0.84), (300, 0.9), (400, 0.72), (500, 0.88), (600, 0.94)]
@@ -75,18 +74,18 @@ def test_one_seed_gives_one_compiled_run_and_the_multiplexers_are_learned() -> N
 def test_tournament_selection_takes_the_fittest_microclassifier_when_all_enter() -> None:
     xcs = XCS(3, 1, XCSParams(N=100, tau=1.0), seed=0)
     for cond, fit, num in (("1##", 0.9, 3), ("11#", 0.5, 1), ("1#1", 0.4, 2)):
-        i = xcs._add(int(cond.replace("0", "1").replace("#", "0"), 2), int(cond.replace("#", "0"), 2), 0, 0, 0, fit)
+        i = xcs.add(int(cond.replace("0", "1").replace("#", "0"), 2), int(cond.replace("#", "0"), 2), 0, 0, 0, fit)
         xcs.num[i] = num
     assert xcs._select_offspring(np.array([0, 1, 2])) == 1  # 0.5 per microclassifier beats 0.3 and 0.2
 
 
 def test_uniform_crossover_children_take_each_position_from_a_parent() -> None:
     xcs = XCS(16, 1, XCSParams(N=100, chi=1.0, mu=0.0, theta_GA=0, do_GA_subsumption=False), seed=2)
-    a = xcs._add(0xFFFF, 0xFFFF, 0, 0, 0, 0.5)  # all 1s
-    b = xcs._add(0xFFFF, 0x0000, 0, 0, 0, 0.5)  # all 0s: both match no common σ, the GA does not care
+    a = xcs.add(0xFFFF, 0xFFFF, 0, 0, 0, 0.5)  # all 1s
+    b = xcs.add(0xFFFF, 0x0000, 0, 0, 0, 0.5)  # all 0s: both match no common σ, the GA does not care
     xcs.t = 10
     xcs.run_ga(np.array([a, b]), 0)
-    xcs._compact(force=True)
+    xcs.compact(force=True)
     kids = [int(xcs.value[i]) for i in range(xcs.size) if xcs.exp[i] == 0 and i > 1]
     assert kids and all(0 < k < 0xFFFF for k in kids)  # mixed positions (two-point would give runs)
 

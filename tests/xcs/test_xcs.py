@@ -22,7 +22,7 @@ def population(xcs: XCS, rows: list[tuple[str, int, float, float, float, int]]) 
     for cond, a, p, e, f, num in rows:
         mask = int(cond.replace("0", "1").replace("#", "0"), 2)
         value = int(cond.replace("#", "0"), 2)
-        i = xcs._add(mask, value, a, p, e, f)
+        i = xcs.add(mask, value, a, p, e, f)
         xcs.num[i] = num
 
 
@@ -100,7 +100,7 @@ def test_offspring_of_an_action_set_still_match_the_situation(sigma: int, seed: 
     a_set = m[xcs.action[m] == 0]
     xcs.t = 10
     xcs.run_ga(a_set, sigma)
-    xcs._compact(force=True)
+    xcs.compact(force=True)
     s = xcs.size
     children = [i for i in range(s) if xcs.exp[i] == 0 and xcs.action[i] == 0]
     assert children  # the GA ran (θ_GA = 0) and made offspring
@@ -114,7 +114,7 @@ def test_action_set_subsumption_absorbs_more_specific_classifiers() -> None:
     population(xcs, [("1##", 0, 1000.0, 0.0, 0.5, 2), ("11#", 0, 1000.0, 50.0, 0.3, 3), ("0##", 0, 0.0, 0.0, 0.2, 1)])
     xcs.exp[:3] = 5
     xcs.do_action_set_subsumption(np.array([0, 1]))
-    xcs._compact(force=True)
+    xcs.compact(force=True)
     assert xcs.size == 2 and int(xcs.num[0]) == 5
 
 
@@ -168,13 +168,11 @@ def test_the_mrc_world_as_a_gymnasium_environment() -> None:
 
 
 def test_compiled_and_numpy_paths_give_the_same_run(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    import mrcps.xcs.system as system
-
-    if system._KERNELS is None:
+    if XCS.KERNELS is None:
         pytest.skip("numba is not installed")
-    monkeypatch.setattr(system, "_FAST", None)  # the step-by-step path, with and without its compiled helpers
+    monkeypatch.setattr(XCS, "FAST", None)  # the step-by-step path, with and without its compiled helpers
     compiled = run_xcs(make_env("mux6"), 800, seed=4, population=200)
-    monkeypatch.setattr(system, "_KERNELS", None)
+    monkeypatch.setattr(XCS, "KERNELS", None)
     plain = run_xcs(make_env("mux6"), 800, seed=4, population=200)
     assert compiled.performance == plain.performance
     s = compiled.xcs.size

@@ -233,14 +233,14 @@ def image_report(sim: Simulation, record: StepRecord, robot: int) -> dict[str, A
     """IMAGE R (Table 1, expert users): the image messages robot R's image processor posted into the
     list of ``record``: ``messages``, those that reached the list (distinct, nearest object first, with
     how many objects gave each), and ``dropped``, those that capacity selection left out."""
-    k = sim.layout.tag_bits
+    layout = sim.layout
     on_list, dropped = set(record.messages), set(record.dropped)
     seen: dict[str, int] = {}
     for m, _ in sim.camera_log.get(robot, []):
         seen[m] = seen.get(m, 0) + 1
 
     def decoded(m: str) -> dict[str, Any]:
-        return {"message": m, **decode_image(m[k : k + 3]), "objects": seen[m]}
+        return {"message": m, **decode_image(layout.decode(m).payload[:3]), "objects": seen[m]}
 
     return {
         "image": robot,

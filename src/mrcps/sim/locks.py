@@ -78,7 +78,7 @@ protocol itself, run each step, is :class:`~mrcps.sim.lock_supervisor.LockSuperv
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -197,6 +197,24 @@ class SupervisorCodec:
         dt = self.dtype
         content = (np.asarray(kind).astype(dt) << self.type_shift) | (np.asarray(quadrant).astype(dt) << self.q_shift)
         return self.layout.encode_addressed_many(0, addressee, content)
+
+    def decode(self, messages: np.ndarray | Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The inverse of :meth:`encode`: each addressed message's ``(addressee, kind, quadrant)``, as ``int64``.
+
+        A robot's message to the supervisor (``addressee`` 0) reads the same way; the parts are
+        not checked (a quadrant may be past the last one).
+
+        Examples:
+            >>> codec = SupervisorCodec(TagLayout(robots=3, payload=6), quadrants=4)
+            >>> to, kind, q = codec.decode(codec.encode(np.array([2]), np.array([GRANT]), np.array([3])))
+            >>> (int(to[0]), int(kind[0]) == GRANT, int(q[0]))
+            (2, True, 3)
+        """
+        m: np.ndarray = np.asarray(messages, dtype=self.dtype)
+        payloads = self.layout.payloads_of(m)
+        kind = np.asarray((payloads >> self.type_shift) & 3, dtype=np.int64)
+        quadrant = np.asarray((payloads >> self.q_shift) & ((1 << self.qbits) - 1), dtype=np.int64)
+        return self.layout.addressees_of(m), kind, quadrant
 
     def requests(self, values: list[int], kind: int = REQUEST) -> tuple[np.ndarray, np.ndarray]:
         """The robots' lock messages of type ``kind`` among ``values``: ``(senders, quadrants)``.

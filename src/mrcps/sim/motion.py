@@ -1,8 +1,8 @@
 """Motion and physics: placing bodies, moving robots and occupants, catches, collisions (paper §III–IV).
 
 :class:`Physics` owns the arena's bodies (:class:`~mrcps.sim.world.Occupants`,
-:class:`~mrcps.sim.world.Bodies`) and the seeded generator that moves them, and answers
-the neighbourhood questions through two :class:`~mrcps.sim.spatial.Grid` indexes, rebuilt
+:class:`~mrcps.sim.world.Bodies`, placed by :mod:`mrcps.sim.placement`) and the seeded generator
+that moves them, and answers the neighbourhood questions through two :class:`~mrcps.sim.spatial.Grid` indexes, rebuilt
 only when positions changed: one over the occupants (cell = vision range, for cameras) and
 one over the robots (cell = the largest short-range distance: rat flight, catching,
 collisions). Every step is a handful of numpy passes over all bodies:
@@ -30,21 +30,15 @@ import numpy as np
 
 from mrcps.errors import CheckpointError
 from mrcps.sim._state_checks import VERSION_MAX, array_data, check_int, field, from_array, rng_data, set_rng
+from mrcps.sim.placement import ROUNDS, face_centre, place_occupants, place_robots
+from mrcps.sim.placement import START_JITTER as START_JITTER
 from mrcps.sim.spatial import SMALL, Grid
-from mrcps.sim.world import ELEPHANT, KINDS, RADIUS, RAT, Bodies, Occupants, WorldConfig
+from mrcps.sim.world import ELEPHANT, RADIUS, RAT, Bodies, WorldConfig
 
 __all__ = ["RESPAWN_DISTANCE", "Moved", "Physics"]
 
 #: a caught rat reappears at least this far from every robot
 RESPAWN_DISTANCE = 25.0
-#: robots start at least this far from every elephant
-ELEPHANT_CLEARANCE = 15.0
-#: rejection-sampling rounds before a point is taken anyway
-ROUNDS = 1000
-#: and redraws in all, so that a world crowded with elephants (no clear place left) starts in bounded time
-REDRAWS = 100_000
-#: a robot starts facing the arena's centre, give or take up to this many degrees (seeded)
-START_JITTER = 15.0
 
 
 @dataclass
@@ -80,12 +74,12 @@ class Physics:
     def __init__(self, cfg: WorldConfig, robots: int, rng: np.random.Generator) -> None:
         self.cfg = cfg
         self.rng = rng
-        self.occupants = self._place_occupants()
+        self.occupants = place_occupants(cfg, rng)
         self.elephants = np.flatnonzero(self.occupants.kind == ELEPHANT)
         self.rats = np.flatnonzero(self.occupants.kind == RAT)
-        self.bodies = Bodies(*self._place_robots(robots), cfg.robot_radius)
-        #: each robot's heading at the start: toward the arena's centre (:meth:`_face_centre`)
-        self.start_heading = self._face_centre(self.bodies.x, self.bodies.y)
+        self.bodies = Bodies(*place_robots(cfg, rng, robots, self.occupants, self.elephants), cfg.robot_radius)
+        #: each robot's heading at the start: toward the arena's centre (:func:`~mrcps.sim.placement.face_centre`)
+        self.start_heading = face_centre(cfg, rng, self.bodies.x, self.bodies.y)
         catch = cfg.robot_radius + cfg.reach + RADIUS["rat"]
         self.catch_distance = catch
         self.robot_cell = max(cfg.rat_flee_distance, catch, 2 * cfg.robot_radius, 1.0)
@@ -113,7 +107,7 @@ class Physics:
         b = self.bodies
         return self._grid("robots", b.version, b.x, b.y, self.robot_cell)
 
-    def rat_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _rat_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every (robot, rat) pair within the rats' flight distance or the robots' catching distance.
 
         ``(robot, rat, d2)``: robot indices from 0, rats as occupant ids, squared distances; grouped
@@ -183,74 +177,6 @@ class Physics:
         bodies.version = check_int(field(bo, "version", "sim.bodies"), "sim.bodies.version", 0, VERSION_MAX)
         self._grids.clear()
         self._pairs = None
-
-    # --- placement ---------------------------------------------------------------------------
-
-    def _place_occupants(self) -> Occupants:
-        cfg = self.cfg
-        counts = {"human": cfg.humans, "duck": cfg.ducks, "rat": cfg.rats, "elephant": cfg.n_elephants}
-        kinds = np.concatenate(
-            [np.full(counts[k], KINDS.index(k), dtype=np.int8) for k in ("elephant", "human", "duck", "rat")]
-        )
-        n, r = len(kinds), 4.0
-        x = self.rng.uniform(r, cfg.width - r, n)
-        y = self.rng.uniform(r, cfg.height - r, n)
-        return Occupants(kinds, x, y, self.rng.uniform(0, 360, n))
-
-    def _place_robots(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Each robot in a quadrant of its own (while there are enough), clear of the elephants."""
-        cfg, r = self.cfg, self.cfg.robot_radius
-        gx, gy = cfg.grid
-        qw, qh = cfg.width / gx, cfg.height / gy
-        distinct = min(n, cfg.quadrants)
-        quads = self.rng.choice(cfg.quadrants, size=distinct, replace=False)
-        col, row = quads % gx, quads // gx
-        x0, x1 = self._span(col * qw, (col + 1) * qw, r, cfg.width)
-        y0, y1 = self._span(row * qh, (row + 1) * qh, r, cfg.height)
-        rest = n - distinct
-        x0 = np.concatenate([x0, np.full(rest, r)])
-        x1 = np.concatenate([x1, np.full(rest, cfg.width - r)])
-        y0 = np.concatenate([y0, np.full(rest, r)])
-        y1 = np.concatenate([y1, np.full(rest, cfg.height - r)])
-        x, y = self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)
-        if len(self.elephants):
-            ex, ey = self.occupants.x[self.elephants], self.occupants.y[self.elephants]
-            grid = Grid(ex, ey, ELEPHANT_CLEARANCE, cfg.width, cfg.height)  # the elephants stay put: built once
-            todo = np.arange(n)  # only a robot redrawn can be too close now (the same draws as testing all)
-            spent = 0
-            for _ in range(ROUNDS):
-                qi, _pi, _d2 = grid.within(x[todo], y[todo], ELEPHANT_CLEARANCE, strict=True)
-                bad = todo[np.unique(qi)]
-                spent += len(bad)
-                if not len(bad) or spent > REDRAWS:
-                    break
-                x[bad], y[bad] = self.rng.uniform(x0[bad], x1[bad]), self.rng.uniform(y0[bad], y1[bad])
-                todo = bad
-        return x, y
-
-    def _face_centre(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Headings toward the arena's centre, each turned by a seeded jitter of up to :data:`START_JITTER`°.
-
-        A robot looking at the centre has the most of the arena in its vision cone, so the
-        camera sees occupants and the program acts from its first steps; a robot exactly at
-        the centre faces a seeded random direction.
-        """
-        cx, cy = self.cfg.width / 2, self.cfg.height / 2
-        jitter = self.rng.uniform(-START_JITTER, START_JITTER, len(x))
-        centre = np.degrees(np.arctan2(cy - y, cx - x))
-        at_centre = (x == cx) & (y == cy)
-        if at_centre.any():
-            centre[at_centre] = self.rng.uniform(0.0, 360.0, int(at_centre.sum()))
-        heading: np.ndarray = (centre + jitter) % 360.0
-        return heading
-
-    @staticmethod
-    def _span(lo: np.ndarray, hi: np.ndarray, r: float, limit: float) -> tuple[np.ndarray, np.ndarray]:
-        """Where a disc's centre may go to lie inside [lo, hi] (with a hair to spare), or the middle."""
-        eps = 1e-9 * limit
-        a, b = np.maximum(lo + r + eps, r), np.minimum(hi - r - eps, limit - r)
-        mid = np.clip((lo + hi) / 2, r, limit - r)
-        return np.where(a <= b, a, mid), np.where(a <= b, b, mid)
 
     def respawn(self, ids: np.ndarray) -> None:
         """Put occupants ``ids`` at random points at least :data:`RESPAWN_DISTANCE` from every robot."""
@@ -335,7 +261,7 @@ class Physics:
         """Rats within reach of ``robots`` (indices from 1): ``(catcher, rat)``, the nearest robot per rat."""
         mover = np.zeros(len(self.bodies), dtype=bool)
         mover[robots - 1] = True
-        qi, rat, d2 = self.rat_pairs()
+        qi, rat, d2 = self._rat_pairs()
         keep = mover[qi] & (d2 <= self.catch_distance * self.catch_distance)
         robot, rat = _nearest(qi[keep], rat[keep], d2[keep])
         return robot + 1, rat
@@ -349,7 +275,7 @@ class Physics:
             sigma, speed = sigma.copy(), speed.copy()
         base = o.heading
         if len(self.rats) and len(self.bodies):
-            qi, rat, d2 = self.rat_pairs()
+            qi, rat, d2 = self._rat_pairs()
             keep = d2 < cfg.rat_flee_distance * cfg.rat_flee_distance
             if keep.any():
                 near, fleeing = _nearest(qi[keep], rat[keep], d2[keep])

@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mrcps.errors import ConfigError
+from mrcps.errors import ConfigError, MessageError
 from mrcps.files import read_lines
 from mrcps.sim.camera import decode_image
 from mrcps.sim.locks import GRANT, LEFT, MOTION, NEED, REQUEST, UNLOCK
@@ -55,6 +55,7 @@ from mrcps.sim.metrics import METRICS
 from mrcps.sim.world import KIND_RADIUS, KINDS
 
 if TYPE_CHECKING:
+    from mrcps.mrc.tags import Decoded
     from mrcps.sim.simulation import Simulation
     from mrcps.trace import StepRecord
 
@@ -229,30 +230,34 @@ def decode_message(sim: Simulation, message: str) -> dict[str, Any]:
     addressed message as its addressee and content.
     """
     layout = sim.layout
-    i, t = layout.primary_bits, layout.tag_bits
-    robot, secondary, payload = int(message[:i], 2), message[i:t], message[t:]
-    if robot > layout.robots or (robot == 0 and secondary != "00"):
+    try:
+        d = layout.decode(message)
+    except MessageError:
+        payload = format(int(layout.payloads_of(_as_array(sim, message))[0]), f"0{layout.payload}b")
         return {"message": message, "segment": "?", "robot": None, "kind": None, "payload": payload,
                 "meaning": "in no segment"}  # fmt: skip
-    kind = "global" if robot == 0 else ("external", "internal", "control", "posted-global")[int(secondary, 2)]
+    robot = d.robot or 0
     return {
         "message": message,
-        "segment": "global" if robot == 0 else f"robot{robot}.{kind}",
-        "robot": robot or None,
-        "kind": kind,
-        "payload": payload,
-        "meaning": _meaning(sim, robot, kind, payload),
+        "segment": "global" if robot == 0 else f"robot{robot}.{d.kind}",
+        "robot": d.robot,
+        "kind": d.kind,
+        "payload": d.payload,
+        "meaning": _meaning(sim, robot, d, message),
     }
 
 
-def _lock(sim: Simulation, robot: int, kind: str, payload: str) -> tuple[str, int, int] | None:
+def _as_array(sim: Simulation, message: str) -> np.ndarray:
+    """One message as a one-element array of the layout's type (for :class:`~mrcps.mrc.tags.TagLayout`'s array API)."""
+    return np.array([int(message, 2)], dtype=sim.layout.dtype)
+
+
+def _lock(sim: Simulation, robot: int, kind: str, message: str) -> tuple[str, int, int] | None:
     """(type, robot, quadrant) of a lock-protocol or motion message, else ``None``."""
     codec = sim.supervisor_codec
     if codec is None or kind not in ("global", "posted-global"):
         return None
-    i = sim.layout.primary_bits
-    to, kind_bits = int(payload[:i], 2), int(payload[i : i + 2], 2)
-    q = int(payload[i + 2 : i + 2 + codec.qbits], 2)
+    (to,), (kind_bits,), (q,) = (a.tolist() for a in codec.decode(_as_array(sim, message)))
     if kind == "global" and 1 <= to <= sim.n and q < codec.quadrants:
         return _SUPERVISOR[kind_bits], to, q
     if kind == "posted-global" and to == 0 and kind_bits in _ROBOT_LOCK and q < codec.quadrants:
@@ -260,20 +265,20 @@ def _lock(sim: Simulation, robot: int, kind: str, payload: str) -> tuple[str, in
     return None
 
 
-def _meaning(sim: Simulation, robot: int, kind: str, payload: str) -> str:
+def _meaning(sim: Simulation, robot: int, d: Decoded, message: str) -> str:
+    kind, payload = d.kind, d.payload
     if kind == "external" and len(payload) >= 3:
         image = decode_image(payload[:3])
         return f"{image['object']}, {image['range']}"
     if kind == "control":
         command = sim.mrc.codebooks[robot - 1].command(payload)
         return str(command) if command is not None else "(no command)"
-    lock = _lock(sim, robot, kind, payload)
+    lock = _lock(sim, robot, kind, message)
     if lock is not None:
         what, j, q = lock
         return f"{what} quadrant {q}" + (f" (to robot {j})" if kind == "global" else "")
-    i = sim.layout.primary_bits
-    if kind in ("global", "posted-global") and len(payload) >= i:
-        addressee, content = int(payload[:i], 2), payload[i:]
+    if kind in ("global", "posted-global") and d.addressee is not None:
+        addressee, content = d.addressee, payload[len(payload) - sim.layout.content_bits :]
         to = "supervisor" if kind == "posted-global" and addressee == 0 else f"robot {addressee}"
         if kind == "global" and addressee == 0:
             to = "all"
@@ -293,7 +298,7 @@ def lock_events(sim: Simulation, messages: Sequence[str]) -> list[dict[str, Any]
     for m in messages:
         if m not in cache:
             d = decode_message(sim, m)
-            lock = _lock(sim, d["robot"] or 0, d["kind"], d["payload"]) if d["kind"] else None
+            lock = _lock(sim, d["robot"] or 0, d["kind"], m) if d["kind"] else None
             keep = lock is not None and lock[0] != "MOTION"
             cache[m] = {"event": lock[0], "robot": lock[1], "quadrant": lock[2]} if lock is not None and keep else None
         event = cache[m]

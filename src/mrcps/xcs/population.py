@@ -51,7 +51,7 @@ def _condition(mask: int, value: int, n: int) -> str:
 
 def rows(xcs: XCS) -> list[dict[str, Any]]:
     """The live macroclassifiers as dictionaries with :data:`COLUMNS`."""
-    xcs._compact(force=True)
+    xcs.compact(force=True)
     out = []
     for i in range(xcs.size):
         if xcs.num[i] <= 0:
@@ -143,7 +143,7 @@ def read_population(
         a = int(_number(where, "action", c.get("action"), True, 0))
         if a >= actions:
             raise ConfigError(f"{where}: action {a} out of range: the environment has {actions} actions")
-        i = xcs._add(
+        i = xcs.add(
             mask,
             value,
             a,
@@ -158,5 +158,5 @@ def read_population(
         ts = c.get("time_stamp")
         xcs.ts[i] = int(_number(where, "time_stamp", ts, True, 0)) if ts not in (None, "") else 0
     xcs.t = time if time is not None else (int(xcs.ts[: xcs.size].max()) if xcs.size else 0)
-    xcs._reindex()
+    xcs.reindex()
     return xcs

@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from mrcps.xcs import system
 from mrcps.xcs.params import XCSParams
 from mrcps.xcs.system import XCS
 
@@ -137,7 +136,7 @@ def run_xcs(
         xcs.p = p
     from mrcps.xcs.envs import MultiplexerEnv
 
-    if learn and isinstance(env, MultiplexerEnv) and system._FAST is not None:
+    if learn and isinstance(env, MultiplexerEnv) and XCS.FAST is not None:
         return _run_compiled(xcs, env, problems, window, every, progress, warn)
     seeds = np.random.default_rng(seed + 1).integers(0, 2**31, size=2)
     multi = _multi_step(env)

@@ -14,26 +14,22 @@ Function names follow the paper's pseudo-code: ``generate_match_set``, ``generat
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from mrcps.errors import ConfigError
+from mrcps.xcs.classifier_set import I64, ClassifierSet
 from mrcps.xcs.params import XCSParams
 
 __all__ = ["XCS"]
 
-_KERNELS: Any
 _FAST: Any
-try:  # the compiled roulette wheel of the deletion, and whole multiplexer problems (the ``fast`` extra)
+try:  # whole multiplexer problems, compiled (the ``fast`` extra)
     from mrcps.xcs import _fast as _FAST
-    from mrcps.xcs import _kernels as _KERNELS
 except ImportError:  # pragma: no cover - numpy path
-    _KERNELS = None
     _FAST = None
-
-I64 = npt.NDArray[np.int64]
 
 
 @dataclass
@@ -48,8 +44,9 @@ class _Child:
     fit: float
 
 
-class XCS:
-    """An XCS for ``n``-bit situations and ``actions`` actions.
+class XCS(ClassifierSet):
+    """An XCS for ``n``-bit situations and ``actions`` actions: a :class:`~mrcps.xcs.classifier_set.ClassifierSet`
+    (the population [P]) with the step, the update and the GA.
 
     Args:
         n: situation width (1..64).
@@ -57,6 +54,9 @@ class XCS:
         params: the parameters (``theta_mna`` defaults to ``actions``).
         seed: seeds every random choice.
     """
+
+    #: the compiled multiplexer problems (:meth:`run_multiplexer`), or ``None`` without numba (the ``fast`` extra)
+    FAST: ClassVar[Any] = _FAST
 
     def __init__(self, n: int, actions: int, params: XCSParams | None = None, seed: int | None = None) -> None:
         if not 1 <= n <= 64:
@@ -67,134 +67,11 @@ class XCS:
         self.p = params or XCSParams()
         self.theta_mna = self.p.theta_mna or actions
         self.rng = np.random.default_rng(seed)
-        cap = self.p.N + 8
-        self.mask = np.zeros(cap, dtype=np.uint64)
-        self.value = np.zeros(cap, dtype=np.uint64)
-        self.action = np.zeros(cap, dtype=np.int64)
-        self.pred = np.zeros(cap)
-        self.err = np.zeros(cap)
-        self.fit = np.zeros(cap)
-        self.num = np.zeros(cap, dtype=np.int64)
-        self.asz = np.zeros(cap)
-        self.exp = np.zeros(cap, dtype=np.int64)
-        self.ts = np.zeros(cap, dtype=np.int64)
-        self.size = 0
-        self._dead = 0
-        self._index: dict[tuple[int, int, int], int] = {}  # (mask, value, action) -> live macroclassifier
-        self._index_stale = False  # after compiled problems: rebuilt when next needed
+        super().__init__(self.p.N + 8)
         self.t = 0
         self._weights = 1 << np.arange(min(n, 62) - 1, -1, -1, dtype=np.int64)  # first bit most significant
         # the compiled problems' own generator (splitmix64), seeded from the same seed
         self._rs = np.random.SeedSequence(seed).generate_state(1, np.uint64)
-
-    # --- population ------------------------------------------------------------------------
-
-    @property
-    def numerosity(self) -> int:
-        """The number of microclassifiers."""
-        return int(self.num[: self.size].sum())
-
-    def _grow(self) -> None:
-        for name in ("mask", "value", "action", "pred", "err", "fit", "num", "asz", "exp", "ts"):
-            a = getattr(self, name)
-            setattr(self, name, np.concatenate([a, np.zeros_like(a)]))
-
-    def _add(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> int:
-        if self.size == len(self.mask):
-            self._grow()
-        i = self.size
-        self.mask[i], self.value[i], self.action[i] = mask, value, action
-        self.pred[i], self.err[i], self.fit[i] = pred, err, fit
-        self.num[i], self.asz[i], self.exp[i], self.ts[i] = 1, 1.0, 0, self.t
-        if not self._index_stale:
-            self._index[(mask, value, action)] = i
-        self.size += 1
-        return i
-
-    def _remove(self, i: int) -> None:
-        """Mark a macroclassifier dead (numerosity 0); :meth:`_compact` drops it between problems,
-        so that indices held during a step (the action set) stay valid."""
-        self.num[i] = 0
-        self.fit[i] = 0.0
-        self.asz[i] = 0.0
-        self._dead += 1
-        if not self._index_stale:
-            self._index.pop((int(self.mask[i]), int(self.value[i]), int(self.action[i])), None)
-
-    def _compact(self, force: bool = False) -> None:
-        if self._dead < (1 if force else 32):  # dead entries are filtered where they matter: drop them in batches
-            return
-        self._dead = 0
-        s = self.size
-        live = np.flatnonzero(self.num[:s] > 0)
-        if len(live) == s:
-            return
-        for name in ("mask", "value", "action", "pred", "err", "fit", "num", "asz", "exp", "ts"):
-            a = getattr(self, name)
-            a[: len(live)] = a[live]
-        self.size = len(live)
-        self._reindex()
-
-    def _reindex(self) -> None:
-        self._index_stale = False
-        s = self.size
-        self._index = {
-            (int(m), int(v), int(a)): i
-            for i, (m, v, a, n) in enumerate(
-                zip(
-                    self.mask[:s].tolist(),
-                    self.value[:s].tolist(),
-                    self.action[:s].tolist(),
-                    self.num[:s].tolist(),
-                    strict=True,
-                )
-            )
-            if n > 0
-        }
-
-    def insert_in_population(self, mask: int, value: int, action: int, pred: float, err: float, fit: float) -> None:
-        """Add a classifier, or raise the numerosity of an identical one."""
-        if self._index_stale:
-            self._reindex()
-        i = self._index.get((mask, value, action))
-        if i is not None:
-            self.num[i] += 1
-        else:
-            self._add(mask, value, action, pred, err, fit)
-
-    def delete_from_population(self) -> None:
-        """While the population exceeds N microclassifiers, delete by deletion vote (roulette)."""
-        while True:
-            s = self.size
-            num = self.num[:s]
-            total = int(num.sum())
-            if total <= self.p.N:
-                return
-            if _KERNELS is not None:
-                i = int(
-                    _KERNELS.deletion_index(
-                        self.asz, self.num, self.fit, self.exp, s, self.p.theta_del, self.p.delta, self.rng.random()
-                    )
-                )
-                if self.num[i] > 1:
-                    self.num[i] -= 1
-                else:
-                    self._remove(i)
-                continue
-            fit = self.fit[:s]
-            av_fitness = float(np.cumsum(fit)[-1]) / total  # a sequential sum, as the compiled path adds
-            vote = self.asz[:s] * num
-            with np.errstate(divide="ignore", invalid="ignore"):
-                per = fit / num  # NaN for dead entries, whose vote is 0 anyway
-                low = (self.exp[:s] > self.p.theta_del) & (per < self.p.delta * av_fitness)
-                if low.any():
-                    vote[low] *= av_fitness / per[low]
-            cum = np.cumsum(vote)
-            i = int(min(np.searchsorted(cum, self.rng.random() * cum[-1], side="right"), s - 1))
-            if self.num[i] > 1:
-                self.num[i] -= 1
-            else:
-                self._remove(i)
 
     # --- the step ------------------------------------------------------------------------------
 
@@ -211,11 +88,11 @@ class XCS:
 
     def generate_match_set(self, sigma: int) -> I64:
         """Indices of the classifiers matching σ, covering until θ_mna actions are present."""
-        self._compact()
+        self.compact()
         while True:
             s = self.size
             m = np.flatnonzero((np.uint64(sigma) & self.mask[:s]) == self.value[:s])
-            if self._dead:  # deletions while covering left dead entries behind
+            if self.dead:  # deletions while covering left dead entries behind
                 m = m[self.num[m] > 0]
             counts = np.bincount(self.action[m], minlength=self.k)
             if np.count_nonzero(counts) >= self.theta_mna:
@@ -226,7 +103,7 @@ class XCS:
             mask = 0
             for h in hashes.tolist():
                 mask = (mask << 1) | (0 if h else 1)
-            self._add(mask, sigma & mask, a, self.p.p_I, self.p.epsilon_I, self.p.F_I)
+            self.add(mask, sigma & mask, a, self.p.p_I, self.p.epsilon_I, self.p.F_I)
             self.delete_from_population()
 
     def generate_prediction_array(self, m: I64) -> npt.NDArray[np.float64]:
@@ -251,9 +128,9 @@ class XCS:
     def update_set(self, a_set: I64, payoff: float) -> None:
         """Update exp, p, ε, as (MAM), fitness, then action-set subsumption (Butz & Wilson's order:
         the error is measured against the prediction just updated)."""
-        if _KERNELS is not None:
+        if self.KERNELS is not None:
             p = self.p
-            live = _KERNELS.update_set(
+            live = self.KERNELS.update_set(
                 a_set,
                 float(payoff),
                 self.exp,
@@ -331,7 +208,7 @@ class XCS:
             return
         self.num[best] += int(self.num[victims].sum())
         for i in victims:
-            self._remove(i)
+            self.remove(i)
 
     def run_ga(self, a_set: I64, sigma: int) -> None:
         """The GA in the action set (steady state), when its mean time stamp is θ_GA old."""
@@ -426,7 +303,7 @@ class XCS:
         Raises:
             ConfigError: numba is not installed, or the width is not a multiplexer's.
         """
-        if _FAST is None:
+        if self.FAST is None:
             raise ConfigError("compiled multiplexer problems need numba: pip install 'mrcps[fast]'")
         if self.n != address_bits + (1 << address_bits):
             raise ConfigError(
@@ -434,7 +311,7 @@ class XCS:
                 f"{address_bits + (1 << address_bits)} inputs, not {self.n}"
             )
         while len(self.mask) < 2 * self.p.N + 64:
-            self._grow()
+            self.grow()
         p = self.p
         ip = np.array(
             [
@@ -445,22 +322,22 @@ class XCS:
                 self.theta_mna,
                 int(p.do_GA_subsumption),
                 int(p.do_action_set_subsumption),
-                _FAST.CROSS_UNIFORM if p.crossover == "uniform" else _FAST.CROSS_TWO_POINT,
-                _FAST.SELECT_TOURNAMENT if p.selection == "tournament" else _FAST.SELECT_ROULETTE,
+                self.FAST.CROSS_UNIFORM if p.crossover == "uniform" else self.FAST.CROSS_TWO_POINT,
+                self.FAST.SELECT_TOURNAMENT if p.selection == "tournament" else self.FAST.SELECT_ROULETTE,
             ],
             dtype=np.int64,
         )
         fp = np.array(
             [p.beta, p.alpha, p.epsilon_0, p.nu, p.chi, p.mu, p.delta, p.P_hash, p.p_I, p.epsilon_I, p.F_I, p.tau]
         )
-        st = np.array([self.size, self.t, self._dead, self.numerosity], dtype=np.int64)
+        st = np.array([self.size, self.t, self.dead, self.numerosity], dtype=np.int64)
         out = np.zeros(problems, dtype=np.int8)
-        _FAST.run_mux(
+        self.FAST.run_mux(
             problems, self.n, address_bits, float(reward), self.k, self.mask, self.value, self.action, self.pred,
             self.err, self.fit, self.num, self.asz, self.exp, self.ts, st, ip, fp, self._rs, out,
         )  # fmt: skip
-        self.size, self.t, self._dead = int(st[0]), int(st[1]), int(st[2])
-        self._index_stale = True
+        self.size, self.t, self.dead = int(st[0]), int(st[1]), int(st[2])
+        self.stale = True
         return out
 
     def situation(self, observation: npt.ArrayLike) -> int:
