@@ -187,6 +187,7 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             key=KeyPair.load_or_create(Path(args.key)) if args.key else None,
             checkpoint_every=args.checkpoint_every,
             replay=args.replay_absences,
+            trace=trace,
         )
         stack.callback(sup.close)
         if trace is not None and args.resume:
@@ -199,7 +200,6 @@ def run_supervisor(args: argparse.Namespace, out: TextIO) -> int:
             flush=True,
         )
         sup.wait_for_robots(args.join_timeout)
-        sup.trace = trace
         if trace is not None and not args.resume:  # the header line, as mrcps sim --trace writes it
             trace.write(json.dumps(sup.sim.trace_header(steps)) + "\n")
         start, warm, done = time.perf_counter(), None, 0
@@ -303,10 +303,15 @@ def run_robot(args: argparse.Namespace, out: TextIO) -> int:
     try:
         pinned = read_public(Path(args.supervisor_key)) if args.supervisor_key else None
         # one worker: its robots keep a session each, and are matched as one compiled set
-        worker = Worker(transport, Keys(args.system), args.id, program=args.program, supervisor_key=pinned)
+        worker = Worker(
+            transport,
+            Keys(args.system),
+            args.id,
+            program=args.program,
+            supervisor_key=pinned,
+            rejoin_timeout=args.rejoin_timeout,
+        )
         procs = list(worker.procs.values())
-        for proc in procs:
-            proc.rejoin_timeout = args.rejoin_timeout
         worker.start(args.join_timeout)
         stopping["running"] = True
         with settled_heap():  # it only answers lists now: its compiled set need not be traversed again

@@ -126,6 +126,8 @@ class Worker:
         program: as :class:`~mrcps.runtime.processor.RobotProcessor`'s.
         log: likewise.
         supervisor_key: likewise.
+        rejoin_timeout: how long each robot of ``robots`` resends its rejoin, in seconds, before it
+            gives up (:attr:`~mrcps.runtime.processor.RobotProcessor.rejoin_timeout`).
     """
 
     def __init__(
@@ -137,6 +139,7 @@ class Worker:
         program: str | Path | None = None,
         log: TextIO = sys.stderr,
         supervisor_key: str | None = None,
+        rejoin_timeout: float = 30.0,
     ) -> None:
         from mrcps.runtime.processor import RobotProcessor
 
@@ -153,7 +156,10 @@ class Worker:
         self._rejoining = False  # a thread resends the rejoining robots' joins
         self.closed = False  # after close(): nothing more is sent (the transport is being closed)
         for k in robots:
-            RobotProcessor(transport, keys, k, program=program, log=log, supervisor_key=supervisor_key, worker=self)
+            proc = RobotProcessor(
+                transport, keys, k, program=program, log=log, supervisor_key=supervisor_key, worker=self
+            )
+            proc.rejoin_timeout = rejoin_timeout  # (RobotProcessor takes no rejoin_timeout= yet)
 
     @property
     def batch(self) -> int:
