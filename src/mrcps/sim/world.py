@@ -1,4 +1,4 @@
-"""A seeded 2-D arena with the paper's occupants and the robots' bodies, in arrays (paper §IV).
+"""A seeded 2-D arena (paper §IV): its configuration, quadrants and angles, with the occupants and bodies.
 
 The arena is a ``width × height`` rectangle divided into a ``grid`` of quadrants
 (numbered row by row from the bottom left). Occupants are humans, ducks, rats and
@@ -7,8 +7,8 @@ seeded behaviours (:mod:`mrcps.sim.motion`). Robots have a body (position, radiu
 vision vector (heading, cone half-angle, range), a motion vector that follows their state
 model, a normal and a fast speed, and an arm with a reach. Walls stop a robot.
 
-The occupants and bodies themselves, in arrays (:class:`Occupants`, :class:`Bodies`), are in
-:mod:`mrcps.sim.bodies`, re-exported here.
+The occupants and bodies themselves, in arrays (:class:`~mrcps.sim.bodies.Occupants`,
+:class:`~mrcps.sim.bodies.Bodies`), are in :mod:`mrcps.sim.bodies`, re-exported here.
 
 Angles are degrees, counter-clockwise from the +x axis.
 """
