@@ -27,10 +27,12 @@ CHECKPOINT_KEYS = {
     "rng", "ctrl_rng", "mrc_rng", "step_index", "collisions_total", "payoff", "last_payoff", "total", "contact",
     "colliding", "blocked", "fresh", "need", "left", "scanned", "occupants", "bodies", "metrics", "robots", "locks",
 }  # fmt: skip
+#: the snapshot's keys: the checkpoint's "sim" keys and its body's list and step (the MRC system's)
+SNAPSHOT_KEYS = CHECKPOINT_KEYS | {"list", "step"}
 #: what the simulation itself keeps that is no state of its own (the parts are compared one by one)
 SIM_CONFIG = (
     "scenario", "trails", "cfg", "seed", "supervisor_codec", "layout", "n", "_random_robots", "observers", "judges",
-    "mrc",  # the MRC system: its generator and robots' states are the snapshot's, its list the checkpoint's
+    "mrc",  # the MRC system: a part of its own (tests/mrc/test_snapshot.py)
     *PARTS,
 )  # fmt: skip
 
@@ -54,21 +56,18 @@ def state_of(obj: Any) -> Any:
     return obj
 
 
-def run_to(scenario: str, seed: int, steps: int) -> tuple[Simulation, list[int]]:
-    """A simulation after ``steps`` steps, and its last list (as ints)."""
+def run_to(scenario: str, seed: int, steps: int) -> Simulation:
+    """A simulation after ``steps`` steps."""
     sim = Simulation(load_scenario(scenario), seed=seed)
-    last: list[int] = []
-    for record in sim.run(steps):
-        last = record.values
-    return sim, last
+    for _ in sim.run(steps):
+        pass
+    return sim
 
 
-def resumed(sim: Simulation, last: list[int], data: dict[str, Any]) -> Simulation:
+def resumed(sim: Simulation, data: dict[str, Any]) -> Simulation:
     """A fresh simulation of ``sim``'s scenario and seed, restored from ``data`` (as a checkpoint is read)."""
     again = Simulation(sim.scenario, seed=sim.seed)
-    again.mrc.reset(last)
     again.restore(json.loads(json.dumps(data)), sim.step_index)
-    again.mrc.step_index = sim.step_index
     return again
 
 
@@ -83,19 +82,20 @@ def go_on(sim: Simulation, steps: int) -> list[tuple[str, str]]:
 @settings(max_examples=20, deadline=None)
 @given(st.sampled_from(SCENARIOS), st.integers(0, 10**6), st.integers(0, 30), st.integers(1, 12))
 def test_a_restored_simulation_steps_as_the_one_it_was_taken_from(scenario: str, seed: int, k: int, m: int) -> None:
-    sim, last = run_to(scenario, seed, k)
-    again = resumed(sim, last, sim.snapshot())
+    sim = run_to(scenario, seed, k)
+    again = resumed(sim, sim.snapshot())
     assert again.snapshot() == sim.snapshot()
+    assert again.mrc.messages == sim.mrc.messages and again.mrc.step_index == sim.mrc.step_index
     assert go_on(again, m) == go_on(sim, m)
 
 
 def test_the_snapshot_is_the_parts_snapshots_with_disjoint_keys() -> None:
     for scenario in ("fleet", "clyde"):
-        sim, _ = run_to(scenario, 1, 5)
-        keys = [set(type(getattr(sim, p)).KEYS) for p in PARTS] + [set(Simulation.KEYS)]
+        sim = run_to(scenario, 1, 5)
+        keys = [set(type(getattr(sim, p)).KEYS) for p in [*PARTS, "mrc"]] + [set(Simulation.KEYS)]
         assert sum(len(k) for k in keys) == len(set().union(*keys))  # disjoint
-        assert set().union(*keys) == set(sim.snapshot()) == CHECKPOINT_KEYS
-        for p, k in zip(PARTS, keys, strict=False):
+        assert set().union(*keys) == set(sim.snapshot()) == SNAPSHOT_KEYS
+        for p, k in zip([*PARTS, "mrc"], keys, strict=False):
             assert set(getattr(sim, p).snapshot()) == k
 
 
@@ -106,7 +106,7 @@ def test_a_part_restored_from_its_snapshot_holds_all_the_state_the_original_hold
 ) -> None:
     """Every attribute a part has is in its snapshot, or declared a cache or configuration: a new
     field that is neither fails here."""
-    sim, _ = run_to(scenario, seed, k)
+    sim = run_to(scenario, seed, k)
     fresh = Simulation(sim.scenario, seed=seed)
     original, restored = getattr(sim, part), getattr(fresh, part)
     restored.restore(json.loads(json.dumps(original.snapshot())))
@@ -115,8 +115,8 @@ def test_a_part_restored_from_its_snapshot_holds_all_the_state_the_original_hold
 
 
 def test_the_simulation_holds_no_state_but_its_snapshot_and_its_parts() -> None:
-    sim, last = run_to("fleet", 2, 25)
-    again = resumed(sim, last, sim.snapshot())
+    sim = run_to("fleet", 2, 25)
+    again = resumed(sim, sim.snapshot())
     assert set(vars(sim)) - set(SIM_CONFIG) == {"ctrl_rng", "step_index"}  # the rest of its snapshot is the mrc's
     mine = {k: v for k, v in vars(sim).items() if k not in SIM_CONFIG}
     assert state_of(mine) == state_of({k: vars(again)[k] for k in mine})
@@ -125,7 +125,7 @@ def test_the_simulation_holds_no_state_but_its_snapshot_and_its_parts() -> None:
 
 
 def test_state_of_sees_a_field_a_part_does_not_snapshot() -> None:
-    sim, _ = run_to("fleet", 0, 5)
+    sim = run_to("fleet", 0, 5)
     fresh = Simulation(sim.scenario, seed=0)
     for part in PARTS:
         original, restored = getattr(sim, part), getattr(fresh, part)
@@ -215,18 +215,18 @@ def part_states(draw: st.DrawFn, sim: Simulation, part: str) -> dict[str, Any]:
 def test_a_random_state_of_a_part_round_trips_and_steps_the_same(
     data: st.DataObject, scenario: str, seed: int, k: int, part: str
 ) -> None:
-    sim, last = run_to(scenario, seed, k)
+    sim = run_to(scenario, seed, k)
     state = data.draw(part_states(sim, part))
     getattr(sim, part).restore(json.loads(json.dumps(state)))  # the part in a random (valid) state
     assert json.loads(json.dumps(getattr(sim, part).snapshot())) == json.loads(json.dumps(state))
-    again = resumed(sim, last, sim.snapshot())
+    again = resumed(sim, sim.snapshot())
     assert getattr(again, part).snapshot() == getattr(sim, part).snapshot()
     assert state_of(getattr(again, part)) == state_of(getattr(sim, part))
     assert go_on(again, 3) == go_on(sim, 3)
 
 
 def test_a_part_refuses_a_bad_field_in_one_line_naming_it() -> None:
-    sim, _ = run_to("fleet", 3, 10)
+    sim = run_to("fleet", 3, 10)
     cases = [
         ("physics", {**sim.physics.snapshot(), "bodies": {"x": 1}}, "sim.bodies.x: expected an array object"),
         ("cameras", {"scanned": [9]}, r"sim.scanned: 9 is outside 1\.\.4"),

@@ -41,12 +41,14 @@ Examples:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from mrcps.errors import ConfigError
+from mrcps.mrc import snapshot as snap
 from mrcps.mrc.commands import Codebook, RobotCommand
 from mrcps.mrc.conflicts import resolve
 from mrcps.mrc.interpret import Interpreter, default_codebook
@@ -132,6 +134,9 @@ class MRCSystem(ProductionSystem):
     Raises:
         ConfigError: no robots, duplicate names, a program wider than the payload, and the like.
     """
+
+    #: the snapshot's keys (:meth:`snapshot`)
+    KEYS = snap.KEYS
 
     def __init__(
         self,
@@ -318,6 +323,35 @@ class MRCSystem(ProductionSystem):
     def protected(self, messages: list[int]) -> list[bool]:
         """Whether each message is protected (kept first when the list overflows), for all at once."""
         return self._overflow.protected(messages)
+
+    # --- state ---------------------------------------------------------------------------------
+
+    def snapshot(self, holding: snap.Holding = snap.NOTHING_HELD) -> dict[str, Any]:
+        """What changes during a run, as JSON data (:mod:`mrcps.mrc.snapshot`): the list, the
+        step, the selection's generator and every robot's state.
+
+        Args:
+            holding: names what the robots' arms hold (their surroundings' objects).
+
+        Raises:
+            TypeError: a robot holds something ``holding`` cannot name.
+        """
+        return snap.system_data(self, holding)
+
+    def restore(
+        self, data: Any, holding: snap.Holding = snap.NOTHING_HELD, where: Mapping[str, str] | None = None
+    ) -> None:
+        """Write :meth:`snapshot`'s data back (:func:`mrcps.mrc.snapshot.restore_system`).
+
+        Args:
+            data: the data.
+            holding: names what the robots' arms hold (one for this restore).
+            where: each key's name in error lines, when another than the key (``sim.robots``).
+
+        Raises:
+            CheckpointError: a field missing, of another type or out of range (one line naming it).
+        """
+        snap.restore_system(self, data, holding, where)
 
     # --- interpretation and the record --------------------------------------------------------
 

@@ -18,13 +18,14 @@ write and kept), so a run without ``--key`` is signed too. ``--resume`` verifies
 is given (``--key``, else the key file beside the resumed file) and never with one the file
 names, so nobody who can write the checkpoint but not read the key can make it resume.
 
-``sim`` holds exactly the simulation's state that changes during a run: the snapshots of the
-world's parts (:meth:`mrcps.sim.simulation.Simulation.snapshot`). ``--resume`` rebuilds the
-simulation from the scenario and seed, then writes these fields back
-(:meth:`~mrcps.sim.simulation.Simulation.restore`), each checked by its part against the fresh
-simulation's (type, dtype, shape) and against its range, so a file from another scenario, another version, edited,
-corrupted, or well signed but inconsistent, is refused with one clear line naming the file and
-the field.
+A checkpoint is the simulation's snapshot and nothing else
+(:meth:`mrcps.sim.simulation.Simulation.snapshot`, the snapshots of its parts): the multi-robot
+system's list and step are the body's ``list`` and ``step``, the rest of its state and the
+world's parts' are ``sim``. ``--resume`` rebuilds the simulation from the scenario and seed,
+then writes these fields back (:meth:`~mrcps.sim.simulation.Simulation.restore`), each checked
+by its part against the fresh simulation's (type, dtype, shape) and against its range, so a file
+from another scenario, another version, edited, corrupted, or well signed but inconsistent, is
+refused with one clear line naming the file and the field.
 """
 
 from __future__ import annotations
@@ -152,33 +153,41 @@ def write_checkpoint(
     path: Path,
     *,
     sim: Simulation,
-    step: int,
-    messages: list[str],
+    step: int | None = None,
+    messages: list[str] | None = None,
     absent: list[tuple[int, int, str]],
     key: CheckpointKey | None = None,
 ) -> None:
     """Write a checkpoint atomically (a temporary file, then renamed over the old one).
 
+    The body is the simulation's snapshot (:meth:`~mrcps.sim.simulation.Simulation.snapshot`):
+    the multi-robot system's list and step beside ``sim``, the rest inside it.
+
     Args:
         path: where.
         sim: the simulation.
-        step: the step whose list is ``messages``.
-        messages: the current list, as bit strings.
+        step: the step the caller is at: must be its system's (the default).
+        messages: the current list, as bit strings: must be the system's (the default).
         absent: the absences so far, ``(step, robot, reason)``.
         key: what it is signed with (default: the key file beside ``path``, created when missing).
 
     Raises:
         CheckpointError: the key file cannot be made or read.
+        ValueError: a ``step`` or ``messages`` that are not the system's.
     """
     key = CheckpointKey.of(path, create=True) if key is None else key
+    state = sim.snapshot()
+    at, made = state.pop("step"), state.pop("list")
+    if (step is not None and step != at) or (messages is not None and list(messages) != made):
+        raise ValueError(f"a checkpoint at step {step} of another list than its system's (at step {at})")
     body = {
         "scenario": sim.scenario.name,
         "scenario_sha256": scenario_digest(sim.scenario),
         "seed": sim.seed,
-        "step": step,
-        "list": list(messages),
+        "step": at,
+        "list": made,
         "absent": [[s, k, why[:MAX_REASON]] for s, k, why in absent],
-        "sim": sim.snapshot(),
+        "sim": state,
     }
     data = {"format": FORMAT, "version": VERSION, "signed_with": key.signed_with, "mac": key.mac(body), "body": body}
     tmp = path.with_name(path.name + ".tmp")
@@ -258,25 +267,12 @@ def _read(
         sim = Simulation(scenario, seed=seed)
     except (ValueError, TypeError):
         raise CheckpointError(f"seed {seed} is not usable") from None
-    _check_list(messages, sim)
     _check_absent(absent, sim.n, step)
-    sim.mrc.reset([int(m, 2) for m in messages])  # the list first: placing it interprets its commands,
-    sim.restore(body["sim"], step)  # which the restored state then overwrites
-    sim.mrc.step_index = step
+    state = body["sim"]
+    if isinstance(state, dict):  # the system's list and step, beside "sim", back in its snapshot
+        state = {**state, "list": messages, "step": step}
+    sim.restore(state, step)
     return sim, step, list(messages), [(a[0], a[1], a[2]) for a in absent]
-
-
-def _check_list(messages: Any, sim: Simulation) -> None:
-    width, capacity = sim.layout.width, sim.mrc.capacity
-    if not isinstance(messages, list):
-        raise CheckpointError(f"list: expected {width}-bit messages")
-    if capacity is not None and len(messages) > capacity:
-        raise CheckpointError(f"list: {len(messages):,} messages, over the list's capacity of {capacity:,}")
-    for i, m in enumerate(messages):
-        if not (isinstance(m, str) and len(m) == width and not set(m) - {"0", "1"}):
-            raise CheckpointError(f"list: message {i} is not a {width}-bit message (expected {width}-bit messages)")
-    if len(set(messages)) != len(messages):
-        raise CheckpointError("list: a message repeats (a list is a set)")
 
 
 def _check_absent(absent: Any, robots: int, step: int) -> None:

@@ -20,7 +20,9 @@ The ranges (:class:`Bounds`):
 * random generator states are PCG64 states: ``state`` and ``inc`` below 2¹²⁸, ``has_uint32``
   0 or 1, ``uinteger`` below 2³².
 
-Every refusal is a :class:`~mrcps.errors.CheckpointError` of one line naming the field.
+Every refusal is a :class:`~mrcps.errors.CheckpointError` of one line naming the field. The
+checks the multi-robot system's own state needs too (a number, a generator state) are
+:mod:`mrcps.mrc._state_data`'s, re-exported here.
 
 Examples:
     >>> import numpy as np
@@ -42,6 +44,7 @@ import numpy as np
 
 from mrcps.errors import CheckpointError
 from mrcps.limits import MAX_CAPACITY, MAX_STEP
+from mrcps.mrc._state_data import check_int, check_num, field, rng_data, set_rng, show
 
 __all__ = [
     "LOOSE",
@@ -89,19 +92,6 @@ class Bounds:
 
 #: the bounds of any run (a part restored on its own, without its simulation's)
 LOOSE = Bounds(MAX_STEP, 2**62, 1e300)
-
-
-def show(value: Any) -> str:
-    """A value for an error line, cut short (a checkpoint may hold a 100 kB string)."""
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def field(obj: Any, key: str, where: str) -> Any:
-    """``obj[key]``, if ``obj`` is an object that has it."""
-    if not isinstance(obj, dict) or key not in obj:
-        raise CheckpointError(f"{where}: missing {key!r}")
-    return obj[key]
 
 
 def array_data(a: np.ndarray) -> dict[str, Any]:
@@ -158,24 +148,6 @@ def from_array(
         raise CheckpointError(f"{where}: values out of range for {like.dtype}") from None
 
 
-def check_int(value: Any, where: str, lo: int, hi: int) -> int:
-    """``value`` if it is an integer (not a bool) in ``lo..hi``."""
-    if type(value) is not int:
-        raise CheckpointError(f"{where}: expected an integer, got {type(value).__name__}")
-    if not lo <= value <= hi:
-        raise CheckpointError(f"{where}: {show(value)} is outside {lo:,}..{hi:,}")
-    return value
-
-
-def check_num(value: Any, where: str, lo: float, hi: float) -> float:
-    """``value`` as a float if it is a finite number (not a bool) in ``lo..hi``."""
-    if type(value) not in (int, float):
-        raise CheckpointError(f"{where}: expected a number, got {type(value).__name__}")
-    if not (math.isfinite(value) and lo <= value <= hi):
-        raise CheckpointError(f"{where}: {show(value)} is outside {lo:g}..{hi:g}")
-    return float(value)
-
-
 def check_list(value: Any, where: str, most: int, what: str) -> list[Any]:
     """``value`` if it is a list of at most ``most`` entries (``what`` names them)."""
     if not isinstance(value, list):
@@ -190,31 +162,6 @@ def distinct(values: list[int], where: str) -> list[int]:
     if len(set(values)) != len(values):
         raise CheckpointError(f"{where}: entries repeat")
     return values
-
-
-def rng_data(g: np.random.Generator) -> dict[str, Any]:
-    """A generator's state as JSON data."""
-    return dict(g.bit_generator.state)
-
-
-def set_rng(g: np.random.Generator, value: Any, where: str) -> None:
-    """Set ``g``'s state to ``value``, a PCG64 state: exactly its keys, every number in its range."""
-    name = g.bit_generator.state["bit_generator"]
-    if not isinstance(value, dict) or value.get("bit_generator") != name:
-        raise CheckpointError(f"{where}: not a {name} generator state")
-    if set(value) != {"bit_generator", "state", "has_uint32", "uinteger"}:
-        raise CheckpointError(f"{where}: expected the keys bit_generator, state, has_uint32, uinteger")
-    inner = value["state"]
-    if not isinstance(inner, dict) or set(inner) != {"state", "inc"}:
-        raise CheckpointError(f"{where}.state: expected the keys state, inc")
-    for key in ("state", "inc"):
-        check_int(inner[key], f"{where}.state.{key}", 0, 2**128 - 1)
-    check_int(value["has_uint32"], f"{where}.has_uint32", 0, 1)
-    check_int(value["uinteger"], f"{where}.uinteger", 0, 2**32 - 1)
-    try:
-        g.bit_generator.state = value
-    except (TypeError, ValueError, KeyError, OverflowError) as exc:
-        raise CheckpointError(f"{where}: bad generator state ({exc.__class__.__name__})") from None
 
 
 def pairs_of(value: Any, like: np.ndarray, where: str, robots: int, quadrants: int) -> np.ndarray:

@@ -27,7 +27,7 @@ from mrcps.mrc.robot import Outcome, RobotState
 from mrcps.mrc.system import MRCStepRecord, MRCSystem
 from mrcps.mrc.tags import TagLayout
 from mrcps.sim import tracefile
-from mrcps.sim._robot_states import restore_states, states_data
+from mrcps.sim._robot_states import OccupantHolding
 from mrcps.sim._state_checks import Bounds, check_int, field, rng_data, set_rng
 from mrcps.sim.advance import advance
 from mrcps.sim.camera import CameraImage, Cameras, Sighting, graspable_in
@@ -42,6 +42,10 @@ from mrcps.sim.world import Bodies, Occupants
 from mrcps.trace import StepRecord
 
 __all__ = ["INTERLOCK", "METRICS", "Simulation"]
+
+#: where the multi-robot system's state is named in error lines (a checkpoint holds its list and
+#: step beside ``sim``, the rest inside)
+_MRC_NAMES = {"mrc_rng": "sim.mrc_rng", "robots": "sim.robots"}
 
 
 class Simulation:
@@ -60,7 +64,7 @@ class Simulation:
     """
 
     #: the snapshot's own keys (the parts' are theirs: :meth:`snapshot`)
-    KEYS = ("ctrl_rng", "mrc_rng", "step_index", "robots")
+    KEYS = ("ctrl_rng", "step_index")
 
     def __init__(
         self, scenario: Scenario, *, seed: int | None = None, trails: bool = False, **system_overrides: Any
@@ -248,17 +252,14 @@ class Simulation:
     # --- state ---------------------------------------------------------------------------------
 
     def snapshot(self) -> dict[str, Any]:
-        """What changes during a run, as JSON data: the parts' snapshots (disjoint keys) and the
-        random controllers' and the MRC system's generators, the step and the robots' states."""
-        out: dict[str, Any] = {
-            "ctrl_rng": rng_data(self.ctrl_rng),
-            "mrc_rng": rng_data(self.mrc.rng),
-            "step_index": self.step_index,
-            "robots": states_data(self.mrc.robots, self.occupants),
-        }
-        for part in (self.physics, self.cameras, self.lock_supervisor, self.scoring):
-            data = part.snapshot()
-            assert not data.keys() & out.keys(), f"{type(part).__name__} repeats {sorted(data.keys() & out.keys())}"
+        """What changes during a run, as JSON data: the random controllers' generator and the step,
+        and the parts' snapshots (disjoint keys): the multi-robot system's
+        (:meth:`~mrcps.mrc.system.MRCSystem.snapshot`: its list, step, generator and robots' states)
+        and the world's."""
+        out: dict[str, Any] = {"ctrl_rng": rng_data(self.ctrl_rng), "step_index": self.step_index}
+        world = (self.physics, self.cameras, self.lock_supervisor, self.scoring)
+        for data in (self.mrc.snapshot(OccupantHolding(self.occupants)), *(part.snapshot() for part in world)):
+            assert not data.keys() & out.keys(), f"a part repeats {sorted(data.keys() & out.keys())}"
             out.update(data)
         return out
 
@@ -281,10 +282,10 @@ class Simulation:
         weights = float(np.abs(self.scenario.payoff.vector).sum())
         bounds = Bounds.of(steps, self.mrc.capacity, self.n, len(self.occupants), weights)
         set_rng(self.ctrl_rng, field(data, "ctrl_rng", "sim"), "sim.ctrl_rng")
-        set_rng(self.mrc.rng, field(data, "mrc_rng", "sim"), "sim.mrc_rng")
         self.step_index = steps
+        mrc = {key: field(data, key, "sim") for key in self.mrc.KEYS}
+        self.mrc.restore(mrc, OccupantHolding(self.occupants), _MRC_NAMES)
         self.physics.restore(data)
         self.cameras.restore(data)
         self.lock_supervisor.restore(data, bounds)
         self.scoring.restore(data, bounds)
-        restore_states(self.mrc.robots, field(data, "robots", "sim"), self.occupants)
