@@ -78,9 +78,11 @@ _U1 = np.uint32(1)
 
 _entry = jit(entry=True, nogil=True)
 _helper = jit(entry=False, nogil=True)
+#: a helper inlined into its callers by numba itself (its IR, before LLVM): for the hot loops
+_inline = numba.njit(cache=True, nogil=True, inline="always")
 
 
-@_helper
+@_inline
 def _probe(base, size_mask, slot, table_cid, table_val, masked):  # type: ignore[no-untyped-def]
     """Linear probing in one group's table: the condition whose value equals ``masked``, or -1."""
     n_words = masked.shape[0]
@@ -97,6 +99,16 @@ def _probe(base, size_mask, slot, table_cid, table_val, masked):  # type: ignore
         if same:
             return cid
         slot += 1
+
+
+@_inline
+def _masked_hash(rows, i, gmask, g, masked):  # type: ignore[no-untyped-def]
+    """Row ``i`` of ``rows`` under group ``g``'s mask, written to ``masked``, and its 32-bit hash."""
+    h64 = _Z
+    for j in range(masked.shape[0]):
+        masked[j] = rows[i, j] & gmask[g, j]
+        h64 = (h64 ^ masked[j]) * _HK
+    return np.uint32(h64 >> _S32)
 
 
 @_helper
@@ -144,11 +156,7 @@ def _match_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshi
         filt = filters[g]
         size_mask = (np.int64(1) << bits[g]) - 1
         for i in range(n_rows):
-            h64 = _Z
-            for j in range(n_words):
-                masked[j] = rows[i, j] & gmask[g, j]
-                h64 = (h64 ^ masked[j]) * _HK
-            h = np.uint32(h64 >> _S32)
+            h = _masked_hash(rows, i, gmask, g, masked)
             f = np.uint32(h >> fshift)
             if (filt[f >> _U5] >> (f & _U31)) & _U1:
                 cid = _probe(offsets[g], size_mask, np.int64(h), table_cid, table_val, masked)
@@ -205,33 +213,17 @@ def _hits_words(rows, gmask, offsets, bits, table_cid, table_val, filters, fshif
         size_mask = (np.int64(1) << bits[g]) - 1
         base = offsets[g]
         for i in range(n_rows):
-            h64 = _Z
-            for j in range(n_words):
-                masked[j] = rows[i, j] & gmask[g, j]
-                h64 = (h64 ^ masked[j]) * _HK
-            h = np.uint32(h64 >> _S32)
+            h = _masked_hash(rows, i, gmask, g, masked)
             f = np.uint32(h >> fshift)
             if not (filt[f >> _U5] >> (f & _U31)) & _U1:
                 continue
-            slot = np.int64(h)
-            while True:
-                at = base + (slot & size_mask)
-                cid = table_cid[at]
-                if cid < 0:
-                    break
-                same = True
-                for j in range(n_words):
-                    if table_val[at, j] != masked[j]:
-                        same = False
-                        break
-                if same:
-                    if n_hits == hit_row.shape[0]:
-                        hit_row, hit_cid = _doubled(hit_row, hit_cid)
-                    hit_row[n_hits] = i
-                    hit_cid[n_hits] = cid
-                    n_hits += 1
-                    break
-                slot += 1
+            cid = _probe(base, size_mask, np.int64(h), table_cid, table_val, masked)
+            if cid >= 0:
+                if n_hits == hit_row.shape[0]:
+                    hit_row, hit_cid = _doubled(hit_row, hit_cid)
+                hit_row[n_hits] = i
+                hit_cid[n_hits] = cid
+                n_hits += 1
     return hit_row[:n_hits], hit_cid[:n_hits]
 
 
