@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from mrcps.cli import main
 from mrcps.learning.ga import Rule
-from mrcps.learning.train import distinct_rules, format_program
+from mrcps.learning.train import distinct_rules, format_program, learned_program
 from mrcps.rulefile import load_rules
 
 BROKEN = ROOT / "examples" / "clyde-broken.prs"
@@ -74,6 +74,8 @@ def test_distinct_rules_keeps_one_of_each_and_the_strongest(specs: list[tuple[st
         assert r is max(copies, key=lambda x: x.strength)
     text = format_program(rules, 1, capacity=4)
     assert text.count(" / ") == len(kept) and (f"({merged} duplicate" in text) == (merged > 0)
+    assert learned_program(rules, 1, capacity=4) == (text, kept, merged)  # merged once: what it wrote, counted
+    assert "\nwidth 3\n" in text  # the program's width: its segment bits and payload
 
 
 def test_a_protected_copy_is_the_one_kept() -> None:

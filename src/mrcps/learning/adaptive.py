@@ -129,7 +129,9 @@ class AdaptiveSimulation:
         self.created = 0.0
         self._serial = 0
         books, control = self.mrc.codebooks, SECONDARY["control"]
-        self._actions = [
+        #: per robot (robot ``j`` at ``j - 1``), the control actions its codebook knows, robot-relative
+        #: (what covering and random rules draw from)
+        self.actions = [
             [control + code[: self.payload[j]] for code, _ in books[j].items() if set(code[self.payload[j] :]) <= {"0"}]
             for j in range(len(self.rules))
         ]
@@ -262,7 +264,9 @@ class AdaptiveSimulation:
                 if any(not c.negated and c.matches(value) for prod in ps for c in prod.conditions):
                     continue
                 self._serial += 1
-                child = cover("00" + payload[:p], self._actions[j], mean, self.ga, self.rng, self._serial)
+                child = cover(
+                    SECONDARY["external"] + payload[:p], self.actions[j], mean, self.ga, self.rng, self._serial
+                )
                 self._insert(rules, child)
                 grew = True
             for child in breed(rules, self.ga, self.rng, self._serial + 1):

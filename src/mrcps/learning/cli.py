@@ -97,8 +97,9 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
     """Run ``mrcps learn``."""
     from mrcps.learning.adaptive import rules_of
     from mrcps.learning.bidding import BidParams
-    from mrcps.learning.train import distinct_rules, format_program, train
+    from mrcps.learning.train import learned_program, train
     from mrcps.mrc.program import load_program
+    from mrcps.mrc.tags import SECONDARY_BITS
 
     if args.episodes < 1 or args.episode_steps < 1:
         raise ConfigError("--episodes and --episode-steps must be >= 1")
@@ -145,9 +146,8 @@ def run_learn(args: argparse.Namespace, out: TextIO) -> int:
             progress=progress,
         )
     discard_reporters()
-    payload = max(3, len(result.rules[0][0].action) - 2) if result.rules and result.rules[0] else 3
-    text = format_program(result.rules[0], payload, capacity=result.capacity)
-    kept, merged = distinct_rules(result.rules[0])
+    payload = max(3, len(result.rules[0][0].action) - SECONDARY_BITS) if result.rules and result.rules[0] else 3
+    text, kept, merged = learned_program(result.rules[0], payload, capacity=result.capacity)
     if args.out:
         write_output(args.out, text, "--out")
     if args.curve:

@@ -134,5 +134,6 @@ def cover(
 ) -> Rule:
     """A production whose condition matches ``message`` (a relative external message), with some
     payload bits generalised to ``*`` and an action drawn from ``actions``."""
-    cond = message[:2] + "".join("*" if rng.random() < params.p_hash else ch for ch in message[2:])
+    segment, payload = message[:SECONDARY_BITS], message[SECONDARY_BITS:]
+    cond = segment + "".join("*" if rng.random() < params.p_hash else ch for ch in payload)
     return Rule([cond], actions[int(rng.integers(len(actions)))], f"cover{serial}", strength)

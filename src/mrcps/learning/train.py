@@ -16,7 +16,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,12 +24,21 @@ from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules
 from mrcps.learning.bidding import BidParams
 from mrcps.learning.ga import GAParams, Rule
 from mrcps.mrc.program import RobotProgram
-from mrcps.mrc.tags import SECONDARY
+from mrcps.mrc.tags import SECONDARY, SECONDARY_BITS
 from mrcps.rulefile import format_production
 from mrcps.sim.scenario import Scenario
 from mrcps.sim.simulation import Simulation
 
-__all__ = ["TrainResult", "distinct_rules", "evaluate", "format_program", "train", "train_once"]
+__all__ = [
+    "LearnedProgram",
+    "TrainResult",
+    "distinct_rules",
+    "evaluate",
+    "format_program",
+    "learned_program",
+    "train",
+    "train_once",
+]
 
 
 @dataclass
@@ -142,7 +151,7 @@ def train_once(
     if random_count is not None:
         probe = AdaptiveSimulation(scenario, seed=seed, capacity=capacity)
         rng = np.random.default_rng(seed)
-        rules = [random_rules(random_count, probe.payload[j], probe._actions[j], rng) for j in range(len(probe.rules))]
+        rules = [random_rules(random_count, probe.payload[j], probe.actions[j], rng) for j in range(len(probe.rules))]
     elif rules is None and validate_every:  # the scenario's programs, as episode 0 would read them
         rules = AdaptiveSimulation(scenario, seed=seed, capacity=capacity).rules
     val_seeds = list(validation_seeds) if validation_seeds is not None else [10**6 + 5 * seed + k for k in range(5)]
@@ -182,31 +191,61 @@ def _frozen_score(
     """Mean payoff of the rules (robot 1's, for every robot) judged frozen as ``mrcps sim --program``."""
     if rules is None:
         return float("-inf")
-    payload = max(1, len(rules[0][0].action) - 2) if rules[0] else 3
+    payload = max(1, len(rules[0][0].action) - SECONDARY_BITS) if rules[0] else 3
     program = program_of(distinct_rules(rules[0])[0], payload, capacity=capacity, policy="bid")  # as written
     return float(np.mean(evaluate(scenario, program, seeds, steps)))
 
 
-def format_program(rules: Sequence[Rule], payload: int, *, capacity: int | None, policy: str = "bid") -> str:
-    """A learned set as ``.prs`` text with a header naming its width, policy and capacity.
+class LearnedProgram(NamedTuple):
+    """A learned set written as a program (:func:`learned_program`).
 
-    Copies of a production are written once (:func:`distinct_rules`).
+    Attributes:
+        text: the ``.prs`` text.
+        rules: the productions written (each once).
+        merged: how many copies of them were merged (:func:`distinct_rules`).
     """
-    rules, merged = distinct_rules(rules)
-    program = program_of(rules, payload, capacity=capacity, policy=policy)
+
+    text: str
+    rules: list[Rule]
+    merged: int
+
+
+def learned_program(
+    rules: Sequence[Rule], payload: int, *, capacity: int | None, policy: str = "bid"
+) -> LearnedProgram:
+    """A learned set as ``.prs`` text with a header naming its width, policy and capacity, and
+    what was written: copies of a production are written once (:func:`distinct_rules`).
+
+    Args:
+        rules: the learned productions (copies allowed).
+        payload: the payload width.
+        capacity: the list capacity the header names (``None``: none).
+        policy: the policy the header names.
+    """
+    kept, merged = distinct_rules(rules)
+    program = program_of(kept, payload, capacity=capacity, policy=policy)
     ps = program.relative_set()
     also = f" ({merged} duplicate{'s' if merged != 1 else ''} merged)" if merged else ""
-    lines = [f"# learned by mrcps learn: {len(rules)} productions{also}", f"width {payload + 2}"]
+    lines = [f"# learned by mrcps learn: {len(kept)} productions{also}", f"width {program.width}"]
     if capacity is not None:
         lines.append(f"capacity {capacity}")
     lines.append(f"policy {policy}")
     lines.append(f"external {SECONDARY['external']}{'*' * payload}  # what the robot's camera posts (paper §3.2)")
     if ps is None:  # references: print the raw texts
-        for r in rules:
+        for r in kept:
             lines.append(f"{r.label}: {', '.join(r.conditions)} / {r.action} strength={round(r.strength, 6)!r}")
     else:
         lines += [format_production(p) for p in ps]
-    return "\n".join(lines) + "\n"
+    return LearnedProgram("\n".join(lines) + "\n", kept, merged)
+
+
+def format_program(rules: Sequence[Rule], payload: int, *, capacity: int | None, policy: str = "bid") -> str:
+    """A learned set as ``.prs`` text with a header naming its width, policy and capacity
+    (:func:`learned_program`'s text).
+
+    Copies of a production are written once (:func:`distinct_rules`).
+    """
+    return learned_program(rules, payload, capacity=capacity, policy=policy).text
 
 
 def evaluate(scenario: Scenario, program: RobotProgram, seeds: Sequence[int], steps: int = 1000) -> list[float]:
