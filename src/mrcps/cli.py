@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, TextIO, cast
 
 from mrcps import __version__, cli_check
 from mrcps.cli_support import (
@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mrcps``."""
     parser = OneLineParser(prog="mrcps", description="Production systems for multi-robot control.")
     parser.add_argument("--version", action="version", version=f"mrcps {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = _Subcommands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
 
     run = sub.add_parser("run", help="run a production system and print its trace")
     run.add_argument(
@@ -117,19 +117,34 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="the figures as JSON")
     for name, command in sub.choices.items():
         # every subcommand: its one-line description on top and an example at the end of --help
-        command.description = command.description or _help_of(sub, name)
+        command.description = command.description or sub.helps.get(name, "")
         if name in EXAMPLES:
             command.epilog = f"example:\n  {EXAMPLES[name]}"
             command.formatter_class = argparse.RawDescriptionHelpFormatter
     return parser
 
 
-def _help_of(sub: Any, name: str) -> str:
-    """The one-line help a subcommand was added with."""
-    for action in sub._choices_actions:
-        if action.dest == name:
-            return str(action.help or "")
-    return ""
+class _Subcommands:
+    """The subcommands' action of :func:`build_parser`, remembering each one's one-line help
+    (argparse keeps it only in private fields).
+
+    Args:
+        action: what ``add_subparsers`` returned.
+    """
+
+    def __init__(self, action: Any) -> None:
+        self._action = action
+        self.helps: dict[str, str] = {}
+
+    @property
+    def choices(self) -> dict[str, argparse.ArgumentParser]:
+        """Every subcommand's parser, by name (and alias)."""
+        return cast("dict[str, argparse.ArgumentParser]", self._action.choices)
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        """Add subcommand ``name`` (``add_parser``'s arguments), its help remembered."""
+        self.helps[name] = str(kwargs.get("help") or "")
+        return cast("argparse.ArgumentParser", self._action.add_parser(name, **kwargs))
 
 
 def _format_step(r: StepRecord) -> str:
