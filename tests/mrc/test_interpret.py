@@ -11,7 +11,7 @@ from mrcps.bits import to_bits
 from mrcps.errors import MessageError
 from mrcps.message_list import ints_to_rows
 from mrcps.mrc.commands import Codebook
-from mrcps.mrc.interpret import Interpreter
+from mrcps.mrc.interpret import Interpreter, default_codebook
 from mrcps.mrc.tags import TagLayout
 
 
@@ -23,8 +23,8 @@ def reference(layout: TagLayout, messages: list[int]) -> list[tuple[int, tuple[i
         except MessageError:  # a tag that names no segment: no robot's control message
             continue
         if d.kind == "control" and d.robot is not None and 1 <= d.robot <= layout.robots:
-            out.setdefault(d.robot - 1, []).append(int(d.payload, 2))
-    return [(j, tuple(sorted(c))) for j, c in sorted(out.items())]
+            out.setdefault(d.robot, []).append(int(d.payload, 2))
+    return [(k, tuple(sorted(c))) for k, c in sorted(out.items())]  # robots 1…r, as commands_in keys them
 
 
 @settings(max_examples=80, deadline=None)
@@ -43,3 +43,10 @@ def test_controls_agree_with_decoding_each_message(robots: int, payload: int, da
     assert interpreter.controls(tuple(messages)) == want
     rows = ints_to_rows(messages, layout.width) if messages else np.zeros((0, -(-layout.width // 64)), np.uint64)
     assert interpreter.controls(rows) == want  # the engine's rows
+
+
+def test_controls_and_commands_in_number_the_robots_alike() -> None:
+    layout = TagLayout(3, 3)
+    interpreter = Interpreter(layout, [default_codebook(3)] * 3, "precedence")
+    messages = [int(layout.encode(k, "control", "000"), 2) for k in (2, 3)]  # HALT for robots 2 and 3
+    assert [k for k, _ in interpreter.controls(messages)] == [2, 3] == sorted(interpreter.commands_in(messages))

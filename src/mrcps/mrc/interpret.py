@@ -59,12 +59,12 @@ class Interpreter:
         self._decode = [tables[id(book)] for book in codebooks]
         self._book_of = [id(book) for book in codebooks]
         self._plans: dict[tuple[int, tuple[int, ...]], _Plan] = {}
-        # a control message's tag (TagLayout.tags_of) -> its robot, 0-based: short lists are read by lookup
+        # a control message's tag (TagLayout.tags_of) -> its robot (1…r): short lists are read by lookup
         tags = layout.tags_of(layout.encode_many(np.arange(1, layout.robots + 1), _CONTROL, 0)).tolist()
-        self._control_tag = dict(zip(tags, range(layout.robots), strict=True))
+        self._control_tag = dict(zip(tags, range(1, layout.robots + 1), strict=True))
 
     def controls(self, messages: Any) -> list[tuple[int, tuple[int, ...]]]:
-        """Control payloads among ``messages`` (engine rows or ints), by robot (0-based, ascending),
+        """Control payloads among ``messages`` (engine rows or ints), by robot (1…r, ascending),
         read from the tag bits of all messages at once; each robot's payloads come together, ascending."""
         layout = self.layout
         if isinstance(messages, np.ndarray) and messages.shape[1] == 1:
@@ -83,7 +83,7 @@ class Interpreter:
         codes = layout.payloads_of(v[keep]).tolist()
         starts = np.flatnonzero(np.diff(robot, prepend=-1))
         bounds = [*starts.tolist(), len(codes)]
-        return [(r - 1, tuple(codes[a:b])) for r, a, b in zip(robot[starts].tolist(), bounds, bounds[1:], strict=False)]
+        return [(r, tuple(codes[a:b])) for r, a, b in zip(robot[starts].tolist(), bounds, bounds[1:], strict=False)]
 
     def _short_controls(self, ints: Sequence[int]) -> list[tuple[int, tuple[int, ...]]]:
         """:meth:`controls` of a short list of ints, one tag lookup a message (no array set-up)."""
@@ -91,22 +91,22 @@ class Interpreter:
         low = (1 << k) - 1  # the payload (TagLayout.payloads_of)
         out: dict[int, list[int]] = {}
         for m in ints:
-            j = robot_of.get(m >> k)  # the tag (TagLayout.tags_of)
-            if j is not None:
-                out.setdefault(j, []).append(m & low)
-        return [(j, tuple(sorted(codes))) for j, codes in sorted(out.items())]
+            robot = robot_of.get(m >> k)  # the tag (TagLayout.tags_of)
+            if robot is not None:
+                out.setdefault(robot, []).append(m & low)
+        return [(robot, tuple(sorted(codes))) for robot, codes in sorted(out.items())]
 
     def commands_in(self, messages: Sequence[int]) -> dict[int, tuple[RobotCommand, ...]]:
         """The commands the control messages among ``messages`` give robot ``k`` (1…r, the key),
         after conflict resolution; nothing is applied and no random number is drawn. With the
         ``priority`` resolver, precedence decides here (the posters' ranks are not known)."""
         out: dict[int, tuple[RobotCommand, ...]] = {}
-        for j, codes in self.controls(list(messages)):
-            plan = self._plan(j, codes, None)
+        for robot, codes in self.controls(list(messages)):
+            plan = self._plan(robot - 1, codes, None)
             if not plan.cacheable:
-                plan = self._plan(j, codes, {})
+                plan = self._plan(robot - 1, codes, {})
             if plan.kept:
-                out[j + 1] = plan.kept
+                out[robot] = plan.kept
         return out
 
     def interpret(
@@ -132,7 +132,8 @@ class Interpreter:
         acted: dict[int, RobotStep] = {}
         priority_of: dict[int, int] | None = None
         plans, book_of = self._plans, self._book_of
-        for j, codes in self.controls(messages):
+        for robot, codes in self.controls(messages):
+            j = robot - 1  # the robot's index in the arrays
             key = (book_of[j], codes)
             plan = plans.get(key)
             if plan is None:
@@ -144,13 +145,13 @@ class Interpreter:
             if not plan.cacheable:  # several commands under the priority resolver: the posters' priorities decide
                 if priority_of is None:
                     priority_of = priorities()
-                posted = self.layout.encode_many(j + 1, _CONTROL, np.array(codes, dtype=self.layout.dtype)).tolist()
+                posted = self.layout.encode_many(robot, _CONTROL, np.array(codes, dtype=self.layout.dtype)).tolist()
                 plan = self._plan(j, codes, {c: priority_of.get(int(m), 0) for c, m in zip(codes, posted, strict=True)})
             apply = robots[j].apply
             outcomes = [apply(c, env) for c in plan.kept]
             if plan.unknown:
                 outcomes[:0] = plan.unknown
-            acted[j + 1] = RobotStep(j + 1, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
+            acted[robot] = RobotStep(robot, names[j], [], list(plan.names), outcomes, list(plan.conflicts))
         return acted
 
     def _plan(self, j: int, codes: tuple[int, ...], code_priority: dict[int, int] | None) -> _Plan:
