@@ -489,3 +489,20 @@ def test_resume_with_the_same_trace_path_gives_the_uninterrupted_runs_trace(tmp_
     sim = Simulation(load_scenario("fleet"), seed=7)
     expected = [json.dumps(sim.trace_header(150)), *(json.dumps(sim.trace_line(r)) for r in sim.run(150))]
     assert trace.read_text().splitlines() == expected
+
+
+def test_a_checkpoint_is_the_simulations_snapshot_and_nothing_else(tmp_path: Path) -> None:
+    sim, last = run_to("fleet", 3, 40)
+    given, default = tmp_path / "given.json", tmp_path / "default.json"
+    key = CheckpointKey(b"k" * 32, "key-file")
+    write_checkpoint(given, sim=sim, step=40, messages=last, absent=[], key=key)
+    write_checkpoint(default, sim=sim, absent=[], key=key)  # the step and list are the system's
+    assert given.read_bytes() == default.read_bytes()
+    body = json.loads(default.read_text())["body"]
+    state = sim_state(sim)
+    assert (body["list"], body["step"]) == (state.pop("list"), state.pop("step")) == (last, 40)
+    assert body["sim"] == state
+    with pytest.raises(ValueError, match="another list than its system's"):
+        write_checkpoint(default, sim=sim, step=39, messages=last, absent=[], key=key)
+    with pytest.raises(ValueError, match="another list than its system's"):
+        write_checkpoint(default, sim=sim, step=40, messages=last[1:], absent=[], key=key)

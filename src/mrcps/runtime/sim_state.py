@@ -1,9 +1,10 @@
-"""The simulation's state in a checkpoint: the world's parts' snapshots, as JSON data, checked on the way back.
+"""The simulation's state in a checkpoint: its parts' snapshots, as JSON data, checked on the way back.
 
-Each part of the simulated world owns its state and its checks (:meth:`Simulation.snapshot
-<mrcps.sim.simulation.Simulation.snapshot>`, :meth:`~mrcps.sim.simulation.Simulation.restore`;
-the value checks and their ranges: :mod:`mrcps.sim._state_checks`). These two functions are
-what a checkpoint calls them by.
+Each part owns its state and its checks: the multi-robot system (its list, step, generator and
+robots' states: :meth:`~mrcps.mrc.system.MRCSystem.snapshot`) and the world's parts
+(:meth:`Simulation.snapshot <mrcps.sim.simulation.Simulation.snapshot>`,
+:meth:`~mrcps.sim.simulation.Simulation.restore`; the value checks and their ranges:
+:mod:`mrcps.sim._state_checks`). These two functions are what a checkpoint calls them by.
 """
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 Every part of the simulated world (:class:`~mrcps.sim.motion.Physics`,
 :class:`~mrcps.sim.camera.Cameras`, :class:`~mrcps.sim.lock_supervisor.LockSupervisor`,
-:class:`~mrcps.sim.scoring.Scoring`, the robots' state models) writes its state as JSON data
+:class:`~mrcps.sim.scoring.Scoring`; the robots' state models are the multi-robot system's,
+:mod:`mrcps.mrc.snapshot`) writes its state as JSON data
 (:func:`array_data`, :func:`rng_data`) and checks each field on the way back against its own
 fresh value: its type, dtype and shape, and its range, so that a checkpoint that is well signed
 but inconsistent (written by a buggy or a hostile hand) cannot crash or corrupt the resumed run.
