@@ -292,3 +292,18 @@ def test_lock_productions_cover_every_quadrant() -> None:
     text = lock_productions(16)
     assert text.count("/ @self>0:11_") == 16 and text.count("/ @self>0:10_") == 16
     assert "halt_on_need: @0>self:01_**** / 10000" in text
+
+
+@pytest.mark.parametrize(("robots", "payload", "quadrants"), [(3, 8, 4), (12, 10, 9), (40, 60, 16)])
+def test_the_supervisor_codec_decodes_what_it_encodes_and_a_robots_request(
+    robots: int, payload: int, quadrants: int
+) -> None:
+    codec = SupervisorCodec(TagLayout(robots, payload), quadrants)
+    rng = np.random.default_rng(robots)
+    to, kind, q = rng.integers(0, robots + 1, 50), rng.integers(0, 4, 50), rng.integers(0, quadrants, 50)
+    got = codec.decode(codec.encode(to, kind, q))
+    assert [a.tolist() for a in got] == [to.tolist(), kind.tolist(), q.tolist()]
+    content = (REQUEST << codec.type_shift) | (quadrants - 1) << codec.q_shift
+    request = codec.layout.encode_addressed_many(2, 0, content)  # robot 2 asks the supervisor for the last quadrant
+    assert [a.tolist() for a in codec.decode(request)] == [0, REQUEST, quadrants - 1]
+    assert [a.tolist() for a in codec.requests([int(request)])] == [[2], [quadrants - 1]]
