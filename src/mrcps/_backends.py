@@ -6,7 +6,7 @@ satisfied productions' actions:
 * :class:`IntBackend`: lists as sorted tuples of ints, matched by :class:`~mrcps.matching.HashMatcher`
   or the reference matcher (small production sets);
 * :class:`ArrayBackend`: lists as sorted unique ``uint64`` rows (most significant word first),
-  matched by :class:`~mrcps.matching.ArrayMatcher` (large sets, vectorised or compiled).
+  matched by :class:`~mrcps.array_matcher.ArrayMatcher` (large sets, vectorised or compiled).
 
 Both offer the same methods; :func:`make_backend` picks one for a matcher name.
 """
@@ -18,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from mrcps.array_matcher import MEMO_BYTES, ArrayMatcher
 from mrcps.errors import ConfigError
-from mrcps.matching import MEMO_BYTES, ArrayMatcher, CompiledSet, HashMatcher, ReferenceMatcher
+from mrcps.matching import CompiledSet, HashMatcher, ReferenceMatcher
 from mrcps.message_list import Rows, encode_messages, ints_to_rows, rows_to_ints, words_for
 from mrcps.production import ProductionSet
 from mrcps.world import Posting
@@ -80,7 +81,7 @@ class IntBackend:
 
 
 class ArrayBackend:
-    """Lists as sorted unique ``uint64`` rows; matching by :class:`ArrayMatcher`."""
+    """Lists as sorted unique ``uint64`` rows; matching by :class:`~mrcps.array_matcher.ArrayMatcher`."""
 
     def __init__(self, compiled: CompiledSet, matcher: ArrayMatcher) -> None:
         self.matcher = matcher
@@ -165,7 +166,7 @@ def make_backend(
     matcher: str, compiled: CompiledSet, productions: ProductionSet, *, memo_bytes: int = MEMO_BYTES
 ) -> IntBackend | ArrayBackend:
     """The backend of matcher ``matcher`` (one of :data:`MATCHERS`) for ``productions``;
-    ``memo_bytes`` is the vectorised matcher's (:class:`~mrcps.matching.ArrayMatcher`).
+    ``memo_bytes`` is the vectorised matcher's (:class:`~mrcps.array_matcher.ArrayMatcher`).
 
     Raises:
         ConfigError: an unknown matcher.

@@ -1,4 +1,4 @@
-"""Compiled matching loops (numba), used by :class:`mrcps.matching.ArrayMatcher` when installed.
+"""Compiled matching loops (numba), used by :class:`mrcps.array_matcher.ArrayMatcher` when installed.
 
 Importing this module fails with ImportError when numba is missing; the caller
 then falls back to numpy. ``match`` computes exactly what
@@ -12,7 +12,7 @@ against a whole list; it is kept as the reference of the step's fast path:
 * ``satisfied`` evaluates only the productions whose first positive condition matched, from
   the posting's conditions and the actions' conditions (found once by ``hits``).
 
-The probing hash is the one of ``matching._hash_py``: one 64-bit multiply per word, top 32
+The probing hash is the one of ``array_matcher._hash_py``: one 64-bit multiply per word, top 32
 bits kept.
 """
 

@@ -35,7 +35,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from mrcps.matching import MEMO_BYTES
+from mrcps.array_matcher import MEMO_BYTES
 from mrcps.message_list import Rows
 from mrcps.mrc.tags import KIND_CODES, KINDS, SECONDARY, TagLayout
 from mrcps.production import Production, ProductionSet

@@ -64,9 +64,10 @@ import numpy as np
 import numpy.typing as npt
 
 from mrcps._backends import MATCHERS, ArrayBackend, as_ints, make_backend
+from mrcps.array_matcher import MEMO_BYTES, ArrayMatcher
 from mrcps.bidding import BidParams
 from mrcps.errors import ConfigError
-from mrcps.matching import MEMO_BYTES, ArrayMatcher, CompiledSet, ReferenceMatcher
+from mrcps.matching import CompiledSet, ReferenceMatcher
 from mrcps.message_list import MessageList, Rows, ints_to_rows
 from mrcps.production import ProductionSet
 from mrcps.runloop import CYCLE_WINDOW, CycleDetector, Run, settled_heap
@@ -119,7 +120,7 @@ class ProductionSystem:
         by_group: over capacity, rank candidates within their group (one per group and message).
         choose: over-capacity selection (default: :func:`mrcps.selection.select` under ``policy``).
         memo_bytes: bytes of prepared external postings the vectorised matcher keeps for reuse
-            (:attr:`mrcps.matching.ArrayMatcher.memo_bytes`; 0 prepares every posting afresh).
+            (:attr:`mrcps.array_matcher.ArrayMatcher.memo_bytes`; 0 prepares every posting afresh).
 
     Attributes:
         strengths: the current strength of every production (``bid`` and ``strength`` rank by it;
