@@ -115,3 +115,27 @@ def test_a_robot_that_scanned_sees_all_around_it() -> None:
     assert 2 in sim.cameras.scanned_last()
     for r in world_json(sim)["robots"]:
         assert r["sees"] == [s.occupant.id for _, s in sim.camera_log.get(r["robot"], [])]
+
+
+def test_a_message_is_decoded_by_segment_lock_type_and_addressee() -> None:
+    from mrcps.sim.tracefile import decode_message
+
+    sim = Simulation(load_scenario("relay"), seed=1)  # 4 robots, 7 payload bits: tags 3 + 2 bits, content 4
+    codec = sim.supervisor_codec
+    assert codec is not None
+    meaning = {m: decode_message(sim, m)["meaning"] for m in (
+        "000010000000",  # primary tag 0 with a secondary tag: in no segment
+        "101001111111",  # primary tag 5 of 4 robots
+        sim.layout.addressed(0, 2, codec.content(2, 1)),
+        sim.layout.addressed(1, 0, "1111"),
+        sim.layout.addressed(1, 2, "0001"),
+    )}  # fmt: skip
+    assert list(meaning.values()) == [
+        "in no segment",
+        "in no segment",
+        "GRANT quadrant 1 (to robot 2)",
+        "REQUEST quadrant 3",
+        "to robot 2: 0001",
+    ]
+    assert decode_message(sim, "101001111111")["payload"] == "1111111"
+    assert decode_message(sim, "001110001111")["segment"] == "robot1.posted-global"
