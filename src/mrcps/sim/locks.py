@@ -199,10 +199,8 @@ class SupervisorCodec:
         return self.layout.encode_addressed_many(0, addressee, content)
 
     def decode(self, messages: np.ndarray | Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The inverse of :meth:`encode`: each addressed message's ``(addressee, kind, quadrant)``, as ``int64``.
-
-        A robot's message to the supervisor (``addressee`` 0) reads the same way; the parts are
-        not checked (a quadrant may be past the last one).
+        """The inverse of :meth:`encode` (and of a robot's request, addressee 0): each message's ``(addressee,
+        kind, quadrant)``, as ``int64``; the parts are not checked (a quadrant may be past the last one).
 
         Examples:
             >>> codec = SupervisorCodec(TagLayout(robots=3, payload=6), quadrants=4)
@@ -211,10 +209,9 @@ class SupervisorCodec:
             (2, True, 3)
         """
         m: np.ndarray = np.asarray(messages, dtype=self.dtype)
-        payloads = self.layout.payloads_of(m)
-        kind = np.asarray((payloads >> self.type_shift) & 3, dtype=np.int64)
-        quadrant = np.asarray((payloads >> self.q_shift) & ((1 << self.qbits) - 1), dtype=np.int64)
-        return self.layout.addressees_of(m), kind, quadrant
+        p = self.layout.payloads_of(m)
+        kind, quadrant = (p >> self.type_shift) & 3, (p >> self.q_shift) & ((1 << self.qbits) - 1)
+        return self.layout.addressees_of(m), np.asarray(kind, dtype=np.int64), np.asarray(quadrant, dtype=np.int64)
 
     def requests(self, values: list[int], kind: int = REQUEST) -> tuple[np.ndarray, np.ndarray]:
         """The robots' lock messages of type ``kind`` among ``values``: ``(senders, quadrants)``.
