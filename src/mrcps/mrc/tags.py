@@ -53,7 +53,7 @@ Many messages at once (arrays of ints; what the world, the lock supervisor and t
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +61,6 @@ import numpy as np
 from mrcps.bits import from_bits
 from mrcps.errors import ConfigError, MessageError, WidthError
 from mrcps.limits import check_limit
-from mrcps.message_list import rows_to_ints
 from mrcps.mrc.segments import (
     KIND_CODES,
     KIND_OF,
@@ -75,6 +74,7 @@ from mrcps.mrc.segments import (
     writable,
     writes,
 )
+from mrcps.mrc.tag_arrays import TagArrays
 
 __all__ = [
     "KINDS",
@@ -88,15 +88,6 @@ __all__ = [
     "TagLayout",
     "writes",
 ]
-
-
-def _shift(a: np.ndarray, bits: int) -> np.ndarray:
-    """``a >> bits`` for int64, uint64 or object arrays."""
-    return np.asarray(a >> (np.uint64(bits) if a.dtype == np.uint64 else bits))
-
-
-def _as(x: np.ndarray | int, dtype: type) -> np.ndarray:
-    return np.asarray(x).astype(dtype)
 
 
 @dataclass(frozen=True)
@@ -114,8 +105,9 @@ class Decoded:
 
 
 @dataclass(frozen=True)
-class TagLayout:
-    """The tag layout for ``robots`` robots and ``payload`` payload bits.
+class TagLayout(TagArrays):
+    """The tag layout for ``robots`` robots and ``payload`` payload bits (many messages at once:
+    the array methods of :class:`~mrcps.mrc.tag_arrays.TagArrays`).
 
     Raises:
         ConfigError: fewer than one robot, or fewer than one payload bit.
@@ -331,63 +323,6 @@ class TagLayout:
             ConfigError: an unknown writer, or a width above 64 bits.
         """
         return writable(self, writer, robots, messages)
-
-    # many messages at once ----------------------------------------------------------------------
-    # Messages are arrays of ints: int64 or uint64 (a width of at most 64 bits) or Python ints in
-    # an object array (any width); engine rows (2-D uint64, most significant word first) too.
-
-    @property
-    def dtype(self) -> type:
-        """The array type that holds this layout's messages: ``int64`` up to 62 bits, else ``object``."""
-        return np.int64 if self.width <= 62 else object
-
-    def tags_of(self, messages: np.ndarray | Sequence[int] | int) -> np.ndarray:
-        """Each message's whole tag (primary and secondary, ``m >> k``), as ``int64`` (one message,
-        or a condition's mask or value: a 0-d array)."""
-        a = np.asarray(messages)
-        if a.ndim == 2:  # engine rows
-            words = a.shape[1]
-            if self.payload >= 64 * (words - 1):  # the tag lies in the first word
-                return np.asarray(a[:, 0] >> np.uint64(self.payload - 64 * (words - 1)), dtype=np.int64)
-            return np.array([v >> self.payload for v in rows_to_ints(a)], dtype=np.int64)
-        return np.asarray(_shift(a, self.payload), dtype=np.int64)
-
-    def robots_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
-        """Each message's primary tag, as ``int64``: its robot ``1..r``, or 0 for the global segment."""
-        return np.asarray(self.tags_of(messages) >> SECONDARY_BITS)
-
-    def kinds_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
-        """Each message's secondary tag, as ``int64`` (:data:`KIND_CODES`; 0 in the global segment)."""
-        return np.asarray(self.tags_of(messages) & 3)
-
-    def payloads_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
-        """Each message's payload (its low ``k`` bits), in the messages' own array type."""
-        a = np.asarray(messages)
-        low = (1 << self.payload) - 1
-        return np.asarray(a & (np.uint64(low) if a.dtype == np.uint64 else low))
-
-    def addressees_of(self, messages: np.ndarray | Sequence[int]) -> np.ndarray:
-        """Each addressed message's addressee (the first ``i`` payload bits), as ``int64``."""
-        self._check_addressing()
-        return np.asarray(_shift(self.payloads_of(messages), self.content_bits), dtype=np.int64)
-
-    def encode_many(self, robots: np.ndarray | int, kinds: np.ndarray | int, payloads: np.ndarray | int) -> np.ndarray:
-        """Messages from their parts (elementwise, scalars broadcast), in :attr:`dtype`: robot 0 with
-        kind 0 is the global segment. The parts are not checked: callers pass what they computed."""
-        dt = self.dtype
-        r, c, p = (_as(x, dt) for x in (robots, kinds, payloads))
-        return np.asarray((r << (SECONDARY_BITS + self.payload)) | (c << self.payload) | p)
-
-    def encode_addressed_many(
-        self, senders: np.ndarray | int, addressees: np.ndarray | int, contents: np.ndarray | int
-    ) -> np.ndarray:
-        """Addressed messages (as :meth:`addressed` makes them) from their parts, elementwise: sender
-        0 is the system supervisor (the global segment), ``1..r`` a robot (its posted-global one)."""
-        self._check_addressing()
-        s = np.asarray(senders)
-        kind = np.where(s == 0, 0, KIND_CODES["posted-global"])
-        a, c = (_as(x, self.dtype) for x in (addressees, contents))
-        return self.encode_many(s, kind, (a << self.content_bits) | c)
 
     # addressed messages -------------------------------------------------------------------------
 
