@@ -12,7 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from mrcps.production import Production, ProductionSet
-from mrcps.rulefile import _HEADER, _LABEL, RawProduction, TokenHook, parse_raw
+from mrcps.rule_tokens import RawProduction, TokenHook
+from mrcps.rulefile import _HEADER, _LABEL, parse_raw
 
 __all__ = ["format_production", "format_rules", "format_text"]
 

@@ -28,15 +28,16 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from mrcps.errors import ConfigError, MrcpsError, RuleSyntaxError, cut
-from mrcps.files import read_bounded
-from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_RULE_BYTES, MAX_WIDTH
+from mrcps.errors import RuleSyntaxError, cut
+from mrcps.limits import MAX_CAPACITY, MAX_DIGITS, MAX_PRODUCTIONS, MAX_WIDTH
 from mrcps.policies import POLICIES
 from mrcps.production import Condition, Production, ProductionSet
+from mrcps.rule_text import read_rule_text, read_text_bounded
+from mrcps.rule_tokens import RawProduction, Token, TokenError, TokenHook
 
 __all__ = [
     "PASSTHROUGH_REASON",
@@ -79,62 +80,6 @@ _SIMPLE = re.compile(
 _COMMA = re.compile(r"[ \t]*,[ \t]*")
 #: control characters other than tab (and the CR of a CRLF line end, removed before this is applied)
 _BAD_CHAR = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]|\r(?!$)")
-
-
-class TokenError(MrcpsError, ValueError):
-    """Raised by a :data:`TokenHook`: ``reason``, at ``pos`` (0-based) of the line; the parser
-    turns it into a :class:`RuleSyntaxError` naming path, line and column."""
-
-    def __init__(self, reason: str, pos: int) -> None:
-        super().__init__(reason)
-        self.reason, self.pos = reason, pos
-
-
-@dataclass(frozen=True)
-class Token:
-    """A condition or action read by a :data:`TokenHook`.
-
-    Attributes:
-        text: the token as :class:`RawProduction` keeps it.
-        end: where it ends in the line.
-        width: the message width it implies when it is the first token to tell (else ``None``).
-    """
-
-    text: str
-    end: int
-    width: int | None = None
-
-
-#: ``hook(line, pos, one_message, width) -> Token | None`` reads a condition or action of an
-#: extended grammar at ``pos`` (``one_message``: an action, no ``*``; ``width``: the width known so
-#: far, or ``None``). It returns ``None`` when the text there is an ordinary ternary string, and
-#: raises :class:`TokenError` when it is a malformed token of its own.
-TokenHook = Callable[[str, int, bool, int | None], Token | None]
-
-
-@dataclass(frozen=True)
-class RawProduction:
-    """A parsed production before validation; its action may hold ``*`` (pass-through).
-
-    Attributes:
-        conditions: condition texts, ``~`` kept.
-        action: action text, ``_`` removed.
-        label: explicit label or ``""``.
-        priority: parsed ``priority=``.
-        strength: parsed ``strength=``.
-        line: the line it came from.
-    """
-
-    conditions: tuple[str, ...]
-    action: str
-    label: str
-    priority: int
-    strength: float
-    line: int
-    source: str = ""
-    protected: bool = False
-    #: the conditions and the action as written (``_`` separators kept), for :func:`format_text`
-    written: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
 
 @dataclass
@@ -449,44 +394,6 @@ def unique_labels(raws: Sequence[RawProduction], *, path: str | Path = "<string>
             raise RuleSyntaxError(f"label {cut(label)} already used on line {seen[label]}", path=path, line=raw.line)
         seen[label] = raw.line
     return seen
-
-
-def read_text_bounded(path: str | Path, what: str = "rule file", limit: int = MAX_RULE_BYTES) -> str:
-    """The UTF-8 text of a regular file of at most ``limit`` bytes (:func:`mrcps.files.read_bounded`).
-
-    A FIFO or a device (``/dev/zero``) is refused unread, a longer file as soon as it passes the
-    limit, a file that holds a NUL byte at its first one; a leading byte-order mark is kept (the
-    parsers skip it).
-
-    Raises:
-        RuleSyntaxError: it cannot be read, is not a regular file, is too long, holds a NUL byte,
-            or is not UTF-8; the message names line and column.
-    """
-    try:
-        data = read_bounded(path, what, limit)
-    except ConfigError as exc:
-        raise RuleSyntaxError(exc.reason, path=path) from None
-    nul = data.find(b"\0")
-    if nul >= 0:
-        line, column = data.count(b"\n", 0, nul) + 1, nul - data.rfind(b"\n", 0, nul)
-        raise RuleSyntaxError(f"a NUL byte: a {what} is text", path=path, line=line, column=column)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        head = data[: exc.start]
-        line, column = head.count(b"\n") + 1, len(head) - head.rfind(b"\n")
-        raise RuleSyntaxError(
-            f"not UTF-8: byte 0x{data[exc.start]:02x} ({exc.reason})", path=path, line=line, column=column
-        ) from None
-
-
-def read_rule_text(path: str | Path) -> str:
-    """The text of a rule file (see :func:`read_text_bounded`).
-
-    Raises:
-        RuleSyntaxError: when it cannot be read, is too long, or is not UTF-8 text.
-    """
-    return read_text_bounded(path)
 
 
 def load_rules(path: str | Path) -> ProductionSet:
