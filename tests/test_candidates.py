@@ -147,3 +147,17 @@ def test_fair_selection_deals_as_the_plain_round_robin(case, policy: str, seed: 
     kept, drew = old_select_fair(external, groups, capacity, policy, rng_b, external_first=external_first, start=start)
     assert (got.kept, got.drew_random) == (kept, drew)
     assert rng_a.random() == rng_b.random()  # the same random numbers were drawn
+
+
+@given(st.integers(0, 2**20), st.integers(0, 2**32 - 1))
+def test_an_order_holds_its_group_above_its_index_for_ints_and_arrays(group: int, index: int) -> None:
+    import numpy as np
+
+    from mrcps.candidates import group_of, index_of, order_of
+
+    order = order_of(group, index)
+    assert order == group << 32 | index and (group_of(order), index_of(order)) == (group, index)
+    for dtype in (np.int64, np.uint64):
+        orders = order_of(np.array([group], dtype=dtype), np.array([index], dtype=dtype))
+        assert orders.dtype == dtype and orders.tolist() == [order]
+        assert group_of(orders).tolist() == [group] and index_of(orders).tolist() == [index]

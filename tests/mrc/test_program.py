@@ -146,3 +146,11 @@ def test_compiled_program_never_matches_another_robots_messages(r: int, k: int, 
     padding = payload[3:] == "0" * (k - 3)
     for p_abs, p_rel in zip(ps, rel, strict=True):
         assert p_abs.conditions[0].matches(own) == (padding and p_rel.conditions[0].matches(rel_msg))
+
+
+def test_an_addressed_reference_on_a_payload_too_narrow_for_the_addressee_has_the_layouts_wording() -> None:
+    from mrcps.mrc.tags import TagLayout
+
+    prog = parse_program("00* / @self>0:0\n")
+    with pytest.raises(ConfigError, match=r"<string>:1: addressed messages need a payload of at least 3 bits"):
+        prog.compile(TagLayout(4, 1), 1)

@@ -102,3 +102,25 @@ def test_camera_payloads_are_padded_with_zeros() -> None:
     assert layout.encode_padded(2, "external", "011") == "1000011000"
     with pytest.raises(WidthError):
         layout.encode_padded(2, "external", "0110000")
+
+
+def test_a_pattern_pads_a_short_payload_with_zeros_in_a_robots_any_robots_or_the_global_segment() -> None:
+    layout = TagLayout(3, 4)
+    assert layout.pattern(2, "internal", "1*") == "10011*00"
+    assert layout.pattern(None, "posted-global", "1") == "**111000"
+    assert layout.pattern(None, "global", "") == "00000000"
+
+
+def test_tag_values_count_every_segment_and_a_robots_are_its_four() -> None:
+    layout = TagLayout(3, 4)
+    assert layout.tag_count == 16
+    assert list(layout.robot_tags(3)) == [12, 13, 14, 15]
+    assert [int(layout.tags_of(int(layout.encode(3, kind, "0000"), 2))) for kind in SECONDARY] == [12, 13, 14, 15]
+
+
+def test_addressed_content_is_padded_and_its_errors_have_one_wording() -> None:
+    assert TagLayout(3, 4).pad_content("1") == "10"
+    with pytest.raises(ConfigError, match=r"addressed content '111' has 3 bits; the system leaves 2"):
+        TagLayout(3, 4).pad_content("111")
+    with pytest.raises(ConfigError, match=r"need a payload of at least 2 bits \(the addressee tag\), got 1"):
+        TagLayout(3, 1).pad_content("")
