@@ -49,7 +49,7 @@ def test_every_public_module_has_an_api_page() -> None:
         re.findall(r"^::: (\S+)$", "\n".join(p.read_text() for p in (DOCS / "reference").glob("*.md")), re.M)
     )
     public = [m for m in modules() if not any(part.startswith("_") for part in m.split(".")) and not m.endswith(".cli")]
-    own = {"mrcps.bench", "mrcps.cli_check", "mrcps.cli_support"}  # the command line's own
+    own = {"mrcps.bench", "mrcps.bench_workloads", "mrcps.cli_check", "mrcps.cli_support"}  # the command line's own
     public = [m for m in public if m not in own]
     assert [m for m in public if m not in documented] == []
 

@@ -270,17 +270,7 @@ class ProductionSystem:
 
     def record_of(self, made: ListMade) -> StepRecord:
         """The core record of a list this system made."""
-        return StepRecord(
-            made.step,
-            made.width,
-            made.count,
-            made.values,
-            made.satisfied,
-            self._labels,
-            made.dropped,
-            made.external,
-            made.drew_random,
-        )
+        return StepRecord.of(made, self._labels)
 
     def satisfied_now(self) -> list[int]:
         """Indices (ascending) of the productions the current list satisfies: the ones the next

@@ -154,3 +154,13 @@ def test_an_addressed_reference_on_a_payload_too_narrow_for_the_addressee_has_th
     prog = parse_program("00* / @self>0:0\n")
     with pytest.raises(ConfigError, match=r"<string>:1: addressed messages need a payload of at least 3 bits"):
         prog.compile(TagLayout(4, 1), 1)
+
+
+def test_a_condition_over_two_of_the_robots_segments_compiles_as_written() -> None:
+    """A relative condition's segment bits may hold ``*`` (the GA breeds ``0*…``): it spans the
+    robot's external and internal segments, as written (a KeyError once the compiler looked the
+    two bits up as one segment's kind)."""
+    from mrcps.mrc.tags import TagLayout
+
+    ps = parse_program("0*011 / 10001\n").compile(TagLayout(2, 3), 2)
+    assert [c.pattern for p in ps.productions for c in p.conditions] == ["100*011"]

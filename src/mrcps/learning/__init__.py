@@ -15,20 +15,37 @@ if TYPE_CHECKING:
     from mrcps.learning.adaptive import AdaptiveSimulation, program_of, random_rules, rules_of
     from mrcps.learning.bidding import BidParams, bid, effective_bid, effective_bids, specificities, specificity
     from mrcps.learning.ga import GAParams, Rule, breed, cover, crowding_victim
-    from mrcps.learning.train import TrainResult, distinct_rules, evaluate, format_program, train_once
+    from mrcps.learning.train import (
+        LearnedProgram,
+        TrainResult,
+        distinct_rules,
+        evaluate,
+        format_program,
+        learned_program,
+        train_once,
+    )
 
 #: per module, the public names it defines
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "adaptive": ("AdaptiveSimulation", "program_of", "random_rules", "rules_of"),
     "bidding": ("BidParams", "bid", "effective_bid", "effective_bids", "specificities", "specificity"),
     "ga": ("GAParams", "Rule", "breed", "cover", "crowding_victim"),
-    "train": ("TrainResult", "distinct_rules", "evaluate", "format_program", "train_once"),
+    "train": (
+        "LearnedProgram",
+        "TrainResult",
+        "distinct_rules",
+        "evaluate",
+        "format_program",
+        "learned_program",
+        "train_once",
+    ),
 }
 
 __all__ = [
     "AdaptiveSimulation",
     "BidParams",
     "GAParams",
+    "LearnedProgram",
     "Rule",
     "TrainResult",
     "bid",
@@ -40,6 +57,7 @@ __all__ = [
     "effective_bids",
     "evaluate",
     "format_program",
+    "learned_program",
     "program_of",
     "random_rules",
     "rules_of",

@@ -280,7 +280,7 @@ class RobotProgram:
         """One condition (``action=False``), action or external pattern, tagged and padded with 0."""
         if not token.startswith("@"):
             seg, payload = token[:SECONDARY_BITS], token[SECONDARY_BITS:]
-            return layout.pattern(robot, KIND_OF[seg], payload)
+            return layout.pattern(robot, KIND_OF.get(seg, seg), payload)
         head, bits = token[1:].split(":", 1)
         if head == "global":
             return layout.pattern(None, "global", bits)

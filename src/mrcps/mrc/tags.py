@@ -208,7 +208,9 @@ class TagLayout(TagArrays):
     def pattern(self, robot: int | None, kind: str, bits: str) -> str:
         """A pattern in robot ``robot``'s segment of ``kind`` (``robot=None``: any robot's; kind
         ``global``: the global segment) whose payload is ``bits`` ({0,1,*}) padded with 0 bits at
-        the end (what a robot-relative program's shorter payloads mean).
+        the end (what a robot-relative program's shorter payloads mean). ``kind`` may also be the
+        secondary tag itself as a pattern (``"0*"``: a condition over two of a robot's segments,
+        as a robot-relative condition can be written and as the GA breeds them).
 
         Raises:
             ConfigError: an unknown kind or robot index, or a robot for the global segment.
@@ -217,7 +219,12 @@ class TagLayout(TagArrays):
             >>> layout = TagLayout(3, 3)
             >>> layout.pattern(None, "posted-global", "1*"), layout.pattern(None, "global", "1")
             ('**111*0', '0000100')
+            >>> layout.pattern(2, "0*", "1")
+            '100*100'
         """
+        if kind not in KINDS and len(kind) == SECONDARY_BITS and set(kind) <= set("01*"):
+            head = ("*" * self.primary_bits if robot is None else self.primary(robot)) + kind
+            return head + bits.ljust(self.payload, "0")
         return self.segment_pattern(robot, kind)[: self.tag_bits] + bits.ljust(self.payload, "0")
 
     @property

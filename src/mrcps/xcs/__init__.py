@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from mrcps._exports import lazy_exports
 
 if TYPE_CHECKING:
+    from mrcps.xcs.classifier_set import ClassifierSet
     from mrcps.xcs.envs import WOODS2, Binary, Discrete, MultiplexerEnv, Woods2Env, make_env
     from mrcps.xcs.gym_envs import MRCWorldGymEnv, MultiplexerGymEnv, OneCommandPerStep
     from mrcps.xcs.params import PRESETS, XCSParams, parse_param
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
 #: per module, the public names it defines
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "system": ("XCS",),
+    "classifier_set": ("ClassifierSet",),
     "params": ("PRESETS", "XCSParams", "parse_param"),
     "envs": ("WOODS2", "Binary", "Discrete", "MultiplexerEnv", "Woods2Env", "make_env"),
     "population": ("read_population", "write_population"),
@@ -34,6 +36,7 @@ __all__ = [
     "WOODS2",
     "XCS",
     "Binary",
+    "ClassifierSet",
     "Discrete",
     "MRCWorldGymEnv",
     "MultiplexerEnv",
