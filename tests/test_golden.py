@@ -36,12 +36,19 @@ def _param(name: str) -> object:
 def test_the_run_gives_the_kept_outputs(name: str) -> None:
     if name in runs.NETWORK:
         pytest.importorskip("zenoh")
+    here, there = runs.fingerprint(), runs.recorded_fingerprint()
+    if name not in runs.EXACT and here != there:
+        pytest.skip(f"floats recorded on {there}, this machine is {here}: only bit-exact runs compare")
     kept = runs.kept(name)
     assert kept, f"no kept outputs for {name}: record them with tests/golden/runs.py {name}"
     made = runs.produce(name)
     assert sorted(made) == sorted(kept)
     for file, want in kept.items():
         assert made[file] == want, first_difference(f"{name}/{file}", want, made[file])
+
+
+def test_the_recording_machine_is_kept() -> None:
+    assert runs.recorded_fingerprint() is not None, "record the runs with tests/golden/runs.py"
 
 
 def test_every_kept_folder_is_a_run() -> None:

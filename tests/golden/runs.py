@@ -11,6 +11,12 @@ Record them again only when an output is meant to change (and say so in the chan
     .venv/bin/python tests/golden/runs.py            # every run
     .venv/bin/python tests/golden/runs.py sim-fleet  # one
 
+The outputs that hold floating-point numbers (positions, strengths, predictions) are byte-identical
+only on a machine that computes them as the recording one did: numpy picks its SIMD code for
+``sin``, ``cos`` and ``exp`` by CPU (AVX-512 or not), and a newer numpy may round otherwise.
+``MACHINE.json`` keeps the recording machine's :func:`fingerprint`; elsewhere those runs are
+skipped with a one-line reason (the others, bit strings only, are compared everywhere).
+
 A checkpoint's ``mac`` is keyed with a random key made for the run, and its ``scenario_sha256``
 hashes the program files' paths (another checkout, another digest), so both are replaced by
 placeholders before the comparison; everything else is compared.
@@ -183,6 +189,26 @@ RUNS: dict[str, Callable[[Path], Outputs]] = {
     "xcs": xcs_run,
 }
 NETWORK = frozenset({"zenoh-fleet-nolock"})
+#: the runs whose outputs hold no floating-point number: compared on every machine
+EXACT = frozenset({"run-clyde", "run-overflow"})
+
+
+def fingerprint() -> dict[str, object]:
+    """What decides how this machine rounds the runs' floats: its architecture, numpy's version and
+    the SIMD targets numpy dispatches to here."""
+    import platform
+
+    import numpy as np
+    from numpy._core import _multiarray_umath as umath
+
+    simd = sorted(k for k in umath.__cpu_dispatch__ if umath.__cpu_features__.get(k))
+    return {"machine": platform.machine(), "numpy": np.__version__, "simd": simd}
+
+
+def recorded_fingerprint() -> dict[str, object] | None:
+    """The recording machine's :func:`fingerprint` (``None`` if none was kept)."""
+    path = HERE / "MACHINE.json"
+    return json.loads(path.read_text()) if path.exists() else None
 
 
 def produce(name: str) -> Outputs:
@@ -209,3 +235,4 @@ def record(name: str) -> None:
 if __name__ == "__main__":
     for run_name in sys.argv[1:] or RUNS:
         record(run_name)
+    (HERE / "MACHINE.json").write_text(json.dumps(fingerprint(), indent=1) + "\n")
