@@ -26,7 +26,11 @@ from mrcps.sim.simulation import Simulation
 from mrcps.trace import ListMade, StepRecord
 from mrcps.world import Posting
 
-__all__ = ["Gathering", "GatheringWorld", "Inbox", "Supervising", "read_absences"]
+__all__ = ["RESEND_EVERY", "Gathering", "GatheringWorld", "Inbox", "Supervising", "read_absences"]
+
+RESEND_EVERY = 1.0
+"""Seconds at most between two sends of a list whose posts have not all come (a long ``--step-timeout``
+would otherwise leave a lost list unanswered for a quarter of it)."""
 
 
 class Supervising(Protocol):
@@ -125,13 +129,15 @@ class Gathering:
         inbox.open(step)
         start = time.monotonic()
         deadline = start + self.step_timeout
-        resend = start + self.step_timeout / 4
+        every = min(self.step_timeout / 4, RESEND_EVERY)
+        resend = start + every
         while not live <= set(inbox.posts) and time.monotonic() < deadline:
             if time.monotonic() >= resend:
-                # again, at each quarter of the timeout, for a worker whose list or post was lost
-                # (Zenoh drops frames under congestion; answering a list again is idempotent)
+                # again, at each quarter of the timeout (at most RESEND_EVERY apart), for a worker
+                # whose list or post was lost (Zenoh drops frames under congestion, and a list put
+                # as a subscriber is being declared can miss it; answering a list again is idempotent)
                 sup.publish_list()
-                resend += self.step_timeout / 4
+                resend += every
             sup.drain(min(deadline, resend) - time.monotonic())
         sup.drain_arrived()  # handle what already arrived (deaths, late joins)
         listed, posts = sup.step, inbox.posts
